@@ -1,7 +1,8 @@
 """Parallel sweeps (issue 8, items 2-3): the TMM prange grid kernel, the process-pool and
 executor sweeps, and a dask.distributed cluster.
 
-Truth: the per-point ``tmm.frequencies`` (the grid must reproduce it, 1e-12 relative), the
+Truth: the per-point ``tmm.frequencies`` (the grid must reproduce it bitwise: README "Row p
+is exactly ..."; the prange loop runs the same per-point kernel), the
 other solver per point (``fem.frequencies``, 1e-9), the two-disk closed form, and the
 serial sweep (every parallel sweep must equal it exactly)."""
 import json
@@ -93,7 +94,7 @@ def test_grid_equals_tmm_frequencies_per_point(model, key):
     grid = tmm.frequencies_grid(model, key, values)
     want = np.array(per_point(model, key, values))
     assert grid.shape == want.shape == (23, tmm.frequencies(model).size)
-    np.testing.assert_allclose(grid, want, rtol=1e-12, atol=0)
+    np.testing.assert_array_equal(grid, want)          # "exactly" (README): bitwise
     assert not np.array_equal(grid[0], grid[-1]) or key == "g.inertia"   # the key acts
     if not key.endswith(".ratio"):      # the vectorised one-entry edit, not the slow path
         from rotortrain.tmm import fast, grid as grid_module
@@ -118,8 +119,7 @@ def test_gear_ratio_grid_in_blocks_equals_tmm_frequencies_per_point(monkeypatch)
     monkeypatch.setattr(grid_module, "_BLOCK_FLOATS", 3 * 7 * 4)     # 4 points per call
     values = np.linspace(2.0, 6.0, 11)
     grid = tmm.frequencies_grid(WANG_XIA, "g2.ratio", values, count=5)
-    np.testing.assert_allclose(grid, per_point(WANG_XIA, "g2.ratio", values, count=5),
-                               rtol=1e-12, atol=0)
+    np.testing.assert_array_equal(grid, per_point(WANG_XIA, "g2.ratio", values, count=5))
 
 
 def test_grid_on_two_disks_is_the_closed_form():
@@ -136,13 +136,12 @@ def test_grid_on_two_disks_is_the_closed_form():
 def test_grid_count_and_fmax_select_like_tmm_frequencies():
     values = np.linspace(3e5, 9e5, 17)
     grid = tmm.frequencies_grid(WANG_XIA, "s1.stiffness", values, count=3)
-    np.testing.assert_allclose(grid, per_point(WANG_XIA, "s1.stiffness", values, count=3),
-                               rtol=1e-12, atol=0)
+    np.testing.assert_array_equal(grid, per_point(WANG_XIA, "s1.stiffness", values, count=3))
     grid = tmm.frequencies_grid(WANG_XIA, "d1.inertia", np.linspace(200, 3000, 17), fmax=40.0)
     want = per_point(WANG_XIA, "d1.inertia", np.linspace(200, 3000, 17), fmax=40.0)
     assert grid.shape[1] == max(len(w) for w in want)
     for row, w in zip(grid, want):
-        np.testing.assert_allclose(row[~np.isnan(row)], w, rtol=1e-12, atol=0)
+        np.testing.assert_array_equal(row[~np.isnan(row)], w)
         assert np.all(np.isnan(row[len(w):]))
 
 

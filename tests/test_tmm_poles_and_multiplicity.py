@@ -49,8 +49,13 @@ def test_two_identical_branches_give_the_cancelled_root():
     res, fem = rotortrain.tmm.modes(model), rotortrain.fem.modes(model)
     np.testing.assert_allclose(res.frequencies_hz, fem.frequencies_hz, rtol=1e-9)
     antiphase = math.sqrt(k / J)          # branch on a clamped junction
-    hit = [m for m in res if abs(m.omega_rad_s / antiphase - 1) < 1e-12]
+    # a cancelled root is bisected on the count to 1e-13 relative (README; tmm.modes
+    # RTOL_BISECT): measured 1.7e-14 off the closed form, bracket 8.5e-14 wide
+    hit = [m for m in res if abs(m.omega_rad_s / antiphase - 1) < 1e-13]
     assert len(hit) == 1
+    rows = [r for r in res.diagnostics["roots"] if r["method"] == "count-bisection"]
+    assert rows and all(r["bracket_hz"][1] - r["bracket_hz"][0] <= 1e-13 * r["bracket_hz"][1]
+                        for r in rows)
     shape = hit[0].shape
     assert abs(shape["gear"]) < 1e-12 and abs(shape["hub"]) < 1e-12 and abs(shape["eng"]) < 1e-12
     assert abs(shape["b0"] + shape["b1"]) < 1e-12 and abs(abs(shape["b0"]) - 1) < 1e-12
@@ -63,7 +68,7 @@ def test_three_identical_branches_give_a_double_root_with_independent_shapes():
     res, fem = rotortrain.tmm.modes(model), rotortrain.fem.modes(model)
     np.testing.assert_allclose(res.frequencies_hz, fem.frequencies_hz, rtol=1e-9)
     antiphase = math.sqrt(k / J)
-    pair = [m for m in res if abs(m.omega_rad_s / antiphase - 1) < 1e-12]
+    pair = [m for m in res if abs(m.omega_rad_s / antiphase - 1) < 1e-13]   # measured 2.3e-14
     assert len(pair) == 2
     row = [r for r in res.diagnostics["roots"] if r["multiplicity"] == 2]
     assert len(row) == 1 and row[0]["expected"] == row[0]["found"] == 2

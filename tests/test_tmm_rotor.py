@@ -160,7 +160,8 @@ def test_identical_blades_hub_at_rest_found_with_independent_shapes(blades):
     roots = tmm.diagnostics["roots"]
     cancelled = [r for r in roots if r["multiplicity"] == blades - 1]
     assert len(cancelled) == 1 and cancelled[0]["method"] == "count-bisection"
-    assert 2 * math.pi * cancelled[0]["frequency_hz"] == pytest.approx(w_r, rel=1e-12)
+    # count bisection to 1e-13 (README): measured 1.4e-14 .. 2.9e-14 off the closed form
+    assert 2 * math.pi * cancelled[0]["frequency_hz"] == pytest.approx(w_r, rel=1e-13)
     at_rest = [m for m in tmm if not m.rigid_body and abs(m.shape["hub"]) < 1e-10]
     assert len(at_rest) == blades - 1
     shapes = np.array([[m.shape[f"r1.blade{i}"] for i in range(1, blades + 1)] for m in at_rest])

@@ -115,11 +115,16 @@ def test_overdamped_roots_are_separate_real_entries():
 
 
 def test_rotor_models_are_solved_like_fem():
-    """Rotor models in their default representation (the full check: test_tmm_rotor.py)."""
+    """Every rotor model (the Table 7 blades alone included) at rest in its default
+    representation: frequencies to 1e-9, shapes MAC >= 0.999999 over every coordinate (the
+    README's 'every bundled model'; the full check with speeds and dampers: test_tmm_rotor)."""
+    from test_tmm_rotor import assert_agree
+
     for name in ROTOR:
         model = rotortrain.load(name)
         tmm, fem = rotortrain.tmm.modes(model), rotortrain.fem.modes(model)
         np.testing.assert_allclose(tmm.frequencies_hz, fem.frequencies_hz, rtol=1e-9, atol=0.0)
+        assert_agree(tmm, fem, 1e-9)
 
 
 @pytest.mark.parametrize("kw", [{"rpm": -1.0}, {"rpm": math.nan}, {"rpm": True},

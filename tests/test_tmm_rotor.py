@@ -17,7 +17,11 @@ from rotortrain.common.blade import rigid_blade
 
 from test_fem_rotor import rotor_model
 
-ROTOR_MODELS = ["leadlag_validation", "xv15_config2", "xv15_config1"]
+# every bundled multi-blade rotor model (rigid blades; the _table7 ones from their segments,
+# eq. 31-34); the two Table 7 blades alone have one blade (no mbc) and lag_spring 0 (a damped
+# free hinge at rest is refused by the TMM)
+ROTOR_MODELS = ["leadlag_validation", "xv15_config2", "xv15_config1", "xv15_config2_table7",
+                "xv15_config1_table7"]
 REPS = ["collective", "mbc", "blades"]
 
 
@@ -53,8 +57,10 @@ def assert_agree(tmm, fem, rel, check_shapes=True):
 @pytest.mark.parametrize("rep", REPS)
 @pytest.mark.parametrize("name", ROTOR_MODELS)
 def test_bundled_rotor_models_match_fem(name, rep):
-    """Every bundled rotor model, 0 / 458 / 565 rpm, lag dampers 0, 1, 1000, 4000 N m s/rad:
-    undamped frequencies to 1e-9, damped (and gyroscopic) eigenvalues to 1e-8."""
+    """Every bundled multi-blade rotor model, 0 / 458 / 565 rpm, lag dampers 0, 1, 1000,
+    4000 N m s/rad: undamped eigenvalues to 1e-9 (also the gyroscopic 'mbc' form at speed:
+    measured 5.3e-10 at worst, xv15_config2_table7 at 565 rpm, FEM's QZ rounding), damped
+    eigenvalues to 1e-8."""
     base = rotortrain.load(name)
     for c in (0.0, 1.0, 1000.0, 4000.0):
         model = with_dampers(base, c)
@@ -67,7 +73,7 @@ def test_bundled_rotor_models_match_fem(name, rep):
             if c == 0.0 and not gyro:
                 np.testing.assert_allclose(tmm.frequencies_hz, fem.frequencies_hz,
                                            rtol=1e-9, atol=0.0)
-            assert_agree(tmm, fem, 1e-9 if (c == 0.0 and not gyro) else 1e-8)
+            assert_agree(tmm, fem, 1e-9 if c == 0.0 else 1e-8)
 
 
 def test_default_representation_is_fems():

@@ -92,6 +92,26 @@ def test_rotor_models_fem_equals_tmm(name, rpm, damper):
             assert abs(x - y) * scale <= 1e-6 * max(abs(y) * scale, 1e-3), (key, ref.index, x, y)
 
 
+@pytest.mark.parametrize("name", [n for n in rotortrain.bundled_models()
+                                  if rotortrain.load(n).rotors and n not in ROTOR_MODELS])
+@pytest.mark.parametrize("rpm", [0.0, 565.0])
+def test_other_bundled_rotor_models_fem_equals_tmm(name, rpm):
+    """The README's 'every bundled model and parameter': the Table 7 models with rigid blades
+    (eq. 31-34 from their segments; segment masses are parameters), default representation.
+    No dampers: the Table 7 blades alone have lag_spring 0 (a damped free hinge at rest is
+    refused by the TMM). Measured: every entry within the 1e-6 of assert_same_sensitivities."""
+    model = rotortrain.load(name)
+    tmm = rotortrain.tmm.sensitivity(model, rpm=rpm)
+    fem = rotortrain.fem.sensitivity(model, rpm=rpm)
+    checked = assert_same_sensitivities(tmm, fem)
+    # measured 480 / 416 entries (xv15_config2/1_table7), 15 (a blade alone at speed); a
+    # blade alone at rest has only its free-hinge 0 Hz mode, noted and not compared
+    if model.rotors[0].blades > 1:
+        assert checked > 100
+    else:
+        assert checked > 10 if rpm else checked == 0
+
+
 def test_anisotropic_rotor_fem_equals_tmm():
     from rotortrain.common import replace_element
 

@@ -61,7 +61,9 @@ def test_identification_from_neutral_start_reproduces_shipped_blade():
         distance = abs(u.to_free(ship) - u.to_free(value))
         assert distance <= max(sigma, 1e-6), (u.name, ship, value, sigma)
     assert result.standard_error["J_psipsi"] < 1e-3        # the well-determined one
-    assert result.condition_number > 100                   # and the report says the rest is not
+    # and the rest is not: README "Jacobian condition number ≈ 3e3" (one significant digit;
+    # measured 3326)
+    assert 2.5e3 <= result.condition_number < 3.5e3
     refit_config1 = rotortrain.load("xv15_config1")
     blade = result.model.rotors[0].rigid_blade
     for r in refit_config1.rotors:
@@ -81,6 +83,29 @@ def test_table8_printed_spring_is_not_reproduced_and_the_fitted_one_is_at_0_rpm(
     np.testing.assert_allclose(elastic(fitted, 0.0, (1, 2)), pub[0.0], rtol=1e-5)
     for rpm in (200.0, 350.0):                           # constant k_xi cannot follow
         assert abs(elastic(fitted, rpm, (1, 2))[1] / pub[rpm][1] - 1) > 0.01
+
+
+def test_table8_no_constant_spring_reproduces_the_rotating_rows():
+    """README: 'no constant k_xi reproduces the rotating rows'. f2 rises with k_xi at every
+    speed, so the k_xi that reproduces Table 8's f2 at 0 rpm and the one at 350 rpm bound
+    every candidate; the best constant k_xi balances the two errors, and that smallest
+    possible worst error is far above the table's printed digits (measured: k_xi 1.510e6
+    vs 1.748e6, balanced error 3.5 %)."""
+    import scipy.optimize
+
+    model = rotortrain.load("leadlag_validation")
+    pub = rows(TABLE_8, "Present")
+
+    def f2(k, rpm):
+        return elastic(with_parameters(model, {"r1.k_xi": k}), rpm, (2,))[0]
+
+    k_at = {rpm: scipy.optimize.brentq(lambda k: f2(k, rpm) - pub[rpm][1], 1e5, 3e6,
+                                       xtol=1.0) for rpm in (0.0, 350.0)}
+    assert k_at[350.0] / k_at[0.0] > 1.1
+    err = {rpm: (lambda k, rpm=rpm: f2(k, rpm) / pub[rpm][1] - 1) for rpm in (0.0, 350.0)}
+    best = scipy.optimize.brentq(lambda k: err[0.0](k) + err[350.0](k), k_at[0.0],
+                                 k_at[350.0], xtol=1.0)
+    assert err[0.0](best) > 0.01 and err[350.0](best) < -0.01
 
 
 def two_disk(k):

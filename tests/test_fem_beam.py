@@ -75,3 +75,24 @@ def test_rigid_blade_only_rotor_cannot_be_flexible():
     rotor = rotortrain.load("xv15_config2").rotors[0]
     with pytest.raises(RotortrainError, match="segment"):
         blade_lag_frequencies(rotor, 10.0)
+
+
+
+@pytest.mark.parametrize("name", ["table7_blade_hinged", "table7_blade_hingeless"])
+def test_default_mesh_within_1e_6_on_the_first_five_lag_modes(name):
+    """README: '--elements N, default 96 per blade, <= 1e-6 on the first five lag modes'.
+    The default mesh (fem.beam.DEFAULT_ELEMENTS, the one fem.modes uses) against the TMM
+    blade chain (default steps, ~1e-9 of its converged roots: tests/test_tmm_blade.py), at
+    rest and at 600 rpm. Measured 2.8e-7 (hinged) and 4.2e-7 (hingeless)."""
+    from rotortrain.fem.beam import DEFAULT_ELEMENTS
+    from rotortrain.tmm import blade as tmm_blade
+
+    assert DEFAULT_ELEMENTS == 96
+    rotor = rotortrain.load(name).rotors[0]
+    for rpm in (0.0, 600.0):
+        om = rpm * math.pi / 30
+        f = blade_lag_frequencies(rotor, om, count=5)
+        t = tmm_blade.blade_lag_frequencies(rotor, om, count=5)
+        zero = t == 0.0                       # the free hinge at rest (exactly 0 in both)
+        assert np.all(f[zero] == 0.0) and zero.sum() == (name.endswith("hinged") and rpm == 0)
+        np.testing.assert_allclose(f[~zero], t[~zero], rtol=1e-6, atol=0.0)

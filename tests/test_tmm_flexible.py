@@ -148,16 +148,18 @@ def test_cli_flexible_tmm():
 
 
 def test_convergence_study_rates_and_agreement(tmp_path):
-    """FEM converges like h^4, TMM (Magnus 6) faster, and FEM's Richardson limit meets the
-    TMM reference to 1e-6 (rotortrain converge)."""
+    """FEM converges like h^4, TMM (Magnus 6) like h^6, and FEM's Richardson limit meets the
+    TMM reference to ~1e-7 (rotortrain converge; README). Measured on these meshes: rates
+    4.11 and 6.91 (the fit over 12/24/48 steps is pre-asymptotic, above 6), agreement
+    1.34e-7 (5.9e-8 for the README's hingeless 565 rpm command on the default meshes)."""
     from rotortrain.converge import convergence
 
     model = rotortrain.load("table7_blade_hinged")
     st = convergence(model, rpm=458.0, count=4, elements=(12, 24, 48), steps=(12, 24, 48))
     assert 3.5 < st.rates["fem"] < 4.5
-    assert st.rates["tmm"] is None or st.rates["tmm"] > 5.0
+    assert st.rates["tmm"] is not None and 5.5 < st.rates["tmm"] < 7.5
     assert st.tmm_error[-1] < 1e-9 and st.fem_error[-1] < 1e-5
-    assert st.agreement < RTOL
+    assert st.agreement < 2e-7
     png = tmp_path / "conv.png"
     out = subprocess.run([sys.executable, "-m", "rotortrain.cli", "converge",
                           "table7_blade_hinged", "--rpm", "458", "--count", "3", "--json",

@@ -240,6 +240,24 @@ def test_campbell_fast_critical_speeds_both_solvers():
         campbell_flexible(model, grid, "abc", count=6)
 
 
+def test_campbell_fast_gives_the_critical_speeds_of_the_tracked_campbell():
+    """README: with --fast 'the critical speeds are the same' as the shape-tracked Campbell
+    (campbell(..., blades='flexible') on fem.modes). leadlag_validation, 12 elements per
+    blade: measured 3.7e-14 relative (~1.5 s)."""
+    from rotortrain.campbell import campbell
+    from rotortrain.campbell_fast import campbell_flexible
+
+    model = rotortrain.load("leadlag_validation")
+    grid = np.linspace(0.0, 600.0, 13)
+    tracked = campbell(model, grid, "fem", harmonics=3, count=5, blades="flexible",
+                       elements=12)
+    fast = campbell_flexible(model, grid, "fem", harmonics=3, count=5, elements=12)
+    a = sorted(c.rpm for c in tracked.crossings)
+    b = sorted(c.rpm for c in fast.crossings)
+    assert len(a) == len(b) >= 2
+    np.testing.assert_allclose(b, a, rtol=1e-10, atol=0.0)
+
+
 def test_campbell_fast_flag_python_and_cli(capsys):
     """campbell(..., fast=True) and `rotortrain campbell --fast` are campbell_flexible; the
     flag is refused for rigid blades and together with workers (exit 2, no traceback)."""

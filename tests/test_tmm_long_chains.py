@@ -30,7 +30,8 @@ def test_uniform_fixed_free_chain_matches_closed_form():
     res = rotortrain.tmm.modes(model, count=MODES)
     j = np.arange(1, MODES + 1)
     exact = 2.0 * math.sqrt(k / J) * np.sin((2 * j - 1) * math.pi / (2 * (2 * N + 1)))
-    np.testing.assert_allclose([m.omega_rad_s for m in res], exact, rtol=1e-8, atol=0.0)
+    # the README's 1e-9 on frequencies (measured 3.1e-14)
+    np.testing.assert_allclose([m.omega_rad_s for m in res], exact, rtol=1e-9, atol=0.0)
     assert res.diagnostics["certificate_ok"]
     # the fundamental: every disk moves, the grounded disk does not
     shape = res[0].shape
@@ -51,7 +52,9 @@ def test_random_free_chain_matches_banded_solve():
                            select_range=(0, MODES - 1), lapack_driver="stebz", tol=1e-300)
     omega = np.sqrt(np.clip(lam, 0.0, None))
     assert res[0].rigid_body and res[0].omega_rad_s == 0.0 and abs(lam[0]) < 1e-9 * lam[1]
-    np.testing.assert_allclose([m.omega_rad_s for m in res][1:], omega[1:], rtol=1e-8, atol=0.0)
+    # 1e-9 (README); measured 2.6e-10, mostly the reference's: bisection on M^-1/2 K M^-1/2
+    # resolves lam to ~eps ||T|| absolute
+    np.testing.assert_allclose([m.omega_rad_s for m in res][1:], omega[1:], rtol=1e-9, atol=0.0)
 
 
 def golub_kahan_frequencies(J, k, count):
@@ -78,7 +81,7 @@ def test_stiffness_ratio_1e12_chain():
     model = chain(J, k, grounded_base=True)
     res = rotortrain.tmm.modes(model, count=MODES)
     ref = golub_kahan_frequencies(J, k, MODES)
-    np.testing.assert_allclose([m.omega_rad_s for m in res], ref, rtol=1e-8, atol=0.0)
+    np.testing.assert_allclose([m.omega_rad_s for m in res], ref, rtol=1e-9, atol=0.0)  # 3.4e-14
     assert res.diagnostics["conditioning"]["stiffness_ratio"] == pytest.approx(1e12)
     assert res.diagnostics["certificate_ok"]
 

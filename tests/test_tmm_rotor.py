@@ -17,7 +17,11 @@ from rotortrain.common.blade import rigid_blade
 
 from test_fem_rotor import rotor_model
 
-ROTOR_MODELS = ["leadlag_validation", "xv15_config2", "xv15_config1"]
+# every bundled multi-blade rotor model (rigid blades; the _table7 ones from their segments,
+# eq. 31-34); the two Table 7 blades alone have one blade (no mbc) and lag_spring 0 (a damped
+# free hinge at rest is refused by the TMM)
+ROTOR_MODELS = ["leadlag_validation", "xv15_config2", "xv15_config1", "xv15_config2_table7",
+                "xv15_config1_table7"]
 REPS = ["collective", "mbc", "blades"]
 
 
@@ -53,8 +57,10 @@ def assert_agree(tmm, fem, rel, check_shapes=True):
 @pytest.mark.parametrize("rep", REPS)
 @pytest.mark.parametrize("name", ROTOR_MODELS)
 def test_bundled_rotor_models_match_fem(name, rep):
-    """Every bundled rotor model, 0 / 458 / 565 rpm, lag dampers 0, 1, 1000, 4000 N m s/rad:
-    undamped frequencies to 1e-9, damped (and gyroscopic) eigenvalues to 1e-8."""
+    """Every bundled multi-blade rotor model, 0 / 458 / 565 rpm, lag dampers 0, 1, 1000,
+    4000 N m s/rad: undamped eigenvalues to 1e-9 (also the gyroscopic 'mbc' form at speed:
+    measured 5.3e-10 at worst, xv15_config2_table7 at 565 rpm, FEM's QZ rounding), damped
+    eigenvalues to 1e-8."""
     base = rotortrain.load(name)
     for c in (0.0, 1.0, 1000.0, 4000.0):
         model = with_dampers(base, c)
@@ -67,7 +73,7 @@ def test_bundled_rotor_models_match_fem(name, rep):
             if c == 0.0 and not gyro:
                 np.testing.assert_allclose(tmm.frequencies_hz, fem.frequencies_hz,
                                            rtol=1e-9, atol=0.0)
-            assert_agree(tmm, fem, 1e-9 if (c == 0.0 and not gyro) else 1e-8)
+            assert_agree(tmm, fem, 1e-9 if c == 0.0 else 1e-8)
 
 
 def test_default_representation_is_fems():
@@ -160,7 +166,8 @@ def test_identical_blades_hub_at_rest_found_with_independent_shapes(blades):
     roots = tmm.diagnostics["roots"]
     cancelled = [r for r in roots if r["multiplicity"] == blades - 1]
     assert len(cancelled) == 1 and cancelled[0]["method"] == "count-bisection"
-    assert 2 * math.pi * cancelled[0]["frequency_hz"] == pytest.approx(w_r, rel=1e-12)
+    # count bisection to 1e-13 (README): measured 1.4e-14 .. 2.9e-14 off the closed form
+    assert 2 * math.pi * cancelled[0]["frequency_hz"] == pytest.approx(w_r, rel=1e-13)
     at_rest = [m for m in tmm if not m.rigid_body and abs(m.shape["hub"]) < 1e-10]
     assert len(at_rest) == blades - 1
     shapes = np.array([[m.shape[f"r1.blade{i}"] for i in range(1, blades + 1)] for m in at_rest])

@@ -32,6 +32,7 @@ class TableComparison:
     published: PublishedTable
     computed: dict[str, tuple[list[float], str]] = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)
+    findings: list[str] = field(default_factory=list)   # sentences for the report's index
 
     def add(self, label, values, reference):
         self.computed[label] = (list(values), reference)

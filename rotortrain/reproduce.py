@@ -5,13 +5,21 @@ from pathlib import Path
 
 from rotortrain.common import RotortrainError
 from rotortrain.compare import compare, table_variants
-from rotortrain.published import LUMPED_TABLES, ROTOR_TABLES
+from rotortrain.published import LUMPED_TABLES, ROTOR_TABLES, TABLE_13
 
 
 def comparisons():
-    """Every reproducible seed table, in the seed's order."""
+    """Every reproducible seed table, in the seed's order, with the rotor tables' findings
+    (rotortrain.xv15_report: fit or prediction)."""
+    from rotortrain.xv15_report import annotate
+
     tables = sorted(LUMPED_TABLES + ROTOR_TABLES, key=lambda t: int(t.table.split()[1]))
-    return [compare(t, table_variants(t)) for t in tables]
+    out = []
+    for t in tables:
+        c = compare(t, table_variants(t))
+        c.findings = annotate(c)
+        out.append(c)
+    return out
 
 
 def identification_text() -> str:
@@ -39,8 +47,11 @@ def _table_finding(c) -> str:
         families.setdefault(family, []).append(c.max_rel_diff(label))
     parts = [f"{name} {max(v):.1e}" for name, v in families.items()]
     best = min(families, key=lambda k: max(families[k]))
-    return (f"Largest relative difference: {'; '.join(parts)} (the printed digits allow "
-            f"{c.published.tolerance}); closest: {best}.")
+    what = ("Fit residual (largest relative difference from the fitted rows)"
+            if c.published is TABLE_13 else "Largest relative difference")
+    sentences = c.findings[:1] + [f"{what}: {'; '.join(parts)} (the printed digits allow "
+                                  f"{c.published.tolerance}); closest: {best}"] + c.findings[1:]
+    return " ".join(s.rstrip(".") + "." for s in sentences)
 
 
 def _seed_position(reference: str) -> float:
@@ -64,6 +75,7 @@ def reproduce(out=None, figures=True) -> str:
     if out is None:
         return text
     from rotortrain import table9
+    from rotortrain.xv15_report import constrained_identification
 
     outdir = Path(out)
     try:
@@ -87,6 +99,12 @@ def reproduce(out=None, figures=True) -> str:
     (outdir / "identification.txt").write_text(ident + "\n")
     entries.append(("Table 13", "[identification.txt](identification.txt): the equivalent "
                                 "rigid blade fitted to Table 13 (re-run from a neutral start)."))
+    constrained = constrained_identification()      # item 12 of issue #14; None until filled
+    if constrained is not None:
+        text_c, finding_c = constrained
+        (outdir / "constrained_identification.txt").write_text(text_c + "\n")
+        entries.append(("Table 13", "[constrained_identification.txt]"
+                                    f"(constrained_identification.txt): {finding_c}."))
     if figures:
         from rotortrain.report_figures import all_figures
 

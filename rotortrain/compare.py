@@ -32,10 +32,22 @@ class TableComparison:
     published: PublishedTable
     computed: dict[str, tuple[list[float], str]] = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)
+    # rows shown with their relative difference but not summarised (not a back-end on the
+    # table's model: a published row against another, or a stand-in model)
+    extra: dict[str, tuple[list[float], str]] = field(default_factory=dict)
     findings: list[str] = field(default_factory=list)   # sentences for the report's index
 
     def add(self, label, values, reference):
         self.computed[label] = (list(values), reference)
+
+    def add_extra(self, label, values, reference):
+        self.extra[label] = (list(values), reference)
+
+    def relative_differences(self, label):
+        """(v - r) / r per column of a computed or extra row against its reference row."""
+        vals, ref_label = {**self.computed, **self.extra}[label]
+        return [(v - r) / r if (v is not None and r) else None
+                for v, r in zip(vals, self.published.rows[ref_label])]
 
     def header(self):
         return ["row"] + list(self.published.columns)
@@ -43,12 +55,9 @@ class TableComparison:
     def table_rows(self):
         """(label, values, is_relative_difference) rows in display order."""
         rows = [(label, list(vals), False) for label, vals in self.published.rows.items()]
-        for label, (vals, ref_label) in self.computed.items():
-            ref = self.published.rows[ref_label]
+        for label, (vals, ref_label) in {**self.computed, **self.extra}.items():
             rows.append((label, vals, False))
-            rows.append((f"  rel. diff vs {ref_label}",
-                         [(v - r) / r if (v is not None and r) else None
-                          for v, r in zip(vals, ref)], True))
+            rows.append((f"  rel. diff vs {ref_label}", self.relative_differences(label), True))
         return rows
 
     def _pairs(self, label):

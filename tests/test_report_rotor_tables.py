@@ -1,5 +1,7 @@
 """The reproduce report's statements on seed Tables 13 and 17 (rotortrain.xv15_report):
 each checked against the published values or the models it is computed from."""
+import pytest
+
 import rotortrain
 from rotortrain.compare import TableComparison, elastic_values
 from rotortrain.published import TABLE_13, TABLE_17
@@ -27,3 +29,23 @@ def test_table13_is_a_fit_and_table17_a_prediction():
     assert prediction.startswith("A prediction")
     assert "carries the rotor identified on configuration 2" in prediction
 
+
+
+def test_table13_against_the_ref7_test_data():
+    """Item 10: per-frequency ratios of Table 13's rigid-blade rows to its Ref. [7] test rows,
+    recomputed here from the printed values: f2, f3 within 7.1 % (11.023 / 11.83 - 1 at
+    458 rpm: -6.8 %; 11.029 / 11.87 - 1 at 565: -7.09 %), f1 3.67 / 1.035 = 3.546 and
+    3.66 / 1.035 = 3.536 times below, f4 59.971 / 32.21 = 1.862 and 59.963 / 32.21 = 1.862
+    above."""
+    c = fem_comparison(TABLE_13)
+    note, finding = xv15_report.ref7_comparison(c)
+    assert ("f2 and f3 within 7.1 %; f1 a factor 3.54-3.55 below; f4 a factor 1.86 above"
+            in finding)
+    assert "'closely aligns' holds for f2 and f3 only" in finding
+    assert "565 rpm: f1 -71.8 %, f2 -7.1 %, f3 -1.6 %, f4 +86.2 %" in note
+    # our rows are fitted to the seed's: the same ratios to the fit residual (6.8e-5)
+    assert "gives the same ratios to 6.8e-05 relative" in note
+    rel = c.relative_differences("565 rpm: Rigid Blade (FEM, seed) vs test")
+    assert rel == pytest.approx([v / r - 1 for v, r in zip((1.035, 11.029, 13.252, 59.971),
+                                                           (3.67, 11.87, 13.47, 32.21))],
+                                rel=1e-12)     # the same quotient, rounded differently

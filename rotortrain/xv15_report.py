@@ -6,17 +6,24 @@ and from our models:
   residual), Table 17 a prediction (configuration 1 with that rotor);
 * ``ref7_comparison``: Table 13's rigid-blade rows (the seed's and ours) against the
   Ref. [7] test rows, per frequency;
+* ``flexible_stand_in``: why the flexible-blade columns are not computed, and what the
+  bundled Table 7 blade gives instead, beside the seed's own flexible TMM-vs-FEM spread;
 * ``constrained_identification``: the hook for item 12 of issue #14 (a physically
   constrained identification), None until it is filled in.
 """
 from __future__ import annotations
 
 import rotortrain
+from rotortrain.compare import elastic_values
 from rotortrain.published import TABLE_13, TABLE_17
 
 # A computed frequency "aligns" with a test value within 10 % (a judgement threshold for the
 # wording of the finding, printed with it; the numbers themselves are always shown).
 CLOSE = 0.10
+# Stand-in models with three flexible Table 7 blades per hub (hingeless), and the mesh
+# (Hermite elements per blade; report_figures.FLEXIBLE: about 1e-6 relative below 60 Hz).
+STAND_IN = {"Table 13": "xv15_config2_table7", "Table 17": "xv15_config1_table7"}
+ELEMENTS = 16
 
 
 def _row(table, kind, rpm):
@@ -113,6 +120,80 @@ def ref7_comparison(c) -> tuple[str, str]:
     return note, finding
 
 
+def _stand_in_rows(c):
+    """FEM flexible-blade rows of the stand-in model at each speed of the table (by elastic
+    mode number, as the table's columns). Adds them to ``c``; returns {rpm: values}."""
+    t = c.published
+    model = rotortrain.load(STAND_IN[t.table])
+    count = max(t.mode_indices()) + 1             # + the rigid-body mode
+    out = {}
+    for rpm in _speeds(t):
+        res = rotortrain.fem.modes(model, rpm=rpm, count=count, blades="flexible",
+                                   elements=ELEMENTS)
+        out[rpm] = elastic_values(res, t)
+        c.add_extra(f"{rpm:g} rpm: Table 7 blade, flexible (FEM, stand-in)", out[rpm],
+                    _row(t, "Flexible Blade (FEM", rpm))
+    return out
+
+
+def _seed_tmm_fem_spread():
+    """The seed's own flexible TMM vs FEM in Table 17: {rpm: [(TMM - FEM) / FEM per column]}."""
+    t = TABLE_17
+    out = {}
+    for rpm in _speeds(t):
+        tmm, fem = t.rows[_row(t, "Flexible Blade (TMM", rpm)], t.rows[_row(t, "Flexible Blade (FEM", rpm)]
+        out[rpm] = [None if f is None else a / f - 1 for a, f in zip(tmm, fem)]
+    return out
+
+
+def flexible_stand_in(c) -> tuple[str, str]:
+    """Item 11: the flexible-blade columns are not computed (the XV-15 blade data are
+    missing); what the Table 7 blade gives instead. Adds rows to ``c``; (note, finding)."""
+    t = c.published
+    cols = list(t.columns)
+    mine = _stand_in_rows(c)
+    spread = _seed_tmm_fem_spread()
+    if t is TABLE_17:
+        for rpm in _speeds(t):
+            c.add_extra(f"{rpm:g} rpm: Flexible Blade (TMM, seed) vs FEM (seed)",
+                        t.rows[_row(t, "Flexible Blade (TMM", rpm)],
+                        _row(t, "Flexible Blade (FEM", rpm))
+    i_big = max(range(len(cols)), key=lambda i: max(abs(s[i] or 0) for s in spread.values()))
+    spread_text = (f"the seed's own flexible TMM and FEM differ by "
+                   + ", ".join(f"{_pct(s[i_big])} at {rpm:g} rpm" for rpm, s in spread.items())
+                   + f" on {cols[i_big]} (Table 17: "
+                   + ", ".join(f"{TABLE_17.rows[_row(TABLE_17, 'Flexible Blade (TMM', r)][i_big]:g}"
+                               f" vs {TABLE_17.rows[_row(TABLE_17, 'Flexible Blade (FEM', r)][i_big]:g} Hz"
+                               for r in spread) + ")")
+    f1 = {rpm: (v[0], t.rows[_row(t, "Rigid Blade", rpm)][0]) for rpm, v in mine.items()}
+    f1_text = "; ".join(f"{a:.3f} Hz vs {b:.3f} Hz ({_pct(a / b - 1)}) at {rpm:g} rpm"
+                        for rpm, (a, b) in f1.items())
+    rest = "; ".join(
+        f"{rpm:g} rpm: " + ", ".join(
+            f"{col} {v:.3f} Hz ({_pct(v / r - 1)})" for col, v, r in
+            zip(cols, vals, t.rows[_row(t, "Flexible Blade (FEM", rpm)]) if r is not None)
+        for rpm, vals in mine.items())
+    model = STAND_IN[t.table]
+    note = (f"The flexible-blade columns are not computed: they need the XV-15 blade's "
+            f"sectional data (seed Fig. 4), which are not in the seed's text. The bundled "
+            f"Table 7 blade stands in ({model}: three hingeless Table 7 blades per hub, "
+            f"FEM with {ELEMENTS} elements per blade, columns by elastic mode number "
+            f"{', '.join(map(str, t.mode_indices()))} like the rigid-blade rows; with flexible "
+            f"blades the mode order need not match the seed's). Its f1 against the seed's "
+            f"rigid-blade f1: {f1_text}; against the seed's flexible FEM row: {rest}. "
+            f"For scale, {spread_text}.")
+    rpm = _speeds(t)[0]
+    a, b = f1[rpm]
+    flex = t.rows[_row(t, "Flexible Blade (FEM", rpm)]
+    j = next(i for i, r in enumerate(flex) if r is not None)     # first flexible column
+    finding = (f"Flexible-blade columns not computed (the XV-15 blade data, seed Fig. 4, are "
+               f"missing); at {rpm:g} rpm the Table 7 blade gives f1 {a:.3f} Hz vs the seed's "
+               f"rigid-blade {b:.3f} Hz ({_pct(a / b - 1)}) and {cols[j]} {mine[rpm][j]:.3f} "
+               f"Hz vs the seed's flexible FEM {flex[j]:g} Hz ({_pct(mine[rpm][j] / flex[j] - 1)}),"
+               f" while {spread_text}")
+    return note, finding
+
+
 def constrained_identification():
     """Item 12 of issue #14 (a physically constrained identification of the Table 13 rotor):
     (text for the report, one-line finding for the index), or None while not implemented.
@@ -129,4 +210,7 @@ def annotate(c) -> list[str]:
         note, finding = ref7_comparison(c)
         c.notes.append(note)
         sentences.append(finding)
+    note, finding = flexible_stand_in(c)
+    c.notes.append(note)
+    sentences.append(finding)
     return sentences

@@ -1,5 +1,6 @@
 """The reproduce report's statements on seed Tables 13 and 17 (rotortrain.xv15_report):
 each checked against the published values or the models it is computed from."""
+import numpy as np
 import pytest
 
 import rotortrain
@@ -49,3 +50,24 @@ def test_table13_against_the_ref7_test_data():
     assert rel == pytest.approx([v / r - 1 for v, r in zip((1.035, 11.029, 13.252, 59.971),
                                                            (3.67, 11.87, 13.47, 32.21))],
                                 rel=1e-12)     # the same quotient, rounded differently
+
+
+def test_flexible_columns_not_computed_and_the_table7_stand_in():
+    """Item 11 (Table 17; Table 13 is built the same way): the note says why the flexible
+    columns are missing; the stand-in rows are the Table 7 blade model's flexible FEM modes
+    1-4; the seed's TMM-vs-FEM spread on f2 is 5.1393 / 6.871 - 1 = -25.2 % (565 rpm) and
+    5.1685 / 6.871 - 1 = -24.8 % (458 rpm), from the printed values."""
+    c = fem_comparison(TABLE_17)
+    note, finding = xv15_report.flexible_stand_in(c)
+    assert "not computed" in note and "seed Fig. 4" in note
+    assert "-25.2 % at 565 rpm, -24.8 % at 458 rpm on f2" in finding
+    rel = c.relative_differences("565 rpm: Flexible Blade (TMM, seed) vs FEM (seed)")
+    assert rel[1] == pytest.approx(5.1393 / 6.871 - 1, rel=1e-12)
+    row = c.extra["565 rpm: Table 7 blade, flexible (FEM, stand-in)"][0]
+    # the same modes by the other FEM path (fem.flexible_frequencies: subspace iteration,
+    # Kato-Temple bound 4.5e-13 relative in lambda; measured gap 1.3e-13)
+    other = rotortrain.fem.flexible_frequencies(rotortrain.load("xv15_config1_table7"),
+                                                [565.0], count=5, elements=16)[0, 1:]
+    np.testing.assert_allclose(row, other, rtol=1e-11)
+    # the stand-in's rotor is not the identified one: its f1 (0.5911 Hz) against 1.069 Hz
+    assert f"{row[0]:.3f} Hz vs 1.069 Hz ({100 * (row[0] / 1.069 - 1):+.1f} %)" in note

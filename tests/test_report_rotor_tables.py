@@ -69,5 +69,6 @@ def test_flexible_columns_not_computed_and_the_table7_stand_in():
     other = rotortrain.fem.flexible_frequencies(rotortrain.load("xv15_config1_table7"),
                                                 [565.0], count=5, elements=16)[0, 1:]
     np.testing.assert_allclose(row, other, rtol=1e-11)
-    # the stand-in's rotor is not the identified one: its f1 (0.5911 Hz) against 1.069 Hz
+    # the stand-in's rotor is not the identified one: its f1 (0.5911 Hz; README) vs 1.069 Hz
+    assert round(row[0], 3) == 0.591
     assert f"{row[0]:.3f} Hz vs 1.069 Hz ({100 * (row[0] / 1.069 - 1):+.1f} %)" in note

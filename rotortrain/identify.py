@@ -4,6 +4,8 @@ The unknowns are model parameters (``ELEMENT.field`` keys, see rotortrain.common
 one unknown may drive several keys (e.g. the same blade on both rotors). The fit minimises
 the relative frequency errors f_model / f_measured - 1 over log-parameters (logit for a
 fraction), so the result does not depend on units, with scipy.optimize.least_squares.
+With ``mapping``, the unknowns are abstract (a physical parametrisation) and a callback turns
+their values into the model parameters (e.g. a blade's mass distribution into eq. 31-34).
 """
 from __future__ import annotations
 
@@ -33,6 +35,7 @@ class Unknown:
     """One identified value, written to every key in ``keys``; initial: the starting value.
 
     scale: 'log' for a positive value, 'logit' for a value in (0, 1) (e.g. ROTOR.coupling).
+    With identify(..., mapping=...) the keys are not used (leave them empty).
     """
 
     name: str
@@ -68,6 +71,7 @@ class Identification:
     unknowns: list = field(default_factory=list)
     jacobian: str = "sensitivity"
     notes: list[str] = field(default_factory=list)
+    parameters: dict = field(default_factory=dict)   # the model parameters the fit set
 
     @property
     def condition_number(self) -> float:
@@ -117,9 +121,6 @@ def frequency_jacobian(model, measured, unknowns, sensitivity=None, **kwargs) ->
     the chain rule through J_xipsi, including the J_xipsi it implies when J_xixi or
     J_psipsi move at fixed coupling.
     """
-    import rotortrain
-
-    sensitivity = sensitivity or rotortrain.fem.sensitivity
     base = {}                        # free-parameter index -> {base key: dp/dx}
     couplings = {k.split(".")[0]: get_parameter(model, k)
                  for u in unknowns for k in u.keys if k.endswith(".coupling")}
@@ -139,8 +140,33 @@ def frequency_jacobian(model, measured, unknowns, sensitivity=None, **kwargs) ->
                 # at fixed coupling c, J_xipsi = c sqrt(J_xixi J_psipsi) moves too
                 d[f"{rotor}.J_xipsi"] = d.get(f"{rotor}.J_xipsi", 0.0) + dp_dx * (
                     get_parameter(model, f"{rotor}.J_xipsi") / (2.0 * value))
-    keys = sorted({k for d in base.values() for k in d})
-    jac = np.zeros((len(measured), len(unknowns)))
+    return chained_jacobian(model, measured, [base[j] for j in range(len(unknowns))],
+                            sensitivity, **kwargs)
+
+
+def mapping_chain(mapping, unknowns, free, step=1e-5) -> list[dict]:
+    """d(model parameter)/d(free parameter) of a ``mapping`` (see identify), by central
+    differences of the mapping itself (algebraic: no eigen-solve; truncation O(step^2), about
+    1e-10 relative for step 1e-5 on the log / logit scales)."""
+    out = []
+    for j in range(len(unknowns)):
+        up, down = np.array(free, dtype=float), np.array(free, dtype=float)
+        up[j] += step
+        down[j] -= step
+        p_up, p_down = (mapping({u.name: u.from_free(v) for u, v in zip(unknowns, x)})
+                        for x in (up, down))
+        out.append({k: (p_up[k] - p_down[k]) / (2 * step) for k in p_up})
+    return out
+
+
+def chained_jacobian(model, measured, chain, sensitivity=None, **kwargs) -> np.ndarray:
+    """d(f_model / f_measured)/dx_j = sum_k d(f/f_measured)/dp_k chain[j][k], from the
+    eigen-sensitivities of the base parameters p_k (no differencing of the eigen-solution)."""
+    import rotortrain
+
+    sensitivity = sensitivity or rotortrain.fem.sensitivity
+    keys = sorted({k for d in chain for k in d})
+    jac = np.zeros((len(measured), len(chain)))
     by_rpm = {}
     for i, m in enumerate(measured):
         by_rpm.setdefault(m.rpm, []).append(i)
@@ -149,7 +175,7 @@ def frequency_jacobian(model, measured, unknowns, sensitivity=None, **kwargs) ->
         elastic = [mode for mode in res.modes if not mode.rigid_body]
         for i in rows:
             mode = elastic[measured[i].mode - 1]
-            for j, d in base.items():
+            for j, d in enumerate(chain):
                 total = 0.0
                 for key, weight in d.items():
                     v = mode.sensitivity[key]
@@ -162,7 +188,7 @@ def frequency_jacobian(model, measured, unknowns, sensitivity=None, **kwargs) ->
     return jac
 
 
-def _check_inputs(model, measured, unknowns):
+def _check_inputs(model, measured, unknowns, mapping=None):
     """Clear errors for bad measurements and unknowns (element / field named)."""
     for i, m in enumerate(measured):
         where = f"measured[{i}]"
@@ -180,7 +206,7 @@ def _check_inputs(model, measured, unknowns):
                                   f"(got {m.rpm!r})")
     seen = {}
     for u in unknowns:
-        if not u.keys:
+        if not u.keys and mapping is None:
             raise RotortrainError(f"unknown '{u.name}': field 'keys' is empty")
         if u.scale not in ("log", "logit"):
             raise RotortrainError(f"unknown '{u.name}': field 'scale' must be log or logit")
@@ -195,10 +221,19 @@ def _check_inputs(model, measured, unknowns):
                 raise RotortrainError(f"key {key!r} is driven by two unknowns, "
                                       f"'{seen[key]}' and '{u.name}'")
             seen[key] = u.name
+    if mapping is not None:
+        if any(u.keys for u in unknowns):
+            raise RotortrainError("with a mapping, the unknowns' keys are not used: leave "
+                                  "them empty")
+        params = mapping({u.name: u.initial for u in unknowns})
+        for key in params:
+            get_parameter(model, key)       # raises for an unknown key
+            if key.endswith(".coupling"):
+                raise RotortrainError(f"mapping: {key!r} is derived; return J_xipsi instead")
 
 
 def identify(model, measured, unknowns, solve=None, penalty=10.0, jacobian="sensitivity",
-             **kwargs) -> Identification:
+             mapping=None, **kwargs) -> Identification:
     """Fit ``unknowns`` so that the model's frequencies match ``measured``.
 
     solve: modes function (default rotortrain.fem.modes); kwargs go to it (e.g. rotor=...).
@@ -206,6 +241,9 @@ def identify(model, measured, unknowns, solve=None, penalty=10.0, jacobian="sens
     or '2-point' (finite differences; used with a custom ``solve``).
     A trial point where the model is not physical (an indefinite inertia matrix, say) scores
     ``penalty`` on every residual, which the trust region then steps away from.
+    mapping: optional callable {unknown name: value} -> {parameter key: value}, for derived
+    parameters (a physical parametrisation); the unknowns' keys are then empty and the
+    sensitivity Jacobian is chained through the mapping (``mapping_chain``).
     """
     measured = list(measured)
     unknowns = list(unknowns)
@@ -214,12 +252,16 @@ def identify(model, measured, unknowns, solve=None, penalty=10.0, jacobian="sens
     if len(unknowns) > len(measured):
         raise RotortrainError(f"{len(unknowns)} unknowns from {len(measured)} frequencies: "
                               "under-determined")
-    _check_inputs(model, measured, unknowns)
+    _check_inputs(model, measured, unknowns, mapping)
     target = np.array([m.frequency_hz for m in measured])
 
+    def parameters(free):
+        if mapping is not None:
+            return mapping({u.name: u.from_free(v) for u, v in zip(unknowns, free)})
+        return {key: u.from_free(v) for u, v in zip(unknowns, free) for key in u.keys}
+
     def updated(free):
-        return with_parameters(model, {key: u.from_free(v) for u, v in zip(unknowns, free)
-                                       for key in u.keys})
+        return with_parameters(model, parameters(free))
 
     def residual(free):
         try:
@@ -241,6 +283,9 @@ def identify(model, measured, unknowns, solve=None, penalty=10.0, jacobian="sens
 
     def jac(free):
         try:
+            if mapping is not None:
+                return chained_jacobian(updated(free), measured,
+                                        mapping_chain(mapping, unknowns, free), sens, **kwargs)
             return frequency_jacobian(updated(free), measured, unknowns, sens, **kwargs)
         except RotortrainError:
             return np.zeros((len(measured), len(unknowns)))
@@ -262,6 +307,6 @@ def identify(model, measured, unknowns, solve=None, penalty=10.0, jacobian="sens
                           model=best, measured=measured, fitted_hz=fitted,
                           relative_error=fitted / target - 1.0, singular_values=sv,
                           standard_error={u.name: float(e) for u, e in zip(unknowns, se)},
-                          unknowns=unknowns, jacobian=jacobian,
+                          unknowns=unknowns, jacobian=jacobian, parameters=parameters(sol.x),
                           success=bool(sol.success), message=str(sol.message),
                           evaluations=int(sol.nfev))

@@ -31,6 +31,14 @@ def identification_text() -> str:
     return "\n".join(lines)
 
 
+def realisable_text() -> tuple[str, str]:
+    """The physically constrained (eq. 31-34, e_r >= 0) Table 13 identification beside the
+    free one, with both blades' Table 17 prediction: the text and its index finding."""
+    from rotortrain.xv15 import realisable_report
+
+    return realisable_report()
+
+
 def _table_finding(c) -> str:
     """Largest relative difference per solver row family, and the best documented variant."""
     families = {}
@@ -60,7 +68,8 @@ def reproduce(out=None, figures=True) -> str:
     every table as Markdown and CSV, every figure as PNG, and index.md in the seed's order."""
     cmps = comparisons()
     ident = identification_text()
-    text = "\n\n".join([c.to_text() for c in cmps] + [ident])
+    realisable, realisable_finding = realisable_text()
+    text = "\n\n".join([c.to_text() for c in cmps] + [ident, realisable])
     if out is None:
         return text
     from rotortrain import table9
@@ -87,6 +96,8 @@ def reproduce(out=None, figures=True) -> str:
     (outdir / "identification.txt").write_text(ident + "\n")
     entries.append(("Table 13", "[identification.txt](identification.txt): the equivalent "
                                 "rigid blade fitted to Table 13 (re-run from a neutral start)."))
+    (outdir / "realisable.txt").write_text(realisable + "\n")
+    entries.append(("Table 13", f"[realisable.txt](realisable.txt): {realisable_finding}."))
     if figures:
         from rotortrain.report_figures import all_figures
 

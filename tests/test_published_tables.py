@@ -50,7 +50,7 @@ def test_reproduce_report_lists_every_table(tmp_path):
               "printed n2 = 51/11"):
         assert t in text
     for f in ("index.md", "table6.md", "table6.csv", "table9.md", "table9.csv", "table12.csv", "table13.md",
-              "table16.md", "table17.csv", "identification.txt"):
+              "table16.md", "table17.csv", "identification.txt", "realisable.txt"):
         assert (tmp_path / f).is_file()
     index = (tmp_path / "index.md").read_text()
     positions = [index.index(f"[Table {n}]") for n in (6, 8, 9, 12, 13, 16, 17)]

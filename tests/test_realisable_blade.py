@@ -214,3 +214,7 @@ def test_report_provenance_and_readme_state_the_computed_figures(summary):
                    f"e_r S_ξ = {e_r * free['S_xi']:.4g} kg m² > J_ψψ/2 = "
                    f"{free['J_psipsi'] / 2:.4g} kg m²"):
         assert figure in readme, figure
+    provenance = " ".join(provenance.split())
+    for figure in (f"e_r S_xi = {e_r * free['S_xi']:.5g} > J_psipsi / 2 = "
+                   f"{free['J_psipsi'] / 2:.4g}", f"(this model: {free17:.1f} mHz)"):
+        assert figure in provenance, figure

@@ -7,9 +7,10 @@ and from our models:
 * ``ref7_comparison``: Table 13's rigid-blade rows (the seed's and ours) against the
   Ref. [7] test rows, per frequency;
 * ``flexible_stand_in``: why the flexible-blade columns are not computed, and what the
-  bundled Table 7 blade gives instead, beside the seed's own flexible TMM-vs-FEM spread;
-* ``constrained_identification``: the hook for item 12 of issue #14 (a physically
-  constrained identification), None until it is filled in.
+  bundled Table 7 blade gives instead, beside the seed's own flexible TMM-vs-FEM spread.
+
+The physically constrained (realisable) identification of the same rotor is
+``rotortrain.xv15.realisable_report``.
 """
 from __future__ import annotations
 
@@ -193,12 +194,6 @@ def flexible_stand_in(c) -> tuple[str, str]:
                f" while {spread_text}")
     return note, finding
 
-
-def constrained_identification():
-    """Item 12 of issue #14 (a physically constrained identification of the Table 13 rotor):
-    (text for the report, one-line finding for the index), or None while not implemented.
-    A later merge fills this in; reproduce() writes it when it is not None."""
-    return None
 
 
 def annotate(c) -> list[str]:

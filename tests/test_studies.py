@@ -128,10 +128,7 @@ def test_campbell_fem_and_tmm_crossings_agree():
     model = rotortrain.load("xv15_config2")
     grid = np.linspace(0.0, 600.0, 31)
     a = campbell(model, grid, solver="fem", harmonics=4, count=5)
-    try:
-        b = campbell(model, grid, solver="tmm", harmonics=4, count=5)
-    except rotortrain.common.RotortrainError as exc:
-        pytest.skip(f"TMM rotors not available: {exc}")
+    b = campbell(model, grid, solver="tmm", harmonics=4, count=5)   # a TMM error fails
     assert len(a.crossings) == len(b.crossings) > 5
     for x, y in zip(a.crossings, b.crossings):
         assert (x.mode, x.harmonic) == (y.mode, y.harmonic)

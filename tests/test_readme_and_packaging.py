@@ -27,6 +27,9 @@ def test_readme_opens_with_make_reproduce_and_make_test():
 def test_readme_shell_block_runs_as_written(block):
     """The quick-start shell lines, run in the checkout with bash -e."""
     if not (ROOT / ".venv" / "bin" / "activate").exists():
+        # CI (CI=true) runs `make test`, which builds .venv first: missing there is a failure
+        if os.environ.get("CI") == "true":
+            pytest.fail("CI=true but no .venv in the checkout: `make test` should have built it")
         pytest.skip("no .venv in the checkout (the README assumes `make` built it)")
     proc = subprocess.run(["bash", "-e", "-c", block], cwd=ROOT, capture_output=True, text=True,
                           timeout=300)

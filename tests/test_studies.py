@@ -132,7 +132,7 @@ def test_campbell_fem_and_tmm_crossings_agree():
     assert len(a.crossings) == len(b.crossings) > 5
     for x, y in zip(a.crossings, b.crossings):
         assert (x.mode, x.harmonic) == (y.mode, y.harmonic)
-        assert abs(x.rpm - y.rpm) <= 1e-6 * max(x.rpm, 1.0)
+        assert abs(x.rpm - y.rpm) <= 1e-6          # rpm, the README's figure (measured 3e-13)
 
 
 def test_campbell_cli_json_and_plot(tmp_path, capsys):

@@ -102,3 +102,16 @@ def test_cli_grids_stop_at_1e5_points():
     assert len(parse_grid("0:600:100000")) == 100_000
     with pytest.raises(RotortrainError, match="at most 100000 points"):
         parse_grid("0:600:100001")
+
+
+def test_quick_start_comment_is_what_fem_modes_gives():
+    """The quick-start's `# Hz: 0, 3.675, 6.577, 34.62` comment, each value at its printed
+    digits (half a unit of the last one)."""
+    line = re.search(r"print\(result\.frequencies_hz\)\s+# Hz: ([^\n]+)", README)
+    assert line, "the quick-start frequency comment is gone from the README"
+    printed = [p.strip() for p in line.group(1).split(",")]
+    got = rotortrain.fem.modes(rotortrain.load("wang_xia_2022"), count=4).frequencies_hz
+    assert len(got) == len(printed)
+    for text, value in zip(printed, got):
+        decimals = len(text.split(".")[1]) if "." in text else 0
+        assert abs(value - float(text)) <= 0.5 * 10.0 ** -decimals, (text, value)

@@ -184,16 +184,20 @@ def sort_and_select(modes: list[Mode], count=None, fmax=None) -> list[Mode]:
 
 
 def linf_normalise(vec: np.ndarray) -> np.ndarray:
-    """Scale so that the entry of largest magnitude is exactly 1 (seed eq. 13).
+    """Scale so that the entry of largest magnitude is exactly 1 in magnitude (seed eq. 13).
 
     Ties (within 1e-10 relative, e.g. the two sides of a mirror-symmetric drive train) go to
-    the first such entry, so the sign of a shape does not depend on rounding; the tied
-    entries are then set to magnitude 1 exactly.
+    the first such entry, whose phase is removed (it becomes real positive), so the sign of a
+    shape does not depend on rounding. Nothing else is altered: the shape is one complex
+    scale of ``vec`` (setting the tied entries to magnitude 1 moved the shape by up to 1e-10
+    and its residual to 3e-11, where the eigen-solver's was 1e-16).
     """
     mags = np.abs(vec)
-    tied = mags >= (1.0 - 1e-10) * mags.max()
+    big = mags.max()
+    tied = mags >= (1.0 - 1e-10) * big
     k = int(np.flatnonzero(tied)[0])
-    out = vec / vec[k]
-    out[tied] /= np.abs(out[tied])
-    out[k] = 1.0
+    j = int(np.argmax(mags))
+    out = vec * (mags[k] / vec[k]) / big
+    out[j] = out[j] / abs(out[j])          # |largest| = 1 exactly (a rounding-level change)
+    out[k] = abs(out[k])
     return out + 0.0  # no negative zeros in the output

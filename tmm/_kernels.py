@@ -41,6 +41,7 @@ GUARD = 1e-30          # a pivot smaller than GUARD x its scale is replaced by +
 BRENT, BISECTION = 0, 1
 # numpy error model: x/0 gives inf/nan (guarded where it matters) instead of raising
 kernel = njit(cache=True, error_model="numpy")
+NOISE_FLOOR = 1e-12  # damped: a stalled Aberth correction below this is rounding noise
 CLUSTER = 1e-11     # damped: approximations closer than this (relative) are one multiple root
 
 
@@ -516,7 +517,11 @@ def residual(tree, damp, s, x):
     """Relative residual of D(s) x = 0 on the degrees of freedom (dimensionless).
 
     Torque balance of every station, summed over each geared group (weights n, eq. 6),
-    divided by the largest sum of the magnitudes of the terms.
+    divided by the largest sum of the magnitudes of the terms: a relative backward error,
+    about the unit roundoff for an exact root and shape. Every term counts apart (k x,
+    |s| c x, |s|^2 J x): a station alone at its own root (a clamped blade coordinate, a
+    cyclic coordinate at rest) has k - J w^2 = rounding, and weighting by that difference
+    made the residual read 1.0 on a correct mode.
     """
     nf = tree.kind.shape[0]
     e = np.zeros(nf, np.complex128)
@@ -524,15 +529,17 @@ def residual(tree, damp, s, x):
     for i in range(nf):
         loc = _local(tree, damp, i, s)
         e[i] += loc * x[i]
-        w[i] += abs(loc) * abs(x[i])
+        w[i] += (tree.k_ground[i] + abs(s) * (damp.c_ground[i] + damp.c_disk[i])
+                 + abs(s) ** 2 * tree.inertia[i]) * abs(x[i])
         if tree.kind[i] == SHAFT:
             p = tree.parent[i]
             kap = tree.k_par[i] + s * damp.c_par[i]
             t = kap * (x[i] - x[p])
             e[i] += t
             e[p] -= t
-            w[i] += abs(kap) * (abs(x[i]) + abs(x[p]))
-            w[p] += abs(kap) * (abs(x[i]) + abs(x[p]))
+            mk = tree.k_par[i] + abs(s) * damp.c_par[i]
+            w[i] += mk * (abs(x[i]) + abs(x[p]))
+            w[p] += mk * (abs(x[i]) + abs(x[p]))
         elif tree.kind[i] == BLADE:
             p = tree.parent[i]
             cpl = -s * s * tree.m_par[i]
@@ -729,6 +736,7 @@ def damped_modes(tree, damp, skel, n_dof, n_rigid, n_zero, omega_lo, omega_hi, r
     sweeps = 0
     converged = 0.0
     worst = 0.0
+    last = np.full(n_app, np.inf)   # previous relative correction of each approximation
     for sweep in range(max_sweeps):
         sweeps = sweep + 1
         worst = 0.0
@@ -750,9 +758,15 @@ def damped_modes(tree, damp, skel, n_dof, n_rigid, n_zero, omega_lo, omega_hi, r
                 w = 0j                      # s_j is a root to the last bit (a zero pivot)
             app[j] = sj - w
             rel = abs(w) / max(abs(app[j]), 1e-300)
-            worst = max(worst, rel)
-            if rel <= 4.0 * EPS:
+            # done at 4 eps, or at the rounding floor of det D: a correction below 1e-12
+            # that no longer decreases (Aberth converges cubically; a stalled one is noise,
+            # e.g. 8e-15 on a lag-damped rotor, which used to sweep 500 times and read
+            # 'not converged' on roots = FEM to 1e-14)
+            if rel <= 4.0 * EPS or (rel <= NOISE_FLOOR and rel >= last[j]):
                 done[j] = True
+            else:
+                worst = max(worst, rel)
+            last[j] = rel
         if worst <= 4.0 * EPS:
             converged = 1.0
             break
@@ -840,7 +854,7 @@ def damped_modes(tree, damp, skel, n_dof, n_rigid, n_zero, omega_lo, omega_hi, r
     stats = np.zeros(7)
     stats[0], stats[1], stats[2], stats[3] = sweeps, converged, n_eval, w_zero
     stats[4] = 1.0 if upper == lower else 0.0
-    stats[5], stats[6] = total_wind, worst
+    stats[5], stats[6] = total_wind, max(worst, np.max(last) if n_app else 0.0)
     return s_out, m_out, w_out, r_out, vec, res, und[9], stats
 
 

@@ -199,5 +199,7 @@ def linf_normalise(vec: np.ndarray) -> np.ndarray:
     j = int(np.argmax(mags))
     out = vec * (mags[k] / vec[k]) / big
     out[j] = out[j] / abs(out[j])          # |largest| = 1 exactly (a rounding-level change)
-    out[k] = abs(out[k])
+    over = np.abs(out) > 1.0               # complex rounding of a tie: 1 + 2e-16
+    out[over] = out[over] / np.abs(out[over])
+    out[k] = min(abs(out[k]), 1.0)
     return out + 0.0  # no negative zeros in the output

@@ -1,0 +1,168 @@
+"""Record the golden CLI JSON that `tests/test_golden.py` holds every later change to.
+
+Run from the checkout:  `.venv/bin/python tests/golden/record.py`  (rewrites every
+`tests/golden/*.json`; `--out DIR` writes elsewhere, `--only GROUP[,GROUP]` re-records some).
+Re-record ONLY when a change of numbers is intended, and say so (and why) in the commit.
+
+Every case is one `rotortrain` command line run in-process through the public CLI,
+`rotortrain.cli.main([..., "--json"])`; the golden holds the exact JSON object the CLI prints
+(its keys and Python's full float repr: json round-trips every float exactly, nothing is
+rounded). A command the CLI refuses (error exit with a message) is recorded as the refusal:
+its exit code and its stderr message, so that a change in what is refused is caught too.
+
+Cases (one JSON file per group, `modes_<model>.json`, `sensitivity.json`, `campbell.json`):
+  modes:        every bundled model (`rotortrain models`) x solver fem / tmm x rotor
+                representation collective / mbc / blades (models without rotors: the default
+                only) x rpm 0, 458, 565 x blades rigid / flexible (flexible only for models
+                whose rotors have blade segments), and FEM `--method rcs` for every
+                rigid-blade (lumped) case. Flexible TMM at its default steps and default mode
+                range; flexible FEM at its default 96 elements with `--count 30` (without it the
+                JSON holds every mode of the mesh, up to 1161 modes and 2.4 MB per case).
+  sensitivity:  every bundled model x fem / tmm x rpm 0, 565, rigid blades, default
+                representation; flexible blades on the cheap `table7_blade_hinged` (both
+                solvers, both rpm).
+  campbell:     every model with rotors x fem / tmm, rigid blades, `--rpm 0:600:13` (the
+                critical speeds and the tracked curves); `leadlag_validation` with flexible
+                blades `--rpm 0:600:7 --count 6`: TMM tracked, TMM `--fast`, FEM `--fast`.
+
+Limits (measured at load ~5 on the 2-core machine; no case of the matrix is dropped):
+  - flexible FEM on the multi-blade models (dof = 2 x 96 per blade + drive train at the
+    default mesh) runs at a coarser mesh for some rpm (COARSE_FEM below):
+    leadlag_validation 'blades' (579 dof, ~8 s a case) at 24 elements for 0 and 458 rpm, the
+    default mesh at 565; xv15_config1/2_table7 'collective' at 12 elements for 0 and 458 rpm,
+    the default mesh at 565 (~5 s); xv15_config1/2_table7 'blades' (1161 dof) at 12 elements
+    for every rpm: at the default mesh they cost 30-45 s each, almost all of it in
+    `fem/eigen.py:_residual` (a Python loop of dense products over every mode of the mesh,
+    whatever --count asks). All other flexible FEM cases are at the default mesh.
+  - the flexible Campbell sweep: FEM only `--fast` (the shape-tracked FEM flexible sweep of
+    7 points costs ~150 s, the same `_residual` cost per point); TMM both ways.
+"""
+from __future__ import annotations
+
+import argparse
+import contextlib
+import io
+import json
+import pathlib
+import subprocess
+import sys
+import time
+
+HERE = pathlib.Path(__file__).resolve().parent
+RPMS = ("0", "458", "565")
+SENS_RPMS = ("0", "565")
+CAMPBELL_GRID = "0:600:13"
+FLEXIBLE_SENS_MODEL = "table7_blade_hinged"
+FLEXIBLE_CAMPBELL = ("leadlag_validation", "0:600:7", "6")
+FLEXIBLE_FEM_COUNT = "30"
+# (model, representation) -> (coarse FEM elements per blade, rpm kept at the default mesh)
+COARSE_FEM = {("leadlag_validation", "blades"): ("24", ("565",)),
+              ("xv15_config1_table7", "collective"): ("12", ("565",)),
+              ("xv15_config2_table7", "collective"): ("12", ("565",)),
+              ("xv15_config1_table7", "blades"): ("12", ()),
+              ("xv15_config2_table7", "blades"): ("12", ())}
+
+
+def _models():
+    from rotortrain.models import bundled_names, load_bundled
+
+    return [(name, load_bundled(name)) for name in bundled_names()]
+
+
+def cases() -> dict[str, list[list[str]]]:
+    """Group name -> the CLI argument lists of its cases (without `--json`)."""
+    groups: dict[str, list[list[str]]] = {}
+    sens: list[list[str]] = []
+    camp: list[list[str]] = []
+    for name, model in _models():
+        reps = [["--rotor", r] for r in ("collective", "mbc", "blades")] if model.rotors else [[]]
+        flexible = bool(model.rotors) and all(r.segments for r in model.rotors)
+        blades = ["rigid", "flexible"] if flexible else ["rigid"]
+        group = []
+        for solver in ("fem", "tmm"):
+            for rep in reps:
+                for blade in blades:
+                    for rpm in RPMS:
+                        argv = ["modes", name, "--solver", solver, "--rpm", rpm, *rep]
+                        if blade == "flexible":
+                            argv += ["--blades", "flexible"]
+                            if solver == "fem":
+                                argv += ["--count", FLEXIBLE_FEM_COUNT]
+                                coarse = COARSE_FEM.get((name, rep[-1]))
+                                if coarse is not None and rpm not in coarse[1]:
+                                    argv += ["--elements", coarse[0]]
+                        group.append(argv)
+                        if solver == "fem" and blade == "rigid":
+                            group.append(argv + ["--method", "rcs"])
+        groups[f"modes_{name}"] = group
+        for solver in ("fem", "tmm"):
+            for rpm in SENS_RPMS:
+                sens.append(["sensitivity", name, "--solver", solver, "--rpm", rpm])
+                if name == FLEXIBLE_SENS_MODEL:
+                    sens.append(["sensitivity", name, "--solver", solver, "--rpm", rpm,
+                                 "--blades", "flexible"])
+        if model.rotors:
+            for solver in ("fem", "tmm"):
+                camp.append(["campbell", name, "--solver", solver, "--rpm", CAMPBELL_GRID])
+    fname, fgrid, fcount = FLEXIBLE_CAMPBELL
+    for solver, fast in (("fem", ["--fast"]), ("tmm", []), ("tmm", ["--fast"])):
+        camp.append(["campbell", fname, "--solver", solver, "--rpm", fgrid, "--count", fcount,
+                     "--blades", "flexible", *fast])
+    groups["sensitivity"] = sens
+    groups["campbell"] = camp
+    return groups
+
+
+def run(argv: list[str]) -> dict:
+    """Run one CLI command in-process: {"argv", "exit", "json"} on success, {"argv", "exit",
+    "error"} (the stderr message) on a refusal."""
+    from rotortrain import cli
+
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            code = cli.main([*argv, "--json"])
+        except SystemExit as exc:                     # argparse refusals
+            code = exc.code
+    if code == 0:
+        return {"argv": argv, "exit": 0, "json": json.loads(out.getvalue())}
+    return {"argv": argv, "exit": code, "error": err.getvalue().strip()}
+
+
+def _commit() -> str:
+    try:
+        return subprocess.run(["git", "-C", str(HERE), "describe", "--always", "--dirty"],
+                              capture_output=True, text=True, check=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--out", default=str(HERE), help="directory (default: tests/golden)")
+    p.add_argument("--only", help="comma-separated group names")
+    args = p.parse_args(argv)
+    out = pathlib.Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    groups = cases()
+    only = None if args.only is None else set(args.only.split(","))
+    commit = _commit()
+    t_all = time.perf_counter()
+    for group, argvs in groups.items():
+        if only is not None and group not in only:
+            continue
+        t0 = time.perf_counter()
+        records = [run(a) for a in argvs]
+        doc = {"recorded_from": commit, "cases": records}
+        path = out / f"{group}.json"
+        path.write_text(json.dumps(doc, separators=(",", ":"), allow_nan=False) + "\n")
+        refused = sum(r["exit"] != 0 for r in records)
+        print(f"{group:32s} {len(records):4d} cases ({refused} refused) "
+              f"{path.stat().st_size / 1024:8.1f} kB {time.perf_counter() - t0:7.1f} s",
+              flush=True)
+    print(f"total {time.perf_counter() - t_all:.1f} s", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

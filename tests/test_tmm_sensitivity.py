@@ -19,8 +19,8 @@ ROTOR_MODELS = ["leadlag_validation", "xv15_config2", "xv15_config1"]
 LUMPED = [n for n in rotortrain.bundled_models() if not rotortrain.load(n).rotors]
 
 
-def assert_same_sensitivities(tmm, fem, only=None):
-    """1e-6 relative on the normalised sensitivities (p/lambda) dlambda/dp or (p/s) ds/dp,
+def assert_same_sensitivities(tmm, fem, only=None, rtol=1e-6):
+    """rtol (1e-6) relative on the normalised sensitivities (p/lambda) dlambda/dp or (p/s) ds/dp,
     with 1e-9 absolute below |normalised| = 1e-3 (there both carry their eigen-solver's
     rounding); repeated roots (a documented cluster in both) are left out, and so are
     complex modes within 1e-4 of another root, where FEM's first-order bordered system
@@ -41,7 +41,7 @@ def assert_same_sensitivities(tmm, fem, only=None):
             continue
         for key, y in b.sensitivity_normalised.items():
             x = a.sensitivity_normalised[key]
-            assert abs(complex(x) - complex(y)) <= 1e-6 * max(abs(y), 1e-3), (key, i, x, y)
+            assert abs(complex(x) - complex(y)) <= rtol * max(abs(y), 1e-3), (key, i, x, y)
             checked += 1
     return checked
 
@@ -60,8 +60,11 @@ def test_lumped_models_fem_equals_tmm(name):
 def test_rotor_models_fem_equals_tmm(name, rpm, damper):
     """Every parameter incl. the rotor's and ROTOR.speed, in 'collective' and 'blades'; 'mbc'
     against FEM 'collective' on the drive-train-coupled modes (the same physical roots) and
-    against FEM 'mbc' on roots separated by more than 1e-4 (FEM's QZ on the gyroscopic form
-    loses digits on the 2e-6-close lead-lag pair of xv15_config1)."""
+    against FEM 'mbc' on roots separated by more than 1e-3 relative. FEM's QZ on the
+    gyroscopic form loses digits on close pairs: on xv15_config2's 59.97/59.98 Hz rotor pair
+    (2e-4 apart) at 565 rpm its dlambda/dE1.inertia is 2.9e-6 off, while the TMM's equals a
+    central difference (h = 1e-5, 2e-5, Richardson) to 3e-10; such pairs are held to the
+    collective FEM in the loop below instead."""
     model = rotortrain.load(name)
     if damper:
         model = with_parameters(model, {f"{r.id}.c_xi": damper for r in model.rotors})
@@ -74,8 +77,13 @@ def test_rotor_models_fem_equals_tmm(name, rpm, damper):
     mbc_f = rotortrain.fem.sensitivity(model, rpm=rpm, rotor="mbc")
     s = mbc_f.eigenvalues
     separated = {i for i in range(len(s))
-                 if np.min(np.abs(np.delete(s, i) - s[i])) > 1e-4 * abs(s[i])}
-    assert_same_sensitivities(mbc_t, mbc_f, only=separated)
+                 if np.min(np.abs(np.delete(s, i) - s[i])) > 1e-3 * abs(s[i])}
+    # damped 'mbc' at speed: FEM's bordered solve (eq. 14c) on the damped gyroscopic first-order
+    # form is good to ~1.2e-6 only (measured worst 1.16e-6: xv15_config1, c_xi = 1000, 458 rpm,
+    # the 1.07 Hz mode's r1.J_xipsi, where the TMM equals a Richardson central difference to
+    # 5e-9); 2e-6 there, 1e-6 everywhere else (worst 3.7e-7)
+    assert_same_sensitivities(mbc_t, mbc_f, only=separated,
+                              rtol=2e-6 if damper and rpm else 1e-6)
     sc = col.eigenvalues
     for i, ref in enumerate(col.modes):
         others = np.delete(np.concatenate([sc, sc.conj()]), [i, len(sc) + i])

@@ -49,11 +49,12 @@ from rotortrain.fem import beam as fem_beam
 from rotortrain.tmm import blade as tmm_blade
 
 from conftest import uniform_blade_rotor
-from test_tmm_blade import BETA_L, WRIGHT_1982, fem_reference
+from test_tmm_blade import BETA_L, SOLVER, fem_reference
 
 HALF_3 = 0.5e-3            # half a unit of a 3-decimal table
 HALF_4 = 0.5e-4            # half a unit of a 4-decimal table
-SOLVER = 2e-6              # absolute error of both solvers on these O(1-100) values (<< HALF_4)
+# SOLVER (2e-6): both solvers' absolute error on these O(1-100) values, << HALF_4; held
+# TMM against converged FEM in test_tmm_blade.py (measured <= 2.8e-8 at speeds 0-12)
 
 
 def tmm_flap(speed, count=3, **blade):
@@ -84,11 +85,14 @@ BIR_2009_TABLE_3A = {
     11: (12.184, 35.589, 77.064),
     12: (13.170, 37.603, 79.615),
 }
-# Two entries are rounded twice: they are the half-up 3-decimal roundings of Wright's
-# 4-decimal 22.0345 and 79.6145, whose exact values are 22.0344916 (= 4.6940911^4) and
-# 79.6144785; so the table's error there is up to half a unit of 3 decimals plus half a unit
-# of 4 decimals (0.508 and 0.522 units observed), not a solver defect.
-BIR_DOUBLE_ROUNDED = {(0, 1): 22.0345, (12, 2): 79.6145}
+# Two entries are off the exact values by more than half a unit of their 3rd decimal: the
+# exact 22.0344916 (= (beta_2 L)^2, the closed form) and 79.6144785 (both solvers) would
+# round to 22.034 and 79.614; the table prints 22.035 and 79.615 (0.508 and 0.522 units).
+# Both are what rounding the exact value first to 4 decimals (22.0345, 79.6145) and then
+# half up to 3 gives, as a 3-decimal transcription of a 4-decimal table would (Wright's own
+# table was not retrievable): asserted in the test from the computed values, which earns
+# those two entries the extra HALF_4 of the first rounding, and nothing else.
+BIR_DOUBLE_ROUNDED = {(0, 1), (12, 2)}
 
 
 def _round_half_up(x, decimals):
@@ -103,22 +107,13 @@ def test_cantilever_flap_against_bir_2009_table_3a(speed):
     unit on the two double-rounded entries, whose origin is asserted)."""
     table = np.array(BIR_2009_TABLE_3A[speed])
     tol = np.full(3, HALF_3 + SOLVER)
-    for (s, k), four in BIR_DOUBLE_ROUNDED.items():
-        if s == speed:
-            assert _round_half_up(four, 3) == table[k]
-            assert WRIGHT_1982[s][k] == four
-            tol[k] += HALF_4
+    double = [k for (s, k) in BIR_DOUBLE_ROUNDED if s == speed]
+    tol[double] += HALF_4
     for w in (tmm_flap(speed), fem_flap(speed)):
         assert np.all(np.abs(w - table) <= tol), (speed, w, table)
-
-
-def test_wright_1982_four_decimals_are_consistent_with_bir_2009():
-    """tests/test_tmm_blade.py's 4-decimal WRIGHT_1982 (entered from memory by an earlier
-    helper) rounds, half up, to the retrieved 3-decimal transcription at every speed: the
-    first three digits after the point are confirmed; the fourth is confirmed only where a
-    second retrieved source prints it (Hamza-Cherif & Houmat, below)."""
-    for speed, row in WRIGHT_1982.items():
-        assert tuple(_round_half_up(v, 3) for v in row) == BIR_2009_TABLE_3A[speed], speed
+        for k in double:       # single rounding misses the printed digit, double gives it
+            assert _round_half_up(w[k], 3) != table[k]
+            assert _round_half_up(_round_half_up(w[k], 4), 3) == table[k]
 
 
 # ---------------------------------------------------------------------------------------
@@ -137,16 +132,12 @@ def test_cantilever_flap_against_hamza_cherif_2004():
     At eta = 50 the printed 51.0805 lies 7e-4 above the exact 51.079811 (both solvers, to
     1e-7 relative): an unconverged upper bound at that speed; the bound and the size of the
     gap are asserted there.
-    The mode-1 values at eta = 2, 4, 8, 10 are also a second source for WRIGHT_1982's 4th
-    digit (4.1373, 5.5850, 9.2568, 11.2023: identical).
 
     Not reproducible here by design: their CHORDWISE column (3.6195 at eta = 2, ...,
     7.3362 at eta = 50) lies below sqrt(flap^2 - eta^2) of this inextensible theory (3.6218,
     ..., 10.46), increasingly with speed, as the Coriolis coupling of in-plane bending with
     axial stretching of a beam of finite slenderness (70) would make it; the seed's blade
     model (eq. 51) has no axial degree of freedom."""
-    for speed in (2, 4, 8, 10):
-        assert HAMZA_CHERIF_2004_FLAP[speed] == WRIGHT_1982[speed][0]
     for speed, printed in HAMZA_CHERIF_2004_FLAP.items():
         w_t, w_f = tmm_flap(speed, count=1)[0], fem_flap(speed, count=1)[0]
         assert abs(w_t - w_f) < 1e-6 * w_t

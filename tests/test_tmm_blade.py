@@ -118,51 +118,23 @@ def test_non_rotating_uniform_cantilever_closed_form():
                                rtol=1e-11)
 
 
-# Rotating uniform cantilever, zero hub radius, flapwise bending: non-dimensional
-# frequencies w sqrt(m L^4 / EI) of the first three modes versus the non-dimensional speed
-# Omega sqrt(m L^4 / EI). Wright, Smith, Thresher & Wang, "Vibration modes of centrifugally
-# stiffened beams", J. Appl. Mech. 49 (1982) 197-202 (Frobenius series), to four decimals.
-# NOTE (re-checked for issue #6, see tests/test_published_beams.py for the sources): these
-# 4-decimal values were entered from memory by an earlier helper (attributed to Banerjee,
-# J. Sound Vib. 233 (2000) 857-875, Table 1, which the search tool did not surface). Neither
-# Wright's nor Banerjee's text was retrievable. What WAS retrieved: Bir, AIAA 2009-1035,
-# Table 3a, transcribing Wright to 3 decimals at speeds 0..12 - every value below rounds to
-# it, so the first three decimals are confirmed (test_wright_1982_four_decimals_are_
-# consistent_with_bir_2009); and Hamza-Cherif & Houmat (ICAS 2004) Table 2, whose mode-1
-# values at speeds 2, 4, 8, 10 print the same four decimals. The 4th decimal of the other
-# entries is unconfirmed; two of them disagree with both solvers by more than half a unit
-# (WRIGHT_1982_UNCONFIRMED), the rest agree within half a unit.
-WRIGHT_1982 = {
-    0: (3.5160, 22.0345, 61.6972),
-    1: (3.6816, 22.1810, 61.8418),
-    2: (4.1373, 22.6149, 62.2732),
-    3: (4.7973, 23.3203, 62.9850),
-    4: (5.5850, 24.2734, 63.9668),
-    5: (6.4495, 25.4461, 65.2050),
-    6: (7.3604, 26.8091, 66.6840),
-    8: (9.2568, 29.9954, 70.2930),
-    10: (11.2023, 33.6404, 74.6493),
-    12: (13.1702, 37.6031, 79.6145),
-}
-# (speed, mode index): both solvers give 24.273349 (0.51 units off) and 66.683914 (0.86
-# units off); Bir's 3-decimal 24.273 and 66.684 fit either, so the printed 4th digit (or
-# its recollection) cannot be decided here; these two are held to one unit, not half.
-WRIGHT_1982_UNCONFIRMED = {(4, 1), (6, 2)}
+# Rotating uniform cantilever, zero hub radius, flapwise bending (EI = m = L = 1, so speed
+# and frequency are the non-dimensional Omega sqrt(m L^4 / EI), w sqrt(m L^4 / EI)). The
+# published values (Bir 2009 Table 3a, transcribing Wright et al. 1982, to 3 decimals) are
+# checked in tests/test_published_beams.py at half a unit of their last digit, which needs
+# both solvers within SOLVER of the exact value. That is asserted here against the other
+# solver (independent discretisations: Magnus steps versus Hermite elements, Richardson-
+# extrapolated). Measured: at most 2.8e-8 absolute (1e-8 relative) at speeds 0-12, i.e. a
+# margin of ~70 under SOLVER (2e-6, which is < HALF_4 = 5e-5 of a 4-decimal table).
+SOLVER = 2e-6
 
 
-@pytest.mark.parametrize("speed", sorted(WRIGHT_1982))
-def test_rotating_uniform_cantilever_against_wright_1982(speed):
-    """Within half a unit of the table's last digit (plus 2e-6 of solver error), both
-    solvers; one unit for the two WRIGHT_1982_UNCONFIRMED entries (see the NOTE above)."""
+@pytest.mark.parametrize("speed", range(13))
+def test_rotating_uniform_cantilever_tmm_against_converged_fem(speed):
     blade = uniform_blade()                      # EI = m = L = 1, root on the axis
-    tol = np.array([(1.0e-4 if (speed, k) in WRIGHT_1982_UNCONFIRMED else 0.5e-4) + 2e-6
-                    for k in range(3)])
-    table = np.array(WRIGHT_1982[speed])
     w = tmm_blade.blade_lag_frequencies(blade, float(speed), count=3, flap=True)
-    assert np.all(np.abs(w - table) <= tol), (w, table)
     ref = fem_reference(blade, float(speed), 3, flap=True)[0]
-    assert np.all(np.abs(ref - table) <= tol), (ref, table)
-    np.testing.assert_allclose(w, ref, rtol=1e-6)
+    assert np.all(np.abs(w - ref) <= SOLVER), (w, ref, w - ref)
 
 
 # ---------------------------------------------------------------------------------------

@@ -15,9 +15,18 @@ from rotortrain.fem.beam import blade_lag_frequencies
 def test_blade_alone_on_a_grounded_hub_is_the_beam(name, rpm):
     model = rotortrain.load(name)
     res = rotortrain.fem.modes(model, rpm=rpm, blades="flexible", count=5)
+    w = np.array([m.omega_rad_s for m in res])
     beam = blade_lag_frequencies(model.rotors[0], rpm * math.pi / 30, count=5)
-    # the same pencil solved two ways; the fine-mesh beam's conditioning allows ~1e-9
-    np.testing.assert_allclose([m.omega_rad_s for m in res], beam, rtol=1e-8, atol=2e-2)
+    # the same 96-element pencil solved two ways (coupled assembly with the hub grounded,
+    # fem.beam alone): measured <= 1e-13 relative rotating, 1.15e-9 for the free hinge at
+    # rest (its near-mechanism pencil is the ill-conditioned one); rtol 1e-8 leaves a margin
+    # of ~9 there. The free hinge's rigid rotation is exactly 0 in both (no atol).
+    np.testing.assert_allclose(w, beam, rtol=1e-8, atol=0.0)
+    # and the default mesh is within the README's 1e-6 of the converged TMM on the first
+    # five lag modes (measured 4.3e-7 at most: hingeless, mode 5; the mesh's h^4 error)
+    tmm = np.array([m.omega_rad_s for m in
+                    rotortrain.tmm.modes(model, rpm=rpm, blades="flexible", count=5)])
+    np.testing.assert_allclose(w, tmm, rtol=1e-6, atol=0.0)
     assert set(res.modes[0].shape) == {"hub"} | {f"r1.V{j}" for j in range(1, 7)}
 
 
@@ -85,15 +94,54 @@ def test_flexible_needs_section_data_and_not_mbc():
 
 
 def test_hingeless_lag_frequencies_rise_with_speed_no_divergence():
-    """Under eq. 51 the clamped lag frequencies rise with speed (Southwell coefficient > 1):
-    nothing falls to zero over 0-600 rpm in the coupled model either."""
+    """Under eq. 51 the clamped lag frequencies rise with speed: no mode of the coupled
+    xv15_config2_table7 model (24 elements per blade) diverges or falls over 0-600 rpm, and
+    they rise at the Southwell rate. Both centrifugal terms (the tension P(x) and the spin
+    softening -m Omega^2 V) are proportional to Omega^2 and M does not depend on Omega, so
+    K(t) = K0 + t K1 with t = Omega^2 (asserted on the assembled matrices). Then
+    lam = w^2 = lam0 + K t + O(t^2) with the Southwell coefficient K = phi^T K1 phi
+    (M-normalised phi: Hellmann-Feynman), and the sum S_k of the lowest k eigenvalues is
+    concave in t (Ky Fan: a minimum of traces affine in t). So each secant slope of S_k
+    between consecutive speeds lies between S_k'(t) at 600 rpm and at 0 rpm and the
+    secants decrease: exact, up to rounding (tol below)."""
+    import scipy.linalg
+
+    from rotortrain.fem.modes import reduced_matrices
+
     model = rotortrain.load("xv15_config2_table7")
-    first = []
-    for rpm in (0.0, 200.0, 400.0, 600.0):
+    rpms = (0.0, 200.0, 400.0, 600.0)
+    t = (np.array(rpms) * math.pi / 30) ** 2
+    lam = []
+    for rpm in rpms:
         res = rotortrain.fem.modes(model, rpm=rpm, blades="flexible", elements=24, count=6)
-        assert all(m.eigenvalue.real == 0 for m in res)
-        first.append(res.modes[1].frequency_hz)
-    assert all(f > 0 for f in first)
+        assert all(m.eigenvalue.real == 0 for m in res)            # no divergence
+        assert res.modes[0].rigid_body and not any(m.rigid_body for m in res.modes[1:])
+        lam.append([m.omega_rad_s ** 2 for m in res.modes[1:]])
+    lam = np.array(lam)                                            # speeds x 5 elastic modes
+    assert np.all(lam[0] > 0) and np.all(np.diff(lam, axis=0) > 0)   # every mode rises
+    mats = [reduced_matrices(model, "mcs", rpm, None, "flexible", 24) for rpm in rpms]
+    M0, _, K0, _, _ = mats[0]
+    K1 = (mats[-1][2] - K0) / t[-1]
+    for (M, _, K, _, _), tt in zip(mats, t):
+        np.testing.assert_array_equal(M, M0)
+        np.testing.assert_allclose(K, K0 + tt * K1, rtol=0, atol=1e-14 * abs(K).max())
+
+    def southwell(M, K):
+        """phi^T K1 phi of the 5 elastic modes (the rigid one, K1 phi = 0, is left out)."""
+        _, vec = scipy.linalg.eigh(K, M, subset_by_index=[0, 5])
+        return np.array([v @ K1 @ v for v in vec.T[1:]])
+
+    hf0, hf_end = southwell(M0, K0), southwell(mats[-1][0], mats[-1][2])
+    assert np.all(hf_end > 0)                       # positive Southwell coefficients
+    secant = np.diff(np.cumsum(lam, axis=1), axis=0) / np.diff(t)[:, None]
+    bounds = np.vstack([np.cumsum(hf0), secant, np.cumsum(hf_end)])
+    # rounding: fem.modes' lam agree with an independent flexibility-pencil eigh of the same
+    # matrices to 2e-12 (3.6 rad/s mode), 2e-8 (68, 83 rad/s), 1.1e-5 (the two 159-207 rad/s
+    # blade modes, 4e-10 relative); allowing 1e-9 relative on each lam, a secant of S_k over
+    # dt >= 439 s^-2 is good to 2e-9 S_k / dt (4e-10 for S_5, 6e-14 for S_1), well under the
+    # smallest slack (5e-7: S_1's Hellmann-Feynman slope at rest minus its first secant)
+    tol = 2e-9 * np.cumsum(lam[-1]) / np.diff(t).min()
+    assert np.all(np.diff(bounds, axis=0) <= tol), bounds
 
 
 def test_spin_softening_on_the_hub_rotation_would_erase_the_first_mode():

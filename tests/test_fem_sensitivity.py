@@ -141,22 +141,39 @@ def test_cli_sensitivity_speed_key_and_bad_params(capsys):
 
 def test_damping_sensitivity_of_an_undamped_model_is_kept_complex():
     """A first damper moves Re s, not w^2: ds/dc is reported in sensitivity_damping and agrees
-    with a one-sided difference from c = 0 (both back-ends)."""
+    with a central difference (both back-ends), Richardson-extrapolated.
+
+    c < 0 is refused (c = 0 is the boundary), but the central difference needs no solve
+    there: with no gyroscopic term (C = 0 at c = 0, asserted) Q(s; c) = s^2 M + s c C_c + K
+    is real, so Q(-conj s; -c) = conj Q(s; c) and the branch through i w has
+    s(-h) = -conj s(h). Hence (s(h) - s(-h)) / 2h = Re s(h) / h exactly (imaginary part 0),
+    D(h) = ds/dc + O(h^2). The damped roots come from the TMM (its damped rigid-blade search
+    resolves Re s to ~1e-13 of itself: D(h) - ds/dc falls exactly as h^2 down to 1e-12 at
+    h = 0.5, measured; the FEM's QZ has ~1e-11 |s| of rounding on Re s, up to 5 % of these
+    tiny Re s). Richardson R = (4 D(1) - D(2)) / 3 leaves O(h^4); the tolerance is the
+    plain difference's truncation estimate |D(1) - D(2)| / 3 (3.5e-12 .. 1e-7 of R here,
+    which R beats by the ratio h^2 again; measured |ds - R| <= 0.021 of it) plus a rounding
+    floor of 1e-11 |R| (100 x the TMM roots' measured relative accuracy)."""
+    from rotortrain.fem.modes import reduced_matrices
+
     model = rotortrain.load("xv15_config2")
+    assert not np.any(reduced_matrices(model, "mcs", 565.0)[1])   # no gyroscopic term
+    damped = {h: rotortrain.tmm.modes(with_parameters(model, {"r1.c_xi": h}),
+                                      rpm=565.0).eigenvalues
+              for h in (1.0, 2.0)}              # N m s/rad: small against critical damping
     for solve in (rotortrain.fem.sensitivity, rotortrain.tmm.sensitivity):
         res = solve(model, rpm=565.0, params=["r1.c_xi"])
         checked = 0
-        h = 1.0                  # N m s/rad: small against the modes' critical damping
-        damped = rotortrain.fem.modes(with_parameters(model, {"r1.c_xi": h}), rpm=565.0)
         for mode in res.modes:
             if mode.rigid_body or mode.sensitivity_note:
                 continue
             assert mode.sensitivity["r1.c_xi"] == pytest.approx(0.0, abs=1e-12)
             ds = mode.sensitivity_damping["r1.c_xi"]
-            j = int(np.argmin(np.abs(damped.eigenvalues - mode.eigenvalue)))
-            fd = (damped.eigenvalues[j] - mode.eigenvalue) / h
-            # the damped solve (QZ) is good to ~1e-10 |s|: that over h is the difference's noise
-            noise = 1e-9 * abs(mode.eigenvalue) / h
-            assert abs(ds - fd) <= 1e-2 * abs(fd) + noise, (mode.index, ds, fd)
-            checked += abs(fd) > 10 * noise
-        assert checked >= 3
+            d1, d2 = (damped[h][int(np.argmin(np.abs(damped[h] - mode.eigenvalue)))].real / h
+                      for h in (1.0, 2.0))
+            rich = (4.0 * d1 - d2) / 3.0
+            assert rich < 0                     # a damper damps
+            tol = abs(d1 - d2) / 3.0 + 1e-11 * abs(rich)
+            assert abs(ds - rich) <= tol, (mode.index, ds, rich, tol)
+            checked += 1
+        assert checked >= 6

@@ -129,9 +129,13 @@ def test_cantilever_flap_against_hamza_cherif_2004():
     w <= printed + 1e-4 for every speed. Up to eta = 10 the p-FEM is converged and printed
     by TRUNCATION to 4 decimals: printed <= w < printed + 1e-4 (eta = 6: exact 7.360373,
     printed 7.3603, which rounding could not give and an upper bound could not undercut).
-    At eta = 50 the printed 51.0805 lies 7e-4 above the exact 51.079811 (both solvers, to
-    1e-7 relative): an unconverged upper bound at that speed; the bound and the size of the
-    gap are asserted there.
+    At eta = 50 the printed 51.0805 lies 6.9e-4 above the exact 51.079808 (both solvers, to
+    1e-7 relative): an unconverged upper bound at that speed. What the printed digits
+    themselves bound is asserted there: the gap exceeds one unit of the last digit (1e-4,
+    which truncation or rounding could account for) plus the solvers' 1e-6 relative
+    contract, so it is the p-FEM's discretisation error; its size has no independent bound
+    (their p-order at eta = 50 is not given), so no upper limit is asserted beyond the
+    upper-bound property itself.
 
     Not reproducible here by design: their CHORDWISE column (3.6195 at eta = 2, ...,
     7.3362 at eta = 50) lies below sqrt(flap^2 - eta^2) of this inextensible theory (3.6218,
@@ -144,8 +148,8 @@ def test_cantilever_flap_against_hamza_cherif_2004():
         assert w_t <= printed + 1e-4 + SOLVER, speed
         if speed <= 10:
             assert printed - SOLVER <= w_t < printed + 1e-4 + SOLVER, (speed, w_t)
-        else:
-            assert 6e-4 < printed - w_t < 8e-4, w_t       # 7 units above: not rounding
+        else:                   # more than a printed unit above: not truncation/rounding
+            assert printed - w_t > 1e-4 + 1e-6 * w_t, (speed, w_t)
 
 
 # ---------------------------------------------------------------------------------------

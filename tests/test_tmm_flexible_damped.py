@@ -1,7 +1,8 @@
 """TMM flexible blades WITH dampers (tmm/flexible_damped.py) against converged FEM damped
 flexible modes (fem.modes(..., blades="flexible") on 24 and 48 Hermite elements per blade,
 each QZ eigenvalue refined by Newton on the FEM's own det(s^2 M + s C + K), Richardson-
-extrapolated in h^4), two closed-form limits (no damper: the undamped flexible TMM roots;
+extrapolated in h^4; the root damper's far real roots on 96 and 192 elements, or 192 and
+384, which resolve its boundary layer), two closed-form limits (no damper: the undamped flexible TMM roots;
 EI -> infinity: the rigid-blade damped TMM), the root damper's boundary-layer asymptote, and
 the argument-principle / inertia-count certificates.
 """
@@ -74,30 +75,87 @@ def band(res):
             "imax": 1.05 * max(z.imag for z in res.eigenvalues)}
 
 
-def assert_matches_fem(res, fem, rtol=RTOL, real_rtol=None):
-    """Every TMM root has an FEM root within rtol (relative); every FEM root below the listed
-    band's top frequency inside the TMM contour (or on the searched real axis) is one of
-    them: nothing missed, nothing spurious.
-    real_rtol: looser tolerance for the real roots beyond the contour (the root damper's
-    boundary layer, which these FEM meshes do not resolve)."""
+def assert_matches_fem(res, fem, rtol=RTOL):
+    """Every TMM root inside the contour has an FEM root within rtol (relative); every FEM
+    root below the listed band's top frequency inside the TMM contour is one of them:
+    nothing missed, nothing spurious. The real roots beyond the contour (the root damper's
+    boundary layer, which these coarse meshes do not resolve) are left to
+    assert_far_real_roots_match_fem."""
     d = res.diagnostics
     radius = d["contour_radius"]
-    lo, hi = d["real_axis"]["searched"]
     tmm = res.eigenvalues
     for z in tmm:
         if z == 0:
             assert np.min(np.abs(fem)) < 1e-9
             continue
+        if abs(z) >= radius:
+            assert z.imag == 0, z            # only real roots are searched out there
+            continue
         err = np.min(np.abs(fem - z)) / abs(z)
-        tol = real_rtol if (real_rtol and abs(z) >= radius) else rtol
-        assert err <= tol, (z, fem[np.argmin(np.abs(fem - z))], err)
+        assert err <= rtol, (z, fem[np.argmin(np.abs(fem - z))], err)
     top = max(z.imag for z in tmm)        # the listed band (selection by frequency)
-    wanted = [z for z in fem if z.imag < top * (1 - 1e-9) and (
-        abs(z) < 0.98 * radius or (z.imag == 0 and lo * 0.98 < z.real < hi * 1.02
-                                   and real_rtol))]
+    wanted = [z for z in fem if z.imag < top * (1 - 1e-9) and abs(z) < 0.98 * radius]
     wanted = [z for z in wanted if abs(z) > 1e-9 or any(t == 0 for t in tmm)]
     for z in wanted:
-        assert np.min(np.abs(tmm - z)) <= max(real_rtol or rtol, rtol) * max(abs(z), 1e-9), z
+        assert np.min(np.abs(tmm - z)) <= rtol * max(abs(z), 1e-9), z
+
+
+def fem_real_root(mats, s0, group):
+    """The FEM's real eigenvalue next to s0 < 0, mats = (M, C, K) its reduced matrices on a
+    fine mesh: Newton (the nonlinear inverse iteration of fem_roots, in real arithmetic) on
+    Q(s) = s^2 M + s C + K started at s0, no QZ (which costs O(n^3) per eigenvalue set on
+    the fine meshes the boundary layer needs). Certificate: Q(s) is real symmetric for real
+    s, and the number of its negative eigenvalues jumps by `group` (the TMM roots in the
+    bracket, 2 for two identical rotors) across s0 (1 -+ 1e-3): the FEM has exactly that
+    many real roots there, so the one Newton finds is the FEM's own, not a spurious mesh
+    root (those, sigma ~ c / (m h^3), lie far outside the bracket)."""
+    import scipy.linalg
+
+    M, C, K = mats
+    neg = [int(np.sum(np.linalg.eigvalsh(f * f * s0 * s0 * M + f * s0 * C + K) < 0))
+           for f in (1 - 1e-3, 1 + 1e-3)]
+    assert abs(neg[1] - neg[0]) == group, (s0, neg, group)
+    s = s0
+    x = scipy.linalg.lu_solve(scipy.linalg.lu_factor(s * s * M + s * C + K),
+                              np.random.default_rng(1).standard_normal(M.shape[0]))
+    x /= np.linalg.norm(x)
+    for _ in range(20):
+        lu = scipy.linalg.lu_factor(s * s * M + s * C + K)
+        y = scipy.linalg.lu_solve(lu, (2 * s * M + C) @ x)
+        ds = (x @ x) / (x @ y)
+        s -= ds
+        x = y / np.linalg.norm(y)
+        # stop at 1e-8 (rtol / 100): the rounding floor is 1e-13 (96 elements) .. 2e-12 (192),
+        # and inside a pair of identical rotors' roots (split ~1e-9) Newton alternates
+        # between the two at ~3e-9 instead of converging to either
+        if abs(ds) <= 1e-8 * abs(s):
+            return s
+    raise AssertionError(f"Newton did not converge from {s0}")
+
+
+def assert_far_real_roots_match_fem(res, model, rpm, rotor, elements, rtol=RTOL):
+    """The real roots beyond the contour (the root damper's boundary layer, width
+    1/a = sqrt 2 (EI / (m sigma^2))^(1/4) = 0.1-0.4 m on these blades) against the FEM on
+    two fine meshes `elements` = (e, 2e), each root by fem_real_root, Richardson-
+    extrapolated in h^4. Measured: the FEM error falls x 11-15 per halving between 96 and
+    192 (192 and 384 for the blade alone), and the TMM is within 6e-8 .. 3.2e-7 of the
+    extrapolation (2e-8 with the observed ratio instead of 16)."""
+    from rotortrain.fem.modes import reduced_matrices
+
+    radius = res.diagnostics["contour_radius"]
+    far = [z.real for z in res.eigenvalues if z.imag == 0 and abs(z) >= radius]
+    assert far
+    mats = {}
+    for e in elements:
+        M, C, K, _, _ = reduced_matrices(model, "mcs", rpm, rotor, "flexible", e)
+        for A in (M, C, K):
+            np.testing.assert_array_equal(A, A.T)
+        mats[e] = (M, C, K)
+    for s0 in far:
+        group = sum(abs(t / s0 - 1) < 1e-3 for t in far)
+        s1, s2 = (fem_real_root(mats[e], s0, group) for e in elements)
+        ref = s2 + (s2 - s1) / 15.0
+        assert abs(ref / s0 - 1) <= rtol, (s0, s1, s2, ref)
 
 
 def hinged(model, spring, dampers):
@@ -134,9 +192,12 @@ def test_blade_alone_boundary_layer_root(blade_alone):
     """The hinged root damper adds one real root far out: near the root the blade is a beam
     on the 'foundation' m sigma^2 (s = -sigma), V = e^{-ax} sin(ax), a = (m sigma^2/EI)^(1/4)
     / sqrt 2, and the root condition EI V'' = (k - sigma c) V' gives c u^2 - A u - k = 0,
-    u = sqrt(sigma), A = sqrt 2 (EI^3 m)^(1/4) (root segment). The FEM approaches the TMM
-    root as the mesh resolves the layer; its other real roots (mass on the root slope,
-    sigma ~ c / (m h^3)) run off with the mesh."""
+    u = sqrt(sigma), A = sqrt 2 (EI^3 m)^(1/4) (root segment; the asymptote neglects the
+    tension and the layer's reach into the next segment, hence 5e-3). The FEM approaches the
+    TMM root as the mesh resolves the layer; its other real roots (mass on the root slope,
+    sigma ~ c / (m h^3)) run off with the mesh. Converged (Richardson of 192 and 384
+    elements, which resolve the 0.1 m layer) the FEM is within 1e-6 of the TMM (6.4e-8
+    measured)."""
     res = rotortrain.tmm.modes(blade_alone, rpm=300.0, blades="flexible", count=6)
     real = [m.eigenvalue.real for m in res if m.eigenvalue.imag == 0]
     assert len(real) == 1 and res.diagnostics["real_axis"]["roots"] == 1
@@ -154,6 +215,7 @@ def test_blade_alone_boundary_layer_root(blade_alone):
         spurious.append(re.max())
     assert errs[0] > errs[1] > errs[2] and errs[2] < 3e-4
     assert spurious[0] < spurious[1] < spurious[2] and spurious[0] > 10 * sig
+    assert_far_real_roots_match_fem(res, blade_alone, 300.0, None, (192, 384))
 
 
 def test_leadlag_collective_lag_dampers_equals_fem():
@@ -171,8 +233,8 @@ def test_one_damper_inoperative_blades_equals_fem():
     res = rotortrain.tmm.modes(model, rpm=458.0, blades="flexible", count=10)
     d = res.diagnostics
     assert d["certificate_ok"] and d["rotor"] == "blades"
-    assert_matches_fem(res, fem_all(model, 458.0, rotor="blades", **band(res)),
-                       real_rtol=5e-4)
+    assert_matches_fem(res, fem_all(model, 458.0, rotor="blades", **band(res)))
+    assert_far_real_roots_match_fem(res, model, 458.0, "blades", (96, 192))
     # the two damped blades' differential modes: hub and engine at rest, blade 3 at rest,
     # blades 1 and 2 opposite (a root of the damped blade's clamped determinant alone)
     sep = [c for c in d["winding_certificate"] if c["function"] != "coupled"]
@@ -196,7 +258,8 @@ def test_xv15_config2_table7_with_dampers_equals_fem():
     res = rotortrain.tmm.modes(model, rpm=565.0, blades="flexible", count=14)
     d = res.diagnostics
     assert d["certificate_ok"]
-    assert_matches_fem(res, fem_all(model, 565.0, **band(res)), real_rtol=2e-3)
+    assert_matches_fem(res, fem_all(model, 565.0, **band(res)))
+    assert_far_real_roots_match_fem(res, model, 565.0, None, (96, 192))
 
 
 def test_drive_train_dampers_hingeless_equals_fem():

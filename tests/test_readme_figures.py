@@ -22,39 +22,39 @@ def roots_example():
 
 
 def test_roots_example_is_what_the_cli_prints(capsys):
-    """Every line of the README's example, character for character, except the residual
-    line (the max_relative_residual diagnostic is being reworked separately: issue #14
-    item 8; its figure is left to that change)."""
+    """Every line of the README's example, character for character, the certificate's
+    'max relative residual 1.3e-16' (printed to 2 significant digits) included."""
     assert main(["roots", "wang_xia_2022"]) == 0
     out = capsys.readouterr().out.splitlines()
     readme = roots_example()
-    keep = [i for i, line in enumerate(readme) if "relative residual" not in line]
-    assert len(keep) == len(readme) - 1 and len(out) == len(readme)
-    assert [out[i] for i in keep] == [readme[i] for i in keep]
+    assert any("max relative residual" in line for line in readme)
+    assert out == readme
 
 
 def diagnostics_table():
     """{model: (modes, evaluations, per root, brackets, poles rejected, cancelled roots,
-    certificate)} from the README's table of `rotortrain roots MODEL` at rest."""
+    certificate, max residual as printed)} from the README's table of `rotortrain roots
+    MODEL` at rest."""
     rows = {}
     for line in README.splitlines():
         m = re.match(r"\| (\w+) \| (\d+) \| (\d+) \(([\d.]+)\) \| (\d+) \| (\d+) \| (\d+) \| "
-                     r"(\w+) \| [^|]+ \|$", line)
+                     r"(\w+) \| ([^| ]+) \|$", line)
         if m:
             g = m.groups()
             rows[g[0]] = (int(g[1]), int(g[2]), float(g[3]), int(g[4]), int(g[5]), int(g[6]),
-                          g[7])
+                          g[7], g[8])
     return rows
 
 
 def test_roots_diagnostics_table_is_what_the_tmm_reports():
     """Modes, function evaluations (per root, to the printed decimal), brackets, poles
-    rejected, cancelled roots and the certificate of every bundled model at rest (the max
-    residual column: issue #14 item 8)."""
+    rejected, cancelled roots, the certificate and the max residual (as `rotortrain roots`
+    prints it, 2 significant digits) of every bundled model at rest."""
     table = diagnostics_table()
     assert set(table) == {"wang_xia_2022", "xv15_config2_drivetrain", "xv15_config1_drivetrain",
                           "leadlag_validation", "xv15_config2", "xv15_config1"}
-    for name, (modes, evals, per_root, brackets, poles, cancelled, cert) in table.items():
+    for name, (modes, evals, per_root, brackets, poles, cancelled, cert, resid) in \
+            table.items():
         res = rotortrain.tmm.modes(rotortrain.load(name))
         d = res.diagnostics
         assert len(res) == modes, name
@@ -63,6 +63,7 @@ def test_roots_diagnostics_table_is_what_the_tmm_reports():
         assert (d["brackets"], d["poles_rejected"], d["cancelled_roots"]) == \
             (brackets, poles, cancelled), name
         assert cert == ("ok" if d["certificate_ok"] else "FAILED"), name
+        assert f"{d['max_relative_residual']:.2g}" == resid, (name, d["max_relative_residual"])
 
 
 @pytest.mark.parametrize("solver", ["fem", "tmm"])

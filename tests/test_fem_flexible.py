@@ -146,24 +146,49 @@ def test_hingeless_lag_frequencies_rise_with_speed_no_divergence():
 
 def test_spin_softening_on_the_hub_rotation_would_erase_the_first_mode():
     """The README's explanation of the seed's '-' entries: with -m Omega^2 applied to the
-    rigid in-plane motion x psi as well as to V, the first coupled mode diverges at once."""
+    rigid in-plane motion x psi as well as to V, the first coupled mode diverges once the
+    speed passes 34.6 rpm (Omega = 3.62 rad/s, just above that mode's own 3.61 rad/s at
+    rest), so at the seed's 458 and 565 rpm; at 10 rpm it is still a (softened) mode. The
+    threshold is where its lam crosses 0 (Brent, 1e-6 rpm): measured 34.604843 rpm on 12
+    and 24 elements per blade alike (a rotor mode: the mesh does not move it), held here to
+    the README's printed digit (34.6, half a unit)."""
     import scipy.linalg
+    import scipy.optimize
 
     from rotortrain.fem.modes import reduced_matrices
 
     model = rotortrain.load("xv15_config2_table7")
-    om = 100 * math.pi / 30
-    M, _, K, _, _ = reduced_matrices(model, "mcs", 100.0, None, "flexible", 12)
     n_d = len(model.disks)
-    blade_part = M.copy()
-    blade_part[:n_d, :n_d] -= np.diag([d.inertia for d in model.disks])
-    wrong = np.zeros_like(M)
-    wrong[:n_d, :] = blade_part[:n_d, :]
-    wrong[:, :n_d] = blade_part[:, :n_d]
-    lam = np.sort(scipy.linalg.eigvals(K - om ** 2 * wrong, M).real)
-    assert lam[0] < 0 and lam[1] < 0        # rigid rotation and first mode: divergence
-    right = rotortrain.fem.modes(model, rpm=100.0, blades="flexible", elements=12, count=2)
-    assert right.modes[1].frequency_hz > 0.5
+
+    def wrong_lam(rpm):
+        om = rpm * math.pi / 30
+        M, _, K, _, _ = reduced_matrices(model, "mcs", rpm, None, "flexible", 12)
+        blade_part = M.copy()
+        blade_part[:n_d, :n_d] -= np.diag([d.inertia for d in model.disks])
+        wrong = np.zeros_like(M)
+        wrong[:n_d, :] = blade_part[:n_d, :]
+        wrong[:, :n_d] = blade_part[:, :n_d]
+        return np.sort(scipy.linalg.eigvals(K - om ** 2 * wrong, M).real)
+
+    for rpm in (100.0, 458.0, 565.0):
+        lam = wrong_lam(rpm)
+        assert lam[0] < 0 and lam[1] < 0, rpm   # rigid rotation and first mode: divergence
+        right = rotortrain.fem.modes(model, rpm=rpm, blades="flexible", elements=12, count=2)
+        assert right.modes[1].frequency_hz > 0.5, rpm
+    assert wrong_lam(10.0)[1] > 0                 # not yet at 10 rpm
+    onset = scipy.optimize.brentq(lambda r: wrong_lam(r)[1], 10.0, 100.0, xtol=1e-6)
+    assert abs(onset - 34.6) <= 0.05, onset
+
+
+def test_a_divergence_is_a_real_root_never_nan():
+    """README: 'a mode driven through zero stiffness would be reported as a real root (a
+    divergence), never NaN'. An indefinite K (lam = -4 and 9 on M = I: no Cholesky factor,
+    so the stiffness pencil) gives s = +sqrt(4) = 2 (real) and 3i, finite, exactly."""
+    from rotortrain.fem.eigen import undamped_indefinite
+
+    sol = undamped_indefinite(np.eye(2), np.diag([-4.0, 9.0]))
+    assert np.all(np.isfinite(sol.s)) and not sol.rigid.any()
+    np.testing.assert_array_equal(sol.s, [2.0, 3.0j])
 
 
 @pytest.mark.parametrize("rpm, spring", [(10.0, 0.0), (0.0, 100.0)])

@@ -51,6 +51,8 @@ CLUSTER = 1e-8      # FEM = TMM to 1e-9 (test_tmm_rotor); distinct roots are >= 
 ROUNDING = 1e-12    # a correct root: count bisection stops at 1e-13 relative width, so
 #                     |d omega| / omega <= 5e-14 and the residual 2 |d omega| / omega
 #                     <= 1e-13; measured max 3.4e-14 (TMM) and 6.5e-11 (FEM, mbc QZ)
+TMM_RESIDUAL = 1e-13  # the README's 'up to ~1e-13 for a count-bisected one': the bound
+#                     derived above for every TMM shape, rigid and damped ones included
 FACTOR = 30.0       # reported vs recomputed residual (different norms: max-row over the
 #                     largest term sum vs 2-norms); on correct roots both are at
 #                     rounding level (measured max 3.4e-14 TMM, 6.5e-11 FEM mbc QZ)
@@ -194,7 +196,7 @@ def test_diagnostics_against_recomputation(label, model, rep, rpm):
     res_f = [independent_residual(mats, m) for m in f.modes]
     res_t = [independent_residual(mats, m) for m in t.modes]
     assert max(o for _, o in res_f + res_t) <= 1e-13       # gear constraints hold
-    assert max(r for r, _ in res_t) <= ROUNDING, (label, max(r for r, _ in res_t))
+    assert max(r for r, _ in res_t) <= TMM_RESIDUAL, (label, max(r for r, _ in res_t))
     assert _agree(fd["max_relative_residual"], max(r for r, _ in res_f)), \
         (fd["max_relative_residual"], max(r for r, _ in res_f))
     tree_t = [r for (r, _), m in zip(res_t, t.modes) if not m.rigid_body

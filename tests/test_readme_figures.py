@@ -21,14 +21,27 @@ def roots_example():
     return block.group(1).splitlines()
 
 
+def residual_matches(printed: str, value: float) -> bool:
+    """A rounding-level residual as the README prints it: both it and the computed value
+    within the 1e-13 that tests/test_diagnostics.py holds every TMM shape to, and within a
+    factor 10 of each other. Its digits depend on the host's floating-point path (Numba
+    compiles for the CPU it runs on), so they are not compared character for character."""
+    shown = float(printed)
+    return shown <= 1e-13 and value <= 1e-13 and 0.1 <= value / shown <= 10.0
+
+
 def test_roots_example_is_what_the_cli_prints(capsys):
-    """Every line of the README's example, character for character, the certificate's
-    'max relative residual 1.3e-16' (printed to 2 significant digits) included."""
+    """Every line of the README's example, character for character, except the figure of
+    the certificate's 'max relative residual 1.3e-16' line (see residual_matches)."""
     assert main(["roots", "wang_xia_2022"]) == 0
     out = capsys.readouterr().out.splitlines()
     readme = roots_example()
-    assert any("max relative residual" in line for line in readme)
-    assert out == readme
+    assert len(out) == len(readme)
+    (row,) = [i for i, line in enumerate(readme) if "max relative residual" in line]
+    head = readme[row].rsplit(" ", 1)[0]
+    assert out[row].rsplit(" ", 1)[0] == head
+    assert residual_matches(readme[row].rsplit(" ", 1)[1], float(out[row].rsplit(" ", 1)[1]))
+    assert out[:row] + out[row + 1:] == readme[:row] + readme[row + 1:]
 
 
 def diagnostics_table():
@@ -48,8 +61,8 @@ def diagnostics_table():
 
 def test_roots_diagnostics_table_is_what_the_tmm_reports():
     """Modes, function evaluations (per root, to the printed decimal), brackets, poles
-    rejected, cancelled roots, the certificate and the max residual (as `rotortrain roots`
-    prints it, 2 significant digits) of every bundled model at rest."""
+    rejected, cancelled roots, the certificate and the max residual (see residual_matches) of
+    every bundled model at rest."""
     table = diagnostics_table()
     assert set(table) == {"wang_xia_2022", "xv15_config2_drivetrain", "xv15_config1_drivetrain",
                           "leadlag_validation", "xv15_config2", "xv15_config1"}
@@ -63,7 +76,8 @@ def test_roots_diagnostics_table_is_what_the_tmm_reports():
         assert (d["brackets"], d["poles_rejected"], d["cancelled_roots"]) == \
             (brackets, poles, cancelled), name
         assert cert == ("ok" if d["certificate_ok"] else "FAILED"), name
-        assert f"{d['max_relative_residual']:.2g}" == resid, (name, d["max_relative_residual"])
+        assert residual_matches(resid, d["max_relative_residual"]), \
+            (name, d["max_relative_residual"])
 
 
 @pytest.mark.parametrize("solver", ["fem", "tmm"])

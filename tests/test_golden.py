@@ -53,6 +53,12 @@ Excluded keys (not results, and issue #12's refactor is meant to change them):
     `expected`, `found`, `cancelled_roots`, `certificate_ok`) are held.
 Timing never appears in these JSON objects (nothing to exclude).
 
+The goldens are a same-host contract: their last digits depend on the OpenBLAS kernel and the
+CPU Numba compiles for (another kernel path moves near-degenerate FEM shapes and flexible
+results by 1e-11..1e-10: 135 of 369 cases differ under OPENBLAS_CORETYPE=Prescott). A case
+whose golden was recorded on another host fingerprint (`record.host()`) is skipped, with the
+reason; re-record on the host that checks the refactor, before it.
+
 `ROTORTRAIN_GOLDEN_DIR=DIR` compares against the goldens in DIR instead (e.g. a perturbed
 scratch copy, to see the test fail).
 
@@ -91,9 +97,13 @@ def _recorder():
 def _golden_cases():
     out = []
     for path in sorted(GOLDEN.glob("*.json")):
-        for case in json.loads(path.read_text())["cases"]:
-            out.append(pytest.param(case, id=" ".join(case["argv"])))
+        doc = json.loads(path.read_text())
+        for case in doc["cases"]:
+            out.append(pytest.param(dict(case, host=doc.get("host")), id=" ".join(case["argv"])))
     return out
+
+
+_HOST = None
 
 
 def _excluded(path, key) -> bool:
@@ -219,6 +229,14 @@ def test_golden(case):
     global _RECORDER
     if _RECORDER is None:
         _RECORDER = _recorder()
+    global _HOST
+    if _HOST is None:
+        import rotortrain.fem  # noqa: F401  (load the BLAS libraries the fingerprint reads)
+
+        _HOST = _RECORDER.host()
+    if case["host"] != _HOST:
+        pytest.skip(f"goldens recorded on {case['host']}, this host is {_HOST}: "
+                    "re-record with tests/golden/record.py here before a refactor")
     new = _RECORDER.run(case["argv"])
     assert new["exit"] == case["exit"], (case["exit"], new.get("error"))
     if case["exit"] != 0:

@@ -129,6 +129,39 @@ def run(argv: list[str]) -> dict:
     return {"argv": argv, "exit": code, "error": err.getvalue().strip()}
 
 
+def host() -> dict:
+    """What the goldens' last digits depend on besides the code: the CPU Numba compiles for
+    and the OpenBLAS kernel (DYNAMIC_ARCH picks it per CPU), and the library versions. On
+    another kernel path FEM shapes of near-degenerate pairs and flexible-blade results move
+    by 1e-11..1e-10 (measured with OPENBLAS_CORETYPE=Prescott: 135 of 369 cases differ), so
+    the goldens are a same-host contract: re-record on the host that checks the refactor."""
+    import ctypes
+
+    import llvmlite.binding
+    import numba
+    import numpy
+    import scipy
+    import scipy.linalg  # noqa: F401  (loads scipy's OpenBLAS)
+
+    cores = set()
+    try:
+        maps = open("/proc/self/maps").read().splitlines()
+    except OSError:
+        maps = []
+    for path in sorted({ln.split()[-1] for ln in maps if "openblas" in ln}):
+        lib = ctypes.CDLL(path)
+        for name in ("scipy_openblas_get_corename64_", "scipy_openblas_get_corename",
+                     "openblas_get_corename64_", "openblas_get_corename"):
+            f = getattr(lib, name, None)
+            if f is not None:
+                f.restype = ctypes.c_char_p
+                cores.add(f().decode())
+                break
+    return {"cpu": llvmlite.binding.get_host_cpu_name(), "openblas": sorted(cores),
+            "numpy": numpy.__version__, "scipy": scipy.__version__,
+            "numba": numba.__version__}
+
+
 def _commit() -> str:
     try:
         return subprocess.run(["git", "-C", str(HERE), "describe", "--always", "--dirty"],
@@ -147,13 +180,14 @@ def main(argv=None) -> int:
     groups = cases()
     only = None if args.only is None else set(args.only.split(","))
     commit = _commit()
+    fingerprint = host()
     t_all = time.perf_counter()
     for group, argvs in groups.items():
         if only is not None and group not in only:
             continue
         t0 = time.perf_counter()
         records = [run(a) for a in argvs]
-        doc = {"recorded_from": commit, "cases": records}
+        doc = {"recorded_from": commit, "host": fingerprint, "cases": records}
         path = out / f"{group}.json"
         path.write_text(json.dumps(doc, separators=(",", ":"), allow_nan=False) + "\n")
         refused = sum(r["exit"] != 0 for r in records)

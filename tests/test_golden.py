@@ -54,8 +54,9 @@ Excluded keys (not results, and issue #12's refactor is meant to change them):
 Timing never appears in these JSON objects (nothing to exclude).
 
 The goldens are a same-host contract: their last digits depend on the OpenBLAS kernel and the
-CPU Numba compiles for (another kernel path moves near-degenerate FEM shapes and flexible
-results by 1e-11..1e-10: 135 of 369 cases differ under OPENBLAS_CORETYPE=Prescott). A case
+CPU Numba compiles for (under OPENBLAS_CORETYPE=Prescott 135 of 369 cases differ: FEM values
+by up to ~3e-10 relative, and some shapes of (near-)degenerate pairs flip sign or take another
+basis of the pair). A case
 whose golden was recorded on another host fingerprint (`record.host()`) is skipped, with the
 reason; re-record on the host that checks the refactor, before it.
 

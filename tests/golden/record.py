@@ -132,8 +132,9 @@ def run(argv: list[str]) -> dict:
 def host() -> dict:
     """What the goldens' last digits depend on besides the code: the CPU Numba compiles for
     and the OpenBLAS kernel (DYNAMIC_ARCH picks it per CPU), and the library versions. On
-    another kernel path FEM shapes of near-degenerate pairs and flexible-blade results move
-    by 1e-11..1e-10 (measured with OPENBLAS_CORETYPE=Prescott: 135 of 369 cases differ), so
+    another kernel path (measured with OPENBLAS_CORETYPE=Prescott: 135 of 369 cases differ)
+    FEM values move by up to ~3e-10 relative and some shapes of (near-)degenerate pairs flip
+    sign or take another basis of the pair, so
     the goldens are a same-host contract: re-record on the host that checks the refactor."""
     import ctypes
 

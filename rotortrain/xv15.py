@@ -158,6 +158,16 @@ def _mean_misfit(measured, published, f):
     return max(abs(x - np.mean(mean[m.mode])) for m, x in zip(measured, f))
 
 
+def _frequency_rows(table, measured, published, free, blade) -> list[str]:
+    """Header and one line per frequency (Hz): seed, free blade, realisable blade, and the
+    realisable blade's difference from the seed."""
+    rows = [f"{table:>10} {'rpm':>5} {'mode':>4} {'seed':>9} {'free':>9} "
+            f"{'realis.':>9} {'realis.-seed':>13}"]
+    for m, p, a, b in zip(measured, published, free, blade):
+        rows.append(f"{'':>10} {m.rpm:5g} {m.mode:4d} {p:9.4f} {a:9.4f} {b:9.4f} {b - p:+13.4f}")
+    return rows
+
+
 def realisable_report(summary=None) -> tuple[str, str]:
     """The report text of the physically constrained identification and its one-line
     finding (for the reproduce index)."""
@@ -183,11 +193,8 @@ def realisable_report(summary=None) -> tuple[str, str]:
     lines.append("  its realisability conditions: " + ("all hold" if not bad else
                                                        "VIOLATED: " + ", ".join(bad)))
     pub = s["table13_published"]
-    lines.append(f"{'Table 13':>10} {'rpm':>5} {'mode':>4} {'seed':>9} {'free':>9} "
-                 f"{'realis.':>9} {'realis.-seed':>13}")
-    for m, p, a, b in zip(s["table13"], pub, s["table13_free"], s["table13_blade"]):
-        lines.append(f"{'':>10} {m.rpm:5g} {m.mode:4d} {p:9.4f} {a:9.4f} {b:9.4f} "
-                     f"{b - p:+13.4f}")
+    lines += _frequency_rows("Table 13", s["table13"], pub, s["table13_free"],
+                             s["table13_blade"])
     shifts = [(name, _speed_shift(s["table13"], s[key])) for name, key in
               (("seed", "table13_published"), ("free", "table13_free"),
                ("realisable", "table13_blade"))]
@@ -199,11 +206,8 @@ def realisable_report(summary=None) -> tuple[str, str]:
     lines.append(f"  the realisable blade against the mean of the two speeds' seed values: "
                  f"max {mean_hz * 1e3:.2f} mHz")
     t17p = s["table17_published"]
-    lines.append(f"{'Table 17':>10} {'rpm':>5} {'mode':>4} {'seed':>9} {'free':>9} "
-                 f"{'realis.':>9} {'realis.-seed':>13}")
-    for m, p, a, b in zip(s["table17"], t17p, s["table17_free"], s["table17_blade"]):
-        lines.append(f"{'':>10} {m.rpm:5g} {m.mode:4d} {p:9.4f} {a:9.4f} {b:9.4f} "
-                     f"{b - p:+13.4f}")
+    lines += _frequency_rows("Table 17", s["table17"], t17p, s["table17_free"],
+                             s["table17_blade"])
     rel13 = np.max(np.abs(s["table13_blade"] / pub - 1.0))
     hz13 = np.max(np.abs(s["table13_blade"] - pub))
     free13 = np.max(np.abs(s["table13_free"] / pub - 1.0))

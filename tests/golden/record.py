@@ -144,7 +144,7 @@ def host() -> dict:
     import scipy
     import scipy.linalg  # noqa: F401  (loads scipy's OpenBLAS)
 
-    cores = set()
+    cores, threads = set(), set()
     try:
         maps = open("/proc/self/maps").read().splitlines()
     except OSError:
@@ -158,7 +158,16 @@ def host() -> dict:
                 f.restype = ctypes.c_char_p
                 cores.add(f().decode())
                 break
+        for name in ("scipy_openblas_get_num_threads64_", "scipy_openblas_get_num_threads",
+                     "openblas_get_num_threads64_", "openblas_get_num_threads"):
+            f = getattr(lib, name, None)
+            if f is not None:
+                threads.add(int(f()))
+                break
+    # the BLAS thread count changes the blocking of the FEM's dense solves: measured with
+    # OPENBLAS_NUM_THREADS=1 against goldens of 2 threads, 42 cases differ at 1e-10..1e-12
     return {"cpu": llvmlite.binding.get_host_cpu_name(), "openblas": sorted(cores),
+            "openblas_threads": sorted(threads),
             "numpy": numpy.__version__, "scipy": scipy.__version__,
             "numba": numba.__version__}
 

@@ -46,6 +46,12 @@ def identify_xv15_rotor(start=START) -> Identification:
 # rho = S_xi / sqrt(M_b J_xixi) in (0, 1] (1: all the mass at one radius; 0: at the hinge).
 # e_r is then a convention (the model's root_radius); M_b and S_xi are reported at it.
 REALISABLE_START = {"J_xixi": 600.0, "e_S_xi": 500.0, "rho": 0.5}    # neutral, not the answer
+BLADE_KEYS = ("J_xixi", "J_xipsi", "J_psipsi", "S_xi")                  # [rotor.rigid_blade]
+
+
+def rotor_parameters(blade) -> dict:
+    """Both rotors' rigid-blade keys (ROTOR.J_xixi, ...) set to ``blade``'s values."""
+    return {f"{r}.{k}": blade[k] for r in ROTORS for k in BLADE_KEYS}
 
 
 def realisable_blade(J_xixi, e_S_xi, rho, e_r) -> dict:
@@ -86,9 +92,8 @@ def realisable_unknowns(start=REALISABLE_START) -> list[Unknown]:
 def realisable_mapping(e_r):
     """{J_xixi, e_S_xi, rho} -> the rigid-blade keys of both rotors (identify's mapping)."""
     def mapping(values):
-        blade = realisable_blade(values["J_xixi"], values["e_S_xi"], values["rho"], e_r)
-        return {f"{r}.{k}": blade[k] for r in ROTORS
-                for k in ("J_xixi", "J_xipsi", "J_psipsi", "S_xi")}
+        return rotor_parameters(realisable_blade(values["J_xixi"], values["e_S_xi"],
+                                                 values["rho"], e_r))
     return mapping
 
 
@@ -107,9 +112,7 @@ def _config1_with(blade) -> object:
     """xv15_config1 with both rotors' rigid blade set to ``blade`` (J_xixi, ... keys)."""
     from rotortrain.common import with_parameters
 
-    return with_parameters(rotortrain.load("xv15_config1"),
-                           {f"{r}.{k}": blade[k] for r in ROTORS
-                            for k in ("J_xixi", "J_xipsi", "J_psipsi", "S_xi")})
+    return with_parameters(rotortrain.load("xv15_config1"), rotor_parameters(blade))
 
 
 def realisable_summary(result=None) -> dict:
@@ -123,8 +126,7 @@ def realisable_summary(result=None) -> dict:
     result = result or identify_xv15_realisable()
     shipped = rotortrain.load("xv15_config2")
     e_r = get_parameter(shipped, "r1.root_radius")
-    free = {k: get_parameter(shipped, f"r1.{k}") for k in ("J_xixi", "J_xipsi", "J_psipsi",
-                                                           "S_xi")}
+    free = {k: get_parameter(shipped, f"r1.{k}") for k in BLADE_KEYS}
     v = result.values
     blade = realisable_blade(v["J_xixi"], v["e_S_xi"], v["rho"], e_r)
     measured = result.measured
@@ -134,8 +136,7 @@ def realisable_summary(result=None) -> dict:
     return {
         "e_r": e_r, "free": free, "blade": blade, "result": result,
         "free_checks": realisability(**free, e_r=e_r),
-        "blade_checks": realisability(*(blade[k] for k in ("J_xixi", "J_xipsi", "J_psipsi",
-                                                            "S_xi")), e_r=e_r),
+        "blade_checks": realisability(*(blade[k] for k in BLADE_KEYS), e_r=e_r),
         "table13": measured, "table13_free": predict(shipped, measured),
         "table13_blade": result.fitted_hz, "table13_published": published,
         "table17": t17, "table17_published": np.array([m.frequency_hz for m in t17]),
@@ -187,8 +188,7 @@ def realisable_report(summary=None) -> tuple[str, str]:
               "sqrt(M_b J_xixi) in (0, 1); k_xi = 2.4318e6 N m/rad fixed; from a neutral "
               "start):", res.table(),
               f"  the constrained blade at e_r = {e_r:g} m (only e_r S_xi and e_r^2 M_b enter): "
-              + ", ".join(f"{k} = {blade[k]:.7g}" for k in ("J_xixi", "J_xipsi", "J_psipsi",
-                                                            "S_xi", "M_b"))]
+              + ", ".join(f"{k} = {blade[k]:.7g}" for k in BLADE_KEYS + ("M_b",))]
     bad = [name for name, (_, _, ok) in s["blade_checks"].items() if not ok]
     lines.append("  its realisability conditions: " + ("all hold" if not bad else
                                                        "VIOLATED: " + ", ".join(bad)))

@@ -1,4 +1,5 @@
-"""One result type for both back-ends: modes with the JSON layout of the CLI.
+"""One result type for both back-ends, array-first: eigenvalues, shapes, torques and
+sensitivities as arrays; Mode views and the CLI JSON are built from them.
 
 Conventions (both solvers): modes sorted by ascending damped frequency, ties by |s|;
 ``index`` is 1-based; rigid-body modes are listed (s = 0 exactly); ``count`` and ``fmax``
@@ -7,9 +8,11 @@ count every entry, rigid or not.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
+
+from .errors import RotortrainError
 
 
 @dataclass
@@ -80,26 +83,183 @@ class Mode:
         return out
 
 
-@dataclass
+_DAMPING_FIELDS = ("damping", "c_xi")
+
+
 class ModalResult:
-    """Modes of one model from one solver at one rotor speed (rpm)."""
+    """Modes of one model from one solver at one rotor speed (rpm), stored as arrays.
 
-    model: str
-    solver: str
-    rpm: float
-    modes: list[Mode]
-    diagnostics: dict = field(default_factory=dict)
+    Arrays (m modes, n reported coordinates, h shafts, p sensitivity parameters), in the
+    order of the listing (ascending damped frequency, ties by |s|):
+      s             complex [m]: eigenvalues, 1/s, Im s >= 0;
+      shapes        [m, n] (float when no mode is damped, else complex): angle (rad) or lag
+                    deflection (m) per unit modal coordinate, L-infinity normalised (eq. 13);
+      coordinates   tuple [n] of labels (disk ids, then blade coordinates);
+      shaft_torques [m, h] (same dtype): (k + s c)(theta_second - theta_first), N m;
+      shafts        tuple [h] of shaft ids;
+      rigid_body    bool [m]; damped bool [m] (the mode's shape is complex: damped or
+                    gyroscopic);
+      sensitivity_parameters tuple [p] and ``ds`` complex [m, p] (ds/dp, 1/s per unit p) with
+                    ``parameter_values`` [p] and ``clusters`` int [m], once a sensitivity
+                    analysis has attached them (``attach_sensitivities``); ``sensitivity``
+                    and ``sensitivity_normalised`` [m, p] are derived from them.
+    ``result[i]``, iteration and ``modes`` give :class:`Mode` views (dicts keyed by label),
+    built on first use only; ``to_dict`` (the CLI JSON) is built from the arrays.
+    A list of ``Mode`` objects is still accepted (``modes=``) and converted to arrays.
+    """
 
+    def __init__(self, model, solver, rpm, modes=None, diagnostics=None, *, s=None,
+                 shapes=None, coordinates=(), shaft_torques=None, shafts=(), rigid_body=None,
+                 damped=None):
+        self.model, self.solver, self.rpm = model, solver, rpm
+        self.diagnostics = {} if diagnostics is None else diagnostics
+        if modes is not None:
+            self._from_modes(list(modes))
+            return
+        self.s = np.asarray(s, dtype=complex).reshape(-1)
+        m = len(self.s)
+        self.coordinates, self.shafts = tuple(coordinates), tuple(shafts)
+        self.damped = (np.zeros(m, bool) if damped is None
+                       else np.broadcast_to(np.asarray(damped, bool), (m,)).copy())
+        dtype = complex if self.damped.any() else float
+        self.shapes = np.asarray(shapes, dtype=complex).reshape(m, len(self.coordinates)) \
+            if dtype is complex else np.real(np.asarray(shapes)).astype(float).reshape(
+                m, len(self.coordinates))
+        self.shaft_torques = np.asarray(shaft_torques, dtype=complex).reshape(
+            m, len(self.shafts)) if dtype is complex else np.real(
+                np.asarray(shaft_torques)).astype(float).reshape(m, len(self.shafts))
+        self.rigid_body = (np.zeros(m, bool) if rigid_body is None
+                           else np.asarray(rigid_body, bool).reshape(m).copy())
+        self._clear_sensitivity()
+
+    # -- construction -------------------------------------------------------------------
+    def _clear_sensitivity(self):
+        self.sensitivity_parameters = ()
+        self.ds = None
+        self.parameter_values = None
+        self.clusters = None
+        self._views = None
+
+    def _from_modes(self, modes):
+        """Arrays from Mode objects (legacy construction and the ``modes`` setter)."""
+        first = modes[0] if modes else None
+        self.coordinates = tuple(first.shape) if first else ()
+        self.shafts = tuple(first.shaft_torque) if first else ()
+        self.damped = np.array([bool(x.damped) for x in modes], bool)
+        dtype = complex if self.damped.any() else float
+        self.s = np.array([complex(x.eigenvalue) for x in modes], complex)
+        cast = complex if dtype is complex else (lambda z: float(np.real(z)))
+        self.shapes = np.array([[cast(x.shape[c]) for c in self.coordinates] for x in modes],
+                               dtype).reshape(len(modes), len(self.coordinates))
+        self.shaft_torques = np.array([[cast(x.shaft_torque[h]) for h in self.shafts]
+                                       for x in modes], dtype).reshape(len(modes),
+                                                                       len(self.shafts))
+        self.rigid_body = np.array([bool(x.rigid_body) for x in modes], bool)
+        self._clear_sensitivity()
+        if modes and any(x.sensitivity is not None for x in modes):
+            raise RotortrainError("ModalResult(modes=...): attach sensitivities to the result "
+                                  "(attach_sensitivities), not to Mode objects")
+
+    @classmethod
+    def from_arrays(cls, model, solver, rpm, s, shapes, coordinates, shafts, stiffness,
+                    damping, shaft_ends, rigid_body=None, damped=None, count=None, fmax=None,
+                    diagnostics=None, normalised=False):
+        """A sorted, selected result from unsorted eigen-solutions (both back-ends).
+
+        s [m]; shapes [m, n] over ``coordinates`` (normalised here unless ``normalised``);
+        shaft torques (k + s c)(x[second] - x[first]) from ``stiffness``, ``damping`` [h]
+        (N m/rad, N m s/rad) and ``shaft_ends`` int [h, 2] (column of first / second end).
+        Sorting and selection as ``sort_and_select``."""
+        s = np.asarray(s, complex).reshape(-1)
+        keep = select_order(s, count, fmax)
+        damped_all = (np.zeros(len(s), bool) if damped is None
+                      else np.broadcast_to(np.asarray(damped, bool), s.shape))
+        x = np.asarray(shapes)[keep]
+        if not damped_all[keep].any():
+            x = np.real(x).astype(float)
+        if not normalised:
+            x = linf_normalise_rows(x)
+        sk = s[keep]
+        ends = np.asarray(shaft_ends, int).reshape(-1, 2)
+        twist = x[:, ends[:, 1]] - x[:, ends[:, 0]]
+        gain = (np.asarray(stiffness, float)[None, :]
+                + sk[:, None] * np.asarray(damping, float)[None, :])
+        torque = gain * twist
+        rb = np.zeros(len(s), bool) if rigid_body is None else np.asarray(rigid_body, bool)
+        return cls(model, solver, rpm, diagnostics=diagnostics, s=sk, shapes=x,
+                   coordinates=coordinates, shaft_torques=torque, shafts=shafts,
+                   rigid_body=rb[keep], damped=damped_all[keep])
+
+    # -- the mode views -----------------------------------------------------------------
+    @property
+    def modes(self) -> list[Mode]:
+        """Mode views (dicts keyed by coordinate and shaft), built on first use."""
+        if self._views is None:
+            self._views = [self._view(i) for i in range(len(self.s))]
+        return self._views
+
+    @modes.setter
+    def modes(self, modes):
+        views = self._views
+        if views is not None and all(any(x is v for v in views) for x in modes):
+            self.take([next(i for i, v in enumerate(views) if v is x) for x in modes])
+        else:
+            self._from_modes(list(modes))
+
+    def _view(self, i) -> Mode:
+        damped = bool(self.damped[i])
+        cast = complex if damped else float
+        row, trow = self.shapes[i].tolist(), self.shaft_torques[i].tolist()
+        mode = Mode(eigenvalue=complex(self.s[i]),
+                    shape={c: cast(v) for c, v in zip(self.coordinates, row)},
+                    shaft_torque={h: cast(v) for h, v in zip(self.shafts, trow)},
+                    rigid_body=bool(self.rigid_body[i]), damped=damped, index=i + 1)
+        if self.ds is not None:
+            values, normalised, damping = self._sensitivity_row(i)
+            mode.sensitivity = dict(zip(self.sensitivity_parameters, values))
+            mode.sensitivity_normalised = dict(zip(self.sensitivity_parameters, normalised))
+            mode.sensitivity_damping = damping
+            mode.sensitivity_note = self._sensitivity_note(i)
+        return mode
+
+    def take(self, indices):
+        """Keep the modes ``indices`` (in that order), e.g. a trimmed selection."""
+        idx = np.asarray(indices, int).reshape(-1)
+        self.s, self.shapes = self.s[idx], self.shapes[idx]
+        self.shaft_torques, self.rigid_body = self.shaft_torques[idx], self.rigid_body[idx]
+        self.damped = self.damped[idx]
+        if self.ds is not None:
+            self.ds, self.clusters = self.ds[idx], self.clusters[idx]
+        self._views = None
+        return self
+
+    def truncate(self, keep):
+        """Keep the first ``keep`` modes."""
+        return self.take(np.arange(min(int(keep), len(self.s))))
+
+    # -- arrays and summaries -----------------------------------------------------------
     @property
     def frequencies_hz(self) -> np.ndarray:
-        return np.array([m.frequency_hz for m in self.modes])
+        """Damped frequencies Im(s)/2pi, Hz [m]."""
+        return self.s.imag / (2.0 * math.pi)
 
     @property
     def eigenvalues(self) -> np.ndarray:
-        return np.array([m.eigenvalue for m in self.modes], dtype=complex)
+        return self.s.copy()
+
+    @property
+    def omega_rad_s(self) -> np.ndarray:
+        return np.abs(self.s)
+
+    @property
+    def damping_ratios(self) -> np.ndarray:
+        mag = np.abs(self.s)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            z = np.where(mag == 0.0, 0.0, -self.s.real / np.where(mag == 0.0, 1.0, mag))
+        return z + 0.0
 
     def __len__(self):
-        return len(self.modes)
+        return len(self.s)
 
     def __iter__(self):
         return iter(self.modes)
@@ -107,44 +267,108 @@ class ModalResult:
     def __getitem__(self, i):
         return self.modes[i]
 
+    # -- sensitivities ------------------------------------------------------------------
+    def attach_sensitivities(self, ds, parameters, parameter_values, clusters=None):
+        """Store ds/dp (complex [m, p], 1/s per unit p) for ``parameters`` [p] with their
+        values (dict or [p]) and each mode's cluster size (1: simple root)."""
+        parameters = tuple(parameters)
+        ds = np.asarray(ds, complex).reshape(len(self.s), len(parameters))
+        if isinstance(parameter_values, dict):
+            parameter_values = [parameter_values[k] for k in parameters]
+        self.sensitivity_parameters = parameters
+        self.ds = ds.copy()
+        self.parameter_values = np.asarray(parameter_values, float)
+        self.clusters = (np.ones(len(self.s), int) if clusters is None
+                         else np.asarray(clusters, int).reshape(len(self.s)).copy())
+        self._views = None
+
+    @property
+    def sensitivity(self) -> np.ndarray | None:
+        """[m, p]: d lambda/dp (real modes, lambda = w^2, rad^2/s^2 per unit p) or ds/dp
+        (complex-shape modes, 1/s per unit p), as in ``_sensitivity_row``."""
+        if self.ds is None:
+            return None
+        return np.array([self._sensitivity_row(i)[0] for i in range(len(self.s))],
+                        dtype=complex if self.damped.any() else float).reshape(self.ds.shape)
+
+    @property
+    def sensitivity_normalised(self) -> np.ndarray | None:
+        """[m, p]: (p/lambda) d lambda/dp or (p/s) ds/dp."""
+        if self.ds is None:
+            return None
+        return np.array([self._sensitivity_row(i)[1] for i in range(len(self.s))],
+                        dtype=complex if self.damped.any() else float).reshape(self.ds.shape)
+
+    def _sensitivity_row(self, i):
+        """(values, normalised, damping dict or None) of mode i (the shared convention: real modes d lambda/dp with lambda = -s^2 = w^2, a damper's complex ds/dp kept apart; complex-shape modes ds/dp)."""
+        s, damped = complex(self.s[i]), bool(self.damped[i])
+        values, normalised, damping = [], [], {}
+        for key, d, p in zip(self.sensitivity_parameters, self.ds[i].tolist(),
+                             self.parameter_values.tolist()):
+            d = complex(d)
+            if not damped and key.split(".")[-1] in _DAMPING_FIELDS:
+                damping[key] = d
+            if damped:
+                values.append(d)
+                normalised.append(0j if s == 0 else p * d / s)
+            else:
+                lam = -(s ** 2).real
+                dlam = float((-2.0 * s * d).real)
+                values.append(dlam)
+                normalised.append(0.0 if lam == 0 else p * dlam / lam)
+        return values, normalised, damping or None
+
+    def _sensitivity_note(self, i):
+        s = complex(self.s[i])
+        if s == 0 and not self.rigid_body[i]:
+            # a zero-stiffness mechanism (a free hinge at rest): d lambda/dp = -2 s ds/dp is
+            # 0 by construction at s = 0, right for the masses and stiffnesses that keep the
+            # mechanism but not for the lag spring (lambda rises as k_xi / J_xixi) or the speed
+            return ("0 Hz mechanism (free lag hinge at rest): these values come "
+                    "from ds/dp at s = 0 and are NOT d lambda/dp for ROTOR.k_xi, "
+                    "which lifts the mode linearly (lambda ~ k_xi / J_xixi)")
+        if self.clusters[i] > 1:
+            return (f"repeated root (cluster of {int(self.clusters[i])} within 1e-6): "
+                    "derivatives of the branches the perturbation splits, ascending")
+        return None
+
+    # -- JSON -----------------------------------------------------------------------------
     def to_dict(self) -> dict:
         return {"model": self.model, "solver": self.solver, "rpm": float(self.rpm),
-                "modes": [m.to_dict() for m in self.modes], "diagnostics": self.diagnostics}
+                "modes": [self._mode_dict(i) for i in range(len(self.s))],
+                "diagnostics": self.diagnostics}
 
+    def _mode_dict(self, i) -> dict:
+        damped = bool(self.damped[i])
+        s = complex(self.s[i])
 
-def attach_sensitivity(mode: Mode, ds: dict, parameter_values: dict, cluster: int = 1):
-    """Set a mode's sensitivity fields from ds/dp (1/s per unit p) by the shared convention:
-    real modes report d lambda/dp with lambda = -s^2 = w^2 and (p/lambda) d lambda/dp;
-    damped or gyroscopic modes (complex shapes) ds/dp and (p/s) ds/dp. On real modes a damper's
-    d lambda/dp is purely imaginary (its real part, 0, is what ``sensitivity`` reports), so the
-    complex ds/dp of damping parameters is kept in ``sensitivity_damping``. cluster > 1: the
-    values are branch derivatives of a cluster of roots (with a note)."""
-    values, normalised, damping = {}, {}, {}
-    for key, d in ds.items():
-        d, p = complex(d), parameter_values[key]
-        if not mode.damped and key.split(".")[-1] in ("damping", "c_xi"):
-            damping[key] = d
-        if mode.damped:
-            values[key] = d
-            normalised[key] = 0j if mode.eigenvalue == 0 else p * d / mode.eigenvalue
-        else:
-            lam = -(mode.eigenvalue ** 2).real
-            dlam = float((-2.0 * mode.eigenvalue * d).real)
-            values[key] = dlam
-            normalised[key] = 0.0 if lam == 0 else p * dlam / lam
-    mode.sensitivity, mode.sensitivity_normalised = values, normalised
-    mode.sensitivity_damping = damping or None
-    if mode.eigenvalue == 0 and not mode.rigid_body:
-        # a zero-stiffness mechanism (a free hinge at rest): d lambda/dp = -2 s ds/dp is 0 by
-        # construction at s = 0, which is right for the masses and stiffnesses that keep the
-        # mechanism but not for the lag spring (lambda rises as k_xi / J_xixi) or the speed
-        mode.sensitivity_note = ("0 Hz mechanism (free lag hinge at rest): these values come "
-                                 "from ds/dp at s = 0 and are NOT d lambda/dp for ROTOR.k_xi, "
-                                 "which lifts the mode linearly (lambda ~ k_xi / J_xixi)")
-    elif cluster > 1:
-        mode.sensitivity_note = (f"repeated root (cluster of {cluster} within 1e-6): "
-                                 "derivatives of the branches the perturbation splits, "
-                                 "ascending")
+        def nums(row):
+            if damped:
+                return [[z.real, z.imag] for z in np.asarray(row, complex).tolist()]
+            return np.real(row).astype(float).tolist()
+
+        mag = abs(s)
+        out = {
+            "index": i + 1,
+            "frequency_hz": s.imag / (2.0 * math.pi),
+            "omega_rad_s": mag,
+            "damping_ratio": 0.0 if mag == 0.0 else -s.real / mag + 0.0,
+            "rigid_body": bool(self.rigid_body[i]),
+            "shape": dict(zip(self.coordinates, nums(self.shapes[i]))),
+            "shaft_torque": dict(zip(self.shafts, nums(self.shaft_torques[i]))),
+            "eigenvalue": [float(s.real), float(s.imag)],
+        }
+        if self.ds is not None:
+            values, normalised, damping = self._sensitivity_row(i)
+            out["sensitivity"] = dict(zip(self.sensitivity_parameters, nums(values)))
+            out["sensitivity_normalised"] = dict(zip(self.sensitivity_parameters,
+                                                     nums(normalised)))
+            note = self._sensitivity_note(i)
+            if note:
+                out["sensitivity_note"] = note
+            if damping:
+                out["sensitivity_damping"] = {k: [v.real, v.imag] for k, v in damping.items()}
+        return out
 
 
 def check_rpm(rpm):
@@ -181,6 +405,38 @@ def sort_and_select(modes: list[Mode], count=None, fmax=None) -> list[Mode]:
     for i, m in enumerate(modes, start=1):
         m.index = i
     return modes
+
+
+def select_order(s, count=None, fmax=None) -> np.ndarray:
+    """Indices that list eigenvalues ``s`` as ``sort_and_select`` lists modes: ascending
+    frequency Im(s)/2pi, ties by |s| (stable), the first ``count`` or those with f <= fmax."""
+    s = np.asarray(s, complex).reshape(-1)
+    freq = s.imag / (2.0 * math.pi)
+    order = np.lexsort((np.abs(s), freq))
+    if count is not None:
+        order = order[: int(count)]
+    if fmax is not None:
+        order = order[freq[order] <= fmax]
+    return order
+
+
+def linf_normalise_rows(x: np.ndarray) -> np.ndarray:
+    """``linf_normalise`` applied to every row of x [m, n] (same rules, vectorised)."""
+    x = np.asarray(x)
+    if x.size == 0:
+        return x.copy() + 0.0
+    rows = np.arange(x.shape[0])
+    mags = np.abs(x)
+    big = mags.max(axis=1)
+    tied = mags >= ((1.0 - 1e-10) * big)[:, None]
+    k = np.argmax(tied, axis=1)
+    j = np.argmax(mags, axis=1)
+    out = x * (mags[rows, k] / x[rows, k])[:, None] / big[:, None]
+    out[rows, j] = out[rows, j] / np.abs(out[rows, j])
+    over = np.abs(out) > 1.0
+    out[over] = out[over] / np.abs(out[over])
+    out[rows, k] = np.minimum(np.abs(out[rows, k]), 1.0)
+    return out + 0.0
 
 
 def linf_normalise(vec: np.ndarray) -> np.ndarray:

@@ -36,7 +36,6 @@ from rotortrain.common.parameters import (SENSITIVITY_FIELDS, parameter_value,  
                                           resolve_params, segment_mass_chain,
                                           extended_selection, trim_selection,
                                           sensitivity_keys, split_segment_key)
-from rotortrain.common.results import attach_sensitivity
 
 from .assemble import disk_index
 from .beam import DEFAULT_ELEMENTS, flexible_rotor_matrices
@@ -471,13 +470,14 @@ def sensitivity(model, rpm=0.0, params=None, rotor=None, count=None, fmax=None,
                                            count=ext_count, fmax=ext_fmax, blades=blades,
                                            elements=elements)
         keep = trim_selection(result.modes, count, fmax)
-        result.modes, sens = result.modes[:keep], sens[:keep]
+        result.truncate(keep)
+        sens = sens[:keep]
     else:
         result, sens = eigen_sensitivities(model, rpm=rpm, keys=keys, rotor=rotor, count=count,
                                            fmax=fmax, blades=blades, elements=elements)
     values = {key: parameter_value(model, key, rpm) for key in keys}
-    for mode, se in zip(result.modes, sens):
-        attach_sensitivity(mode, se.ds, values, se.repeated)
+    result.attach_sensitivities([[se.ds[k] for k in keys] for se in sens], keys, values,
+                                [se.repeated for se in sens])
     result.diagnostics["sensitivity_method"] = (
         "bordered system eq. 14c (FEM, analytic dA/dp)" if blades == "rigid" or
         result.diagnostics.get("first_order") else

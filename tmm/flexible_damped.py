@@ -53,7 +53,7 @@ from rotortrain.common.results import linf_normalise, sort_and_select
 
 from . import flexible as flex
 from ._compile import GEAR, SHAFT
-from .modes import _conditioning
+from ._diagnostics import conditioning
 
 MAX_SWEEPS = 200
 HREL = 1e-8             # forward-difference step of F'/F, relative to |s|
@@ -493,7 +493,7 @@ def damped_flexible_modes(model, rpm, count, fmax, representation, steps):
         "winding_certificate": certificate,
         "certificate_ok": bool(ok),
         "max_relative_residual": float(max_res),
-        "conditioning": _conditioning(cm, np.array([abs(r["s"]) for _, r in found_roots])),
+        "conditioning": conditioning(cm, np.array([abs(r["s"]) for _, r in found_roots])),
     }
     return found, diag
 

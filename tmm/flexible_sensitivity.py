@@ -41,7 +41,6 @@ from rotortrain.common.blade import (check_blade_model, choose_representation,
                                      flexible_station_names, rpm_to_rad_s)
 from rotortrain.common.parameters import (extended_selection, parameter_value, resolve_params,
                                           split_segment_key, trim_selection)
-from rotortrain.common.results import attach_sensitivity
 
 from . import blade as tmm_blade
 
@@ -323,10 +322,10 @@ def sensitivity(model, rpm=0.0, params=None, rotor=None, count=None, fmax=None, 
         for i in group:
             repeated[i] = n
     values = {key: parameter_value(model, key, rpm) for key in keys}
-    for i, mode in enumerate(result.modes):
-        attach_sensitivity(mode, ds[i], values, repeated[i])
+    result.attach_sensitivities([[ds[i][k] for k in keys] for i in range(len(ds))], keys,
+                                values, repeated)
     if count is not None or fmax is not None:
-        result.modes = result.modes[:trim_selection(result.modes, count, fmax)]
+        result.truncate(trim_selection(result.modes, count, fmax))
     result.diagnostics["sensitivity_method"] = (
         "TMM flexible blades: Rayleigh quotient of the TMM mode (Magnus-Riccati blade state, "
         "8-point Gauss per step), d lam/dp = (dU/dp - lam dT/dp)/T")

@@ -25,6 +25,7 @@ from rotortrain.common import ModalResult, Mode, RotortrainError, rigid_body_sha
 from rotortrain.common.results import check_rpm, check_selection, linf_normalise, sort_and_select
 
 from ._compile import compile_model
+from ._diagnostics import conditioning
 
 RTOL_BISECT = 1e-13     # count bisection stops at this relative width (pole on a zero, m > 1)
 MAX_SWEEPS = 500        # Aberth sweeps (damped)
@@ -243,7 +244,7 @@ def _damped(model, cm):
         "certificate_ok": bool(ok),
         "max_relative_residual": float(np.max(res)) if len(res) else 0.0,
         "undamped_skeleton_evaluations": int(skel_stats[0]),
-        "conditioning": _conditioning(cm, np.abs(s[np.abs(s) > 0])),
+        "conditioning": conditioning(cm, np.abs(s[np.abs(s) > 0])),
     }
     if len(cm.cyclic):
         cyc_modes, cyc_diag = _cyclic(model, cm, cyc_out)
@@ -313,20 +314,5 @@ def _search_diagnostics(cm, roots, mult, method, evals, br_lo, br_hi, c_lo, c_hi
         "certificate_ok": bool(stats[6]) and all(r["expected"] == r["found"] for r in rows),
         "roots": rows,
         "max_relative_residual": float(np.max(res)) if len(res) else 0.0,
-        "conditioning": _conditioning(cm, roots),
-    }
-
-
-def _conditioning(cm, omegas):
-    """Spread of the data and of the roots: what limits the attainable accuracy."""
-    t = cm.tree
-    k = np.concatenate([t.k_par[t.kind == 1], t.k_ground[t.k_ground > 0]])
-    om = np.sort(np.asarray(omegas, dtype=float))
-    gaps = np.diff(om) / om[1:] if len(om) > 1 else np.array([])
-    gaps = gaps[gaps > 0]
-    return {
-        "stiffness_ratio": float(k.max() / k.min()) if k.size else 1.0,
-        "inertia_ratio": float(t.inertia.max() / t.inertia.min()) if t.inertia.size else 1.0,
-        "frequency_ratio": float(om[-1] / om[0]) if len(om) and om[0] > 0 else 1.0,
-        "min_relative_gap": float(gaps.min()) if gaps.size else None,
+        "conditioning": conditioning(cm, roots),
     }

@@ -27,7 +27,6 @@ import numpy as np
 from rotortrain.common import RotortrainError
 from rotortrain.common.parameters import (parameter_value, resolve_params, segment_mass_chain,
                                           split_segment_key)
-from rotortrain.common.results import attach_sensitivity
 
 from ._compile import compile_model, tangent
 from .modes import modes as tmm_modes
@@ -145,8 +144,8 @@ def sensitivity(model, rpm=0.0, params=None, rotor=None, count=None, fmax=None,
         for i in group:
             repeated[i] = len(group)
     values = {key: parameter_value(model, key, rpm) for key in keys}
-    for i, mode in enumerate(modes):
-        attach_sensitivity(mode, dict(zip(keys, ds[i])), values, repeated[i])
+    result.attach_sensitivities(np.array(ds, complex).reshape(len(modes), len(keys)), keys,
+                                values, repeated)
     result.diagnostics["sensitivity_method"] = (
         "TMM implicit differentiation ds/dp = -F_p/F_s, both partials forward-propagated "
         "through the impedance recursion; clusters: eigenvalues of -(X^T D_s X)^-1 X^T D_p X")

@@ -300,7 +300,9 @@ class ModalResult:
                         dtype=complex if self.damped.any() else float).reshape(self.ds.shape)
 
     def _sensitivity_row(self, i):
-        """(values, normalised, damping dict or None) of mode i (the shared convention: real modes d lambda/dp with lambda = -s^2 = w^2, a damper's complex ds/dp kept apart; complex-shape modes ds/dp)."""
+        """(values, normalised, damping dict or None) of mode i. The shared convention: real
+        modes report d lambda/dp (lambda = -s^2 = w^2) and (p/lambda) d lambda/dp, with a
+        damper's complex ds/dp kept apart; complex-shape modes ds/dp and (p/s) ds/dp."""
         s, damped = complex(self.s[i]), bool(self.damped[i])
         values, normalised, damping = [], [], {}
         for key, d, p in zip(self.sensitivity_parameters, self.ds[i].tolist(),

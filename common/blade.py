@@ -32,7 +32,20 @@ def rigid_blade(rotor: Rotor) -> RigidBlade:
 
 
 def rpm_to_rad_s(rpm: float) -> float:
+    """Rotor speed rev/min -> rad/s: the one conversion of a speed (rpm is the unit of the
+    CLI and the public API; every solve converts it here, once)."""
     return rpm * 2.0 * math.pi / 60.0
+
+
+def rad_s_to_rpm(omega: float) -> float:
+    """Rotor speed rad/s -> rev/min (the inverse of ``rpm_to_rad_s``)."""
+    return omega * 30.0 / math.pi
+
+
+def harmonic_hz(rpm, n=1):
+    """Frequency (Hz) of the n/rev excitation at ``rpm`` rev/min: n rpm / 60 (a Campbell
+    diagram's n/rev line; works on arrays)."""
+    return n * rpm / 60.0
 
 
 def choose_representation(model, requested=None) -> str:

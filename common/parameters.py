@@ -14,7 +14,7 @@ import dataclasses
 import math
 import re
 
-from .blade import rigid_blade
+from .blade import rigid_blade, rpm_to_rad_s
 from .edit import replace_element
 from .errors import RotortrainError
 
@@ -256,7 +256,7 @@ def resolve_params(model, params=None, blades="rigid") -> list[str]:
 def parameter_value(model, key, rpm=0.0) -> float:
     """The value of a sensitivity parameter: ROTOR.speed in rad/s at ``rpm``, else the model's."""
     if key.endswith(".speed"):
-        return rpm * 2.0 * math.pi / 60.0
+        return rpm_to_rad_s(rpm)
     return get_parameter(model, key)
 
 

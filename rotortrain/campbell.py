@@ -10,9 +10,10 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.optimize
 
-import rotortrain
+from rotortrain import backends
 from rotortrain.common import RotortrainError
-from rotortrain.sweep import SweepResult, check_workers, mac, process_pool, sweep
+from rotortrain.common.blade import harmonic_hz
+from rotortrain.sweep import SweepResult, _columns, check_workers, mac, process_pool, sweep
 
 
 @dataclass
@@ -71,12 +72,14 @@ def _mode_names(model, sw, solver_modes_at_start):
     return names
 
 
-def campbell(model, rpm_values, solver="fem", harmonics=6, count=None, blades=None,
+def campbell(model, rpm_values, solver=backends.DEFAULT, harmonics=6, count=None, blades=None,
              rotor=None, refine=True, progress=False, workers=1, executor=None, fast=False,
              **solver_options) -> CampbellResult:
     """Sweep the rotor speed, track the modes, list and refine the n/rev crossings.
 
-    solver_options go to the modes function (e.g. elements=24 for flexible FEM blades);
+    solver: a name of ``rotortrain.backends.SOLVERS``; solver_options: the back-end's own
+    options, passed to its modes (e.g. elements=24 for flexible FEM blades, steps= for the
+    TMM; one it does not use is an error); rpm_values in rev/min;
     progress: print the sweep's progress on stderr; workers / executor: solve the grid
     points and refine the crossings in parallel (one pool of ``workers`` processes for both,
     or the given concurrent.futures.Executor; see ``rotortrain.sweep.sweep``). The result
@@ -93,9 +96,7 @@ def campbell(model, rpm_values, solver="fem", harmonics=6, count=None, blades=No
                                   "executor")
         from rotortrain.campbell_fast import campbell_flexible
 
-        unknown = sorted(set(solver_options) - {"elements", "steps", "threads"})
-        if unknown:
-            raise RotortrainError(f"fast=True: unknown option(s) {', '.join(unknown)}")
+        backends.get(solver).check("flexible", solver_options)
         return campbell_flexible(model, rpm_values, solver=solver, harmonics=harmonics,
                                  count=10 if count is None else count, rotor=rotor,
                                  refine=refine, **solver_options)
@@ -122,7 +123,7 @@ def campbell(model, rpm_values, solver="fem", harmonics=6, count=None, blades=No
                 continue
             f = sw.frequencies_hz[:, k]
             for n in range(1, int(harmonics) + 1):
-                g = f - n * rpm / 60.0
+                g = f - harmonic_hz(rpm, n)
                 for i in np.flatnonzero(np.sign(g[:-1]) * np.sign(g[1:]) < 0):
                     found.append((k, n))
                     if refine:
@@ -138,22 +139,24 @@ def campbell(model, rpm_values, solver="fem", harmonics=6, count=None, blades=No
             crits = list(executor.map(_refine, tasks))
     for (k, n), crit in zip(found, crits):
         result.crossings.append(Crossing(mode=k + 1, name=result.names[k], harmonic=n,
-                                         rpm=float(crit), frequency_hz=float(n * crit / 60.0)))
+                                         rpm=float(crit),
+                                         frequency_hz=float(harmonic_hz(crit, n))))
     result.crossings.sort(key=lambda c: c.rpm)
     return result
 
 
 def _refine(task):
     """Brent on f_k(rpm) - n rpm / 60 in [lo, hi]; f_k is the mode of best MAC with the
-    tracked shape ``reference`` at the bracket's left end (module level: executors run it)."""
+    tracked shape ``reference`` at the bracket's left end (module level: executors run it).
+    MAC on the result's shape array (no per-mode objects)."""
     solver, model, options, reference, coords, lo, hi, n = task
-    solve = rotortrain.fem.modes if solver == "fem" else rotortrain.tmm.modes
+    solve = backends.get(solver).modes
 
     def g(r):
         res = solve(model, rpm=float(r), **options)
-        x = np.array([[complex(m.shape.get(c, 0.0)) for c in coords] for m in res.modes]).T
+        x = _columns(res.shapes, res.coordinates, coords).T
         j = int(np.argmax(mac(reference, x)[0]))
-        return res.modes[j].frequency_hz - n * r / 60.0
+        return res.frequencies_hz[j] - harmonic_hz(r, n)
 
     return scipy.optimize.brentq(g, lo, hi, xtol=1e-10, rtol=4 * np.finfo(float).eps,
                                  maxiter=200)
@@ -177,7 +180,7 @@ def campbell_plot(result: CampbellResult, path, overlay: CampbellResult | None =
             continue
         ax.plot(sw.values, sw.frequencies_hz[:, k], lw=1.6, label=result.names[k])
     for n in range(1, result.harmonics + 1):
-        line = n * sw.values / 60.0
+        line = harmonic_hz(sw.values, n)
         ax.plot(sw.values, line, "k--", lw=0.6)
         j = np.searchsorted(line, top) - 1
         j = min(max(j, 0), len(line) - 1)

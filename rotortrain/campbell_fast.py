@@ -18,22 +18,11 @@ import math
 import numpy as np
 import scipy.optimize
 
+from rotortrain import backends
 from rotortrain.common import RotortrainError, rigid_body_shape
+from rotortrain.common.blade import harmonic_hz
 
 CLOSE = 0.02           # neighbouring sorted curves closer than this (relative): a note
-SOLVERS = ("fem", "tmm")
-
-
-def _session(model, rpm, solver, count, representation, elements, steps, threads):
-    if solver == "fem":
-        from rotortrain.fem.flexible_fast import FlexibleSweep, _check_args
-
-        _check_args(model, rpm, count, elements)
-        return FlexibleSweep(model, count, elements, representation)
-    from rotortrain.tmm.flexible_fast import FlexibleSweep, _check_args
-
-    _check_args(model, rpm, count, steps)
-    return FlexibleSweep(model, count, steps, representation, float(np.max(rpm)), threads)
 
 
 def _close_notes(rpm, f, first):
@@ -75,7 +64,8 @@ def _refine(fun, rpm, g, i):
                                  maxiter=200)
 
 
-def campbell_flexible(model, rpm_values, solver="fem", harmonics=6, count=10, rotor=None,
+def campbell_flexible(model, rpm_values, solver=backends.DEFAULT, harmonics=6, count=10,
+                      rotor=None,
                       elements=None, steps=None, refine=True, threads=None):
     """Campbell diagram of ``model`` with flexible blades by the fast paths.
 
@@ -85,25 +75,24 @@ def campbell_flexible(model, rpm_values, solver="fem", harmonics=6, count=10, ro
     same as those of ``rotortrain.campbell.campbell`` (see the module docstring).
     count: modes per speed (rigid-body mode included); rotor: 'collective' or 'blades'
     (None: as the solvers); elements (FEM) / steps (TMM) as in the solvers; threads: TMM
-    chunks in parallel (default: the Numba threads). The same arguments as
+    chunks in parallel (default: the Numba threads); an option the back-end does not use
+    is an error (``rotortrain.backends``). The same arguments as
     ``rotortrain.campbell.campbell(..., blades='flexible')`` where they exist."""
     from rotortrain.campbell import CampbellResult, Crossing
     from rotortrain.sweep import SweepResult
 
-    if solver not in SOLVERS:
-        raise RotortrainError(f"solver must be fem or tmm (got {solver!r})")
+    backend = backends.get(solver)
+    solver = backend.name
+    options = backend.check("flexible", {"elements": elements, "steps": steps,
+                                         "threads": threads})
     if isinstance(harmonics, bool) or not isinstance(harmonics, (int, np.integer)) \
             or harmonics < 0:
         raise RotortrainError(f"harmonics must be a whole number >= 0 (got {harmonics!r})")
     rpm = np.asarray(rpm_values, dtype=float)
     if rpm.ndim != 1 or rpm.size < 2 or np.any(np.diff(rpm) <= 0):
         raise RotortrainError("a Campbell diagram needs an increasing grid of >= 2 speeds")
-    sw = _session(model, rpm, solver, count, rotor, elements, steps, threads)
-    if solver == "fem":
-        f, diag = sw.run(rpm)
-        lam_grid = None
-    else:
-        f, lam_grid, diag = sw.run(rpm)
+    sw = backend.flexible_session(model, rpm, count, rotor, **options)
+    f, diag = sw.run(rpm)
     n_rigid = 0 if rigid_body_shape(model) is None else 1
     n = f.shape[1]
     eig = 1j * 2.0 * math.pi * f
@@ -117,22 +106,19 @@ def campbell_flexible(model, rpm_values, solver="fem", harmonics=6, count=10, ro
     out = CampbellResult(sweep=result, harmonics=int(harmonics))
     out.names = [f"sorted mode {k + 1} ({f[0, k]:.3f} Hz at {rpm[0]:g} rpm)" for k in range(n)]
 
-    def at(r, i, k):
-        if solver == "fem":
-            return sw.at(r, i)[k]
-        return sw.at(r, lam_grid[i])[k]
-
     for k in range(n_rigid, n):
         for h in range(1, int(harmonics) + 1):
-            g = f[:, k] - h * rpm / 60.0
+            g = f[:, k] - harmonic_hz(rpm, h)
             for i in np.flatnonzero(np.sign(g[:-1]) * np.sign(g[1:]) < 0):
                 lin = rpm[i] - g[i] * (rpm[i + 1] - rpm[i]) / (g[i + 1] - g[i])
                 crit = lin
                 if refine:
                     near = i if lin - rpm[i] <= rpm[i + 1] - lin else i + 1
-                    crit = _refine(lambda r: at(r, near, k) - h * r / 60.0, rpm, g, i)
+                    crit = _refine(lambda r: sw.at(r, near)[k] - harmonic_hz(r, h), rpm, g,
+                                   i)
                 out.crossings.append(Crossing(mode=k + 1, name=out.names[k], harmonic=h,
-                                              rpm=float(crit), frequency_hz=float(h * crit / 60)))
+                                              rpm=float(crit),
+                                              frequency_hz=float(harmonic_hz(crit, h))))
     out.crossings.sort(key=lambda c: c.rpm)
     out.diagnostics = diag
     return out

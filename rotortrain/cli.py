@@ -6,6 +6,7 @@ import json
 import sys
 
 from rotortrain import __version__
+from rotortrain.backends import DEFAULT, SOLVERS
 
 EXIT_USAGE = 2
 
@@ -25,24 +26,24 @@ def _parser():
 
     m = sub.add_parser("modes", help="natural modes (frequencies, shapes, shaft torques)")
     m.add_argument("model", metavar="MODEL", help="path to a .toml file or a bundled name")
-    m.add_argument("--solver", choices=("fem", "tmm"), default="fem",
-                   help="back-end (default: fem)")
+    m.add_argument("--solver", choices=SOLVERS, default=DEFAULT,
+                   help=f"back-end (default: {DEFAULT})")
     m.add_argument("--rpm", type=float, default=0.0, help="rotor speed, rev/min (default 0)")
     sel = m.add_mutually_exclusive_group()
     sel.add_argument("--count", type=int, help="first N modes (rigid-body modes count)")
     sel.add_argument("--fmax", type=float, help="modes up to this frequency, Hz")
-    m.add_argument("--method", choices=("mcs", "rcs"), default="mcs",
+    m.add_argument("--method", choices=("mcs", "rcs"), default=None,
                    help="FEM gear constraints: minimal (eq. 4-7) or redundant (eq. 8-9) "
-                        "coordinates (default: mcs)")
+                        "coordinates (default: mcs; FEM only)")
     m.add_argument("--rotor", choices=("collective", "mbc", "blades"),
                    help="rotor representation: collective (eq. 47/50), mbc (eq. 46-48) or blades "
                         "(eq. 41); default collective for isotropic rotors, blades otherwise")
     m.add_argument("--blades", choices=("rigid", "flexible"), default="rigid",
                    help="rigid lead-lag blades (eq. 35-48) or flexible beams (eq. 51-52)")
     m.add_argument("--elements", type=int, default=None,
-                   help="FEM Hermite elements per flexible blade (default 96)")
+                   help="FEM Hermite elements per flexible blade (default 96; FEM only)")
     m.add_argument("--steps", type=int, default=None,
-                   help="TMM integration steps per flexible blade")
+                   help="TMM integration steps per flexible blade (TMM only)")
     m.add_argument("--json", action="store_true", help="print one JSON object")
 
     rt = sub.add_parser("roots", help="TMM root search: diagnostics table, frequency-function plot")
@@ -53,8 +54,8 @@ def _parser():
 
     se = sub.add_parser("sensitivity", help="eigenvalue sensitivities (seed eq. 10-14)")
     se.add_argument("model", metavar="MODEL", help="path to a .toml file or a bundled name")
-    se.add_argument("--solver", choices=("fem", "tmm"), default="fem",
-                    help="back-end (default: fem)")
+    se.add_argument("--solver", choices=SOLVERS, default=DEFAULT,
+                    help=f"back-end (default: {DEFAULT})")
     se.add_argument("--rpm", type=float, default=0.0, help="rotor speed, rev/min (default 0)")
     se.add_argument("--params", help="comma-separated fields (inertia,stiffness,damping,ratio,"
                                      "J_xixi,J_xipsi,J_psipsi,S_xi,k_xi,c_xi,speed,mass,"
@@ -66,9 +67,9 @@ def _parser():
     se.add_argument("--blades", choices=("rigid", "flexible"), default="rigid",
                     help="rigid lead-lag blades (eq. 35-48) or flexible beams (eq. 51-52)")
     se.add_argument("--elements", type=int, default=None,
-                    help="FEM Hermite elements per flexible blade (default 96)")
+                    help="FEM Hermite elements per flexible blade (default 96; FEM only)")
     se.add_argument("--steps", type=int, default=None,
-                    help="TMM integration steps per flexible blade")
+                    help="TMM integration steps per flexible blade (TMM only)")
     sel = se.add_mutually_exclusive_group()
     sel.add_argument("--count", type=int, help="first N modes (flexible blades default: the "
                                                 "drive-train modes + 5 lag modes per blade "
@@ -86,7 +87,8 @@ def _parser():
     c.add_argument("model", metavar="MODEL", help="path to a .toml file or a bundled name")
     c.add_argument("--rpm", required=True, metavar="START:STOP:N",
                    help="rotor speed grid, rev/min: N points, ends included")
-    c.add_argument("--solver", choices=("fem", "tmm"), default="fem")
+    c.add_argument("--solver", choices=SOLVERS, default=DEFAULT,
+                   help=f"back-end (default: {DEFAULT})")
     c.add_argument("--blades", choices=("rigid", "flexible"), default="rigid")
     c.add_argument("--rotor", choices=("collective", "mbc", "blades"))
     c.add_argument("--count", type=int, help="modes tracked (default: all)")
@@ -152,15 +154,12 @@ def _run(args) -> int:
         print(_summary(model))
         return 0
     if args.verb == "modes":
+        backend = _backend(args, "modes", method=args.method, elements=args.elements,
+                           steps=args.steps)
         model = rotortrain.load(args.model)
-        if args.solver == "fem":
-            extra = {} if args.elements is None else {"elements": args.elements}
-            result = rotortrain.fem.modes(model, rpm=args.rpm, count=args.count, fmax=args.fmax,
-                                          method=args.method, rotor=args.rotor,
-                                          blades=args.blades, **extra)
-        else:
-            result = rotortrain.tmm.modes(model, rpm=args.rpm, count=args.count, fmax=args.fmax,
-                                          **_tmm_options(args))
+        result = backend.modes(model, rpm=args.rpm, count=args.count, fmax=args.fmax,
+                               rotor=args.rotor, blades=args.blades, method=args.method,
+                               elements=args.elements, steps=args.steps)
         if args.json:
             json.dump(result.to_dict(), sys.stdout, indent=1, allow_nan=False)
             print()
@@ -239,19 +238,11 @@ def _sensitivity(args) -> int:
             from rotortrain.common import RotortrainError
 
             raise RotortrainError(f"--params {args.params!r}: empty name in the list")
+    backend = _backend(args, "sensitivity", elements=args.elements, steps=args.steps)
     options = sensitivity_report.solver_options(model, args.blades, args.rotor, args.count,
                                                 args.fmax, args.elements, args.steps)
-    if args.solver == "fem":
-        result = rotortrain.fem.sensitivity(model, rpm=args.rpm, params=params, rotor=args.rotor,
-                                            **options["fem"])
-    else:
-        tmm_sensitivity = getattr(rotortrain.tmm, "sensitivity", None)
-        if tmm_sensitivity is None:
-            from rotortrain.common import RotortrainError
-
-            raise RotortrainError("TMM sensitivities are not available yet (use --solver fem)")
-        result = tmm_sensitivity(model, rpm=args.rpm, params=params, rotor=args.rotor,
-                                 **options["tmm"])
+    result = backend.sensitivity(model, rpm=args.rpm, params=params, rotor=args.rotor,
+                                 **options[backend.name])
     if args.json:
         json.dump(result.to_dict(), sys.stdout, indent=1, allow_nan=False)
         print()
@@ -273,27 +264,14 @@ def _sensitivity(args) -> int:
     return 0
 
 
-def _tmm_options(args) -> dict:
-    """The rotor / blade options of `modes` that the TMM back-end accepts; an option it does
-    not support yet is an error, never silently ignored."""
-    import inspect
+def _backend(args, function, **options):
+    """The back-end of ``--solver``, after checking that it uses every back-end option
+    given on the command line (an unused one: RotortrainError naming flag and back-end)."""
+    from rotortrain import backends
 
-    import rotortrain
-    from rotortrain.common import RotortrainError
-
-    wanted = {"rotor": args.rotor, "blades": None if args.blades == "rigid" else args.blades,
-              "steps": args.steps}
-    accepted = inspect.signature(rotortrain.tmm.modes).parameters
-    out = {}
-    for name, value in wanted.items():
-        if value is None:
-            continue
-        if name not in accepted:
-            flag = f"--{name} {value}" if name != "steps" else f"--steps {value}"
-            raise RotortrainError(f"{flag} is not available in the TMM back-end yet "
-                                  "(use --solver fem)")
-        out[name] = value
-    return out
+    backend = backends.get(args.solver)
+    backend.check(function, options, blades=args.blades, cli=True)
+    return backend
 
 
 def _summary(model) -> str:

@@ -5,23 +5,30 @@ import csv
 import io
 from dataclasses import dataclass, field
 
+import numpy as np
+
 import rotortrain
+from rotortrain.backends import BACKENDS, DEFAULT
 from rotortrain.common import RotortrainError, replace_element, with_parameters
 from rotortrain.published import PublishedTable
 
 
 def solvers():
-    """(label, function(model, rpm) -> ModalResult) for every back-end path."""
-    return [("FEM (MCS)", lambda m, rpm: rotortrain.fem.modes(m, rpm=rpm, method="mcs")),
-            ("FEM (RCS)", lambda m, rpm: rotortrain.fem.modes(m, rpm=rpm, method="rcs")),
-            ("TMM", lambda m, rpm: rotortrain.tmm.modes(m, rpm=rpm))]
+    """(label, function(model, rpm) -> ModalResult) for every back-end path: each
+    back-end's formulations (``rotortrain.backends``: FEM (MCS), FEM (RCS), TMM)."""
+    def solve(backend, options):
+        return lambda m, rpm: backend.modes(m, rpm=rpm, **options)
+
+    return [(f"{b.label} ({name})" if name else b.label, solve(b, options))
+            for b in BACKENDS.values() for name, options in b.formulations.items()]
 
 
 def elastic_values(result, table: PublishedTable) -> list[float]:
     """The table's columns from a result: its elastic mode indices, in the table's unit
     (Hz: damped frequency; rad/s: |s|)."""
-    vals = [m.frequency_hz if table.unit == "Hz" else m.omega_rad_s
-            for m in result.modes if not m.rigid_body]
+    elastic = ~np.asarray(result.rigid_body, bool)
+    vals = (result.frequencies_hz if table.unit == "Hz" else result.omega_rad_s)[elastic]
+    vals = vals.tolist()
     return [vals[i - 1] if i <= len(vals) else None for i in table.mode_indices()]
 
 
@@ -132,7 +139,8 @@ def _reference_rows(table):
 def compare(table: PublishedTable, variants=None) -> TableComparison:
     """Every back-end on the table's bundled model, at each speed of the table.
 
-    variants: extra (label, model) pairs solved by FEM (MCS), e.g. a printed parameter value.
+    variants: extra (label, model) pairs solved by the default back-end (FEM, MCS), e.g. a
+    printed parameter value.
     """
     model = rotortrain.load(table.model)
     cmp = TableComparison(published=table)
@@ -149,7 +157,7 @@ def compare(table: PublishedTable, variants=None) -> TableComparison:
         for rpm, ref in refs.items():
             row = label if table.rpm is None else f"{rpm:g} rpm: {label}"
             model_at = variant(rpm) if callable(variant) else variant
-            cmp.add(row, elastic_values(rotortrain.fem.modes(model_at, rpm=rpm), table), ref)
+            cmp.add(row, elastic_values(BACKENDS[DEFAULT].modes(model_at, rpm=rpm), table), ref)
     return cmp
 
 

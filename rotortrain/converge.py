@@ -14,8 +14,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from rotortrain.backends import with_resolution
 from rotortrain.common import RotortrainError
 
+MESH = with_resolution("elements")       # the back-end meshed in Hermite elements (FEM)
+MAGNUS = with_resolution("steps")        # the back-end integrated in Magnus steps (TMM)
 ELEMENTS = (6, 12, 24, 48, 96)
 STEPS = (12, 24, 48, 96)
 REF_FACTOR = 8
@@ -42,10 +45,12 @@ class ConvergenceStudy:
         lst = lambda a: np.asarray(a).tolist()  # noqa: E731
         return {"model": self.model, "rpm": self.rpm, "rotor": self.rotor, "count": self.count,
                 "reference_hz": lst(self.reference_hz),
-                "fem": {"elements": lst(self.fem_elements), "frequency_hz": lst(self.fem_hz),
-                        "error": lst(self.fem_error), "rate": self.rates.get("fem")},
-                "tmm": {"steps": lst(self.tmm_steps), "frequency_hz": lst(self.tmm_hz),
-                        "error": lst(self.tmm_error), "rate": self.rates.get("tmm")},
+                MESH.name: {"elements": lst(self.fem_elements),
+                            "frequency_hz": lst(self.fem_hz), "error": lst(self.fem_error),
+                            "rate": self.rates.get(MESH.name)},
+                MAGNUS.name: {"steps": lst(self.tmm_steps), "frequency_hz": lst(self.tmm_hz),
+                              "error": lst(self.tmm_error),
+                              "rate": self.rates.get(MAGNUS.name)},
                 "fem_richardson_hz": lst(self.fem_richardson_hz),
                 "fem_richardson_vs_tmm": self.agreement}
 
@@ -55,10 +60,10 @@ class ConvergenceStudy:
                f"of nonzero frequency (reference: TMM at {REF_FACTOR} x the finest steps)",
                "", "  FEM elements   max rel. error"]
         out += [f"  {e:12d}   {x:.3e}" for e, x in zip(self.fem_elements, self.fem_error)]
-        out += [f"  observed rate: h^{rate(self.rates.get('fem'))} (expected h^4)", "",
+        out += [f"  observed rate: h^{rate(self.rates.get(MESH.name))} (expected h^4)", "",
                 "  TMM steps      max rel. error"]
         out += [f"  {s:12d}   {x:.3e}" for s, x in zip(self.tmm_steps, self.tmm_error)]
-        out += [f"  observed rate: h^{rate(self.rates.get('tmm'))} (Magnus order 6)", "",
+        out += [f"  observed rate: h^{rate(self.rates.get(MAGNUS.name))} (Magnus order 6)", "",
                 "  mode   TMM reference [Hz]   FEM Richardson [Hz]"]
         out += [f"  {i:4d}   {a:18.9f}   {b:19.9f}" for i, (a, b) in
                 enumerate(zip(self.reference_hz, self.fem_richardson_hz), start=1)]
@@ -74,11 +79,9 @@ def _rate(n, err, floor):
     return float(-np.polyfit(np.log(n[ok]), np.log(err[ok]), 1)[0])
 
 
-def _nonzero(model, rpm, count, solver, rotor, **opt):
-    """First ``count`` nonzero frequencies (Hz) and the steps used (TMM)."""
-    import rotortrain
-
-    back = rotortrain.fem if solver == "fem" else rotortrain.tmm
+def _nonzero(model, rpm, count, back, rotor, **opt):
+    """First ``count`` nonzero frequencies (Hz) of back-end ``back`` and the steps used
+    (TMM)."""
     n_zero = count
     for extra in (2, 8, 32):
         res = back.modes(model, rpm=rpm, count=count + extra, rotor=rotor, blades="flexible",
@@ -100,9 +103,9 @@ def convergence(model, rpm=0.0, count=5, elements=ELEMENTS, steps=STEPS, rotor=N
     elements, steps = sorted(int(e) for e in elements), sorted(int(s) for s in steps)
     if len(elements) < 2:
         raise RotortrainError("converge needs at least two FEM meshes")
-    ref, _ = _nonzero(model, rpm, count, "tmm", rotor, steps=REF_FACTOR * steps[-1])
-    fem = np.array([_nonzero(model, rpm, count, "fem", rotor, elements=e)[0] for e in elements])
-    tmm_runs = [_nonzero(model, rpm, count, "tmm", rotor, steps=s) for s in steps]
+    ref, _ = _nonzero(model, rpm, count, MAGNUS, rotor, steps=REF_FACTOR * steps[-1])
+    fem = np.array([_nonzero(model, rpm, count, MESH, rotor, elements=e)[0] for e in elements])
+    tmm_runs = [_nonzero(model, rpm, count, MAGNUS, rotor, steps=s) for s in steps]
     keep = [i for i, (_, u) in enumerate(tmm_runs) if u not in [v for _, v in tmm_runs[:i]]]
     tmm = np.array([tmm_runs[i][0] for i in keep])     # J0 refinement may merge step counts
     used = np.array([tmm_runs[i][1] for i in keep])
@@ -112,7 +115,7 @@ def convergence(model, rpm=0.0, count=5, elements=ELEMENTS, steps=STEPS, rotor=N
     h_ratio = elements[-1] / elements[-2]
     if h_ratio != 2:
         rich = fem[-1] + (fem[-1] - fem[-2]) / (h_ratio ** 4 - 1.0)
-    rates = {"fem": _rate(elements, fem_err, 1e-9), "tmm": _rate(used, tmm_err, 1e-12)}
+    rates = {MESH.name: _rate(elements, fem_err, 1e-9), MAGNUS.name: _rate(used, tmm_err, 1e-12)}
     return ConvergenceStudy(model=model.name, rpm=float(rpm), rotor=rotor, count=count,
                             reference_hz=ref, fem_elements=np.array(elements), fem_hz=fem,
                             fem_error=fem_err, tmm_steps=used, tmm_hz=tmm, tmm_error=tmm_err,

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.optimize
 
+from rotortrain import backends
 from rotortrain.common import RotortrainError, get_parameter, with_parameters
 
 
@@ -91,12 +92,10 @@ class Identification:
 
 
 def elastic_frequencies(model, rpm, solve=None, **kwargs) -> np.ndarray:
-    """Damped frequencies (Hz) of the elastic modes, ascending."""
-    import rotortrain
-
-    solve = solve or rotortrain.fem.modes
-    return np.array([m.frequency_hz for m in solve(model, rpm=rpm, **kwargs)
-                     if not m.rigid_body])
+    """Damped frequencies (Hz) of the elastic modes at ``rpm`` (rev/min), ascending.
+    solve: a modes function returning a ModalResult (default: the default back-end's)."""
+    res = (solve or backends.get(backends.DEFAULT).modes)(model, rpm=rpm, **kwargs)
+    return np.asarray(res.frequencies_hz)[~np.asarray(res.rigid_body, bool)]
 
 
 def predict(model, measured, solve=None, **kwargs) -> np.ndarray:
@@ -116,7 +115,8 @@ def predict(model, measured, solve=None, **kwargs) -> np.ndarray:
 def frequency_jacobian(model, measured, unknowns, sensitivity=None, **kwargs) -> np.ndarray:
     """d(f_model / f_measured)/d(free parameter) from the eigen-sensitivities (no differencing).
 
-    sensitivity: rotortrain.fem.sensitivity (default) or rotortrain.tmm.sensitivity. A tied
+    sensitivity: a back-end's sensitivity (default: the default back-end's, FEM; e.g.
+    ``rotortrain.tmm.sensitivity``). A tied
     unknown sums its keys; ROTOR.coupling (J_xipsi = c sqrt(J_xixi J_psipsi)) is carried by
     the chain rule through J_xipsi, including the J_xipsi it implies when J_xixi or
     J_psipsi move at fixed coupling.
@@ -162,9 +162,7 @@ def mapping_chain(mapping, unknowns, free, step=1e-5) -> list[dict]:
 def chained_jacobian(model, measured, chain, sensitivity=None, **kwargs) -> np.ndarray:
     """d(f_model / f_measured)/dx_j = sum_k d(f/f_measured)/dp_k chain[j][k], from the
     eigen-sensitivities of the base parameters p_k (no differencing of the eigen-solution)."""
-    import rotortrain
-
-    sensitivity = sensitivity or rotortrain.fem.sensitivity
+    sensitivity = sensitivity or backends.get(backends.DEFAULT).sensitivity
     keys = sorted({k for d in chain for k in d})
     jac = np.zeros((len(measured), len(chain)))
     by_rpm = {}
@@ -233,10 +231,13 @@ def _check_inputs(model, measured, unknowns, mapping=None):
 
 
 def identify(model, measured, unknowns, solve=None, penalty=10.0, jacobian="sensitivity",
-             mapping=None, **kwargs) -> Identification:
+             mapping=None, solver=None, **kwargs) -> Identification:
     """Fit ``unknowns`` so that the model's frequencies match ``measured``.
 
-    solve: modes function (default rotortrain.fem.modes); kwargs go to it (e.g. rotor=...).
+    solver: a back-end name (``rotortrain.backends.SOLVERS``, default fem) whose modes and
+    sensitivity are used; or solve: a modes function (rotortrain.fem.modes,
+    rotortrain.tmm.modes or a custom one; not both); kwargs go to it (e.g. rotor=...; a
+    back-end option the back-end does not use is an error).
     jacobian: 'sensitivity' (the eigen-sensitivities of the same back-end, eq. 14c for FEM)
     or '2-point' (finite differences; used with a custom ``solve``).
     A trial point where the model is not physical (an indefinite inertia matrix, say) scores
@@ -253,6 +254,16 @@ def identify(model, measured, unknowns, solve=None, penalty=10.0, jacobian="sens
         raise RotortrainError(f"{len(unknowns)} unknowns from {len(measured)} frequencies: "
                               "under-determined")
     _check_inputs(model, measured, unknowns, mapping)
+    if solve is not None and solver is not None:
+        raise RotortrainError("give solver or solve, not both")
+    backend = backends.get(solver or backends.DEFAULT) if solve is None \
+        else backends.of_function(solve)
+    if backend is not None:
+        rest = {k: v for k, v in kwargs.items() if k not in backends.COMMON["modes"]}
+        backend.check("modes", rest, kwargs.get("blades"))
+        if jacobian == "sensitivity":       # the same kwargs go to its sensitivity
+            backend.check("sensitivity", rest, kwargs.get("blades"))
+        solve = backend.modes
     target = np.array([m.frequency_hz for m in measured])
 
     def parameters(free):
@@ -274,12 +285,9 @@ def identify(model, measured, unknowns, solve=None, penalty=10.0, jacobian="sens
         predict(updated(x0), measured, solve, **kwargs)
     except RotortrainError as exc:
         raise RotortrainError(f"the starting values are not a valid model: {exc}") from None
-    import rotortrain
-
-    if jacobian == "sensitivity" and solve not in (None, rotortrain.fem.modes,
-                                                   rotortrain.tmm.modes):
+    if jacobian == "sensitivity" and backend is None:
         jacobian = "2-point"
-    sens = rotortrain.tmm.sensitivity if solve is rotortrain.tmm.modes else None
+    sens = None if backend is None else backend.sensitivity
 
     def jac(free):
         try:

@@ -8,7 +8,10 @@ import numpy as np
 
 import rotortrain
 from rotortrain import figures, studies
+from rotortrain.backends import BACKENDS, SOLVERS
 from rotortrain.campbell import campbell, campbell_plot
+
+MAIN, OVERLAY = SOLVERS        # every figure: the first back-end, the second one as dots
 
 RPM = np.linspace(0.0, 600.0, 61)
 
@@ -17,7 +20,7 @@ def _sensitivity(model_name, rpm, fields, path, title):
     from rotortrain.sensitivity_report import bar_chart
 
     model = rotortrain.load(model_name)
-    res = rotortrain.fem.sensitivity(model, rpm=rpm, params=fields)
+    res = BACKENDS[MAIN].sensitivity(model, rpm=rpm, params=fields)
     bar_chart(res, path, chains=studies.element_chains(model))
     elastic = [m for m in res.modes if not m.rigid_body]
     first = elastic[0].sensitivity_normalised
@@ -32,13 +35,13 @@ def _campbell(model_name, blades, path):
     """FEM Campbell diagram with the TMM's critical speeds overlaid (both solvers)."""
     model = rotortrain.load(model_name)
     extra = {"elements": FLEXIBLE["elements"]} if blades == "flexible" else {}
-    res = campbell(model, RPM, solver="fem", harmonics=6, count=8, blades=blades, **extra)
+    res = campbell(model, RPM, solver=MAIN, harmonics=6, count=8, blades=blades, **extra)
     if blades == "flexible":
         # the TMM by its frequencies-only flexible path (sorted modes, no shapes): its
         # critical speeds are matched to the FEM's by harmonic and nearest speed
         from rotortrain.campbell_fast import campbell_flexible
 
-        other = campbell_flexible(model, RPM, "tmm", harmonics=6, count=8)
+        other = campbell_flexible(model, RPM, OVERLAY, harmonics=6, count=8)
         campbell_plot(res, path, overlay=other)
         gaps = []
         for c in res.crossings:
@@ -50,7 +53,7 @@ def _campbell(model_name, blades, path):
                 f"flexible path) finds {'as many' if same else f'{len(other.crossings)}'}, "
                 f"each FEM one within {max(gaps, default=float('nan')):.1e} relative of a TMM "
                 f"crossing of the same harmonic")
-    other = campbell(model, RPM, solver="tmm", harmonics=6, count=8, blades=blades)
+    other = campbell(model, RPM, solver=OVERLAY, harmonics=6, count=8, blades=blades)
     campbell_plot(res, path, overlay=other)
     first = [c for c in res.crossings if c.harmonic == 1]
     crit = ", ".join(f"{c.rpm:.1f} rpm (mode {c.mode}, 1/rev)" for c in first[:3]) or "none"
@@ -72,7 +75,7 @@ def _fan(root, path, blades="rigid"):
     # report-sized grid can track; the family starts at 1e4
     family = studies.MAST_STIFFNESSES if blades == "rigid" else studies.MAST_STIFFNESSES[1:]
     fans = studies.fan(root, grid, stiffnesses=family, blades=blades)
-    other = (studies.fan(root, grid, stiffnesses=family, solver="tmm", blades=blades)
+    other = (studies.fan(root, grid, stiffnesses=family, solver=OVERLAY, blades=blades)
              if blades == "rigid" else None)
     figures.fan_plot(fans, f"leadlag_validation, {root}, {blades} blade", path, overlay=other)
     if other is not None:
@@ -91,7 +94,7 @@ def _damped(model_name, path, blades="rigid"):
     grid = np.linspace(0.0, 600.0, 31 if blades == "rigid" else 13)
     results = studies.damped_frequencies(model_name, grid, blades=blades,
                                          count=8 if blades == "flexible" else None)
-    other = (studies.damped_frequencies(model_name, grid, solver="tmm")
+    other = (studies.damped_frequencies(model_name, grid, solver=OVERLAY)
              if blades == "rigid" else None)
     figures.damped_plot(results, f"{model_name} ({blades})", path, overlay=other)
     worst = {c: float(np.max(sw.damping_ratio)) for c, sw in results.items()}

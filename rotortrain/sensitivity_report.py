@@ -4,9 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 
-import rotortrain
 from rotortrain.common import RotortrainError, get_parameter, with_parameters
-from rotortrain.common.blade import rpm_to_rad_s
+from rotortrain.backends import BACKENDS, DEFAULT
+
+REFERENCE = BACKENDS[DEFAULT]       # the back-end whose eigenvalues are differenced (FEM)
+from rotortrain.common.blade import rad_s_to_rpm, rpm_to_rad_s
 
 
 def default_flexible_count(model, rotor=None) -> int:
@@ -24,8 +26,9 @@ def default_flexible_count(model, rotor=None) -> int:
 
 def solver_options(model, blades="rigid", rotor=None, count=None, fmax=None, elements=None,
                    steps=None) -> dict:
-    """Keyword arguments of fem.sensitivity, tmm.sensitivity and comparison_table for the
-    CLI's --blades / --elements / --steps / --count / --fmax (checked here, by name)."""
+    """Keyword arguments of each back-end's sensitivity ({solver name: kwargs}) and of
+    comparison_table ('compare') for the CLI's --blades / --elements / --steps / --count /
+    --fmax (checked here, by name)."""
     if count is not None and (count < 1):
         raise RotortrainError(f"--count must be >= 1 (got {count})")
     for flag, value in (("--elements", elements), ("--steps", steps)):
@@ -37,12 +40,18 @@ def solver_options(model, blades="rigid", rotor=None, count=None, fmax=None, ele
     if blades == "flexible" and count is None and fmax is None:
         count = default_flexible_count(model, rotor)
     sel = {"count": count, "fmax": fmax}
-    if blades != "flexible":
-        return {"fem": dict(sel), "tmm": dict(sel), "compare": dict(sel)}
-    fem = dict(sel, blades="flexible", elements=elements)
-    tmm = dict(sel, blades="flexible", steps=steps)
-    return {"fem": fem, "tmm": tmm, "compare": dict(sel, blades="flexible", elements=elements,
-                                                      steps=steps)}
+    resolution = {"elements": elements, "steps": steps}
+    out = {b.name: dict(sel, **_resolution(b, blades, resolution)) for b in BACKENDS.values()}
+    out["compare"] = dict(sel, **({"blades": "flexible", **resolution}
+                                  if blades == "flexible" else {}))
+    return out
+
+
+def _resolution(backend, blades, resolution):
+    """{blades, the back-end's own discretisation option} for flexible blades, else {}."""
+    if (blades or "rigid") != "flexible":
+        return {}
+    return {"blades": "flexible", backend.resolution: resolution[backend.resolution]}
 
 
 def sensitivity_table(result, normalised=False) -> str:
@@ -83,14 +92,14 @@ def sensitivity_table(result, normalised=False) -> str:
 
 def finite_differences(model, key, rpm=0.0, rotor=None, step=1e-5, blades="rigid",
                        elements=None, count=None, fmax=None):
-    """Central differences of the FEM eigenvalues s (1/s per unit p), or None when p = 0
-    sits on the boundary of its admissible range (a damper at zero). blades / elements /
-    count / fmax as for fem.modes (flexible blades: ``elements`` per blade)."""
+    """Central differences of the eigenvalues s (1/s per unit p) of the reference back-end
+    (``REFERENCE``, FEM), or None when p = 0 sits on the boundary of its admissible range (a
+    damper at zero). blades / elements / count / fmax as for its modes (flexible blades:
+    ``elements`` per blade)."""
+    solve = REFERENCE.modes
     opts = {"rotor": rotor, "count": count, "fmax": fmax}
     if (blades or "rigid") != "rigid":
-        opts["blades"] = blades
-        if elements is not None:
-            opts["elements"] = elements
+        opts.update(_resolution(REFERENCE, blades, {"elements": elements}))
     if key.endswith(".speed"):
         if len(model.rotors) > 1:
             return None                  # one rotor's speed alone is not a model parameter
@@ -98,15 +107,15 @@ def finite_differences(model, key, rpm=0.0, rotor=None, step=1e-5, blades="rigid
         h = step * max(p, 1.0)
         if p - h < 0:
             return None
-        hi = rotortrain.fem.modes(model, rpm=(p + h) * 30 / np.pi, **opts)
-        lo = rotortrain.fem.modes(model, rpm=(p - h) * 30 / np.pi, **opts)
+        hi = solve(model, rpm=rad_s_to_rpm(p + h), **opts)
+        lo = solve(model, rpm=rad_s_to_rpm(p - h), **opts)
     else:
         p = get_parameter(model, key)
         if p == 0:
             return None
         h = step * abs(p)
-        hi = rotortrain.fem.modes(with_parameters(model, {key: p + h}), rpm=rpm, **opts)
-        lo = rotortrain.fem.modes(with_parameters(model, {key: p - h}), rpm=rpm, **opts)
+        hi = solve(with_parameters(model, {key: p + h}), rpm=rpm, **opts)
+        lo = solve(with_parameters(model, {key: p - h}), rpm=rpm, **opts)
     if len(hi) != len(lo):
         return None
     return (hi.eigenvalues - lo.eigenvalues) / (2 * h)
@@ -127,28 +136,32 @@ def comparison_table(model, rpm=0.0, keys=None, rotor=None, blades="rigid", elem
     flexible = blades == "flexible"
     keys = resolve_params(model, keys, blades)
     sel = {"count": count, "fmax": fmax}
-    fem_res = rotortrain.fem.sensitivity(model, rpm=rpm, params=keys, rotor=rotor,
-                                         blades=blades, elements=elements, **sel)
+    resolution = {"elements": elements, "steps": steps}
+    ref = REFERENCE
+    fem_res = ref.sensitivity(model, rpm=rpm, params=keys, rotor=rotor,
+                              **_resolution(ref, blades, resolution), **sel)
+    other = next(b for b in BACKENDS.values() if b is not ref)
     tmm_modes = None
     try:
-        extra = {"blades": blades, "steps": steps} if flexible else {}
-        tmm_res = rotortrain.tmm.sensitivity(model, rpm=rpm, params=keys, rotor=rotor,
-                                             **extra, **sel)
+        tmm_res = other.sensitivity(model, rpm=rpm, params=keys, rotor=rotor,
+                                    **_resolution(other, blades, resolution), **sel)
         if len(tmm_res.modes) != len(fem_res.modes):
-            raise RotortrainError("TMM and FEM found different numbers of modes")
+            raise RotortrainError(f"{other.label} and {ref.label} found different numbers "
+                                  "of modes")
         tmm_modes = tmm_res.modes
-    except (RotortrainError, AttributeError) as exc:
-        tmm_note = f"TMM not shown: {exc}"
+    except RotortrainError as exc:
+        tmm_note = f"{other.label} not shown: {exc}"
     else:
         tmm_note = ""
     step = 1e-3 if flexible else 1e-5
     width = max([18] + [len(k) + 1 for k in keys])
     lines = [f"{model.name}: sensitivity at {rpm:g} rpm, {blades} blades, d lambda/dp "
              "[rad^2/s^2 per SI unit of p] (real modes) or ds/dp [1/s per SI unit] "
-             "(damped/gyroscopic): FEM | TMM | central differences of FEM "
-             f"(step {step:g} p)",
-             f"{'parameter':{width}s}{'mode':>5s}{'FEM':>26s}{'TMM':>26s}{'FD':>26s}"]
-    worst = {"FD": [0.0, 0.0], "TMM": [0.0, 0.0]}   # [significant relative, normalised abs]
+             f"(damped/gyroscopic): {ref.label} | {other.label} | central differences of "
+             f"{ref.label} (step {step:g} p)",
+             f"{'parameter':{width}s}{'mode':>5s}{ref.label:>26s}{other.label:>26s}"
+             f"{'FD':>26s}"]
+    worst = {"FD": [0.0, 0.0], other.label: [0.0, 0.0]}   # [significant rel., normalised abs]
     for key in keys:
         fd = finite_differences(model, key, rpm, rotor, step=step, blades=blades,
                                 elements=elements, **sel)
@@ -164,18 +177,18 @@ def comparison_table(model, rpm=0.0, keys=None, rotor=None, blades="rigid", elem
                 f = fd[i] if mode.damped else float((-2.0 * s * fd[i]).real)
             # to the normalised (p/lambda) d lambda/dp or (p/s) ds/dp
             weight = p / (abs(s) if mode.damped else abs(s) ** 2)
-            for name, other in (("FD", f), ("TMM", t)):
-                if other is None or mode.sensitivity_note:
+            for name, value in (("FD", f), (other.label, t)):
+                if value is None or mode.sensitivity_note:
                     continue
                 w = worst[name]
-                w[1] = max(w[1], weight * abs(a - other))
-                if weight * abs(other) >= 1e-3:
-                    w[0] = max(w[0], abs(a - other) / abs(other))
+                w[1] = max(w[1], weight * abs(a - value))
+                if weight * abs(value) >= 1e-3:
+                    w[0] = max(w[0], abs(a - value) / abs(value))
             lines.append(f"{key:{width}s}{mode.index:5d}{_c(a):>26s}{_c(t):>26s}{_c(f):>26s}")
-    for name in ("FD", "TMM") if tmm_modes is not None else ("FD",):
-        lines.append(f"FEM vs {name}: largest relative difference {worst[name][0]:.2e} over the "
-                     f"entries with |normalised| >= 1e-3; largest normalised difference "
-                     f"{worst[name][1]:.2e} over all (repeated roots left out)")
+    for name in ("FD", other.label) if tmm_modes is not None else ("FD",):
+        lines.append(f"{ref.label} vs {name}: largest relative difference {worst[name][0]:.2e} "
+                     f"over the entries with |normalised| >= 1e-3; largest normalised "
+                     f"difference {worst[name][1]:.2e} over all (repeated roots left out)")
     if tmm_note:
         lines.append(tmm_note)
     return "\n".join(lines)

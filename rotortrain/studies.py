@@ -8,6 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 import rotortrain
+from rotortrain import backends
 from rotortrain.common import replace_element, with_parameters
 from rotortrain.sweep import sweep
 from rotortrain.symmetry import classify
@@ -21,7 +22,19 @@ MAST_STIFFNESSES = (1e3, 1e4, 1e5, 1e6, 1e7)   # N m/rad, fan plots (seed Figs. 
 FLEXIBLE_ELEMENTS = 16     # report meshes for flexible blades (about 1e-6 below 60 Hz)
 
 
-def fan(root, rpm_values, stiffnesses=MAST_STIFFNESSES, solver="fem", blades="rigid"):
+def _flexible(solver, blades):
+    """The sweep options for ``blades``: flexible blades on a meshed back-end (FEM) get the
+    report mesh FLEXIBLE_ELEMENTS; the TMM integrates with its own default steps."""
+    if blades == "rigid":
+        return {}
+    options = {"blades": blades}
+    if "elements" in backends.get(solver).options["modes"]:
+        options["elements"] = FLEXIBLE_ELEMENTS
+    return options
+
+
+def fan(root, rpm_values, stiffnesses=MAST_STIFFNESSES, solver=backends.DEFAULT,
+        blades="rigid"):
     """Coupling frequencies of leadlag_validation vs rotor speed for a family of mast
     stiffnesses. Rigid blades: root 'hinged' has k_xi = 0 (a free lag hinge), 'hingeless' the
     model's equivalent root spring. Flexible blades: 'hinged' = pinned with a free hinge,
@@ -29,7 +42,7 @@ def fan(root, rpm_values, stiffnesses=MAST_STIFFNESSES, solver="fem", blades="ri
     base = rotortrain.load("leadlag_validation")
     if root == "hinged":
         base = replace_element(with_parameters(base, {"r1.k_xi": 0.0}), "r1", root="hinged")
-    options = {} if blades == "rigid" else {"blades": blades, "elements": FLEXIBLE_ELEMENTS}
+    options = _flexible(solver, blades)
     out = {}
     for k in stiffnesses:
         model = with_parameters(base, {"mast.stiffness": k})
@@ -37,16 +50,15 @@ def fan(root, rpm_values, stiffnesses=MAST_STIFFNESSES, solver="fem", blades="ri
     return out
 
 
-def damped_frequencies(model_name, rpm_values, dampers=DAMPERS, solver="fem", blades="rigid",
-                       count=None):
+def damped_frequencies(model_name, rpm_values, dampers=DAMPERS, solver=backends.DEFAULT,
+                       blades="rigid", count=None):
     """{c: SweepResult} with every lag damper set to c (N m s/rad). Flexible blades are made
     hinged (pinned with the model's root spring) so that the root damper acts."""
     base = rotortrain.load(model_name)
-    options = {}
+    options = _flexible(solver, blades)
     if blades == "flexible":
         for r in base.rotors:
             base = replace_element(base, r.id, root="hinged")
-        options = {"blades": blades, "elements": FLEXIBLE_ELEMENTS}
     out = {}
     for c in dampers:
         model = with_parameters(base, {f"{r.id}.c_xi": c for r in base.rotors})
@@ -83,11 +95,14 @@ class ModeTable:
         return np.sqrt(np.mean(t ** 2, axis=0)) if len(rows) else np.zeros(len(self.shafts))
 
 
-def mode_table(model, rpm, count=8, **options) -> ModeTable:
-    res = rotortrain.fem.modes(model, rpm=rpm, **options)
-    elastic = [m for m in res.modes if not m.rigid_body][:count]
-    return ModeTable(model=model.name, rpm=rpm, modes=elastic,
-                     kinds=[classify(model, m.shape) for m in elastic],
+def mode_table(model, rpm, count=8, solver=backends.DEFAULT, **options) -> ModeTable:
+    """The first ``count`` elastic modes at ``rpm`` (rev/min); options go to the back-end's
+    modes."""
+    res = backends.get(solver).modes(model, rpm=rpm, **options)
+    elastic = np.flatnonzero(~res.rigid_body)[:count]
+    return ModeTable(model=model.name, rpm=rpm, modes=[res[i] for i in elastic],
+                     kinds=[classify(model, dict(zip(res.coordinates, res.shapes[i])))
+                            for i in elastic],
                      shafts=[s.id for s in model.shafts])
 
 
@@ -98,22 +113,20 @@ def relative_twist(model, mode) -> dict:
             for s in model.shafts}
 
 
-def drive_train_modes(model, rpm, count=8, tolerance=TOLERANCE_NEAR, **options):
+def drive_train_modes(model, rpm, count=8, tolerance=TOLERANCE_NEAR, solver=backends.DEFAULT,
+                      **options):
     """The first ``count`` elastic modes in which the drive train moves (modes with the hubs at
     rest, e.g. the identical-blade modes of the 'blades' representation, are left out)."""
-    res = rotortrain.fem.modes(model, rpm=rpm, **options)
-    out = []
-    disks = set(model.disk_ids)
-    for m in res.modes:
-        if m.rigid_body:
-            continue
-        peak = max(abs(complex(v)) for v in m.shape.values())
-        if max(abs(complex(m.shape[d])) for d in disks) > 1e-6 * peak:
-            out.append(m)
-    out = out[:count]
-    return ModeTable(model=model.name, rpm=rpm, modes=out,
-                     kinds=[classify(model, {d: m.shape[d] for d in disks}, tolerance)
-                            for m in out],
+    res = backends.get(solver).modes(model, rpm=rpm, **options)
+    disks = [j for j, c in enumerate(res.coordinates) if c in set(model.disk_ids)]
+    mags = np.abs(res.shapes)
+    peak = mags.max(axis=1) if mags.size else np.zeros(len(res))
+    moving = mags[:, disks].max(axis=1) > 1e-6 * peak if disks else np.zeros(len(res), bool)
+    out = np.flatnonzero(~res.rigid_body & moving)[:count]
+    names = [res.coordinates[j] for j in disks]
+    return ModeTable(model=model.name, rpm=rpm, modes=[res[i] for i in out],
+                     kinds=[classify(model, dict(zip(names, res.shapes[i, disks])), tolerance)
+                            for i in out],
                      shafts=[s.id for s in model.shafts])
 
 

@@ -34,7 +34,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.optimize
 
-import rotortrain
+from rotortrain import backends
 from rotortrain.common import RotortrainError, get_parameter, with_parameters
 
 
@@ -114,7 +114,7 @@ class SweepResult:
 
 def _solve_point(args):
     model, parameter, value, solver, options = args
-    solve = rotortrain.fem.modes if solver == "fem" else rotortrain.tmm.modes
+    solve = backends.get(solver).modes
     if parameter == "rpm":
         return solve(model, rpm=float(value), **options)
     rpm = options.pop("rpm", 0.0)
@@ -143,7 +143,7 @@ def _solve_chunk(chunk):
     out = []
     for v in values:
         result = _solve_point((model, parameter, v, solver, dict(options)))
-        coords = list(result.modes[0].shape) if result.modes else []
+        coords = list(result.coordinates)
         out.append(_PointArrays(coords, *_arrays(result, coords, shafts)))
     return out
 
@@ -230,12 +230,16 @@ def _run_chunks(executor, chunks, n_points, parameter, progress):
     return results
 
 
-def sweep(model, values, parameter="rpm", solver="fem", count=None, rpm=0.0, rotor=None,
+def sweep(model, values, parameter="rpm", solver=backends.DEFAULT, count=None, rpm=0.0,
+          rotor=None,
           blades=None, executor=None, progress=False, margin=4, workers=1, chunksize=None,
           **options) -> SweepResult:
     """Solve the model at every grid value and track the modes by MAC.
 
-    parameter: 'rpm' (rotor speed, rev/min) or an ELEMENT.field key (then ``rpm`` is fixed).
+    parameter: 'rpm' (rotor speed, rev/min) or an ELEMENT.field key (then ``rpm`` is fixed,
+    rev/min). solver: a name of ``rotortrain.backends.SOLVERS``; options: the back-end's
+    own options of ``modes`` (fem: method, elements; tmm: steps; an option it does not use
+    is an error).
     count: modes tracked (default: all at the first point); up to ``margin`` more are solved
     at the other points so that a mode entering from above can take over a crossing.
     workers: solve the points in this many processes (1: in this process; see the module
@@ -246,8 +250,9 @@ def sweep(model, values, parameter="rpm", solver="fem", count=None, rpm=0.0, rot
     values = np.asarray(values, dtype=float)
     if values.ndim != 1 or len(values) < 1:
         raise RotortrainError("a sweep needs a 1-D grid of values")
-    if solver not in ("fem", "tmm"):
-        raise RotortrainError(f"solver must be fem or tmm (got {solver!r})")
+    backend = backends.get(solver)
+    solver = backend.name
+    backend.check("modes", options, blades)
     workers = check_workers(workers)
     if workers > 1 and executor is not None:
         raise RotortrainError("give workers or executor, not both")
@@ -286,35 +291,39 @@ def sweep(model, values, parameter="rpm", solver="fem", count=None, rpm=0.0, rot
 
 
 def _arrays(result, coords, shafts):
-    s = np.array([m.eigenvalue for m in result.modes], dtype=complex)
-    x = np.array([[complex(m.shape.get(c, 0.0)) for c in coords] for m in result.modes])
-    t = np.array([[complex(m.shaft_torque[sh]) for sh in shafts] for m in result.modes])
-    rigid = np.array([m.rigid_body for m in result.modes])
-    return s, x.reshape(len(s), len(coords)), t.reshape(len(s), len(shafts)), rigid
+    """(s, x, t, rigid) of a ModalResult from its arrays: shapes over ``coords`` (a
+    coordinate the result lacks is 0), torques over ``shafts`` (complex)."""
+    x = _columns(result.shapes, result.coordinates, coords)
+    t = _columns(result.shaft_torques, result.shafts, shafts)
+    return result.s, x, t, np.asarray(result.rigid_body, bool)
+
+
+def _columns(a, have, want):
+    """The columns ``want`` of a [m, len(have)] (complex; a missing label gives 0)."""
+    a = np.asarray(a, complex)
+    have, want = list(have), list(want)
+    if have == want:
+        return a
+    where = {c: j for j, c in enumerate(have)}
+    out = np.zeros((a.shape[0], len(want)), complex)
+    for j, c in enumerate(want):
+        if c in where:
+            out[:, j] = a[:, where[c]]
+    return out
 
 
 def _point(result, coords, shafts):
     """(s, x, t, rigid) of a ModalResult or of a worker's _PointArrays, shapes over coords."""
     if not isinstance(result, _PointArrays):
         return _arrays(result, coords, shafts)
-    if result.coords == coords:
-        return result.s, result.x, result.t, result.rigid
-    where = {c: j for j, c in enumerate(result.coords)}
-    x = np.zeros((len(result.s), len(coords)), complex)
-    for j, c in enumerate(coords):
-        if c in where:
-            x[:, j] = result.x[:, where[c]]
-    return result.s, x, result.t, result.rigid
+    return result.s, _columns(result.x, result.coords, coords), result.t, result.rigid
 
 
 def track(model, parameter, values, solver, results, count=None) -> SweepResult:
     """Follow modes through a list of ModalResults (or worker arrays) by maximum-MAC
     assignment."""
     first = results[0]
-    if isinstance(first, _PointArrays):
-        coords = list(first.coords)
-    else:
-        coords = list(first.modes[0].shape) if first.modes else []
+    coords = list(first.coords if isinstance(first, _PointArrays) else first.coordinates)
     shafts = [s.id for s in model.shafts]
     s0, x0, t0, rigid0 = _point(first, coords, shafts)
     n = len(s0) if count is None else min(int(count), len(s0))

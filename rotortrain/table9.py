@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 
 import rotortrain
+from rotortrain.common.blade import rpm_to_rad_s
 
 PUBLISHED = {  # seed Table 9 (XV-15 blade, Hz): (rpm, rotor, method) -> f1, f2, f3
     (0, "Articulated", "TMM"): (0.0, 61.2676, 153.9272),
@@ -30,7 +31,7 @@ def rows():
     for rpm in (0, 565, 458):
         for rotor, name in MODELS.items():
             blade = rotortrain.load(name).rotors[0]
-            om = rpm * math.pi / 30
+            om = rpm_to_rad_s(rpm)
             fem = rotortrain.fem.beam.blade_lag_frequencies(blade, om, count=3)
             out.append((rpm, rotor, "FEM", tuple(fem / (2 * math.pi))))
             try:

@@ -15,6 +15,7 @@ The physically constrained (realisable) identification of the same rotor is
 from __future__ import annotations
 
 import rotortrain
+from rotortrain.backends import BACKENDS, DEFAULT
 from rotortrain.compare import elastic_values
 from rotortrain.published import TABLE_13, TABLE_17
 
@@ -129,8 +130,8 @@ def _stand_in_rows(c):
     count = max(t.mode_indices()) + 1             # + the rigid-body mode
     out = {}
     for rpm in _speeds(t):
-        res = rotortrain.fem.modes(model, rpm=rpm, count=count, blades="flexible",
-                                   elements=ELEMENTS)
+        res = BACKENDS[DEFAULT].modes(model, rpm=rpm, count=count, blades="flexible",
+                                      elements=ELEMENTS)
         out[rpm] = elastic_values(res, t)
         c.add_extra(f"{rpm:g} rpm: Table 7 blade, flexible (FEM, stand-in)", out[rpm],
                     _row(t, "Flexible Blade (FEM", rpm))

@@ -238,9 +238,12 @@ def _sensitivity(args) -> int:
             from rotortrain.common import RotortrainError
 
             raise RotortrainError(f"--params {args.params!r}: empty name in the list")
-    backend = _backend(args, "sensitivity", elements=args.elements, steps=args.steps)
     options = sensitivity_report.solver_options(model, args.blades, args.rotor, args.count,
                                                 args.fmax, args.elements, args.steps)
+    # --compare runs every back-end: each takes its own of --elements / --steps
+    backend = _backend(args, "sensitivity", **({} if args.compare else
+                                               {"elements": args.elements,
+                                                "steps": args.steps}))
     result = backend.sensitivity(model, rpm=args.rpm, params=params, rotor=args.rotor,
                                  **options[backend.name])
     if args.json:

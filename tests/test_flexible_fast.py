@@ -54,61 +54,78 @@ def test_tmm_fast_blades_representation_multiple_roots():
 
 
 def test_tmm_fast_counts_certified_by_the_existing_count():
-    """Between consecutive roots, the count kernel of tmm.flexible (flex_count, not used by
+    """Between consecutive roots, the count kernel of tmm.modes (flex_count, not used by
     the fast path) gives exactly the number of roots found below."""
-    from rotortrain.tmm import _flex_kernels, flexible
+    from rotortrain.tmm import _flex_setup as fs
 
     model = rotortrain.load("xv15_config2_table7")
     rpm = 450.0
     f, info = rotortrain.tmm.flexible_frequencies(model, [rpm], 10, info=True)
     lam = (2 * math.pi * f[0]) ** 2
-    st = flexible._setup(model, rpm, "collective", None)
-    _, packed = flexible._blades(model, st, float(lam[-1]) * 2)
+    st = fs.setup(model, rpm, "collective", None)
+    _, packed = fs.pack_blades(model, st, float(lam[-1]) * 2)
     probes = np.concatenate([[-1.0], 0.5 * (lam[1:] + lam[:-1])])
-    counts = [flexible._count(_flex_kernels, st, packed, float(x))[0] for x in probes]
+    counts = [fs.count(st, packed, float(x))[0] for x in probes]
     assert counts == list(range(0, 10))
     # and at both ends of every certified bracket (the rigid mode's straddles 0)
     for j, (lo, hi) in enumerate(info["lam_bracket"][0]):
-        assert flexible._count(_flex_kernels, st, packed, float(lo))[0] == j
-        assert flexible._count(_flex_kernels, st, packed, float(hi))[0] == j + 1
+        assert fs.count(st, packed, float(lo))[0] == j
+        assert fs.count(st, packed, float(hi))[0] == j + 1
     widths = info["lam_bracket"][0, :, 1] - info["lam_bracket"][0, :, 0]
     assert np.all(widths[1:] <= 1e-13 * lam[1:] * (1 + 1e-9))
 
 
-def test_fast_blade_elimination_equals_the_reference_kernels():
-    """The allocation-free Magnus step and blade elimination reproduce step_transfer and
-    hub_impedance_count (tmm/_blade_kernels, tmm/_flex_kernels) to rounding."""
-    from rotortrain.tmm import _blade_kernels as bk, _flex_fast_kernels as fk, _flex_kernels
-    from rotortrain.tmm import blade
+def test_blade_layer_one_source_for_real_and_complex():
+    """tmm/_blade_algebra.py, the one source of the Magnus step and the blade elimination:
+    every step transfer is symplectic in (u, g) (T^T J T = J: A(x) is Hamiltonian, so the
+    Magnus exponential is exactly symplectic; orders 2, 4, 6); the complex128 compilation
+    (the damped TMM) at lam + 0i equals the float64 one (the undamped TMM) to rounding; the
+    elimination's clamped count N_c equals the forward sweep's count (two orderings of the
+    Wittrick-Williams count) away from the clamped frequencies."""
+    from rotortrain.tmm import _blade_algebra as ba, _blade_kernels as bk, blade
 
+    J = np.block([[np.zeros((2, 2)), np.eye(2)], [-np.eye(2), np.zeros((2, 2))]])
     for name in ("xv15_config2_table7", "table7_blade_hinged"):
         rotor = rotortrain.load(name).rotors[0]
         for order in (2, 4, 6):
             arr = blade.discretize(rotor, rpm_to_rad_s(500.0), 20, order=order, lam_max=4e6)
-            w = np.zeros((fk.NSLOTS, 4, 4))
+            w_c = blade.blade_lag_frequencies(rotor, rpm_to_rad_s(500.0), 20, count=4,
+                                              order=order) ** 2
             for lam in (-100.0, 13.0, 5e3, 3e5, 3e6):
                 for j in (0, 7, arr.xa.shape[0] - 1):
-                    ref = bk.step_transfer(j, lam, arr.xa, arr.h, arr.m, arr.ei, arr.pc,
-                                           arr.om2, 1.0, order, arr.rtip, 4)
-                    got = fk.step4(j, lam, arr.xa, arr.h, arr.m, arr.ei, arr.pc, arr.om2,
-                                   order, arr.rtip, w)
-                    assert np.max(np.abs(got - ref)) <= 1e-13 * np.max(np.abs(ref))
-                z0, n0 = _flex_kernels.hub_impedance_count(lam, arr.xa, arr.h, arr.m, arr.ei,
-                                                           arr.pc, arr.om2, arr.root,
-                                                           arr.kroot, order, arr.rtip)
-                z1, n1, l1 = fk.blade_eval_fast(lam, arr.xa, arr.h, arr.m, arr.ei, arr.pc,
-                                                arr.om2, arr.root, arr.kroot, order,
-                                                arr.rtip, w)
-                z2, n2, l2 = fk.blade_eval(lam, arr.xa, arr.h, arr.m, arr.ei, arr.pc, arr.om2,
-                                           arr.root, arr.kroot, order, arr.rtip)
-                assert n0 == n1 == n2
-                assert abs(z1 - z0) <= 1e-12 * abs(z0) and abs(l1 - l2) <= 1e-12 * abs(l2)
+                    a, b, c, d = ba.blocks(ba.magnus_step(j, lam, arr.xa, arr.h, arr.m, arr.ei,
+                                                          arr.pc, arr.om2, 1.0, order,
+                                                          ba.workspace(lam)))
+                    a, b, c, d = (np.reshape(x, (2, 2)) for x in (a, b, c, d))
+                    t = np.block([[a, b], [c, d]])
+                    scale = np.max(np.abs(t)) ** 2
+                    assert np.max(np.abs(t.T @ J @ t - J)) <= 1e-13 * scale
+                    tc = ba.magnus_step(j, complex(lam), arr.xa, arr.h, arr.m, arr.ei, arr.pc,
+                                        arr.om2, 1.0, order, ba.workspace(0j))
+                    ref = ba.magnus_step(j, lam, arr.xa, arr.h, arr.m, arr.ei, arr.pc,
+                                         arr.om2, 1.0, order, ba.workspace(lam))
+                    assert tc.dtype == np.complex128
+                    assert np.max(np.abs(tc - ref)) <= 1e-14 * np.max(np.abs(ref))
+                nofwd = np.zeros((0, 2, 2))
+                z, th, n, mant, ex = ba.eliminate(lam, arr.kroot, arr.xa, arr.h, arr.m,
+                                                  arr.ei, arr.pc, arr.om2, arr.root, order,
+                                                  ba.workspace(lam), nofwd)
+                zc, thc, _, mc, exc = ba.eliminate(complex(lam), complex(arr.kroot), arr.xa,
+                                                   arr.h, arr.m, arr.ei, arr.pc, arr.om2,
+                                                   arr.root, order, ba.workspace(0j),
+                                                   nofwd.astype(complex))
+                assert abs(zc - z) <= 1e-12 * abs(z) and abs(zc.imag) == 0.0
+                assert abs(mc * 2.0 ** (exc - ex) - mant) <= 1e-12 * abs(mant)
+                n_fwd = bk.sweep(lam, *arr.args(), np.empty((1, 2, 2)))[0]
+                assert n == n_fwd
+                if lam < w_c[-1]:
+                    assert n == int(np.count_nonzero(w_c < lam))
 
 
 def test_tmm_log_determinant_is_continuous_across_a_blade_pole():
     """det of the assembled dynamic stiffness has no pole at a clamped-blade frequency
     (where Z does): log|det| is smooth there, so Brent may cross it."""
-    from rotortrain.tmm import _flex_fast_kernels as fk, blade, flexible
+    from rotortrain.tmm import _blade_algebra as ba, _flex_fast_kernels as fk, blade
 
     model = rotortrain.load("xv15_config2_table7")
     sweep = rotortrain.tmm.flexible_fast.FlexibleSweep(model, 10, rpm_max=300.0)
@@ -116,16 +133,15 @@ def test_tmm_log_determinant_is_continuous_across_a_blade_pole():
     w_c = blade.blade_lag_frequencies(rotor, rpm_to_rad_s(300.0), count=2)[1]
     lam_c = w_c ** 2
     st, t = sweep.st, sweep.st.cm.tree
-    seg, xa, h, m, ei, pc, _, roots, kroots, order, rtips = sweep.packed
+    seg, xa, h, m, ei, pc, _, roots, kroots, order, _ = sweep.packed
     nr = len(model.rotors)
     vals = []
     xs = lam_c * (1 + np.array([-2e-6, -1e-6, 1e-6, 2e-6]))
     for x in xs:
-        n, ld = fk.evaluate(x, rpm_to_rad_s(300.0) ** 2, t.parent, t.kind, t.k_par, t.n_par,
-                            t.inertia, t.k_ground, st.hubs, st.wz, st.wc, sweep.share, seg, xa,
-                            h, m, ei, pc, roots, kroots, order, rtips, np.zeros(len(t.kind)),
+        n, ld = fk.evaluate(x, rpm_to_rad_s(300.0) ** 2, t, st.hubs, st.wz, st.wc, sweep.share,
+                            seg, xa, h, m, ei, pc, roots, kroots, order, np.zeros(len(t.kind)),
                             np.zeros(nr), np.zeros(nr, np.int64), np.zeros(nr),
-                            np.zeros((fk.NSLOTS, 4, 4)))
+                            ba.workspace(0.0))
         vals.append(ld)
     # second differences of a smooth function at this spacing are tiny
     assert abs(vals[3] - vals[2] - (vals[1] - vals[0])) < 1e-3

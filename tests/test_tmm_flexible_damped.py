@@ -282,11 +282,12 @@ def test_no_damper_recovers_the_undamped_flexible_roots():
     """Closed form: with every damper zero the damped machinery (complex Magnus-Riccati,
     contour winding, Aberth) returns s = i omega of the count-certified undamped search."""
     model = hinged(rotortrain.load("leadlag_validation"), 2.4e5, [0.0] * 3)
-    found, diag = flexible_damped.damped_flexible_modes(model, 458.0, 8, None, "blades", None)
+    s, _, _, _, diag = flexible_damped.damped_flexible_modes(model, 458.0, 8, None, "blades",
+                                                             None)
     assert diag["certificate_ok"]
-    und, _ = flexible.flexible_modes(model, 458.0, 20, None, "blades", None)
-    w_und = np.sort([m.omega_rad_s for m in und])
-    s = np.array(sorted((m.eigenvalue for m in found), key=abs))
+    und = flexible.flexible_modes(model, 458.0, 20, None, "blades", None)[0]
+    w_und = np.sort(np.abs(und))
+    s = np.array(sorted(s, key=abs))
     assert np.all(np.abs(s.real) <= 1e-11 * np.maximum(np.abs(s), 1.0))
     w = np.sort(s.imag)
     np.testing.assert_allclose(w, w_und[:len(w)], rtol=1e-11, atol=1e-9)

@@ -1,5 +1,6 @@
-"""Numba kernels of the TMM flexible blade (seed eq. 51): Magnus field transfer, Riccati
-sweep with the Wittrick-Williams count, certified root search, hub impedance, shapes.
+"""Numba kernels of the TMM flexible blade (seed eq. 51): Riccati sweep with the
+Wittrick-Williams count, certified root search, hub impedance, shapes. The Magnus field
+transfer of a step and the 2x2 algebra are the layer below, :mod:`rotortrain.tmm._blade_algebra`.
 
 Every function is ``@njit(cache=True)`` nopython on flat float64/int64 arrays built by
 :func:`rotortrain.tmm.blade.discretize` (one entry per integration step j):
@@ -23,7 +24,8 @@ x psi; V is measured from it, fem/beam.py's kinematics x psi + V): it only enter
 problem of the hub impedance. Free tip: M = Q = 0. A step is integrated on t in [0, 1]
 (x = xa + h t) in a scaled state (V, l theta, l^2 M / EI, l^3 Q / EI), l = h / max(1,
 kappa^(1/4)), kappa = h^4 m |lam + sigma Omega^2| / EI, so that the scaled matrix has entries
-<= kappa^(1/4); the step transfer is exp(Magnus exponent) (scaling and squaring, Taylor).
+<= kappa^(1/4); the step transfer is exp(Magnus exponent) (scaling and squaring, Taylor;
+``_blade_algebra.magnus_step``).
 A(x) is Hamiltonian, so every Magnus step is exactly symplectic: the step's dynamic stiffness
 is exactly symmetric, and the count below is exact for the discrete problem. Note that lam
 and sigma Omega^2 enter the homogeneous problem only through their sum: w_lag^2 =
@@ -61,210 +63,13 @@ import math
 import numpy as np
 from numba import njit
 
+from ._blade_algebra import (HINGED, HINGELESS, TINY, add2, blocks, det2, eliminate, get2,
+                             hub_shape, inv2, magnus_step, mm2, mv2, neg_from, put2, sym2,
+                             workspace)
+
 kernel = njit(cache=True, error_model="numpy")
 
 KAPPA_MAX = 125.0        # h^4 m (lam + sigma Omega^2) / EI per step: J0 = 0 with margin 4
-HINGELESS, HINGED = 0, 1
-TINY = 1e-300
-# Gauss-Legendre nodes on [0, 1]
-_G2 = 0.5 - math.sqrt(3.0) / 6.0
-_G3 = 0.5 - math.sqrt(15.0) / 10.0
-
-
-# ---------------------------------------------------------------------------------------
-# field transfer of one step
-# ---------------------------------------------------------------------------------------
-@kernel
-def _matmul(a, b):
-    n = a.shape[0]
-    c = np.zeros((n, n))
-    for i in range(n):
-        for k in range(n):
-            aik = a[i, k]
-            if aik != 0.0:
-                for j in range(n):
-                    c[i, j] += aik * b[k, j]
-    return c
-
-
-@kernel
-def _comm(a, b):
-    return _matmul(a, b) - _matmul(b, a)
-
-
-@kernel
-def _expm(a):
-    """exp(a) by scaling and squaring with a Taylor series (||a / 2^s|| <= 1/2, 18 terms)."""
-    n = a.shape[0]
-    nrm = 0.0
-    for i in range(n):
-        s = 0.0
-        for j in range(n):
-            s += abs(a[i, j])
-        nrm = max(nrm, s)
-    sq = 0
-    while nrm > 0.5:
-        nrm *= 0.5
-        sq += 1
-    x = a * (0.5 ** sq)
-    res = np.eye(n)
-    term = np.eye(n)
-    for k in range(1, 19):
-        term = _matmul(term, x) / k
-        res += term
-        big = 0.0
-        for i in range(n):
-            for j in range(n):
-                big = max(big, abs(term[i, j]))
-        if big < 1e-18:
-            break
-    for _ in range(sq):
-        res = _matmul(res, res)
-    return res
-
-
-@kernel
-def _scaled_a(t, j, lam, xa, h, m, ei, pc, om2, sigma, rtip, ell, n):
-    """Scaled system matrix at t in [0, 1] of step j (n = 4: homogeneous, 6: forced)."""
-    a = np.zeros((n, n))
-    r = h[j] / ell
-    x = xa[j] + h[j] * t
-    p = om2 * (pc[j] - 0.5 * m[j] * x * x)
-    e = ei[j]
-    a[0, 1] = r
-    a[1, 2] = r
-    a[2, 1] = r * p * ell * ell / e
-    a[2, 3] = r
-    a[3, 0] = r * m[j] * ell ** 4 * (lam + sigma * om2) / e
-    if n == 6:
-        a[3, 4] = r * ell ** 4 * lam * m[j] * x / (e * rtip)
-        a[5, 0] = r * x / rtip
-    return a
-
-
-@kernel
-def step_transfer(j, lam, xa, h, m, ei, pc, om2, sigma, order, rtip, n):
-    """Physical transfer matrix of step j over (V, theta, M, Q[, psi, I]) by Magnus.
-
-    order 2: exp(A(1/2)); 4: two Gauss points with one commutator; 6: three Gauss points
-    (Blanes, Casas & Ros 2000). I is int m x V dx accumulated along the step (kg m^2/rad
-    per unit psi)."""
-    kap = h[j] ** 4 * m[j] * abs(lam + sigma * om2) / ei[j]
-    ell = h[j] / max(1.0, kap ** 0.25)
-    if order == 2:
-        om = _scaled_a(0.5, j, lam, xa, h, m, ei, pc, om2, sigma, rtip, ell, n)
-    elif order == 4:
-        a1 = _scaled_a(_G2, j, lam, xa, h, m, ei, pc, om2, sigma, rtip, ell, n)
-        a2 = _scaled_a(1.0 - _G2, j, lam, xa, h, m, ei, pc, om2, sigma, rtip, ell, n)
-        om = 0.5 * (a1 + a2) + (math.sqrt(3.0) / 12.0) * _comm(a2, a1)
-    else:
-        a1 = _scaled_a(_G3, j, lam, xa, h, m, ei, pc, om2, sigma, rtip, ell, n)
-        a2 = _scaled_a(0.5, j, lam, xa, h, m, ei, pc, om2, sigma, rtip, ell, n)
-        a3 = _scaled_a(1.0 - _G3, j, lam, xa, h, m, ei, pc, om2, sigma, rtip, ell, n)
-        b1 = a2
-        b2 = (math.sqrt(15.0) / 3.0) * (a3 - a1)
-        b3 = (10.0 / 3.0) * (a3 - 2.0 * a2 + a1)
-        c1 = _comm(b1, b2)
-        c2 = -(1.0 / 60.0) * _comm(b1, 2.0 * b3 + c1)
-        om = b1 + b3 / 12.0 + (1.0 / 240.0) * _comm(-20.0 * b1 - b3 + c1, b2 + c2)
-    phi = _expm(om)
-    e = ei[j]
-    d = np.empty(n)
-    d[0] = 1.0
-    d[1] = 1.0 / ell
-    d[2] = e / ell ** 2
-    d[3] = e / ell ** 3
-    if n == 6:
-        d[4] = 1.0 / rtip
-        d[5] = ell * m[j] * rtip
-    for i in range(n):
-        for k in range(n):
-            phi[i, k] *= d[i] / d[k]
-    return phi
-
-
-# (V, theta, M, Q) -> (u, g) = (V, theta, -Q, M)
-_P = (0, 1, 3, 2)
-_S = (1.0, 1.0, -1.0, 1.0)
-
-
-@kernel
-def _blocks(phi):
-    """A, B, C, D (2x2) of the step in (u, g) coordinates."""
-    t = np.empty((4, 4))
-    for i in range(4):
-        for k in range(4):
-            t[i, k] = _S[i] * _S[k] * phi[_P[i], _P[k]]
-    return t[0:2, 0:2].copy(), t[0:2, 2:4].copy(), t[2:4, 0:2].copy(), t[2:4, 2:4].copy()
-
-
-@kernel
-def _forced_parts(phi):
-    """phi_u, phi_g (response to unit psi) and iota (u, g), iota_psi of a 6x6 step."""
-    f = np.empty(4)
-    io = np.empty(4)
-    for i in range(4):
-        f[i] = _S[i] * phi[_P[i], 4]
-        io[i] = phi[5, _P[i]] * _S[i]
-    return f[0:2].copy(), f[2:4].copy(), io[0:2].copy(), io[2:4].copy(), phi[5, 4]
-
-
-# ---------------------------------------------------------------------------------------
-# 2x2 helpers
-# ---------------------------------------------------------------------------------------
-@kernel
-def _det(a):
-    return a[0, 0] * a[1, 1] - a[0, 1] * a[1, 0]
-
-
-@kernel
-def _inv(a):
-    dt = _det(a)
-    if dt == 0.0:
-        dt = TINY
-    r = np.empty((2, 2))
-    r[0, 0] = a[1, 1] / dt
-    r[1, 1] = a[0, 0] / dt
-    r[0, 1] = -a[0, 1] / dt
-    r[1, 0] = -a[1, 0] / dt
-    return r
-
-
-@kernel
-def _mm(a, b):
-    r = np.empty((2, 2))
-    r[0, 0] = a[0, 0] * b[0, 0] + a[0, 1] * b[1, 0]
-    r[0, 1] = a[0, 0] * b[0, 1] + a[0, 1] * b[1, 1]
-    r[1, 0] = a[1, 0] * b[0, 0] + a[1, 1] * b[1, 0]
-    r[1, 1] = a[1, 0] * b[0, 1] + a[1, 1] * b[1, 1]
-    return r
-
-
-@kernel
-def _mv(a, v):
-    r = np.empty(2)
-    r[0] = a[0, 0] * v[0] + a[0, 1] * v[1]
-    r[1] = a[1, 0] * v[0] + a[1, 1] * v[1]
-    return r
-
-
-@kernel
-def _sym(a):
-    r = a.copy()
-    o = 0.5 * (a[0, 1] + a[1, 0])
-    r[0, 1] = o
-    r[1, 0] = o
-    return r
-
-
-@kernel
-def _neg_from(det_p, p00):
-    """Negative eigenvalues of a symmetric 2x2 with this determinant and (0,0) entry."""
-    if det_p < 0.0:
-        return 1
-    if p00 < 0.0:
-        return 2
-    return 0
 
 
 @kernel
@@ -273,15 +78,9 @@ def _root_w(a, b, c, d, root, kroot):
     hingeless c = g_0; hinged c = (theta_0, g_0[0]) with u_0 = (0, theta_0),
     g_0 = (g_0[0], k theta_0)."""
     if root == HINGELESS:
-        return b.copy(), d.copy()
-    w = np.empty((2, 2))
-    z = np.empty((2, 2))
-    for i in range(2):
-        w[i, 0] = a[i, 1] + kroot * b[i, 1]
-        w[i, 1] = b[i, 0]
-        z[i, 0] = c[i, 1] + kroot * d[i, 1]
-        z[i, 1] = d[i, 0]
-    return w, z
+        return b, d
+    return ((a[1] + kroot * b[1], b[0], a[3] + kroot * b[3], b[2]),
+            (c[1] + kroot * d[1], d[0], c[3] + kroot * d[3], d[2]))
 
 
 # ---------------------------------------------------------------------------------------
@@ -291,35 +90,35 @@ def _root_w(a, b, c, d, root, kroot):
 def sweep(lam, xa, h, m, ei, pc, om2, sigma, root, kroot, order, rtip, store):
     """(N, N_p, d): eigenvalues below lam, the same with the tip deflection pinned, and the
     tip-deflection dynamic stiffness d (N/m). store (nsteps + 1, 2, 2) receives R_k
-    (store[0] unused) when it has that many rows."""
+    (store[0] unused) when it has that many rows. rtip (m) is not used (a scale kept in the
+    blade's argument tuple)."""
     ns = xa.shape[0]
     keep = store.shape[0] == ns + 1
-    phi = step_transfer(0, lam, xa, h, m, ei, pc, om2, sigma, order, rtip, 4)
-    a, b, c, d = _blocks(phi)
-    w, z = _root_w(a, b, c, d, root, kroot)
+    w = workspace(lam)
+    a, b, c, d = blocks(magnus_step(0, lam, xa, h, m, ei, pc, om2, sigma, order, w))
+    wr, z = _root_w(a, b, c, d, root, kroot)
     n_neg = 0
     if root == HINGED:
-        p0 = -_det(w) / _det(b)
+        p0 = -det2(wr) / det2(b)
         if p0 < 0.0:
             n_neg += 1
-    r = _sym(_mm(z, _inv(w)))
+    r = sym2(mm2(z, inv2(wr)))
     if keep:
-        store[1] = r
+        put2(store, 1, r)
     for j in range(1, ns):
-        phi = step_transfer(j, lam, xa, h, m, ei, pc, om2, sigma, order, rtip, 4)
-        a, b, c, d = _blocks(phi)
-        s = a + _mm(b, r)
-        pk = _sym(_mm(_inv(b), s))
-        n_neg += _neg_from(_det(s) / _det(b), pk[0, 0])
-        r = _sym(_mm(c + _mm(d, r), _inv(s)))
+        a, b, c, d = blocks(magnus_step(j, lam, xa, h, m, ei, pc, om2, sigma, order, w))
+        s = add2(a, mm2(b, r))
+        pk = sym2(mm2(inv2(b), s))
+        n_neg += neg_from(det2(s) / det2(b), pk[0])
+        r = sym2(mm2(add2(c, mm2(d, r)), inv2(s)))
         if keep:
-            store[j + 1] = r
-    rtt = r[1, 1]
+            put2(store, j + 1, r)
+    rtt = r[3]
     if rtt == 0.0:
         rtt = TINY
     if rtt < 0.0:
         n_neg += 1
-    dtip = (r[0, 0] * r[1, 1] - r[0, 1] * r[1, 0]) / rtt
+    dtip = (r[0] * r[3] - r[1] * r[2]) / rtt
     n_pin = n_neg
     if dtip < 0.0:
         n_neg += 1
@@ -473,19 +272,20 @@ def mode_shape(lam, xa, h, m, ei, pc, om2, sigma, root, kroot, order, rtip):
     ns = xa.shape[0]
     store = np.zeros((ns + 1, 2, 2))
     sweep(lam, xa, h, m, ei, pc, om2, sigma, root, kroot, order, rtip, store)
-    r = store[ns]
+    r = get2(store, ns)
     u = np.empty((ns, 2))
-    if abs(r[0, 0]) + abs(r[0, 1]) >= abs(r[1, 0]) + abs(r[1, 1]):
-        u[ns - 1, 0] = -r[0, 1]
-        u[ns - 1, 1] = r[0, 0]
+    if abs(r[0]) + abs(r[1]) >= abs(r[2]) + abs(r[3]):
+        u[ns - 1, 0] = -r[1]
+        u[ns - 1, 1] = r[0]
     else:
-        u[ns - 1, 0] = r[1, 1]
-        u[ns - 1, 1] = -r[1, 0]
+        u[ns - 1, 0] = r[3]
+        u[ns - 1, 1] = -r[2]
+    w = workspace(lam)
     for j in range(ns - 1, 0, -1):
-        phi = step_transfer(j, lam, xa, h, m, ei, pc, om2, sigma, order, rtip, 4)
-        a, b, c, d = _blocks(phi)
-        s = a + _mm(b, store[j])
-        u[j - 1] = _mv(_inv(s), u[j])
+        a, b, c, d = blocks(magnus_step(j, lam, xa, h, m, ei, pc, om2, sigma, order, w))
+        v = mv2(inv2(add2(a, mm2(b, get2(store, j)))), (u[j, 0], u[j, 1]))
+        u[j - 1, 0] = v[0]
+        u[j - 1, 1] = v[1]
     return u
 
 
@@ -501,42 +301,19 @@ def hub_impedance(lam, xa, h, m, ei, pc, om2, sigma, root, kroot, order, rtip, s
     W = V + x psi satisfies the *homogeneous* eq. 51 (the -(P' + m Omega^2 x) psi forcing
     vanishes since P' = -Omega^2 m x), and multiplying eq. 51 by x and integrating by parts
     gives lam int m x W dx = M(e) - e Q_V(e): Z = e Q_V(e) - M(e), Q_V = Q_W + P psi, with
-    the root reactions of W from a tip-to-root Riccati sweep g = T u (T_N = 0 at the free
-    tip, T_j = (D - T B)^-1 (T A - C)), root state u_0 = (e psi, theta): hingeless theta =
-    psi; hinged M(e) = k (theta - psi). N_c: the blade's eigenvalues below lam with the hub at
+    the root reactions of W from the tip-to-root Riccati elimination g = T u of
+    :func:`rotortrain.tmm._blade_algebra.eliminate` (T_N = 0 at the free tip,
+    T_j = (D - T B)^-1 (T A - C)), root state u_0 = (e psi, theta): hingeless theta = psi;
+    hinged M(e) = k (theta - psi). N_c: the blade's eigenvalues below lam with the hub at
     rest (forward sweep), to be added to the drive-train count. shape (nsteps, 2) receives
     (V, theta) of V_psi at the step ends when it has nsteps rows."""
     ns = xa.shape[0]
     keep = shape.shape[0] == ns
     n_c, _, _ = sweep(lam, xa, h, m, ei, pc, om2, sigma, root, kroot, order, rtip,
                       np.empty((1, 2, 2)))
-    t = np.zeros((2, 2))
-    fwd = np.zeros((ns, 2, 2))
-    for j in range(ns - 1, -1, -1):
-        phi = step_transfer(j, lam, xa, h, m, ei, pc, om2, sigma, order, rtip, 4)
-        a, b, c, d = _blocks(phi)
-        t = _sym(_mm(_inv(d - _mm(t, b)), _mm(t, a) - c))
-        if keep:
-            fwd[j] = a + _mm(b, t)
-    e = xa[0]
-    pe = om2 * (pc[0] - 0.5 * m[0] * e * e)
-    if root == HINGELESS:
-        th = 1.0
-    else:
-        den = t[1, 1] - kroot
-        if den == 0.0:
-            den = TINY
-        th = -(kroot + e * t[1, 0]) / den
-    q_w = -(t[0, 0] * e + t[0, 1] * th)
-    moment = t[1, 0] * e + t[1, 1] * th
-    z = e * (q_w + pe) - moment
+    fwd = np.zeros((ns if keep else 1, 2, 2))
+    z, th, _, _, _ = eliminate(lam, kroot, xa, h, m, ei, pc, om2, root, order,
+                               workspace(lam), fwd)
     if keep:
-        u = np.empty(2)
-        u[0] = e
-        u[1] = th
-        for j in range(ns):
-            u = _mv(fwd[j], u)
-            xe = xa[j] + h[j]
-            shape[j, 0] = u[0] - xe
-            shape[j, 1] = u[1] - 1.0
+        hub_shape(fwd, xa[0], th, xa, h, shape)
     return z, n_c

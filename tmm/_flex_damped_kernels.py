@@ -3,8 +3,8 @@
 With s complex the blade ODE of :mod:`rotortrain.tmm._blade_kernels` keeps its form with
 lam = -s^2 complex (Q' = m (lam + Omega^2) V + ...), and a hinged root's moment is
 M(e) = (k + s c) (V'(e) - psi): the lag spring k (N m/rad) and root damper c (N m s/rad)
-act on the blade's slope relative to the hub. The step transfer is the same Magnus
-exponential (order 2, 4 or 6) in complex arithmetic.
+act on the blade's slope relative to the hub. The step transfer and the blade elimination
+are those of :mod:`rotortrain.tmm._blade_algebra` (one source, compiled for complex128).
 
 Blade groups
 ------------
@@ -22,7 +22,7 @@ Characteristic functions (entire in s, pole-free)
 -------------------------------------------------
 One tip-to-root Riccati elimination of a group's blade (T_N = 0 at the free tip,
 T_j = (D - T B)^-1 (T A - C)) gives both its hub impedance Z_g(s) (the Schur complement on
-the hub angle, as :func:`rotortrain.tmm._flex_kernels.hub_impedance_count`) and the
+the hub angle, :func:`rotortrain.tmm._blade_algebra.eliminate`) and the
 product of its pivots Delta_g(s) = prod_k det(D - T_k B) / det B (times k + s c - T_0[1,1]
 for a hinged root): the determinant of the clamped blade's dynamic stiffness, whose zeros
 are the hub-at-rest blade eigenvalues and the poles of Z_g. Hence
@@ -47,230 +47,27 @@ import math
 import numpy as np
 from numba import njit
 
-from ._blade_kernels import HINGELESS, TINY
+from ._blade_algebra import TINY, eliminate, hub_shape, times, workspace
 
 kernel = njit(cache=True, error_model="numpy")
 SHAFT, GEAR = 1, 2
-CORE_G2 = 0.5 - math.sqrt(3.0) / 6.0
-CORE_G3 = 0.5 - math.sqrt(15.0) / 10.0
 DONE_TOL = 1e-12        # Aberth: relative correction below which an approximation is a root
 NOISE_TOL = 1e-8        # ... or below this when the corrections stop shrinking (noise floor)
 CLUSTER = 1e-9          # approximations closer than this (relative) are one multiple root
 
 
-# ---------------------------------------------------------------------------------------
-# complex Magnus step transfer (same scheme as _blade_kernels.step_transfer, n = 4, lag)
-# ---------------------------------------------------------------------------------------
-@kernel
-def _mat(a, b):
-    n = a.shape[0]
-    c = np.zeros((n, n), np.complex128)
-    for i in range(n):
-        for k in range(n):
-            aik = a[i, k]
-            if aik != 0.0:
-                for j in range(n):
-                    c[i, j] += aik * b[k, j]
-    return c
-
-
-@kernel
-def _comm(a, b):
-    return _mat(a, b) - _mat(b, a)
-
-
-@kernel
-def _expm(a):
-    """exp(a), complex 4x4: scaling and squaring, Taylor (||a / 2^s|| <= 1/2)."""
-    n = a.shape[0]
-    nrm = 0.0
-    for i in range(n):
-        s = 0.0
-        for j in range(n):
-            s += abs(a[i, j])
-        nrm = max(nrm, s)
-    sq = 0
-    while nrm > 0.5:
-        nrm *= 0.5
-        sq += 1
-    x = a * (0.5 ** sq)
-    res = np.eye(n).astype(np.complex128)
-    term = np.eye(n).astype(np.complex128)
-    for k in range(1, 19):
-        term = _mat(term, x) / k
-        res += term
-        big = 0.0
-        for i in range(n):
-            for j in range(n):
-                big = max(big, abs(term[i, j]))
-        if big < 1e-18:
-            break
-    for _ in range(sq):
-        res = _mat(res, res)
-    return res
-
-
-@kernel
-def _scaled_a(t, j, lam, xa, h, m, ei, pc, om2, ell):
-    a = np.zeros((4, 4), np.complex128)
-    r = h[j] / ell
-    x = xa[j] + h[j] * t
-    p = om2 * (pc[j] - 0.5 * m[j] * x * x)
-    e = ei[j]
-    a[0, 1] = r
-    a[1, 2] = r
-    a[2, 1] = r * p * ell * ell / e
-    a[2, 3] = r
-    a[3, 0] = r * m[j] * ell ** 4 * (lam + om2) / e
-    return a
-
-
-@kernel
-def step_transfer(j, lam, xa, h, m, ei, pc, om2, order):
-    """Physical transfer of step j over (V, theta, M, Q) at complex lam = -s^2."""
-    kap = h[j] ** 4 * m[j] * abs(lam + om2) / ei[j]
-    ell = h[j] / max(1.0, kap ** 0.25)
-    if order == 2:
-        om = _scaled_a(0.5, j, lam, xa, h, m, ei, pc, om2, ell)
-    elif order == 4:
-        a1 = _scaled_a(CORE_G2, j, lam, xa, h, m, ei, pc, om2, ell)
-        a2 = _scaled_a(1.0 - CORE_G2, j, lam, xa, h, m, ei, pc, om2, ell)
-        om = 0.5 * (a1 + a2) + (math.sqrt(3.0) / 12.0) * _comm(a2, a1)
-    else:
-        a1 = _scaled_a(CORE_G3, j, lam, xa, h, m, ei, pc, om2, ell)
-        a2 = _scaled_a(0.5, j, lam, xa, h, m, ei, pc, om2, ell)
-        a3 = _scaled_a(1.0 - CORE_G3, j, lam, xa, h, m, ei, pc, om2, ell)
-        b1 = a2
-        b2 = (math.sqrt(15.0) / 3.0) * (a3 - a1)
-        b3 = (10.0 / 3.0) * (a3 - 2.0 * a2 + a1)
-        c1 = _comm(b1, b2)
-        c2 = -(1.0 / 60.0) * _comm(b1, 2.0 * b3 + c1)
-        om = b1 + b3 / 12.0 + (1.0 / 240.0) * _comm(-20.0 * b1 - b3 + c1, b2 + c2)
-    phi = _expm(om)
-    e = ei[j]
-    d = np.empty(4)
-    d[0] = 1.0
-    d[1] = 1.0 / ell
-    d[2] = e / ell ** 2
-    d[3] = e / ell ** 3
-    for i in range(4):
-        for k in range(4):
-            phi[i, k] *= d[i] / d[k]
-    return phi
-
-
-@kernel
-def _blocks(phi):
-    """A, B, C, D (2x2) in (u, g) = (V, theta, -Q, M) coordinates."""
-    p = (0, 1, 3, 2)
-    sg = (1.0, 1.0, -1.0, 1.0)
-    t = np.empty((4, 4), np.complex128)
-    for i in range(4):
-        for k in range(4):
-            t[i, k] = sg[i] * sg[k] * phi[p[i], p[k]]
-    return t[0:2, 0:2].copy(), t[0:2, 2:4].copy(), t[2:4, 0:2].copy(), t[2:4, 2:4].copy()
-
-
-@kernel
-def _det(a):
-    return a[0, 0] * a[1, 1] - a[0, 1] * a[1, 0]
-
-
-@kernel
-def _inv(a):
-    dt = _det(a)
-    if dt == 0.0:
-        dt = complex(TINY, 0.0)
-    r = np.empty((2, 2), np.complex128)
-    r[0, 0] = a[1, 1] / dt
-    r[1, 1] = a[0, 0] / dt
-    r[0, 1] = -a[0, 1] / dt
-    r[1, 0] = -a[1, 0] / dt
-    return r
-
-
-@kernel
-def _mm(a, b):
-    r = np.empty((2, 2), np.complex128)
-    r[0, 0] = a[0, 0] * b[0, 0] + a[0, 1] * b[1, 0]
-    r[0, 1] = a[0, 0] * b[0, 1] + a[0, 1] * b[1, 1]
-    r[1, 0] = a[1, 0] * b[0, 0] + a[1, 1] * b[1, 0]
-    r[1, 1] = a[1, 0] * b[0, 1] + a[1, 1] * b[1, 1]
-    return r
-
-
-@kernel
-def _mv(a, v):
-    r = np.empty(2, np.complex128)
-    r[0] = a[0, 0] * v[0] + a[0, 1] * v[1]
-    r[1] = a[1, 0] * v[0] + a[1, 1] * v[1]
-    return r
-
-
-@kernel
-def _sym(a):
-    r = a.copy()
-    o = 0.5 * (a[0, 1] + a[1, 0])
-    r[0, 1] = o
-    r[1, 0] = o
-    return r
-
-
-@kernel
-def _times(mant, ex, f):
-    """(mant, ex) x f, renormalised so that 1/2 <= |mant| < 1 (value mant 2^ex)."""
-    mant = mant * f
-    a = abs(mant)
-    if a == 0.0 or not math.isfinite(a):
-        return mant, ex
-    fr, e = math.frexp(a)
-    return mant * math.ldexp(1.0, -e), ex + e
-
-
-# ---------------------------------------------------------------------------------------
-# one blade: hub impedance, clamped determinant, forced shape
-# ---------------------------------------------------------------------------------------
 @kernel
 def blade_eval(lam, kroot, xa, h, m, ei, pc, om2, root, order, shape):
     """(Z, Delta mantissa, Delta exponent) of one blade at complex lam, root spring+damper
-    kroot = k + s c (hinged). shape (nsteps, 2) receives (V, theta) per unit hub angle at
-    the step ends (the blade part of a coupled mode) when it has nsteps rows."""
+    kroot = k + s c (hinged): :func:`rotortrain.tmm._blade_algebra.eliminate` in complex
+    arithmetic. shape (nsteps, 2) receives (V, theta) per unit hub angle at the step ends
+    (the blade part of a coupled mode) when it has nsteps rows."""
     ns = xa.shape[0]
-    keep = shape.shape[0] == ns
-    t = np.zeros((2, 2), np.complex128)
-    mant = complex(1.0, 0.0)
-    ex = 0
-    fwd = np.zeros((ns if keep else 1, 2, 2), np.complex128)
-    for j in range(ns - 1, -1, -1):
-        phi = step_transfer(j, lam, xa, h, m, ei, pc, om2, order)
-        a, b, c, d = _blocks(phi)
-        s_ = d - _mm(t, b)
-        mant, ex = _times(mant, ex, _det(s_) / _det(b))
-        t = _sym(_mm(_inv(s_), _mm(t, a) - c))
-        if keep:
-            fwd[j] = a + _mm(b, t)
-    e = xa[0]
-    pe = om2 * (pc[0] - 0.5 * m[0] * e * e)
-    if root == HINGELESS:
-        th = complex(1.0, 0.0)
-    else:
-        piv = kroot - t[1, 1]
-        mant, ex = _times(mant, ex, piv)
-        if piv == 0.0:
-            piv = complex(TINY, 0.0)
-        th = (kroot + e * t[1, 0]) / piv
-    q_w = -(t[0, 0] * e + t[0, 1] * th)
-    moment = t[1, 0] * e + t[1, 1] * th
-    z = e * (q_w + pe) - moment
-    if keep:
-        u = np.empty(2, np.complex128)
-        u[0] = e
-        u[1] = th
-        for j in range(ns):
-            u = _mv(fwd[j], u)
-            xe = xa[j] + h[j]
-            shape[j, 0] = u[0] - xe
-            shape[j, 1] = u[1] - 1.0
+    fwd = np.zeros((ns if shape.shape[0] == ns else 0, 2, 2), np.complex128)
+    z, th, _, mant, ex = eliminate(lam, kroot, xa, h, m, ei, pc, om2, root, order,
+                                   workspace(lam), fwd)
+    if shape.shape[0] == ns:
+        hub_shape(fwd, xa[0], th, xa, h, shape)
     return z, mant, ex
 
 
@@ -301,7 +98,7 @@ def value(which, s, tree, damp, gseg, ghub, gw, gz0, gk, gc, groot, xa, h, m, ei
             continue
         z, dm, de = group_value(s, g, gseg, gk, gc, groot, xa, h, m, ei, pc, om2, order)
         zz[ghub[g]] += gw[g] * (z - gz0[g])
-        mant, ex = _times(mant, ex, dm)
+        mant, ex = times(mant, ex, dm)
         ex += de
     for i in range(nf - 1, -1, -1):
         kd = tree.kind[i]
@@ -312,12 +109,12 @@ def value(which, s, tree, damp, gseg, ghub, gw, gz0, gk, gc, groot, xa, h, m, ei
         elif kd == SHAFT:
             kap = tree.k_par[i] + s * damp.c_par[i]
             d = kap + zz[i]
-            mant, ex = _times(mant, ex, d)
+            mant, ex = times(mant, ex, d)
             if d == 0.0:
                 d = complex(TINY, 0.0)
             zz[p] += kap * zz[i] / d
         else:
-            mant, ex = _times(mant, ex, zz[i])
+            mant, ex = times(mant, ex, zz[i])
     return mant, ex
 
 

@@ -2,9 +2,9 @@
 drive train with flexible blades at many rotor speeds in one compiled, parallel call.
 
 One evaluation at lam = omega^2 (``evaluate``) is the Wittrick-Williams elimination of
-:mod:`rotortrain.tmm._flex_kernels` (blades tip to root by the Magnus-Riccati recursion of
-:mod:`rotortrain.tmm._blade_kernels`, whose ``step_transfer`` and 2x2 helpers are reused;
-then the drive-train tree leaf first, the blades as hub impedances) returning, besides the
+:mod:`rotortrain.tmm._flex_kernels` (blades tip to root by the Magnus-Riccati elimination
+:func:`rotortrain.tmm._blade_algebra.eliminate`, then the drive-train tree leaf first,
+``tree_count``, the blades as hub impedances) returning, besides the
 count N(lam) of eigenvalues below lam, log|det| = sum log|pivot| over the same pivots. The
 pivot product is det of the assembled discrete dynamic stiffness: the poles of the hub
 impedance Z (clamped-blade frequencies) cancel against the zeros of the blade pivots, so
@@ -21,8 +21,8 @@ multiplicity); then Brent's method on f = (-1)^(N - j) exp(log|det| - ref), whic
 sign exactly once in the bracket. Brent stops when the count-certified bracket (N(a) = j,
 N(b) = j + 1 at its ends) is <= rtol |lam| wide (the tolerance of ``tmm.modes``; + atol
 only for a bracket reaching down to ~0, the rigid-body mode, where the count jitters at the
-rounding level), and the root is its mid-point. ``sweep_speeds`` runs contiguous chunks of the speed
-grid in parallel (prange), each chunk from one cold start.
+rounding level), and the root is its mid-point. ``sweep_speeds`` runs contiguous chunks of
+the speed grid in parallel (prange), each chunk from one cold start.
 """
 from __future__ import annotations
 
@@ -31,332 +31,49 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from ._blade_kernels import (HINGELESS, TINY, _blocks, _det, _inv, _mm, _neg_from, _sym,
-                             step_transfer)
+from ._blade_algebra import eliminate, log_abs, workspace
+from ._flex_kernels import tree_count
 
 kernel = njit(cache=True, error_model="numpy")
-SHAFT, GEAR = 1, 2
-GUARD = 1e-30
 MAX_POINTS = 4000        # evaluated points kept per speed
 MAX_BRENT = 200
 OK, BAD_LOW, BAD_HIGH, TOO_MANY = 0, 1, 2, 3
 
 
-# ---------------------------------------------------------------------------------------
-# allocation-free Magnus step and blade elimination (same arithmetic as step_transfer and
-# blade_eval; tests/test_flexible_fast.py checks them against those to rounding)
-# ---------------------------------------------------------------------------------------
-_G2 = 0.5 - math.sqrt(3.0) / 6.0
-_G3 = 0.5 - math.sqrt(15.0) / 10.0
-# scratch slots of w (nslots, 4, 4)
-_A1, _A2, _A3, _B2, _B3, _C1, _C2, _T1, _T2, _OM, _RES, _TERM, _TMP = range(13)
-NSLOTS = 13
-
-
 @kernel
-def _mm4(a, b, out):
-    for i in range(4):
-        for k in range(4):
-            acc = 0.0
-            for q in range(4):
-                acc += a[i, q] * b[q, k]
-            out[i, k] = acc
-
-
-@kernel
-def _comm4(a, b, out, tmp):
-    """out = a b - b a (tmp: work)."""
-    _mm4(a, b, out)
-    _mm4(b, a, tmp)
-    for i in range(4):
-        for k in range(4):
-            out[i, k] -= tmp[i, k]
-
-
-@kernel
-def _scaled_a4(t, j, lam, xa, h, m, ei, pc, om2, ell, out):
-    """Scaled lag system matrix (sigma = 1) of step j at t in [0, 1], as _scaled_a."""
-    for i in range(4):
-        for k in range(4):
-            out[i, k] = 0.0
-    r = h[j] / ell
-    x = xa[j] + h[j] * t
-    p = om2 * (pc[j] - 0.5 * m[j] * x * x)
-    e = ei[j]
-    out[0, 1] = r
-    out[1, 2] = r
-    out[2, 1] = r * p * ell * ell / e
-    out[2, 3] = r
-    out[3, 0] = r * m[j] * ell ** 4 * (lam + om2) / e
-
-
-@kernel
-def step4(j, lam, xa, h, m, ei, pc, om2, order, rtip, w):
-    """Physical 4x4 transfer of lag step j (sigma = 1) into w[_RES]; same Magnus exponent
-    and Taylor scaling-and-squaring as ``_blade_kernels.step_transfer``."""
-    kap = h[j] ** 4 * m[j] * abs(lam + om2) / ei[j]
-    ell = h[j] / max(1.0, kap ** 0.25)
-    om = w[_OM]
-    if order == 2:
-        _scaled_a4(0.5, j, lam, xa, h, m, ei, pc, om2, ell, om)
-    elif order == 4:
-        a1 = w[_A1]
-        a2 = w[_A2]
-        _scaled_a4(_G2, j, lam, xa, h, m, ei, pc, om2, ell, a1)
-        _scaled_a4(1.0 - _G2, j, lam, xa, h, m, ei, pc, om2, ell, a2)
-        _comm4(a2, a1, w[_C1], w[_TMP])
-        c = math.sqrt(3.0) / 12.0
-        for i in range(4):
-            for k in range(4):
-                om[i, k] = 0.5 * (a1[i, k] + a2[i, k]) + c * w[_C1][i, k]
-    else:
-        a1 = w[_A1]
-        a2 = w[_A2]
-        a3 = w[_A3]
-        _scaled_a4(_G3, j, lam, xa, h, m, ei, pc, om2, ell, a1)
-        _scaled_a4(0.5, j, lam, xa, h, m, ei, pc, om2, ell, a2)
-        _scaled_a4(1.0 - _G3, j, lam, xa, h, m, ei, pc, om2, ell, a3)
-        b1 = a2
-        b2 = w[_B2]
-        b3 = w[_B3]
-        f2 = math.sqrt(15.0) / 3.0
-        for i in range(4):
-            for k in range(4):
-                b2[i, k] = f2 * (a3[i, k] - a1[i, k])
-                b3[i, k] = (10.0 / 3.0) * (a3[i, k] - 2.0 * a2[i, k] + a1[i, k])
-        c1 = w[_C1]
-        _comm4(b1, b2, c1, w[_TMP])
-        t1 = w[_T1]
-        for i in range(4):
-            for k in range(4):
-                t1[i, k] = 2.0 * b3[i, k] + c1[i, k]
-        c2 = w[_C2]
-        _comm4(b1, t1, c2, w[_TMP])
-        for i in range(4):
-            for k in range(4):
-                c2[i, k] *= -(1.0 / 60.0)
-        t2 = w[_T2]
-        for i in range(4):
-            for k in range(4):
-                t1[i, k] = -20.0 * b1[i, k] - b3[i, k] + c1[i, k]
-                t2[i, k] = b2[i, k] + c2[i, k]
-        _comm4(t1, t2, om, w[_TMP])
-        for i in range(4):
-            for k in range(4):
-                om[i, k] = b1[i, k] + b3[i, k] / 12.0 + (1.0 / 240.0) * om[i, k]
-    # exp(om): scaling and squaring with a Taylor series (||x|| <= 1/2, 18 terms)
-    nrm = 0.0
-    for i in range(4):
-        sr = 0.0
-        for k in range(4):
-            sr += abs(om[i, k])
-        nrm = max(nrm, sr)
-    sq = 0
-    while nrm > 0.5:
-        nrm *= 0.5
-        sq += 1
-    fac = 0.5 ** sq
-    res = w[_RES]
-    term = w[_TERM]
-    tmp = w[_TMP]
-    for i in range(4):
-        for k in range(4):
-            om[i, k] *= fac
-            v = 1.0 if i == k else 0.0
-            res[i, k] = v
-            term[i, k] = v
-    for q in range(1, 19):
-        _mm4(term, om, tmp)
-        big = 0.0
-        for i in range(4):
-            for k in range(4):
-                v = tmp[i, k] / q
-                term[i, k] = v
-                res[i, k] += v
-                big = max(big, abs(v))
-        if big < 1e-18:
-            break
-    for _ in range(sq):
-        _mm4(res, res, tmp)
-        for i in range(4):
-            for k in range(4):
-                res[i, k] = tmp[i, k]
-    e = ei[j]
-    d0 = 1.0
-    d1 = 1.0 / ell
-    d2 = e / ell ** 2
-    d3 = e / ell ** 3
-    for i in range(4):
-        di = d0 if i == 0 else (d1 if i == 1 else (d2 if i == 2 else d3))
-        for k in range(4):
-            dk = d0 if k == 0 else (d1 if k == 1 else (d2 if k == 2 else d3))
-            res[i, k] *= di / dk
-    return res
-
-
-@kernel
-def blade_eval_fast(lam, xa, h, m, ei, pc, om2, root, kroot, order, rtip, w):
-    """``blade_eval`` with the allocation-free step and scalar 2x2 algebra."""
-    ns = xa.shape[0]
-    t00 = 0.0
-    t01 = 0.0
-    t10 = 0.0
-    t11 = 0.0
-    n_c = 0
-    logdet = 0.0
-    for j in range(ns - 1, -1, -1):
-        phi = step4(j, lam, xa, h, m, ei, pc, om2, order, rtip, w)
-        # (V, theta, M, Q) -> (u, g) = (V, theta, -Q, M): blocks A, B, C, D
-        a00 = phi[0, 0]
-        a01 = phi[0, 1]
-        a10 = phi[1, 0]
-        a11 = phi[1, 1]
-        b00 = -phi[0, 3]
-        b01 = phi[0, 2]
-        b10 = -phi[1, 3]
-        b11 = phi[1, 2]
-        c00 = -phi[3, 0]
-        c01 = -phi[3, 1]
-        c10 = phi[2, 0]
-        c11 = phi[2, 1]
-        d00 = phi[3, 3]
-        d01 = -phi[3, 2]
-        d10 = -phi[2, 3]
-        d11 = phi[2, 2]
-        s00 = d00 - (t00 * b00 + t01 * b10)
-        s01 = d01 - (t00 * b01 + t01 * b11)
-        s10 = d10 - (t10 * b00 + t11 * b10)
-        s11 = d11 - (t10 * b01 + t11 * b11)
-        det_b = b00 * b11 - b01 * b10
-        db = det_b if det_b != 0.0 else TINY
-        ib00 = b11 / db
-        ib10 = -b10 / db
-        p00 = s00 * ib00 + s01 * ib10
-        det_s = s00 * s11 - s01 * s10
-        det_p = det_s / det_b
-        n_c += _neg_from(det_p, p00)
-        logdet += math.log(abs(det_p)) if det_p != 0.0 else -math.inf
-        ds = det_s if det_s != 0.0 else TINY
-        is00 = s11 / ds
-        is11 = s00 / ds
-        is01 = -s01 / ds
-        is10 = -s10 / ds
-        u00 = (t00 * a00 + t01 * a10) - c00
-        u01 = (t00 * a01 + t01 * a11) - c01
-        u10 = (t10 * a00 + t11 * a10) - c10
-        u11 = (t10 * a01 + t11 * a11) - c11
-        n00 = is00 * u00 + is01 * u10
-        n01 = is00 * u01 + is01 * u11
-        n10 = is10 * u00 + is11 * u10
-        n11 = is10 * u01 + is11 * u11
-        o = 0.5 * (n01 + n10)
-        t00 = n00
-        t11 = n11
-        t01 = o
-        t10 = o
-    e = xa[0]
-    pe = om2 * (pc[0] - 0.5 * m[0] * e * e)
-    if root == HINGELESS:
-        th = 1.0
-    else:
-        den = t11 - kroot
-        if den == 0.0:
-            den = TINY
-        if den > 0.0:
-            n_c += 1
-        logdet += math.log(abs(den))
-        th = -(kroot + e * t10) / den
-    q_w = -(t00 * e + t01 * th)
-    moment = t10 * e + t11 * th
-    return e * (q_w + pe) - moment, n_c, logdet
-
-
-@kernel
-def blade_eval(lam, xa, h, m, ei, pc, om2, root, kroot, order, rtip):
-    """(Z, N_c, log|det|) of one lag blade from one tip-to-root elimination: Z the hub
-    impedance and N_c the clamped count exactly as
-    :func:`rotortrain.tmm._flex_kernels.hub_impedance_count`, and the sum of log|pivot|
-    over the same pivots (det P_k = det(D - T_k B) / det B; hinged root: k_root - T_0[1,1])."""
-    ns = xa.shape[0]
-    t = np.zeros((2, 2))
-    n_c = 0
-    logdet = 0.0
-    for j in range(ns - 1, -1, -1):
-        phi = step_transfer(j, lam, xa, h, m, ei, pc, om2, 1.0, order, rtip, 4)
-        a, b, c, d = _blocks(phi)
-        s = d - _mm(t, b)
-        piv = _sym(_mm(s, _inv(b)))
-        det_p = _det(s) / _det(b)
-        n_c += _neg_from(det_p, piv[0, 0])
-        logdet += math.log(abs(det_p)) if det_p != 0.0 else -math.inf
-        t = _sym(_mm(_inv(s), _mm(t, a) - c))
-    e = xa[0]
-    pe = om2 * (pc[0] - 0.5 * m[0] * e * e)
-    if root == HINGELESS:
-        th = 1.0
-    else:
-        den = t[1, 1] - kroot
-        if den == 0.0:
-            den = TINY
-        if den > 0.0:
-            n_c += 1
-        logdet += math.log(abs(den))
-        th = -(kroot + e * t[1, 0]) / den
-    q_w = -(t[0, 0] * e + t[0, 1] * th)
-    moment = t[1, 0] * e + t[1, 1] * th
-    return e * (q_w + pe) - moment, n_c, logdet
-
-
-@kernel
-def evaluate(lam, om2, parent, kind, k_par, n_par, inertia, k_ground, hubs, wz, wc, rep, seg,
-             xa, h, m, ei, pc, roots, kroots, order, rtips, acc, zb, nb, lb, w):
+def evaluate(lam, om2, tree, hubs, wz, wc, rep, seg, xa, h, m, ei, pc, roots, kroots, order,
+             acc, zb, nb, lb, w):
     """(N, log|det|) of the coupled system at lam (rad^2/s^2); acc (nf), zb, nb, lb (nr)
-    and w (NSLOTS, 4, 4) are work arrays."""
+    and w (``workspace``) are work arrays. Each blade: the tip-to-root elimination of
+    :func:`rotortrain.tmm._blade_algebra.eliminate` (Z, its pivots' count and log|det|);
+    then the tree, leaf first (:func:`rotortrain.tmm._flex_kernels.tree_count`)."""
     nr = hubs.shape[0]
     n_all = 0
     logdet = 0.0
+    fwd = np.empty((0, 2, 2))
     for r in range(nr):
         q = rep[r]
         if q == r:
             lo = seg[r]
             hi = seg[r + 1]
-            z, n, ld = blade_eval_fast(lam, xa[lo:hi], h[lo:hi], m[lo:hi], ei[lo:hi],
-                                       pc[lo:hi], om2, roots[r], kroots[r], order, rtips[r], w)
+            z, _, n, mant, ex = eliminate(lam, kroots[r], xa[lo:hi], h[lo:hi], m[lo:hi],
+                                          ei[lo:hi], pc[lo:hi], om2, roots[r], order, w, fwd)
             zb[r] = z
             nb[r] = n
-            lb[r] = ld
+            lb[r] = log_abs(mant, ex)
         else:
             zb[r] = zb[q]
             nb[r] = nb[q]
             lb[r] = lb[q]
         n_all += wc[r] * nb[r]
         logdet += wc[r] * lb[r]
-    nf = kind.shape[0]
-    for i in range(nf):
+    for i in range(tree.kind.shape[0]):
         acc[i] = 0.0
     for r in range(nr):
         if hubs[r] >= 0:
             acc[hubs[r]] += wz[r] * zb[r]
-    for i in range(nf - 1, -1, -1):
-        z = k_ground[i] - lam * inertia[i] + acc[i]
-        kd = kind[i]
-        if kd == GEAR:
-            nn = n_par[i]
-            acc[parent[i]] += nn * nn * z
-        elif kd == SHAFT:
-            k = k_par[i]
-            d = k + z
-            if abs(d) < GUARD * k:
-                d = GUARD * k if d >= 0.0 else -GUARD * k
-            if d < 0.0:
-                n_all += 1
-            logdet += math.log(abs(d))
-            acc[parent[i]] += k * z / d
-        else:
-            if z < 0.0:
-                n_all += 1
-            logdet += math.log(abs(z)) if z != 0.0 else -math.inf
-    return n_all, logdet
+    n_tree, ld_tree = tree_count(lam, tree, acc)
+    return n_all + n_tree, logdet + ld_tree
 
 
 @kernel
@@ -367,31 +84,28 @@ def _brent_value(n, ld, j, ref):
 
 
 @kernel
-def solve_speed(om2, want, lam_lo, lam_hi, guess, width, rtol, atol, parent, kind, k_par,
-                n_par, inertia, k_ground, hubs, wz, wc, rep, seg, xa, h, m, ei, pc, roots,
-                kroots, order, rtips, out, out_lo, out_hi, mult):
+def solve_speed(om2, want, lam_lo, lam_hi, guess, width, rtol, atol, tree, hubs, wz, wc, rep,
+                seg, xa, h, m, ei, pc, roots, kroots, order, out, out_lo, out_hi, mult):
     """The first ``want`` eigenvalues lam at rotor speed^2 om2 into out (mid-points of
     certified brackets out_lo, out_hi; mult[j] the cluster multiplicity of root j).
 
     guess[j], width[j]: start value and its expected error (width <= 0: no start value).
     Returns (status, evaluations): status OK, BAD_LOW (N(lam_lo) != 0), BAD_HIGH
     (N(lam_hi) < want) or TOO_MANY (points or Brent steps exhausted)."""
-    nf = kind.shape[0]
+    nf = tree.kind.shape[0]
     nr = hubs.shape[0]
     acc = np.zeros(nf)
     zb = np.zeros(nr)
     nb = np.zeros(nr, np.int64)
     lb = np.zeros(nr)
-    w = np.zeros((NSLOTS, 4, 4))
+    w = workspace(0.0)
     px = np.empty(MAX_POINTS)
     pn = np.empty(MAX_POINTS, np.int64)
     pl = np.empty(MAX_POINTS)
-    n0, l0 = evaluate(lam_lo, om2, parent, kind, k_par, n_par, inertia, k_ground, hubs, wz, wc,
-                      rep, seg, xa, h, m, ei, pc, roots, kroots, order, rtips, acc, zb, nb, lb,
-                      w)
-    n1, l1 = evaluate(lam_hi, om2, parent, kind, k_par, n_par, inertia, k_ground, hubs, wz, wc,
-                      rep, seg, xa, h, m, ei, pc, roots, kroots, order, rtips, acc, zb, nb, lb,
-                      w)
+    n0, l0 = evaluate(lam_lo, om2, tree, hubs, wz, wc, rep, seg, xa, h, m, ei, pc, roots,
+                      kroots, order, acc, zb, nb, lb, w)
+    n1, l1 = evaluate(lam_hi, om2, tree, hubs, wz, wc, rep, seg, xa, h, m, ei, pc, roots,
+                      kroots, order, acc, zb, nb, lb, w)
     px[0] = lam_lo
     pn[0] = n0
     pl[0] = l0
@@ -431,9 +145,8 @@ def solve_speed(om2, want, lam_lo, lam_hi, guess, width, rtol, atol, parent, kin
             for _ in range(30):
                 if not (a < x < b):
                     break
-                nx, lx = evaluate(x, om2, parent, kind, k_par, n_par, inertia, k_ground, hubs,
-                                  wz, wc, rep, seg, xa, h, m, ei, pc, roots, kroots, order,
-                                  rtips, acc, zb, nb, lb, w)
+                nx, lx = evaluate(x, om2, tree, hubs, wz, wc, rep, seg, xa, h, m, ei, pc,
+                                  roots, kroots, order, acc, zb, nb, lb, w)
                 px[npt] = x
                 pn[npt] = nx
                 pl[npt] = lx
@@ -459,9 +172,8 @@ def solve_speed(om2, want, lam_lo, lam_hi, guess, width, rtol, atol, parent, kin
                 c = math.sqrt(a * b)
             else:
                 c = 0.5 * (a + b)
-            nc, lc = evaluate(c, om2, parent, kind, k_par, n_par, inertia, k_ground, hubs, wz,
-                              wc, rep, seg, xa, h, m, ei, pc, roots, kroots, order, rtips,
-                              acc, zb, nb, lb, w)
+            nc, lc = evaluate(c, om2, tree, hubs, wz, wc, rep, seg, xa, h, m, ei, pc,
+                              roots, kroots, order, acc, zb, nb, lb, w)
             px[npt] = c
             pn[npt] = nc
             pl[npt] = lc
@@ -550,9 +262,8 @@ def solve_speed(om2, want, lam_lo, lam_hi, guess, width, rtol, atol, parent, kin
                 b = b + (tol if xm > 0.0 else -tol)
             if npt >= MAX_POINTS:
                 return TOO_MANY, npt
-            nx, lx = evaluate(b, om2, parent, kind, k_par, n_par, inertia, k_ground, hubs, wz,
-                              wc, rep, seg, xa, h, m, ei, pc, roots, kroots, order, rtips,
-                              acc, zb, nb, lb, w)
+            nx, lx = evaluate(b, om2, tree, hubs, wz, wc, rep, seg, xa, h, m, ei, pc,
+                              roots, kroots, order, acc, zb, nb, lb, w)
             px[npt] = b
             pn[npt] = nx
             pl[npt] = lx
@@ -570,12 +281,10 @@ def solve_speed(om2, want, lam_lo, lam_hi, guess, width, rtol, atol, parent, kin
             wd = 0.5 * rtol * abs(b) + (atol if abs(b) < 1e4 * atol else 0.0)
             if npt + 2 > MAX_POINTS:
                 return TOO_MANY, npt
-            nl, ll = evaluate(b - wd, om2, parent, kind, k_par, n_par, inertia, k_ground, hubs,
-                              wz, wc, rep, seg, xa, h, m, ei, pc, roots, kroots, order, rtips,
-                              acc, zb, nb, lb, w)
-            nh, lh = evaluate(b + wd, om2, parent, kind, k_par, n_par, inertia, k_ground, hubs,
-                              wz, wc, rep, seg, xa, h, m, ei, pc, roots, kroots, order, rtips,
-                              acc, zb, nb, lb, w)
+            nl, ll = evaluate(b - wd, om2, tree, hubs, wz, wc, rep, seg, xa, h, m, ei, pc,
+                              roots, kroots, order, acc, zb, nb, lb, w)
+            nh, lh = evaluate(b + wd, om2, tree, hubs, wz, wc, rep, seg, xa, h, m, ei, pc,
+                              roots, kroots, order, acc, zb, nb, lb, w)
             px[npt] = b - wd
             pn[npt] = nl
             pl[npt] = ll
@@ -621,9 +330,9 @@ def _predict(lam, i, start, j, guess, width, floor):
 
 
 @njit(cache=True, error_model="numpy", parallel=True)
-def sweep_speeds(om2s, chunks, want, lam_lo, lam_hi, rtol, atol, parent, kind, k_par, n_par,
-                 inertia, k_ground, hubs, wz, wc, rep, seg, xa, h, m, ei, pc, roots, kroots,
-                 order, rtips, g_ext, w_ext, lam, lam_a, lam_b, mult, status, evals):
+def sweep_speeds(om2s, chunks, want, lam_lo, lam_hi, rtol, atol, tree, hubs, wz, wc, rep, seg,
+                 xa, h, m, ei, pc, roots, kroots, order, g_ext, w_ext, lam, lam_a, lam_b, mult,
+                 status, evals):
     """All speeds: om2s[i] = Omega_i^2 (sorted ascending within each chunk); chunk c is the
     points chunks[c] .. chunks[c + 1] - 1. lam_lo[i], lam_hi[i]: search bounds; g_ext,
     w_ext [point, root]: start values and widths for a chunk's first point (w_ext <= 0:
@@ -644,9 +353,8 @@ def sweep_speeds(om2s, chunks, want, lam_lo, lam_hi, rtol, atol, parent, kind, k
                     guess[j] = g_ext[i, j]
                     width[j] = w_ext[i, j]
             st, ne = solve_speed(om2s[i], want, lam_lo[i], lam_hi[i], guess, width, rtol, atol,
-                                 parent, kind, k_par, n_par, inertia, k_ground, hubs, wz, wc,
-                                 rep, seg, xa, h, m, ei, pc, roots, kroots, order, rtips,
-                                 lam[i], lam_a[i], lam_b[i], mult[i])
+                                 tree, hubs, wz, wc, rep, seg, xa, h, m, ei, pc, roots,
+                                 kroots, order, lam[i], lam_a[i], lam_b[i], mult[i])
             status[i] = st
             evals[i] = ne
             if st != OK:

@@ -3,7 +3,7 @@
 The drive train is the lumped FlatTree of :mod:`rotortrain.tmm._compile` compiled *without*
 its rotors; every flexible rotor r adds, at the trial lam = omega^2, ``wz[r] Z_r(lam)`` to
 the diagonal of its hub station (Z_r: one blade's condensed term of K - lam M on the hub
-angle, rigid int m x^2 inertia included, :func:`rotortrain.tmm._blade_kernels.hub_impedance`)
+angle, rigid int m x^2 inertia included, :func:`rotortrain.tmm._blade_algebra.eliminate`)
 and ``wc[r] N_c,r(lam)`` clamped-blade eigenvalues to the count (the J0 of
 Wittrick-Williams for the condensed blade DOFs: 1 x for 'collective', N_b x for 'blades').
 A rotor on a hub at rest (``hubs[r] < 0``) only adds its count.
@@ -12,11 +12,13 @@ Blade r's integration steps are ``xa[lo:hi]`` etc. with lo, hi = ``seg[r]``, ``s
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit
 
-from ._blade_kernels import (HINGELESS, TINY, _blocks, _det, _inv, _mm, _neg_from, _sym,
-                             step_transfer, sweep)
+from ._blade_algebra import eliminate, workspace
+from ._blade_kernels import sweep
 
 kernel = njit(cache=True, error_model="numpy")
 SHAFT, GEAR = 1, 2
@@ -24,55 +26,50 @@ GUARD = 1e-30
 
 
 @kernel
-def hub_impedance_count(lam, xa, h, m, ei, pc, om2, root, kroot, order, rtip):
-    """(Z, N_c) of one lag blade, both from ONE tip-to-root elimination.
-
-    Same Z as :func:`rotortrain.tmm._blade_kernels.hub_impedance` (T_N = 0 at the free tip,
-    T_j = (D - T B)^-1 (T A - C)), but N_c counts the negative pivots of that same
-    elimination: node k (k >= 1, tip first) has pivot P_k = K_bb + S_k = (D - T_k B) B^-1
-    (step k - 1's blocks, S_k = -T_k the outboard part's stiffness, K_bb = D B^-1), the
-    hinged root's theta_0 the pivot k_root - T_0[1, 1]. Z is the Schur complement of these
-    pivots, so its poles and the jumps of N_c coincide to the last bit (a forward count
-    could jump a rounding error away from the pole and leave a sliver where the coupled
-    count is off by one). J0 = 0 per step as in the forward sweep."""
-    ns = xa.shape[0]
-    t = np.zeros((2, 2))
-    n_c = 0
-    for j in range(ns - 1, -1, -1):
-        phi = step_transfer(j, lam, xa, h, m, ei, pc, om2, 1.0, order, rtip, 4)
-        a, b, c, d = _blocks(phi)
-        s = d - _mm(t, b)
-        piv = _sym(_mm(s, _inv(b)))
-        n_c += _neg_from(_det(s) / _det(b), piv[0, 0])
-        t = _sym(_mm(_inv(s), _mm(t, a) - c))
-    e = xa[0]
-    pe = om2 * (pc[0] - 0.5 * m[0] * e * e)
-    if root == HINGELESS:
-        th = 1.0
-    else:
-        den = t[1, 1] - kroot
-        if den == 0.0:
-            den = TINY
-        if den > 0.0:
-            n_c += 1
-        th = -(kroot + e * t[1, 0]) / den
-    q_w = -(t[0, 0] * e + t[0, 1] * th)
-    moment = t[1, 0] * e + t[1, 1] * th
-    return e * (q_w + pe) - moment, n_c
+def tree_count(lam, tree, acc):
+    """(negative pivots, log|det|) of the drive-train tree's dynamic stiffness at lam
+    (rad^2/s^2), eliminated leaf first (gears as constraints); acc (nf) holds the terms
+    already on each station's diagonal (blade impedances, N m/rad) and is consumed."""
+    n_all = 0
+    logdet = 0.0
+    for i in range(tree.kind.shape[0] - 1, -1, -1):
+        z = tree.k_ground[i] - lam * tree.inertia[i] + acc[i]
+        kd = tree.kind[i]
+        if kd == GEAR:
+            n = tree.n_par[i]
+            acc[tree.parent[i]] += n * n * z
+        elif kd == SHAFT:
+            k = tree.k_par[i]
+            d = k + z
+            if abs(d) < GUARD * k:
+                d = GUARD * k if d >= 0.0 else -GUARD * k
+            if d < 0.0:
+                n_all += 1
+            logdet += math.log(abs(d))
+            acc[tree.parent[i]] += k * z / d
+        else:
+            if z < 0.0:
+                n_all += 1
+            logdet += math.log(abs(z)) if z != 0.0 else -math.inf
+    return n_all, logdet
 
 
 @kernel
 def blade_terms(lam, hubs, seg, xa, h, m, ei, pc, om2, roots, kroots, order, rtips, z_out):
-    """z_out[r] = Z_r(lam) (0 on a hub at rest); returns the clamped counts (int64[nr])."""
+    """z_out[r] = Z_r(lam) (0 on a hub at rest); returns the clamped counts (int64[nr]):
+    on a free hub those of the same tip-to-root elimination as Z
+    (:func:`rotortrain.tmm._blade_algebra.eliminate`: its poles and the count's jumps
+    coincide to the last bit), on a hub at rest the forward sweep's."""
     nr = hubs.shape[0]
     nc = np.zeros(nr, np.int64)
     dummy = np.empty((1, 2, 2))
+    w = workspace(lam)
     for r in range(nr):
         lo = seg[r]
         hi = seg[r + 1]
         if hubs[r] >= 0:
-            z, n = hub_impedance_count(lam, xa[lo:hi], h[lo:hi], m[lo:hi], ei[lo:hi],
-                                       pc[lo:hi], om2, roots[r], kroots[r], order, rtips[r])
+            z, _, n, _, _ = eliminate(lam, kroots[r], xa[lo:hi], h[lo:hi], m[lo:hi],
+                                      ei[lo:hi], pc[lo:hi], om2, roots[r], order, w, dummy)
             z_out[r] = z
             nc[r] = n
         else:
@@ -85,43 +82,21 @@ def blade_terms(lam, hubs, seg, xa, h, m, ei, pc, om2, roots, kroots, order, rti
 
 @kernel
 def flex_count(lam, tree, hubs, wz, wc, seg, xa, h, m, ei, pc, om2, roots, kroots, order,
-               rtips, acc, tops, zsub, z_blade):
+               rtips, acc, z_blade):
     """Eigenvalues of the coupled system below lam: tree pivots + clamped-blade counts.
 
-    acc (nf) is work; tops[c] receives the top pivot of free component c, zsub[i] the
-    impedance of the subtree hanging at station i (N m/rad), z_blade[r] one blade's Z_r.
-    Returns (N, N_clamped_blades)."""
+    acc (nf) is work, z_blade[r] receives one blade's Z_r. Returns (N, N_clamped_blades)."""
     nc = blade_terms(lam, hubs, seg, xa, h, m, ei, pc, om2, roots, kroots, order, rtips,
                      z_blade)
     n_blade = 0
-    nf = tree.kind.shape[0]
-    for i in range(nf):
+    for i in range(tree.kind.shape[0]):
         acc[i] = 0.0
     for r in range(hubs.shape[0]):
         n_blade += wc[r] * nc[r]
         if hubs[r] >= 0:
             acc[hubs[r]] += wz[r] * z_blade[r]
-    n_all = n_blade
-    for i in range(nf - 1, -1, -1):
-        z = tree.k_ground[i] - lam * tree.inertia[i] + acc[i]
-        zsub[i] = z
-        kd = tree.kind[i]
-        if kd == GEAR:
-            n = tree.n_par[i]
-            acc[tree.parent[i]] += n * n * z
-        elif kd == SHAFT:
-            k = tree.k_par[i]
-            d = k + z
-            if abs(d) < GUARD * k:
-                d = GUARD * k if d >= 0.0 else -GUARD * k
-            if d < 0.0:
-                n_all += 1
-            acc[tree.parent[i]] += k * z / d
-        else:
-            if z < 0.0:
-                n_all += 1
-            tops[tree.comp[i]] = z
-    return n_all, n_blade
+    n_tree, _ = tree_count(lam, tree, acc)
+    return n_tree + n_blade, n_blade
 
 
 @kernel
@@ -135,8 +110,6 @@ def bisect_roots(want, lam_lo, lam_hi, rtol, atol, tree, hubs, wz, wc, seg, xa, 
     (lo, hi, jump, n_blade_lo, n_blade_hi, evaluations): one row per distinct root."""
     nf = tree.kind.shape[0]
     acc = np.zeros(nf)
-    tops = np.zeros(max(tree.tops.shape[0], 1))
-    zsub = np.zeros(nf)
     zb = np.zeros(hubs.shape[0])
     out_lo = np.zeros(want)
     out_hi = np.zeros(want)
@@ -144,9 +117,9 @@ def bisect_roots(want, lam_lo, lam_hi, rtol, atol, tree, hubs, wz, wc, seg, xa, 
     nb_lo = np.zeros(want, np.int64)
     nb_hi = np.zeros(want, np.int64)
     n_hi, b_hi = flex_count(lam_hi, tree, hubs, wz, wc, seg, xa, h, m, ei, pc, om2, roots,
-                            kroots, order, rtips, acc, tops, zsub, zb)
+                            kroots, order, rtips, acc, zb)
     n_lo, b_lo = flex_count(lam_lo, tree, hubs, wz, wc, seg, xa, h, m, ei, pc, om2, roots,
-                            kroots, order, rtips, acc, tops, zsub, zb)
+                            kroots, order, rtips, acc, zb)
     evals = 2
     found = 0
     # stack of brackets (lo, hi, N(lo), N(hi), Nb(lo), Nb(hi)), lowest on top
@@ -178,7 +151,7 @@ def bisect_roots(want, lam_lo, lam_hi, rtol, atol, tree, hubs, wz, wc, seg, xa, 
         else:
             c = 0.5 * (a + b)
         nc, bc = flex_count(c, tree, hubs, wz, wc, seg, xa, h, m, ei, pc, om2, roots, kroots,
-                            order, rtips, acc, tops, zsub, zb)
+                            order, rtips, acc, zb)
         evals += 1
         # upper half first so that the lower half is popped next
         st_lo.append(c)

@@ -1,5 +1,5 @@
 """Numba kernel of the flexible-blade TMM sensitivities: the mode's full blade state along
-the span, from the Riccati transfer chain of :mod:`rotortrain.tmm._blade_kernels`.
+the span, from the Riccati transfer chain of :mod:`rotortrain.tmm._blade_algebra`.
 
 Same flat step arrays and state as there: (V, theta, M, Q) with u = (V, theta),
 g = (-Q, M), and the blade measured in the absolute in-plane deflection W = x psi + V,
@@ -15,7 +15,7 @@ decays where S grows). At the free tip g_N = 0: a mode that turns the hub (psi =
 u_N = -R_N^-1 f_N; a mode with the hub at rest (psi = 0) has u_N the null vector of R_N.
 Back-substitution u_k = S_k^-1 (u_{k+1} - B_k f_k psi) (S_k = A_k + B_k R_k) is the stable
 direction; inside each step the state is carried from the step start over a sub-step by the
-same Magnus transfer (``step_transfer`` on a one-step array). Every function is
+same Magnus transfer (``_blade_algebra.magnus_step`` on a one-step array). Every function is
 ``@njit(cache=True)`` nopython.
 """
 from __future__ import annotations
@@ -23,34 +23,46 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ._blade_kernels import HINGELESS, _blocks, _inv, _mm, _mv, _sym, step_transfer
+from ._blade_algebra import (HINGELESS, add2, blocks, get2, inv2, magnus_step, mm2, mv2,
+                             put2, sym2, workspace)
 
 kernel = njit(cache=True, error_model="numpy")
 
 
 @kernel
+def _vadd(a, b):
+    return (a[0] + b[0], a[1] + b[1])
+
+
+@kernel
+def _vsub(a, b):
+    return (a[0] - b[0], a[1] - b[1])
+
+
+@kernel
+def _vscale(a, c):
+    return (a[0] * c, a[1] * c)
+
+
+@kernel
 def _root_maps(a, b, c, d, root, kroot, e):
     """(W, w, Z, z): u_1 = W c + w psi, g_1 = Z c + z psi after step 0, and the root maps
-    (U, u_psi, G, g_psi): u_0 = U c + u_psi psi, g_0 = G c + g_psi psi."""
-    U = np.zeros((2, 2))
-    G = np.zeros((2, 2))
-    up = np.zeros(2)
-    gp = np.zeros(2)
+    (U, u_psi, G, g_psi): u_0 = U c + u_psi psi, g_0 = G c + g_psi psi (2x2 and 2-vector
+    tuples)."""
     if root == HINGELESS:
-        G[0, 0] = 1.0
-        G[1, 1] = 1.0
-        up[0] = e
-        up[1] = 1.0
+        U = (0.0, 0.0, 0.0, 0.0)
+        G = (1.0, 0.0, 0.0, 1.0)
+        up = (e, 1.0)
+        gp = (0.0, 0.0)
     else:
-        U[1, 0] = 1.0
-        G[0, 1] = 1.0
-        G[1, 0] = kroot
-        up[0] = e
-        gp[1] = -kroot
-    W = _mm(a, U) + _mm(b, G)
-    Z = _mm(c, U) + _mm(d, G)
-    w = _mv(a, up) + _mv(b, gp)
-    z = _mv(c, up) + _mv(d, gp)
+        U = (0.0, 0.0, 1.0, 0.0)
+        G = (0.0, 1.0, kroot, 0.0)
+        up = (e, 0.0)
+        gp = (0.0, -kroot)
+    W = add2(mm2(a, U), mm2(b, G))
+    Z = add2(mm2(c, U), mm2(d, G))
+    w = _vadd(mv2(a, up), mv2(b, gp))
+    z = _vadd(mv2(c, up), mv2(d, gp))
     return W, w, Z, z, U, up, G, gp
 
 
@@ -78,41 +90,46 @@ def blade_state(lam, psi, xa, h, m, ei, pc, om2, root, kroot, order, rtip, tq):
     Ss = np.zeros((ns, 2, 2))
     Bs = np.zeros((ns, 2, 2))
     e = xa[0]
-    phi = step_transfer(0, lam, xa, h, m, ei, pc, om2, 1.0, order, rtip, 4)
-    a, b, c, d = _blocks(phi)
+    ws = workspace(lam)
+    a, b, c, d = blocks(magnus_step(0, lam, xa, h, m, ei, pc, om2, 1.0, order, ws))
     W, w, Z, z, U, up, G, gp = _root_maps(a, b, c, d, root, kroot, e)
-    Winv = _inv(W)
-    r = _sym(_mm(Z, Winv))
-    f = z - _mv(r, w)
-    Rs[1] = r
-    fs[1] = f
+    Winv = inv2(W)
+    r = sym2(mm2(Z, Winv))
+    f = _vsub(z, mv2(r, w))
+    put2(Rs, 1, r)
+    fs[1, 0], fs[1, 1] = f
     for j in range(1, ns):
-        phi = step_transfer(j, lam, xa, h, m, ei, pc, om2, 1.0, order, rtip, 4)
-        a, b, c, d = _blocks(phi)
-        s = a + _mm(b, r)
-        Ss[j] = s
-        Bs[j] = b
-        r = _sym(_mm(c + _mm(d, r), _inv(s)))
-        f = _mv(d, f) - _mv(r, _mv(b, f))
-        Rs[j + 1] = r
-        fs[j + 1] = f
+        a, b, c, d = blocks(magnus_step(j, lam, xa, h, m, ei, pc, om2, 1.0, order, ws))
+        s = add2(a, mm2(b, r))
+        put2(Ss, j, s)
+        put2(Bs, j, b)
+        r = sym2(mm2(add2(c, mm2(d, r)), inv2(s)))
+        f = _vsub(mv2(d, f), mv2(r, mv2(b, f)))
+        put2(Rs, j + 1, r)
+        fs[j + 1, 0], fs[j + 1, 1] = f
     us = np.zeros((ns + 1, 2))
     gs = np.zeros((ns + 1, 2))
     if psi != 0.0:
-        us[ns] = -_mv(_inv(r), f) * psi
-    elif abs(r[0, 0]) + abs(r[0, 1]) >= abs(r[1, 0]) + abs(r[1, 1]):
-        us[ns, 0] = -r[0, 1]
-        us[ns, 1] = r[0, 0]
+        v = mv2(inv2(r), f)
+        us[ns, 0] = -v[0] * psi
+        us[ns, 1] = -v[1] * psi
+    elif abs(r[0]) + abs(r[1]) >= abs(r[2]) + abs(r[3]):
+        us[ns, 0] = -r[1]
+        us[ns, 1] = r[0]
     else:
-        us[ns, 0] = r[1, 1]
-        us[ns, 1] = -r[1, 0]
+        us[ns, 0] = r[3]
+        us[ns, 1] = -r[2]
     for j in range(ns - 1, 0, -1):
-        us[j] = _mv(_inv(Ss[j]), us[j + 1] - _mv(Bs[j], fs[j]) * psi)
+        fj = (fs[j, 0], fs[j, 1])
+        v = mv2(inv2(get2(Ss, j)), _vsub((us[j + 1, 0], us[j + 1, 1]),
+                                         _vscale(mv2(get2(Bs, j), fj), psi)))
+        us[j, 0], us[j, 1] = v
     for j in range(1, ns + 1):
-        gs[j] = _mv(Rs[j], us[j]) + fs[j] * psi
-    cc = _mv(Winv, us[1] - w * psi)
-    us[0] = _mv(U, cc) + up * psi
-    gs[0] = _mv(G, cc) + gp * psi
+        v = _vadd(mv2(get2(Rs, j), (us[j, 0], us[j, 1])), _vscale((fs[j, 0], fs[j, 1]), psi))
+        gs[j, 0], gs[j, 1] = v
+    cc = mv2(Winv, _vsub((us[1, 0], us[1, 1]), _vscale(w, psi)))
+    us[0, 0], us[0, 1] = _vadd(mv2(U, cc), _vscale(up, psi))
+    gs[0, 0], gs[0, 1] = _vadd(mv2(G, cc), _vscale(gp, psi))
     ys = np.zeros((ns, nq, 4))
     one_x = np.empty(1)
     one_h = np.empty(1)
@@ -130,8 +147,8 @@ def blade_state(lam, psi, xa, h, m, ei, pc, om2, root, kroot, order, rtip, tq):
                 yq = y.copy()
             else:
                 one_h[0] = tq[q] * h[j]
-                sub = step_transfer(0, lam, one_x, one_h, one_m, one_e, one_p, om2, 1.0,
-                                    order, rtip, 4)
+                sub = magnus_step(0, lam, one_x, one_h, one_m, one_e, one_p, om2, 1.0,
+                                  order, ws)
                 yq = np.zeros(4)
                 for i in range(4):
                     for k in range(4):

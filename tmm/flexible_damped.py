@@ -47,39 +47,17 @@ import math
 
 import numpy as np
 
-from rotortrain.common import ModalResult, Mode, RotortrainError, rigid_body_shape
-from rotortrain.common.blade import flexible_station_names
-from rotortrain.common.results import linf_normalise, sort_and_select
+from rotortrain.common import RotortrainError, rigid_body_shape
 
-from . import flexible as flex
-from ._compile import GEAR, SHAFT
+from . import _flex_setup as fs
+from ._compile import GEAR, _compile
 from ._diagnostics import conditioning
+from ._flex_damped_roots import real_roots, solve_function, starts_of
+from ._flex_setup import effectively_damped, undamped  # noqa: F401 (public names)
 
-MAX_SWEEPS = 200
-HREL = 1e-8             # forward-difference step of F'/F, relative to |s|
 EXTRA = 9               # skeleton roots searched beyond the wanted ones (contour in a gap)
 GAP = 1.15              # wanted ratio of the skeleton |s| on both sides of the contour
-ARC_POINTS = 64         # initial sub-arcs of the upper half contour
-ARC_DEPTH = 14          # halvings allowed per sub-arc
-ROOT_POINTS = 16        # initial sub-arcs of a root's small circle
-RESTARTS = 4            # Aberth restarts of approximations that left the contour
 _TWO_PI = 2.0 * math.pi
-
-
-def effectively_damped(model) -> bool:
-    """True when a damper acts: a disk or shaft damper, or a lag damper on a hinged root."""
-    return (any(d.damping > 0 for d in model.disks) or any(s.damping > 0 for s in model.shafts)
-            or any(c > 0 for r in model.rotors if r.root == "hinged" for c in r.lag_damper))
-
-
-def undamped(model):
-    """The model with every damper removed (the skeleton)."""
-    return dataclasses.replace(
-        model,
-        disks=tuple(dataclasses.replace(d, damping=0.0) for d in model.disks),
-        shafts=tuple(dataclasses.replace(s, damping=0.0) for s in model.shafts),
-        rotors=tuple(dataclasses.replace(r, lag_damper=(0.0,) * len(r.lag_damper))
-                     for r in model.rotors))
 
 
 def _kernels():
@@ -139,157 +117,15 @@ def _data(cm, groups, arrs, omega0):
     return (cm.tree, cm.damping, seg, i64([g.hub for g in groups]),
             f64([g.weight for g in groups]), gz0, gk, gc, groot) + blade
 
-
-def _starts(lams):
-    """Aberth starting points +-i sqrt(lam) (a divergence lam < 0: +-sqrt(-lam))."""
-    out = []
-    for lam in lams:
-        if lam > 0:
-            w = math.sqrt(lam)
-            out += [1j * w, -1j * w]
-        else:
-            w = math.sqrt(-lam)
-            out += [complex(w, 0.0), complex(-w, 0.0)]
-    return out
-
-
-def _fit(starts, n_app, beyond, radius):
-    """Exactly n_app starting points: the skeleton's inside the contour, completed from the
-    skeleton beyond it (or points near the contour) or trimmed from the outside."""
-    starts = sorted(starts, key=abs)
-    extra = sorted(beyond, key=abs)
-    while len(starts) < n_app:
-        if extra:
-            starts.append(extra.pop(0))
-        else:
-            k = len(starts)
-            starts.append(0.9 * radius * complex(math.cos(1.0 + k), math.sin(1.0 + k)))
-    starts = starts[:n_app]
-    out = np.array(starts, np.complex128)
-    for j in range(len(out)):        # break exact ties (identical branches) and symmetry
-        t = 2.399963 * (j + 1)
-        out[j] *= 1.0 + 1e-6 * complex(math.cos(t), math.sin(t))
-    return out
-
-
-def _solve(k, data, which, n_zero, starts, beyond, radius, scale):
-    """Roots of one characteristic function inside |s| < radius, certified."""
-    total, ev_arc, ok_arc = k.arc_phase(which, 0j, radius, 0.0, math.pi, ARC_POINTS, ARC_DEPTH,
-                                        *data)
-    wind = int(round(total / math.pi))
-    n_app = wind - n_zero
-    evals = int(ev_arc)
-    rec = {"function": "coupled" if which < 0 else f"clamped group {which}",
-           "contour_winding": wind, "contour_sampling_ok": bool(ok_arc), "roots_at_zero":
-           {"expected": int(n_zero), "winding": None}}
-    if n_app < 0:
-        raise RotortrainError(f"damped flexible TMM: winding {wind} on |s| = {radius:g} below "
-                              f"the {n_zero} roots at s = 0")
-    app = _fit(starts, n_app, beyond, radius)
-    fixed = np.zeros(n_app, np.bool_)
-    restarts = 0
-    for attempt in range(RESTARTS + 1):
-        sweeps, conv, ev, worst = k.aberth(which, app, fixed, n_zero, MAX_SWEEPS, HREL, scale,
-                                           *data)
-        evals += int(ev)
-        escaped = np.abs(app) >= radius
-        if not escaped.any() or attempt == RESTARTS:
-            break
-        # approximations drawn to roots outside the contour restart inside it, the others
-        # (converged roots inside) deflating them
-        restarts += 1
-        fixed = ~escaped
-        idx = np.flatnonzero(escaped)
-        for q, j in enumerate(idx):
-            t = math.pi * (q + 0.5) / len(idx) + 0.3 * attempt
-            app[j] = 0.5 * radius * complex(math.cos(t), math.sin(t))
-    # clusters (multiple roots) and real roots
-    label = list(range(n_app))
-    for j in range(n_app):
-        for q in range(j):
-            if abs(app[j] - app[q]) <= k.CLUSTER * max(abs(app[j]), abs(app[q])):
-                old, new = label[j], label[q]
-                label = [new if x == old else x for x in label]
-    centers, sizes = [], []
-    for j in range(n_app):
-        if label[j] == j:
-            members = [app[q] for q in range(n_app) if label[q] == j]
-            c = complex(np.mean(members))
-            if abs(c.imag) <= 1e-9 * abs(c):
-                c = complex(c.real, 0.0)
-            centers.append(c)
-            sizes.append(len(members))
-    upper = sum(n for c, n in zip(centers, sizes) if c.imag > 0)
-    lower = sum(n for c, n in zip(centers, sizes) if c.imag < 0)
-    smallest = min((abs(c) for c in centers), default=radius)
-    kept, total_wind = [], 0
-    inside = all(abs(c) < radius for c in centers)
-    for j, c in enumerate(centers):
-        if c.imag < 0:
-            continue
-        near = abs(c) if n_zero > 0 else math.inf
-        near = min([near, radius - abs(c)] + [abs(c - q) for i, q in enumerate(centers)
-                                               if i != j])
-        if c.imag != 0.0:
-            near = min(near, 2.0 * abs(c.imag))
-        rad = min(0.25 * near, 1e-3 * abs(c))
-        ph, ev_r, ok_r = k.arc_phase(which, c, rad, 0.0, _TWO_PI, ROOT_POINTS, 8, *data)
-        evals += int(ev_r)
-        wd = int(round(ph / _TWO_PI))
-        total_wind += wd if c.imag == 0.0 else 2 * wd
-        kept.append({"s": c, "multiplicity": sizes[j], "winding": wd, "radius": rad,
-                     "sampling_ok": bool(ok_r)})
-    # near-multiple roots (e.g. two mirror rotors, 1e-9 apart) whose own circles are below
-    # the resolution of F: one circle around the cluster must wind its total multiplicity
-    bad = [r for r in kept if r["winding"] != r["multiplicity"]]
-    while bad:
-        seed = bad.pop(0)
-        group = [seed] + [r for r in bad if abs(r["s"] - seed["s"]) <= 1e-6 * abs(seed["s"])]
-        bad = [r for r in bad if r not in group]
-        c = complex(np.mean([r["s"] for r in group]))
-        spread = max(abs(r["s"] - c) for r in group)
-        others = [abs(q - c) for q in centers if all(abs(q - r["s"]) > 0 for r in group)]
-        if c.imag != 0.0:
-            others.append(2.0 * abs(c.imag))
-        rad = min(max(4.0 * spread, 1e-7 * abs(c)), 0.25 * min(others, default=abs(c)))
-        ph, ev_r, ok_r = k.arc_phase(which, c, rad, 0.0, _TWO_PI, ROOT_POINTS, 8, *data)
-        evals += int(ev_r)
-        wd = int(round(ph / _TWO_PI))
-        mult = sum(r["multiplicity"] for r in group)
-        if wd == mult:
-            old = sum(r["winding"] for r in group)
-            total_wind += (wd - old) * (1 if c.imag == 0.0 else 2)
-            for r in group:
-                r["winding"] = r["multiplicity"]
-                r["radius"] = rad
-                r["cluster"] = len(group)
-    w_zero = 0
-    if n_zero > 0:
-        ph, ev_z, ok_z = k.arc_phase(which, 0j, 0.25 * smallest, 0.0, _TWO_PI, ROOT_POINTS, 8,
-                                     *data)
-        evals += int(ev_z)
-        w_zero = int(round(ph / _TWO_PI))
-        total_wind += w_zero
-    rec["roots_at_zero"]["winding"] = w_zero
-    ok = (bool(conv) and ok_arc and inside and upper == lower
-          and all(r["winding"] == r["multiplicity"] for r in kept)
-          and total_wind == wind and w_zero == n_zero)
-    rec.update({"aberth_sweeps": int(sweeps), "aberth_restarts": restarts,
-                "aberth_converged": bool(conv),
-                "max_relative_correction": float(worst), "roots_inside": bool(inside),
-                "conjugate_pairs_ok": bool(upper == lower), "winding_total": int(total_wind),
-                "function_evaluations": evals, "certificate_ok": bool(ok)})
-    return kept, rec
-
-
 def _skeleton(model, rpm, representation, steps, want, fmax):
     """Undamped skeleton: full count-certified roots (lam), the discretisation, the contour
     radius, the coupled-collective roots of the free hubs and the clamped roots per rotor."""
     from . import _blade_kernels as bk
 
+    from ._flex_kernels import bisect_roots
+
     und = undamped(model)
-    k = flex._kernels()
-    st = flex._setup(und, rpm, representation, steps)
+    st = fs.setup(und, rpm, representation, steps)
     om2 = st.omega0 ** 2
     lam_lo = -(om2 + 1e-9 * st.scale)
     atol = 1e-15 * st.scale
@@ -299,9 +135,9 @@ def _skeleton(model, rpm, representation, steps, want, fmax):
         lam_f = None
     lam_hi = max(st.scale, 1.0)
     for _ in range(80):
-        arrs, packed = flex._blades(und, st, lam_hi)
-        n_hi = flex._count(k, st, packed, lam_hi)[0]
-        need = want if lam_f is None else flex._count(k, st, packed, min(lam_f, lam_hi))[0]
+        arrs, packed = fs.pack_blades(und, st, lam_hi)
+        n_hi = fs.count(st, packed, lam_hi)[0]
+        need = want if lam_f is None else fs.count(st, packed, min(lam_f, lam_hi))[0]
         if lam_f is not None and lam_f > lam_hi:
             need = n_hi + 1
         if n_hi >= need + EXTRA:
@@ -309,8 +145,8 @@ def _skeleton(model, rpm, representation, steps, want, fmax):
         lam_hi *= 4.0
     else:
         raise RotortrainError("damped flexible TMM search: no upper bound found")
-    lo, hi, jump, _, _, ev = k.bisect_roots(n_hi, lam_lo, lam_hi, flex.RTOL, atol, st.cm.tree,
-                                            st.hubs, st.wz, st.wc, *packed)
+    lo, hi, jump, _, _, ev = bisect_roots(n_hi, lam_lo, lam_hi, fs.RTOL, atol, st.cm.tree,
+                                          st.hubs, st.wz, st.wc, *packed)
     evals = int(ev)
     floor = 1e-8 * st.scale
     lams = 0.5 * (lo + hi)
@@ -337,7 +173,7 @@ def _skeleton(model, rpm, representation, steps, want, fmax):
     for a in arrs:
         n_c = int(bk.sweep(lam_hi, *a.args(), np.empty((1, 2, 2)))[0])
         if n_c:
-            lc = bk.search(n_c, lam_lo, lam_hi, flex.RTOL, 1e-24 * st.scale, *a.args())[0]
+            lc = bk.search(n_c, lam_lo, lam_hi, fs.RTOL, 1e-24 * st.scale, *a.args())[0]
         else:
             lc = np.zeros(0)
         if np.any(np.abs(lc) <= floor):
@@ -351,18 +187,18 @@ def _skeleton(model, rpm, representation, steps, want, fmax):
     if len(st.cm.tree.kind):
         sub = dataclasses.replace(und, rotors=tuple(und.rotors[r] for r in free))
         if free:
-            stc = flex._setup(sub, rpm, "collective", steps)
-            _, pc_ = flex._blades(sub, stc, lam_hi)
-            nc_hi = flex._count(k, stc, pc_, lam_hi)[0]
-            lo2, hi2, j2, _, _, ev2 = k.bisect_roots(nc_hi, lam_lo, lam_hi, flex.RTOL, atol,
-                                                     stc.cm.tree, stc.hubs, stc.wz, stc.wc,
-                                                     *pc_)
+            stc = fs.setup(sub, rpm, "collective", steps)
+            _, pc_ = fs.pack_blades(sub, stc, lam_hi)
+            nc_hi = fs.count(stc, pc_, lam_hi)[0]
+            lo2, hi2, j2, _, _, ev2 = bisect_roots(nc_hi, lam_lo, lam_hi, fs.RTOL, atol,
+                                                   stc.cm.tree, stc.hubs, stc.wz, stc.wc, *pc_)
             evals += int(ev2)
             lc2 = 0.5 * (lo2 + hi2)
             lc2[np.abs(lc2) <= floor] = 0.0
             coupled = np.repeat(lc2, j2)
         else:
-            D, T = flex._tree_matrix(st, 0.0, np.zeros(len(st.hubs)))
+            t = st.cm.tree
+            D, T = fs.tree_matrix(t, t.k_ground, t.k_par, [])
             Mt = T.T @ np.diag(st.cm.tree.inertia) @ T
             coupled = np.sort(np.linalg.eigvals(np.linalg.solve(Mt, D)).real)
             coupled[np.abs(coupled) <= floor] = 0.0
@@ -371,25 +207,24 @@ def _skeleton(model, rpm, representation, steps, want, fmax):
 
 
 def damped_flexible_modes(model, rpm, count, fmax, representation, steps):
-    """(modes, diagnostics) of a damped model with flexible blades (module docstring)."""
+    """(s [modes], shapes [modes, labels], rigid [modes], labels, diagnostics) of a damped
+    model with flexible blades, unsorted (module docstring)."""
     k = _kernels()
-    st0 = flex._setup(undamped(model), rpm, representation, steps)
+    st0 = fs.setup(undamped(model), rpm, representation, steps)
     n_tree = (int(np.count_nonzero(st0.cm.tree.kind != GEAR)) if len(st0.cm.tree.kind) else 0)
     if count is not None:
         want = int(count)
     else:
-        want = n_tree + flex.DEFAULT_LAG_MODES * sum(st0.ncoord)
+        want = n_tree + fs.DEFAULT_LAG_MODES * sum(st0.ncoord)
     sk = _skeleton(model, rpm, representation, steps, want, fmax)
     st, arrs, radius = sk["st"], sk["arrs"], sk["radius"]
     bare = dataclasses.replace(model, rotors=(), symmetry=())
-    from ._compile import _compile
-
     cm = _compile(bare, 0.0, None)          # the drive train WITH its dampers
     groups = _groups(model, st, representation)
     data = _data(cm, groups, arrs, st.omega0)
     scale = math.sqrt(sk["scale"])
-    inside = lambda lams: [s for s in _starts(lams) if abs(s) < radius]  # noqa
-    outside = lambda lams: [s for s in _starts(lams) if abs(s) >= radius]  # noqa
+    inside = lambda lams: [s for s in starts_of(lams) if abs(s) < radius]  # noqa
+    outside = lambda lams: [s for s in starts_of(lams) if abs(s) >= radius]  # noqa
     found_roots, records = [], []
     if len(cm.tree.kind):
         lams = [x for x in sk["coupled"] if x != 0.0]
@@ -406,35 +241,31 @@ def damped_flexible_modes(model, rpm, count, fmax, representation, steps):
                      for i, r in enumerate(model.rotors))
             c = sum(d.damping * rb[d.id] ** 2 for d in model.disks)
             starts = [complex(-c / J, 0.0)] + starts
-        kept, rec = _solve(k, data, -1, n_zero, starts, beyond, radius, scale)
+        kept, rec = solve_function(k, data, -1, n_zero, starts, beyond, radius, scale)
         found_roots += [(-1, r) for r in kept]
         records.append(rec)
     for g, gr in enumerate(groups):
         if gr.separate == 0:
             continue
         lams = list(sk["clamped"][gr.rotor])
-        kept, rec = _solve(k, data, g, 0, inside(lams), outside(lams), radius, scale)
+        kept, rec = solve_function(k, data, g, 0, inside(lams), outside(lams), radius, scale)
         rec["separate_multiplicity"] = gr.separate
         found_roots += [(g, r) for r in kept]
         records.append(rec)
-    real, real_diag = _real_roots(model, cm, groups, data, arrs, radius, representation,
-                                  scale)
+    real, real_diag = real_roots(model, cm, groups, data, arrs, radius, representation, scale)
     for _, r in real:
         r["winding"] = r["jump"]                 # count jump of the real-axis inertia
     found_roots += real
     real_ok = (real_diag["count_at_end"] == real_diag["expected_count_at_end"]
                and all(r["jump"] == 1 for _, r in real))
     # shapes
-    names = list(cm.names)
-    blade_names = [flexible_station_names(r, representation) for r in model.rotors]
-    offsets = np.cumsum([len(names)] + [len(bn) for bn in blade_names])
-    for bn in blade_names:
-        names += bn
-    found = []
+    names, _, offsets = fs.labels(model, cm, representation)
+    s_all, vecs_all, rigid_all = [], [], []
     if cm.n_rigid:
         rb = rigid_body_shape(bare)
-        x = np.array([rb.get(n, 0.0) for n in names], dtype=complex)
-        found.append(_mode(model, names, 0j, x, rigid=True))
+        s_all.append(0j)
+        vecs_all.append(np.array([rb.get(n, 0.0) for n in names], dtype=complex))
+        rigid_all.append(True)
     max_res = 0.0
     for which, root in found_roots:
         s = root["s"]
@@ -446,8 +277,9 @@ def damped_flexible_modes(model, rpm, count, fmax, representation, steps):
             vecs = _group_shapes(k, model, groups, which, data, arrs, s, names, offsets,
                                  st.ncoord)
             vecs = vecs * root["multiplicity"]
-        for x in vecs:
-            found.append(_mode(model, names, s, x))
+        s_all += [s] * len(vecs)
+        vecs_all += vecs
+        rigid_all += [False] * len(vecs)
     certificate = [{"s": [float(r["s"].real), float(r["s"].imag)],
                     "multiplicity": int(r["multiplicity"]) * (1 if w < 0 else
                                                                groups[w].separate),
@@ -495,44 +327,8 @@ def damped_flexible_modes(model, rpm, count, fmax, representation, steps):
         "max_relative_residual": float(max_res),
         "conditioning": conditioning(cm, np.array([abs(r["s"]) for _, r in found_roots])),
     }
-    return found, diag
-
-
-def _mode(model, names, s, x, rigid=False):
-    x = linf_normalise(np.asarray(x, dtype=complex))
-    shape = {n: complex(x[i]) for i, n in enumerate(names)}
-    torque = {sh.id: complex((sh.stiffness + s * sh.damping)
-                             * (shape[sh.between[1]] - shape[sh.between[0]]))
-              for sh in model.shafts}
-    return Mode(eigenvalue=complex(s), shape=shape, shaft_torque=torque, rigid_body=rigid,
-                damped=True)
-
-
-def _tree_matrix(cm, groups, zs, s):
-    """Condensed complex dynamic stiffness D(s) over the tree's non-gear stations (blade
-    impedances zs[g] on the hubs) and the map T from those DOFs to every station."""
-    t, dp = cm.tree, cm.damping
-    nf = t.kind.shape[0]
-    free = [i for i in range(nf) if t.kind[i] != GEAR]
-    col = {i: j for j, i in enumerate(free)}
-    T = np.zeros((nf, len(free)))
-    for i in range(nf):
-        if t.kind[i] == GEAR:
-            T[i] = t.n_par[i] * T[t.parent[i]]
-        else:
-            T[i, col[i]] = 1.0
-    D = np.diag(t.k_ground + s * dp.c_ground + s * s * t.inertia + s * dp.c_disk).astype(complex)
-    for i in range(nf):
-        if t.kind[i] == SHAFT:
-            p, kk = t.parent[i], t.k_par[i] + s * dp.c_par[i]
-            D[i, i] += kk
-            D[p, p] += kk
-            D[i, p] -= kk
-            D[p, i] -= kk
-    for g, gr in enumerate(groups):
-        if gr.hub >= 0:
-            D[gr.hub, gr.hub] += gr.weight * zs[g]
-    return T.T @ D @ T, T
+    shapes = np.array(vecs_all, complex).reshape(len(vecs_all), len(names))
+    return np.array(s_all, complex), shapes, np.array(rigid_all, bool), names, diag
 
 
 def _coupled_shapes(k, model, cm, groups, data, arrs, s, mult, names, offsets, representation):
@@ -543,7 +339,11 @@ def _coupled_shapes(k, model, cm, groups, data, arrs, s, mult, names, offsets, r
         z, sh = k.forced_shape(s, g, *gargs)
         zs.append(z - data[5][g])
         forced.append(sh[arrs[gr.rotor].segment_end_step, 0])
-    D, T = _tree_matrix(cm, groups, zs, s)
+    t, dp = cm.tree, cm.damping
+    D, T = fs.tree_matrix(t, (t.k_ground + s * dp.c_ground + s * s * t.inertia
+                              + s * dp.c_disk).astype(complex), t.k_par + s * dp.c_par,
+                          [(gr.hub, gr.weight * zs[g]) for g, gr in enumerate(groups)
+                           if gr.hub >= 0])
     sc = 1.0 / np.sqrt(np.maximum(np.abs(np.diag(D)), 1e-300))
     Ds = sc[:, None] * D * sc[None, :]
     _, sv, vh = np.linalg.svd(Ds)
@@ -592,134 +392,13 @@ def _group_shapes(k, model, groups, g, data, arrs, s, names, offsets, ncoord):
 
 def result(model, rpm, count, fmax, representation, steps):
     """ModalResult of a damped model with flexible blades."""
-    if not effectively_damped(model):
-        # only lag dampers on hingeless (clamped) roots, which do not act: undamped modes
-        return flex.result(undamped(model), rpm, count, fmax, representation, steps)
-    found, diag = damped_flexible_modes(model, rpm, count, fmax, representation, steps)
-    selected = sort_and_select(found, count, fmax)
-    diag["modes_total"] = len(found)
+    s, shapes, rigid, names, diag = damped_flexible_modes(model, rpm, count, fmax,
+                                                          representation, steps)
+    diag["modes_total"] = len(s)
     diag["rotor"] = representation
-    return ModalResult(model=model.name, solver="tmm", rpm=float(rpm) + 0.0, modes=selected,
-                       diagnostics=diag)
+    return fs.build_result(model, rpm, s, shapes, rigid, names, count, fmax, diag, damped=True)
 
 
 # ---------------------------------------------------------------------------------------
 # real roots on the negative real axis beyond the contour (damper-dominated modes)
 # ---------------------------------------------------------------------------------------
-REAL_RATIO = 1.01       # geometric grid of the real-axis count
-REAL_SPAN = 20.0        # the real axis is searched to 20 x the largest damper estimate
-KAPPA_REAL = 150.0 ** 4  # largest h^4 m sigma^2 / EI of a step on the real axis (e^150)
-
-
-def _real_bound(model, cm, groups, radius):
-    """sigma (1/s) beyond which no real root is expected: 20 x the largest of c / J (disk
-    and shaft dampers: the fast root of J s^2 + c s + k) and of the root-damper boundary-
-    layer root sigma* of a hinged blade (V = e^{-ax} sin ax, a = (m sigma^2 / EI)^(1/4) / sqrt 2
-    at the root: c sigma - k = sqrt 2 (EI^3 m)^(1/4) sigma^(1/2))."""
-    est = [radius]
-    t, dp = cm.tree, cm.damping
-    for i in range(len(t.kind)):
-        c = dp.c_disk[i] + dp.c_ground[i] + dp.c_par[i]
-        if c > 0 and t.inertia[i] > 0:
-            est.append(c / t.inertia[i])
-    for g in groups:
-        if g.damper > 0:
-            rot = model.rotors[g.rotor]
-            seg = rot.segments[0]
-            a = math.sqrt(2.0) * (seg.lag_stiffness ** 3 * seg.mass) ** 0.25
-            u = (a + math.sqrt(a * a + 4.0 * g.damper * max(rot.lag_spring, 0.0))) / (2 * g.damper)
-            est.append(u * u)
-    return REAL_SPAN * max(est)
-
-
-def _real_roots(model, cm, groups, data, arrs, radius, representation, scale):
-    """Real roots s = -sigma, sigma in [radius, S], by the exact inertia count of the real
-    symmetric D(-sigma) = K + sigma^2 M - sigma C (tree pivots + clamped-blade counts of
-    :func:`rotortrain.tmm._flex_kernels.flex_count`, J0 = 0 as lam + Omega^2 < 0 there),
-    on a geometric grid, each jump bisected; then Newton on the function that changes sign.
-    Returns (roots [(which, record)], diagnostics)."""
-    from . import _flex_kernels as fk
-
-    k = _kernels()
-    tree, damp = cm.tree, cm.damping
-    seg, ghub, gw, gz0, gk, gc, groot = data[2:9]
-    xa, h, m, ei, pc, om2, order = data[9:]
-    wc = np.array([1 if representation == "collective" else len(g.members) for g in groups],
-                  np.int64)
-    rtips = np.array([arrs[g.rotor].rtip for g in groups], np.float64)
-    nf = len(tree.kind)
-    work = (np.zeros(nf), np.zeros(max(len(tree.tops), 1)), np.zeros(nf), np.zeros(len(groups)))
-    evals = [0]
-
-    def count(sig):
-        t2 = tree._replace(k_par=np.ascontiguousarray(tree.k_par - sig * damp.c_par),
-                           k_ground=np.ascontiguousarray(tree.k_ground - sig * (damp.c_ground
-                                                                                + damp.c_disk)))
-        evals[0] += 1
-        return int(fk.flex_count(-sig * sig, t2, ghub, gw, wc, seg, xa, h, m, ei, pc, om2,
-                                 groot, np.ascontiguousarray(gk - sig * gc), order, rtips,
-                                 *work)[0])
-
-    if not (np.any(gc > 0) or np.any(damp.c_par > 0) or np.any(damp.c_disk > 0)
-            or np.any(damp.c_ground > 0)):
-        return [], {"searched": [-radius, -radius], "count_at_end": 0,
-                    "expected_count_at_end": 0, "evaluations": 0, "roots": 0}
-    # beyond every real root D(-sigma) keeps one negative eigenvalue per damped hinged root
-    # coordinate (-sigma c on the massless root slope outgrows its ~ sqrt(sigma) boundary-
-    # layer stiffness), none from the drive train (sigma^2 J outgrows sigma c)
-    n_end = int(sum(w for w, g in zip(wc, groups) if g.damper > 0))
-    # the steps' transfer exp(kappa^(1/4)) must stay finite: sigma <= cap
-    if len(xa):
-        cap = math.sqrt(KAPPA_REAL / float(np.max(h ** 4 * m / ei)))
-    else:
-        cap = math.inf
-    top = min(_real_bound(model, cm, groups, radius), cap)
-    n_top = count(top)
-    for _ in range(4):                  # extend until the count has its end value
-        if n_top == n_end or top >= cap:
-            break
-        top = min(4.0 * top, cap)
-        n_top = count(top)
-    grid = [radius]
-    while grid[-1] < top:
-        grid.append(min(grid[-1] * REAL_RATIO, top))
-    ns = [count(x) for x in grid]
-    brackets = []
-    stack = [(grid[i], grid[i + 1], ns[i], ns[i + 1]) for i in range(len(grid) - 2, -1, -1)
-             if ns[i] != ns[i + 1]]
-    while stack:
-        a, b, na, nb = stack.pop()
-        if abs(nb - na) == 1 and b - a <= 1e-9 * b or b - a <= 1e-13 * b:
-            brackets.append((a, b, abs(nb - na)))
-            continue
-        c = 0.5 * (a + b)
-        nc = count(c)
-        if nc != nb:
-            stack.append((c, b, nc, nb))
-        if nc != na:
-            stack.append((a, c, na, nc))
-    funcs = ([-1] if len(tree.kind) else []) + [g for g, gr in enumerate(groups)
-                                                if gr.separate > 0]
-    out = []
-    for a, b, jump in sorted(brackets):
-        owners = []
-        for w in funcs:
-            fa = k.value(w, complex(-a, 0.0), *data)[0].real
-            fb = k.value(w, complex(-b, 0.0), *data)[0].real
-            if (fa > 0) != (fb > 0):
-                owners.append(w)
-        if not owners:
-            owners = [funcs[0]]
-        for w in owners:
-            s0 = complex(-0.5 * (a + b), 0.0)
-            s, rel = k.newton_polish(w, s0, 0, 8, HREL, scale, *data)
-            if not (-b * (1 + 1e-9) <= s.real <= -a * (1 - 1e-9)):
-                s = s0                     # Newton left the bracket: keep the bisection
-            s = complex(s.real, 0.0)
-            mult = 1 if jump == 1 else jump
-            out.append((w, {"s": s, "multiplicity": mult if w < 0 else 1, "winding": None,
-                            "radius": 0.5 * (b - a), "bracket": [-b, -a], "jump": int(jump)}))
-    return out, {"searched": [float(-top), float(-radius)], "count_at_end": int(n_top),
-                 "truncated_at_step_limit": bool(top >= cap and n_top != n_end),
-                 "expected_count_at_end": n_end,
-                 "grid_ratio": REAL_RATIO, "roots": len(out), "evaluations": int(evals[0])}

@@ -27,9 +27,10 @@ from rotortrain.common import RotortrainError
 from rotortrain.common.blade import check_blade_model, choose_representation, rpm_to_rad_s
 from rotortrain.common.results import check_rpm
 
-from . import flexible as tmm_flexible
+from . import _flex_setup as fs
+from .flexible import result as flexible_result
 
-RTOL = tmm_flexible.RTOL
+RTOL = fs.RTOL
 _TWO_PI = 2.0 * math.pi
 
 
@@ -59,7 +60,7 @@ def _check_args(model, rpm_values, count, steps):
 def _pack(model, st, omega, lam_max):
     """Blade arrays of every rotor (one layout for all speeds) and the sharing map rep[r]:
     the first rotor with identical arrays and root data (one elimination serves both)."""
-    arrs, packed = tmm_flexible._blades(model, _with_speed(st, omega), lam_max)
+    arrs, packed = fs.pack_blades(model, fs.with_speed(st, omega), lam_max)
     rep = np.arange(len(arrs), dtype=np.int64)
     for r, a in enumerate(arrs):
         for q in range(r):
@@ -73,25 +74,9 @@ def _pack(model, st, omega, lam_max):
     return arrs, packed, rep
 
 
-def _with_speed(st, omega):
-    """The flexible-TMM setup at another rotor speed (rad/s)."""
-    import dataclasses
-
-    return dataclasses.replace(st, omega0=float(omega))
-
-
 def _upper_bound(model, st, want, omega):
     """lam_hi with N(lam_hi) >= want at rotor speed omega (grown by 4 as tmm.modes does)."""
-    from . import _flex_kernels as k
-
-    lam_hi = max(st.scale, 1.0)
-    s = _with_speed(st, omega)
-    for _ in range(80):
-        _, packed = tmm_flexible._blades(model, s, lam_hi)
-        if tmm_flexible._count(k, s, packed, lam_hi)[0] >= want:
-            return lam_hi
-        lam_hi *= 4.0
-    raise RotortrainError("tmm.flexible_frequencies: no upper bound found")
+    return fs.upper_bound(model, fs.with_speed(st, omega), want)[0]
 
 
 def _threads():
@@ -109,7 +94,7 @@ class FlexibleSweep:
         rep = choose_representation(model, representation)
         check_blade_model(model, "flexible", rep)
         self.model, self.want, self.steps, self.rep = model, int(count), steps, rep
-        st = tmm_flexible._setup(model, 0.0, rep, steps)
+        st = fs.setup(model, 0.0, rep, steps)
         self.st = st
         top = rpm_to_rad_s(float(rpm_max))
         self.lam_top = max(_upper_bound(model, st, self.want, top),
@@ -124,7 +109,7 @@ class FlexibleSweep:
         from . import _flex_fast_kernels as fk
 
         st, t = self.st, self.st.cm.tree
-        seg, xa, h, m, ei, pc, _, roots, kroots, order, rtips = self.packed
+        seg, xa, h, m, ei, pc, _, roots, kroots, order, _ = self.packed
         n, want = len(om2s), self.want
         lam = np.zeros((n, want))
         lam_a = np.zeros((n, want))
@@ -133,9 +118,8 @@ class FlexibleSweep:
         status = np.zeros(n, np.int64)
         evals = np.zeros(n, np.int64)
         fk.sweep_speeds(om2s, chunks, want, -(om2s + 1e-9 * st.scale), np.full(n, self.lam_top),
-                        RTOL, self.atol, t.parent, t.kind, t.k_par, t.n_par, t.inertia,
-                        t.k_ground, st.hubs, st.wz, st.wc, self.share, seg, xa, h, m, ei, pc,
-                        roots, kroots, order, rtips, g_ext, w_ext, lam, lam_a, lam_b, mult,
+                        RTOL, self.atol, t, st.hubs, st.wz, st.wc, self.share, seg, xa, h, m,
+                        ei, pc, roots, kroots, order, g_ext, w_ext, lam, lam_a, lam_b, mult,
                         status, evals)
         return lam, lam_a, lam_b, mult, status, evals
 
@@ -167,9 +151,9 @@ class FlexibleSweep:
                 out[i] = self._hz(lam[pos])
                 lam_out[i] = lam[pos]
             else:
-                res = tmm_flexible.result(self.model, float(rpm[i]), want, None, self.rep,
-                                          self.steps)
-                out[i] = np.array([md.frequency_hz for md in res.modes])
+                res = flexible_result(self.model, float(rpm[i]), want, None, self.rep,
+                                      self.steps)
+                out[i] = res.frequencies_hz
                 lam_out[i] = np.array([np.sign(f) * (_TWO_PI * f) ** 2 for f in out[i]])
                 path[i] = "modes"
                 certified[pos] = bool(res.diagnostics.get("certificate_ok", False))
@@ -202,19 +186,17 @@ class FlexibleSweep:
         g = np.ascontiguousarray(np.asarray(lam_start, float)[:self.want])
         w = 1e-4 * np.abs(g) + 1e3 * self.atol
         st, t = self.st, self.st.cm.tree
-        seg, xa, h, m, ei, pc, _, roots, kroots, order, rtips = self.packed
+        seg, xa, h, m, ei, pc, _, roots, kroots, order, _ = self.packed
         lam, lo, hi = np.zeros(self.want), np.zeros(self.want), np.zeros(self.want)
         mult = np.zeros(self.want, np.int64)
         om2 = omega ** 2
         status, _ = fk.solve_speed(om2, self.want, -(om2 + 1e-9 * st.scale), self.lam_top, g, w,
-                                   RTOL, self.atol, t.parent, t.kind, t.k_par, t.n_par,
-                                   t.inertia, t.k_ground, st.hubs, st.wz, st.wc, self.share,
-                                   seg, xa, h, m, ei, pc, roots, kroots, order, rtips, lam, lo,
-                                   hi, mult)
+                                   RTOL, self.atol, t, st.hubs, st.wz, st.wc, self.share, seg,
+                                   xa, h, m, ei, pc, roots, kroots, order, lam, lo, hi, mult)
         if status != fk.OK:
-            res = tmm_flexible.result(self.model, float(rpm), self.want, None, self.rep,
-                                      self.steps)
-            return np.array([md.frequency_hz for md in res.modes])
+            res = flexible_result(self.model, float(rpm), self.want, None, self.rep,
+                                  self.steps)
+            return res.frequencies_hz
         return self._hz(lam)
 
 

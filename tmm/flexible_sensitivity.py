@@ -40,7 +40,7 @@ from rotortrain.common import RotortrainError
 from rotortrain.common.blade import (check_blade_model, choose_representation,
                                      flexible_station_names, rpm_to_rad_s)
 from rotortrain.common.parameters import (extended_selection, parameter_value, resolve_params,
-                                          split_segment_key, trim_selection)
+                                          split_segment_key)
 
 from . import blade as tmm_blade
 
@@ -93,8 +93,10 @@ class _ModeFields:
         self.theta, self.blades = theta, blades
 
 
-def _build_fields(model, mode, lam, blades, representation, kernels, cache):
-    theta = {d.id: float(mode.shape.get(d.id, 0.0)) for d in model.disks}
+def _build_fields(model, row, col, lam, blades, representation, kernels, cache):
+    """Fields of the mode with shape ``row`` over the labels indexed by ``col``."""
+    value = lambda n: float(row[col[n]]) if n in col else 0.0  # noqa: E731
+    theta = {d.id: value(d.id) for d in model.disks}
     grounded = {d.id for d in model.disks if d.grounded}
     per_rotor = []
     for r, bl in zip(model.rotors, blades):
@@ -115,8 +117,7 @@ def _build_fields(model, mode, lam, blades, representation, kernels, cache):
             ref = phi["station"]
             fields = []
             for b in range(ncoord):
-                got = np.array([float(mode.shape.get(n, 0.0))
-                                for n in names[b * nseg:(b + 1) * nseg]])
+                got = np.array([value(n) for n in names[b * nseg:(b + 1) * nseg]])
                 amp = float(ref @ got) / float(ref @ ref) if float(ref @ ref) > 0 else 0.0
                 fields.append(_scaled(phi, amp))
         per_rotor.append(fields)
@@ -239,13 +240,13 @@ def _forms(model, A, B, blades, representation, omega, keys, sides):
     return T, out
 
 
-def _clusters(modes):
-    s = [m.eigenvalue for m in modes]
+def _clusters(s, rigid):
+    """Groups of mode indices whose eigenvalues s agree within CLUSTER (rigid modes apart)."""
     label = list(range(len(s)))
     for i in range(len(s)):
         for j in range(i):
             if abs(s[i] - s[j]) <= CLUSTER * max(abs(s[i]), abs(s[j])) and \
-                    not modes[i].rigid_body and not modes[j].rigid_body:
+                    not rigid[i] and not rigid[j]:
                 old, new = label[i], label[j]
                 label = [new if x == old else x for x in label]
     groups = {}
@@ -281,20 +282,23 @@ def sensitivity(model, rpm=0.0, params=None, rotor=None, count=None, fmax=None, 
     sides = _gear_sides(model)
     cache = {}
     fields = []
-    for mode in result.modes:
-        if mode.rigid_body:
+    col = {c: i for i, c in enumerate(result.coordinates)}
+    n_modes = len(result.s)
+    for i in range(n_modes):
+        if result.rigid_body[i]:
             fields.append(None)
             continue
-        s = complex(mode.eigenvalue)
+        s = complex(result.s[i])
         lam = -(s * s).real
-        fields.append(_build_fields(model, mode, lam, blades, representation, kernels, cache))
-    ds = [dict.fromkeys(keys, 0j) for _ in result.modes]
-    repeated = [1] * len(result.modes)
-    for group in _clusters(result.modes):
+        fields.append(_build_fields(model, result.shapes[i], col, lam, blades, representation,
+                                    kernels, cache))
+    ds = np.zeros((n_modes, len(keys)), complex)
+    repeated = [1] * n_modes
+    for group in _clusters(result.s, result.rigid_body):
         group = [i for i in group if fields[i] is not None]
         if not group:
             continue
-        s_mean = complex(np.mean([result.modes[i].eigenvalue for i in group]))
+        s_mean = complex(np.mean(result.s[group]))
         lam = -(s_mean * s_mean).real
         n = len(group)
         Tm = np.zeros((n, n))
@@ -311,21 +315,23 @@ def sensitivity(model, rpm=0.0, params=None, rotor=None, count=None, fmax=None, 
                         D[k][a] = dC
         if n == 1 and Tm[0, 0] <= 0.0:
             raise RotortrainError("flexible TMM sensitivity: a mode with no kinetic energy")
-        for k in keys:
+        for q, k in enumerate(keys):
             dlam = (np.array([P[k][0, 0] / Tm[0, 0]]) if n == 1
                     else np.sort(scipy.linalg.eigh(P[k], Tm, eigvals_only=True)))
             for pos, i in enumerate(group):
-                s = complex(result.modes[i].eigenvalue)
+                s = complex(result.s[i])
                 if s == 0:
                     continue
-                ds[i][k] = complex(-dlam[pos] / (2.0 * s) - D[k][pos] / (2.0 * Tm[pos, pos]))
+                ds[i, q] = complex(-dlam[pos] / (2.0 * s) - D[k][pos] / (2.0 * Tm[pos, pos]))
         for i in group:
             repeated[i] = n
     values = {key: parameter_value(model, key, rpm) for key in keys}
-    result.attach_sensitivities([[ds[i][k] for k in keys] for i in range(len(ds))], keys,
-                                values, repeated)
+    result.attach_sensitivities(ds, keys, values, repeated)
     if count is not None or fmax is not None:
-        result.truncate(trim_selection(result.modes, count, fmax))
+        keep = n_modes if count is None else min(n_modes, int(count))
+        if fmax is not None:
+            keep = min(keep, int(np.count_nonzero(result.frequencies_hz <= fmax)))
+        result.truncate(keep)
     result.diagnostics["sensitivity_method"] = (
         "TMM flexible blades: Rayleigh quotient of the TMM mode (Magnus-Riccati blade state, "
         "8-point Gauss per step), d lam/dp = (dU/dp - lam dT/dp)/T")

@@ -1,0 +1,179 @@
+"""Shared layer of the flexible-blade TMM drivers (``flexible``, ``flexible_damped``,
+``flexible_fast``): the drive train flattened without its rotors, each rotor's blade steps
+packed for the kernels, the certified count N(lam), the condensed drive-train dynamic
+stiffness and the labels of a flexible-blade mode. No solving here; Numba is loaded on the
+first count.
+
+Each flexible rotor is a frequency-dependent hub element: at the trial lam = omega^2 one
+blade adds Z(lam) (N m/rad) on its hub's diagonal, weighted ``wz`` = N_b, and N_c(lam)
+clamped-blade eigenvalues to the Wittrick-Williams count, weighted ``wc`` = 1 ('collective')
+or N_b ('blades'); see :mod:`rotortrain.tmm._flex_kernels`.
+"""
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from rotortrain.common import ModalResult, RotortrainError
+from rotortrain.common.blade import flexible_station_names, rpm_to_rad_s
+
+from . import blade as tmm_blade
+from ._compile import GEAR, SHAFT, _compile
+
+RTOL = 1e-13            # bracket width on lam (omega: 5e-14 relative)
+DEFAULT_LAG_MODES = 5   # count=None: the drive-train modes plus 5 lag modes per blade coordinate
+
+
+def effectively_damped(model) -> bool:
+    """True when a damper acts: a disk or shaft damper, or a lag damper on a hinged root."""
+    return (any(d.damping > 0 for d in model.disks) or any(s.damping > 0 for s in model.shafts)
+            or any(c > 0 for r in model.rotors if r.root == "hinged" for c in r.lag_damper))
+
+
+def undamped(model):
+    """The model with every damper removed (the skeleton)."""
+    return dataclasses.replace(
+        model,
+        disks=tuple(dataclasses.replace(d, damping=0.0) for d in model.disks),
+        shafts=tuple(dataclasses.replace(s, damping=0.0) for s in model.shafts),
+        rotors=tuple(dataclasses.replace(r, lag_damper=(0.0,) * len(r.lag_damper))
+                     for r in model.rotors))
+
+
+@dataclasses.dataclass
+class Setup:
+    cm: object                 # Compiled tree of the model without rotors
+    hubs: np.ndarray           # station of each rotor's hub (-1: at rest)
+    wz: np.ndarray             # impedance weight (N_b)
+    wc: np.ndarray             # count weight (1 collective, N_b blades)
+    ncoord: list               # blade coordinates per rotor (1 or N_b)
+    scale: float               # lam scale, rad^2/s^2
+    omega0: float              # rotor speed, rad/s
+    steps: int | None
+
+
+def setup(model, rpm, representation, steps):
+    """Setup of an undamped model with flexible blades at ``rpm`` (rev/min)."""
+    bare = dataclasses.replace(model, rotors=(), symmetry=())
+    cm = _compile(bare, 0.0, None)
+    if cm.damped or model.damped:
+        raise RotortrainError("flexible blades in the TMM back-end are undamped only (the model "
+                              "has dampers); use --solver fem for the damped modes")
+    station_of = {cm.names[cm.disk_of[i]]: i for i in range(len(cm.disk_of))}
+    hubs, wz, wc, ncoord = [], [], [], []
+    scale = 0.0
+    for r in model.rotors:
+        hubs.append(station_of.get(r.hub, -1))
+        wz.append(float(r.blades))
+        wc.append(1 if representation == "collective" else r.blades)
+        ncoord.append(1 if representation == "collective" else r.blades)
+        scale = max(scale, tmm_blade._lam_scale(r))
+    t = cm.tree
+    if len(t.kind):
+        k = np.concatenate([t.k_par[t.kind == SHAFT], t.k_ground[t.k_ground > 0]])
+        if k.size:
+            scale = max(scale, float(k.max() / t.inertia.min()))
+    return Setup(cm=cm, hubs=np.asarray(hubs, np.int64), wz=np.asarray(wz),
+                 wc=np.asarray(wc, np.int64), ncoord=ncoord, scale=scale or 1.0,
+                 omega0=rpm_to_rad_s(float(rpm)), steps=steps)
+
+
+def with_speed(st, omega):
+    """The setup at another rotor speed (rad/s)."""
+    return dataclasses.replace(st, omega0=float(omega))
+
+
+def pack_blades(model, st, lam_max):
+    """(BladeArrays per rotor, the kernels' packed tuple (seg, xa, h, m, ei, pc, om2, roots,
+    kroots, order, rtips)) with J0 = 0 up to lam_max (rad^2/s^2)."""
+    arrs = [tmm_blade.discretize(r, st.omega0, st.steps, lam_max=lam_max) for r in model.rotors]
+    seg = np.zeros(len(arrs) + 1, np.int64)
+    for i, a in enumerate(arrs):
+        seg[i + 1] = seg[i] + a.xa.shape[0]
+    cat = lambda f: np.ascontiguousarray(np.concatenate([getattr(a, f) for a in arrs]))  # noqa
+    packed = (seg, cat("xa"), cat("h"), cat("m"), cat("ei"), cat("pc"), st.omega0 ** 2,
+              np.array([a.root for a in arrs], np.int64), np.array([a.kroot for a in arrs]),
+              int(arrs[0].order), np.array([a.rtip for a in arrs]))
+    return arrs, packed
+
+
+def count(st, packed, lam):
+    """(N(lam), clamped-blade part of N, one blade's Z per rotor) of the coupled system."""
+    from ._flex_kernels import flex_count
+
+    t = st.cm.tree
+    zb = np.zeros(len(st.hubs))
+    n, nb = flex_count(lam, t, st.hubs, st.wz, st.wc, *packed, np.zeros(t.kind.shape[0]), zb)
+    return int(n), int(nb), zb
+
+
+def blade_terms(st, packed, lam):
+    """(clamped counts per rotor, one blade's Z per rotor (0 on a hub at rest)) at lam."""
+    from ._flex_kernels import blade_terms as kernel
+
+    zb = np.zeros(len(st.hubs))
+    return kernel(lam, st.hubs, *packed, zb), zb
+
+
+def upper_bound(model, st, want, grow=4.0, tries=80):
+    """(lam_hi, arrays, packed) with N(lam_hi) >= want, lam_hi grown from the setup's scale."""
+    lam_hi = max(st.scale, 1.0)
+    for _ in range(tries):
+        arrs, packed = pack_blades(model, st, lam_hi)
+        if count(st, packed, lam_hi)[0] >= want:
+            return lam_hi, arrs, packed
+        lam_hi *= grow
+    raise RotortrainError("flexible TMM search: no upper bound found")
+
+
+def tree_matrix(tree, diag, k_par, hub_terms):
+    """Condensed dynamic stiffness D over the tree's non-gear stations and the map T from
+    those DOFs to every station angle (gears as constraints). diag[i]: station i's own term
+    (k_ground - lam J, or with dampers k_ground + s c_ground + s^2 J + s c_disk), k_par[i] its
+    shaft to the parent (k, or k + s c), hub_terms [(station, Z)] the blade impedances."""
+    nf = tree.kind.shape[0]
+    free = [i for i in range(nf) if tree.kind[i] != GEAR]
+    col = {i: j for j, i in enumerate(free)}
+    T = np.zeros((nf, len(free)))
+    for i in range(nf):
+        if tree.kind[i] == GEAR:
+            T[i] = tree.n_par[i] * T[tree.parent[i]]
+        else:
+            T[i, col[i]] = 1.0
+    D = np.diag(diag)
+    for i in range(nf):
+        if tree.kind[i] == SHAFT:
+            p, kk = tree.parent[i], k_par[i]
+            D[i, i] += kk
+            D[p, p] += kk
+            D[i, p] -= kk
+            D[p, i] -= kk
+    for h, z in hub_terms:
+        D[h, h] += z
+    return T.T @ D @ T, T
+
+
+def labels(model, cm, representation):
+    """(coordinate labels: stations then blade coordinates, blade labels per rotor, offset of
+    each rotor's first blade label)."""
+    names = list(cm.names)
+    blade_names = [flexible_station_names(r, representation) for r in model.rotors]
+    offsets = np.cumsum([len(names)] + [len(bn) for bn in blade_names])
+    for bn in blade_names:
+        names += bn
+    return names, blade_names, offsets
+
+
+def build_result(model, rpm, s, shapes, rigid, names, count, fmax, diag, damped):
+    """The sorted, selected ModalResult (``ModalResult.from_arrays``) of unsorted roots s [m]
+    with shapes [m, labels]: torques (k + s c) x twist over the model's shafts (c only for
+    ``damped``)."""
+    shafts = model.shafts
+    col = {n: i for i, n in enumerate(names)}
+    ends = np.array([[col[sh.between[0]], col[sh.between[1]]] for sh in shafts],
+                    np.int64).reshape(-1, 2)
+    return ModalResult.from_arrays(
+        model.name, "tmm", float(rpm) + 0.0, s, shapes, names, [sh.id for sh in shafts],
+        [sh.stiffness for sh in shafts], [sh.damping if damped else 0.0 for sh in shafts],
+        ends, rigid_body=rigid, damped=damped, count=count, fmax=fmax, diagnostics=diag)

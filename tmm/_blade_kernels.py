@@ -63,9 +63,8 @@ import math
 import numpy as np
 from numba import njit
 
-from ._blade_algebra import (HINGED, HINGELESS, TINY, add2, blocks, det2, eliminate, get2,
-                             hub_shape, inv2, magnus_step, mm2, mv2, neg_from, put2, sym2,
-                             workspace)
+from ._blade_algebra import (HINGED, HINGELESS, NSLOTS, TINY, add2, blocks, det2, eliminate,
+                             get2, hub_shape, inv2, magnus_step, mm2, mv2, neg_from, put2, sym2)
 
 kernel = njit(cache=True, error_model="numpy")
 
@@ -94,7 +93,7 @@ def sweep(lam, xa, h, m, ei, pc, om2, sigma, root, kroot, order, rtip, store):
     blade's argument tuple)."""
     ns = xa.shape[0]
     keep = store.shape[0] == ns + 1
-    w = workspace(lam)
+    w = np.zeros((NSLOTS, 4, 4))
     a, b, c, d = blocks(magnus_step(0, lam, xa, h, m, ei, pc, om2, sigma, order, w))
     wr, z = _root_w(a, b, c, d, root, kroot)
     n_neg = 0
@@ -280,7 +279,7 @@ def mode_shape(lam, xa, h, m, ei, pc, om2, sigma, root, kroot, order, rtip):
     else:
         u[ns - 1, 0] = r[3]
         u[ns - 1, 1] = -r[2]
-    w = workspace(lam)
+    w = np.zeros((NSLOTS, 4, 4))
     for j in range(ns - 1, 0, -1):
         a, b, c, d = blocks(magnus_step(j, lam, xa, h, m, ei, pc, om2, sigma, order, w))
         v = mv2(inv2(add2(a, mm2(b, get2(store, j)))), (u[j, 0], u[j, 1]))
@@ -313,7 +312,7 @@ def hub_impedance(lam, xa, h, m, ei, pc, om2, sigma, root, kroot, order, rtip, s
                       np.empty((1, 2, 2)))
     fwd = np.zeros((ns if keep else 1, 2, 2))
     z, th, _, _, _ = eliminate(lam, kroot, xa, h, m, ei, pc, om2, root, order,
-                               workspace(lam), fwd)
+                               np.zeros((NSLOTS, 4, 4)), fwd)
     if keep:
         hub_shape(fwd, xa[0], th, xa, h, shape)
     return z, n_c

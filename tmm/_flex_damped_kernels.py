@@ -47,7 +47,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ._blade_algebra import TINY, eliminate, hub_shape, times, workspace
+from ._blade_algebra import NSLOTS, TINY, eliminate, hub_shape, times
 
 kernel = njit(cache=True, error_model="numpy")
 SHAFT, GEAR = 1, 2
@@ -65,7 +65,7 @@ def blade_eval(lam, kroot, xa, h, m, ei, pc, om2, root, order, shape):
     ns = xa.shape[0]
     fwd = np.zeros((ns if shape.shape[0] == ns else 0, 2, 2), np.complex128)
     z, th, _, mant, ex = eliminate(lam, kroot, xa, h, m, ei, pc, om2, root, order,
-                                   workspace(lam), fwd)
+                                   np.zeros((NSLOTS, 4, 4), np.complex128), fwd)
     if shape.shape[0] == ns:
         hub_shape(fwd, xa[0], th, xa, h, shape)
     return z, mant, ex

@@ -31,7 +31,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from ._blade_algebra import eliminate, log_abs, workspace
+from ._blade_algebra import NSLOTS, eliminate, log_abs
 from ._flex_kernels import tree_count
 
 kernel = njit(cache=True, error_model="numpy")
@@ -44,7 +44,7 @@ OK, BAD_LOW, BAD_HIGH, TOO_MANY = 0, 1, 2, 3
 def evaluate(lam, om2, tree, hubs, wz, wc, rep, seg, xa, h, m, ei, pc, roots, kroots, order,
              acc, zb, nb, lb, w):
     """(N, log|det|) of the coupled system at lam (rad^2/s^2); acc (nf), zb, nb, lb (nr)
-    and w (``workspace``) are work arrays. Each blade: the tip-to-root elimination of
+    and w (NSLOTS, 4, 4) are work arrays. Each blade: the tip-to-root elimination of
     :func:`rotortrain.tmm._blade_algebra.eliminate` (Z, its pivots' count and log|det|);
     then the tree, leaf first (:func:`rotortrain.tmm._flex_kernels.tree_count`)."""
     nr = hubs.shape[0]
@@ -98,7 +98,7 @@ def solve_speed(om2, want, lam_lo, lam_hi, guess, width, rtol, atol, tree, hubs,
     zb = np.zeros(nr)
     nb = np.zeros(nr, np.int64)
     lb = np.zeros(nr)
-    w = workspace(0.0)
+    w = np.zeros((NSLOTS, 4, 4))
     px = np.empty(MAX_POINTS)
     pn = np.empty(MAX_POINTS, np.int64)
     pl = np.empty(MAX_POINTS)

@@ -17,7 +17,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ._blade_algebra import eliminate, workspace
+from ._blade_algebra import NSLOTS, eliminate
 from ._blade_kernels import sweep
 
 kernel = njit(cache=True, error_model="numpy")
@@ -63,7 +63,7 @@ def blade_terms(lam, hubs, seg, xa, h, m, ei, pc, om2, roots, kroots, order, rti
     nr = hubs.shape[0]
     nc = np.zeros(nr, np.int64)
     dummy = np.empty((1, 2, 2))
-    w = workspace(lam)
+    w = np.zeros((NSLOTS, 4, 4))
     for r in range(nr):
         lo = seg[r]
         hi = seg[r + 1]

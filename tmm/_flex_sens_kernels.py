@@ -23,8 +23,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ._blade_algebra import (HINGELESS, add2, blocks, get2, inv2, magnus_step, mm2, mv2,
-                             put2, sym2, workspace)
+from ._blade_algebra import (HINGELESS, NSLOTS, add2, blocks, get2, inv2, magnus_step, mm2,
+                             mv2, put2, sym2)
 
 kernel = njit(cache=True, error_model="numpy")
 
@@ -90,7 +90,7 @@ def blade_state(lam, psi, xa, h, m, ei, pc, om2, root, kroot, order, rtip, tq):
     Ss = np.zeros((ns, 2, 2))
     Bs = np.zeros((ns, 2, 2))
     e = xa[0]
-    ws = workspace(lam)
+    ws = np.zeros((NSLOTS, 4, 4))
     a, b, c, d = blocks(magnus_step(0, lam, xa, h, m, ei, pc, om2, 1.0, order, ws))
     W, w, Z, z, U, up, G, gp = _root_maps(a, b, c, d, root, kroot, e)
     Winv = inv2(W)

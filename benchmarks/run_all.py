@@ -34,6 +34,7 @@ from _benchlib import KEYS, format_rows, limit_blas, row  # noqa: E402
 SECTIONS = [("bench_frequencies", "frequencies"),
             ("bench_tmm", "modes"),
             ("bench_opentorsion", "openTorsion"),
+            ("bench_fem_modes", "fem.modes"),
             ("bench_compile", "compile"),
             ("bench_startup", "start-up"),
             ("bench_parallel", "parallel"),

@@ -75,14 +75,9 @@ def damped(M, C, K, R=None) -> EigenSolution:
     q = W @ Y[off:off + m, :]
     if rigid_damped:
         q = q + np.outer(R[:, 0], Y[0, :] / s_all)
-    s_list, cols, rigid = list(s_all), list(q.T), [False] * len(s_all)
-    if R is not None:
-        s_list.insert(0, 0.0)
-        cols.insert(0, R[:, 0].astype(complex))
-        rigid.insert(0, True)
-    s = np.array(s_list, dtype=complex)
-    q = np.array(cols).T.reshape(n, len(cols))
-    return EigenSolution(s=s, q=q, rigid=np.array(rigid, bool), residual=_residual(M, C, K, s, q))
+    s, q, rigid = _with_rigid(s_all, q.astype(complex).reshape(n, -1),
+                              None if R is None else R[:, :1])
+    return EigenSolution(s=s, q=q, rigid=rigid, residual=_residual(M, C, K, s, q))
 
 
 def undamped_indefinite(M, K, R=None, mechanisms=0) -> EigenSolution:
@@ -117,28 +112,47 @@ def undamped_indefinite(M, K, R=None, mechanisms=0) -> EigenSolution:
             zero = np.argsort(np.abs(lam))[:int(mechanisms)]
             lam[zero] = 0.0
     s = np.where(lam >= 0, 1j * np.sqrt(np.abs(lam)), np.sqrt(np.abs(lam)) + 0j)
-    cols, s_list, rigid = list((W @ V).T), list(s), [False] * len(s)
-    if R is not None:
-        cols.insert(0, R[:, 0])
-        s_list.insert(0, 0.0)
-        rigid.insert(0, True)
-    q = np.array(cols).T.reshape(n, len(cols))
-    s_arr = np.array(s_list, dtype=complex)
-    return EigenSolution(s=s_arr, q=q, rigid=np.array(rigid, bool),
-                         residual=_residual(M, np.zeros_like(M), K, s_arr, q))
+    s, q, rigid = _with_rigid(s, (W @ V).reshape(n, -1), None if R is None else R[:, :1])
+    return EigenSolution(s=s, q=q, rigid=rigid, residual=_residual(M, None, K, s, q))
+
+
+def _norm2(a) -> float:
+    """Spectral norm: the largest |eigenvalue| of a symmetric matrix, else the largest
+    singular value; 0 for an empty or zero matrix."""
+    if not a.size or not np.any(a):
+        return 0.0
+    if np.array_equal(a, a.T):
+        lam = scipy.linalg.eigvalsh(a, check_finite=False)
+        return float(max(abs(lam[0]), abs(lam[-1])))
+    return float(np.linalg.norm(a, 2))
 
 
 def _residual(M, C, K, s, q):
-    """max over modes of |(s^2 M + s C + K) q| / ((|s|^2 |M| + |s| |C| + |K|) |q|)."""
-    worst = 0.0
-    nM, nC, nK = (np.linalg.norm(x, 2) if x.size else 0.0 for x in (M, C, K))
-    for j in range(q.shape[1]):
-        sj, qj = s[j], q[:, j]
-        r = np.linalg.norm((sj * sj) * (M @ qj) + sj * (C @ qj) + K @ qj)
-        scale = (abs(sj) ** 2 * nM + abs(sj) * nC + nK) * np.linalg.norm(qj)
-        if scale > 0:
-            worst = max(worst, r / scale)
-    return float(worst)
+    """max over modes of |(s^2 M + s C + K) q| / ((|s|^2 |M| + |s| |C| + |K|) |q|), all modes
+    at once (C None or zero: undamped)."""
+    if q.shape[1] == 0:
+        return 0.0
+    s = np.asarray(s, complex)
+    R = (s * s)[None, :] * (M @ q) + K @ q
+    nC = 0.0 if C is None else _norm2(C)
+    if nC:
+        R = R + s[None, :] * (C @ q)
+    mag = np.abs(s)
+    scale = (mag ** 2 * _norm2(M) + mag * nC + _norm2(K)) * np.linalg.norm(q, axis=0)
+    r = np.linalg.norm(R, axis=0)
+    ok = scale > 0
+    return float(np.max(r[ok] / scale[ok], initial=0.0))
+
+
+def _with_rigid(s, q, R):
+    """(s, q, rigid mask) with the exact rigid-body column R [n, 1] (s = 0) put first."""
+    s = np.asarray(s, complex)
+    rigid = np.zeros(len(s) + (0 if R is None else 1), bool)
+    if R is None:
+        return s, q, rigid
+    rigid[0] = True
+    return (np.concatenate([np.zeros(1, complex), s]),
+            np.concatenate([np.asarray(R).reshape(-1, 1).astype(q.dtype), q], axis=1), rigid)
 
 
 # --- twist coordinates (minimal coordinate set of a tree, see twist.py) -----------------
@@ -170,19 +184,9 @@ def undamped_svd(F, M, rigid=None) -> EigenSolution:
     order = np.argsort(sv, kind="stable")
     sv, Y = sv[order], Y[:, order]
     Q = scipy.linalg.solve_triangular(C.T, Y, lower=False)       # q = C^-T y
-    cols_out, s_out, rigid_out = [], [], []
-    if rigid is not None:
-        cols_out.append(rigid)
-        s_out.append(0.0)
-        rigid_out.append(True)
-    cols_out.extend(Q.T)
-    s_out.extend(1j * sv)
-    rigid_out.extend([False] * len(sv))
-    q = np.array(cols_out).T.reshape(n, len(cols_out))
-    s = np.array(s_out, dtype=complex)
-    K = F.T @ F
-    return EigenSolution(s=s, q=q, rigid=np.array(rigid_out, bool),
-                         residual=_residual(M, np.zeros_like(M), K, s, q))
+    s, q, rigid_mask = _with_rigid(1j * sv, Q.reshape(n, -1),
+                                   None if rigid is None else np.reshape(rigid, (-1, 1)))
+    return EigenSolution(s=s, q=q, rigid=rigid_mask, residual=_residual(M, None, F.T @ F, s, q))
 
 
 def _rigid_damped_pencil(M, C, K):
@@ -214,16 +218,12 @@ def _twist_solution(M, C, K, s_all, Y, free_root, velocity_state) -> EigenSoluti
     T[off:, :] = b
     if free_root:
         T[0, :] = Y[0, :] / s_all if velocity_state else -(M[0, off:] @ b) / M[0, 0]
-    s_list, cols, rigid = list(s_all), list(T.T), [False] * len(s_all)
+    e0 = None
     if free_root:
-        e0 = np.zeros(n, complex)
+        e0 = np.zeros((n, 1), complex)
         e0[0] = 1.0
-        s_list.insert(0, 0.0)
-        cols.insert(0, e0)
-        rigid.insert(0, True)
-    s = np.array(s_list, dtype=complex)
-    T = np.array(cols).T.reshape(n, len(cols))
-    return EigenSolution(s=s, q=T, rigid=np.array(rigid, bool), residual=_residual(M, C, K, s, T))
+    s, T, rigid = _with_rigid(s_all, T, e0)
+    return EigenSolution(s=s, q=T, rigid=rigid, residual=_residual(M, C, K, s, T))
 
 
 def damped_flexibility(M, C, K, free_root, rigid_damped=False) -> EigenSolution | None:

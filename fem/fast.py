@@ -33,6 +33,7 @@ import scipy.linalg
 from rotortrain.common import RotortrainError
 from rotortrain.common.results import check_rpm, check_selection
 
+from .lumped import chain_order, golub_kahan_singular_values, minimal_factor
 from .modes import reduced_matrices
 from .twist import stiffness_factor
 
@@ -64,61 +65,6 @@ def _refuse(model):
             "frequencies-only fast path covers undamped lumped trees: use rotortrain.fem.modes")
 
 
-def _chain_order_rows(rows, n):
-    """Coordinates in chain order, or None if the rows of F are not a chain (degree <= 2,
-    springs to ground only at the two ends)."""
-    edges = [tuple(r) for r in rows if len(r) == 2]
-    ground = {next(iter(r)) for r in rows if len(r) == 1}
-    nbr = [[] for _ in range(n)]
-    for a, b in edges:
-        nbr[a].append(b)
-        nbr[b].append(a)
-    if n < 2 or any(len(x) > 2 for x in nbr) or len(edges) != n - 1:
-        return None
-    order, prev = [next(i for i in range(n) if len(nbr[i]) == 1)], -1
-    while len(order) < n:
-        nxt = [j for j in nbr[order[-1]] if j != prev]
-        prev = order[-1]
-        order.append(nxt[0])
-    if len(ground) > 2 or any(g not in (order[0], order[-1]) for g in ground):
-        return None
-    if len(ground) == 2 and order[0] == order[-1]:
-        return None
-    return order
-
-
-def _factor_large(model):
-    """(diag M, F) of the minimal coordinates without the dense n x n projection of
-    ``reduced_matrices`` (O(n^2) memory, O(n^3) products): the same formulas, eq. 4-7 and
-    ``stiffness_factor``, one coordinate per free kinematic group. F is returned dense by
-    rows of at most two entries, only for the chain test and the sparse matrix."""
-    from rotortrain.common import kinematic_groups
-
-    groups = kinematic_groups(model)
-    free = [i for i, g in enumerate(groups) if not g.grounded]
-    col = {g: j for j, g in enumerate(free)}
-    group_of, factor = {}, {}
-    for i, g in enumerate(groups):
-        for disk_id, f in g.factor.items():
-            group_of[disk_id], factor[disk_id] = i, f
-    m = np.zeros(len(free))
-    for dsk in model.disks:
-        g = group_of[dsk.id]
-        if g in col:
-            m[col[g]] += dsk.inertia * factor[dsk.id] ** 2
-    rows = []
-    for sh in model.shafts:
-        row = {}
-        root_k = math.sqrt(sh.stiffness)
-        for disk_id, sign in ((sh.between[1], 1.0), (sh.between[0], -1.0)):
-            g = group_of[disk_id]
-            if g in col:
-                row[col[g]] = row.get(col[g], 0.0) + sign * root_k * factor[disk_id]
-        if row:
-            rows.append(row)
-    return m, rows
-
-
 def _compile(model):
     _refuse(model)
     c = _Compiled()
@@ -132,13 +78,13 @@ def _compile(model):
         c.A = np.ascontiguousarray(K * np.outer(d, d))
         rows = [{int(j): float(r[j]) for j in np.flatnonzero(r)} for r in F]
     else:
-        m, rows = _factor_large(model)
+        m, rows = minimal_factor(model)
         n = len(m)
         d = 1.0 / np.sqrt(m)
         F = None
         c.A = None
     c.n = n
-    order = _chain_order_rows(rows, n) if n > CHAIN_MIN else None
+    order = chain_order(rows, n) if n > CHAIN_MIN else None
     if n <= DENSE_MAX and order is None:
         if F is None:
             F = np.zeros((len(rows), n))
@@ -215,63 +161,12 @@ def _jacobi(c):
     return w / _TWO_PI
 
 
-_DLASQ1 = []
-
-
-def _dlasq1():
-    """LAPACK dlasq1 (dqds: all singular values of a bidiagonal, high relative accuracy) from
-    scipy's public ``scipy.linalg.cython_lapack`` table, called through ctypes; None when
-    that table does not carry it (the stebz bisection is used then)."""
-    if not _DLASQ1:
-        fn = None
-        try:
-            import ctypes
-
-            import scipy.linalg.cython_lapack as cython_lapack
-            capsule = cython_lapack.__pyx_capi__["dlasq1"]
-            api = ctypes.pythonapi
-            api.PyCapsule_GetName.restype = ctypes.c_char_p
-            api.PyCapsule_GetName.argtypes = [ctypes.py_object]
-            api.PyCapsule_GetPointer.restype = ctypes.c_void_p
-            api.PyCapsule_GetPointer.argtypes = [ctypes.py_object, ctypes.c_char_p]
-            pointer = api.PyCapsule_GetPointer(capsule, api.PyCapsule_GetName(capsule))
-            dbl, i32 = ctypes.POINTER(ctypes.c_double), ctypes.POINTER(ctypes.c_int)
-            fn = ctypes.CFUNCTYPE(None, i32, dbl, dbl, dbl, i32)(pointer)
-        except (ImportError, KeyError, AttributeError, ValueError, TypeError):
-            fn = None
-        _DLASQ1.append(fn)
-    return _DLASQ1[0]
-
-
-def _dqds(c, fn):
-    """Every omega (rad/s, ascending) of the chain: the Golub-Kahan off-diagonal e is the
-    bidiagonal B interleaved (diagonal e[0], e[2], ...; superdiagonal e[1], e[3], ...; a zero
-    last diagonal when the tridiagonal has odd size, giving the rigid mode), whose singular
-    values dlasq1 returns to high relative accuracy in O(n^2)."""
-    import ctypes
-
-    e = c.e
-    p = (len(e) + 2) // 2
-    d = np.zeros(p)
-    d[:len(e[0::2])] = e[0::2]
-    f = np.ascontiguousarray(e[1::2], dtype=float)
-    work = np.zeros(4 * p)
-    n, info = ctypes.c_int(p), ctypes.c_int(0)
-    dbl = ctypes.POINTER(ctypes.c_double)
-    fn(ctypes.byref(n), d.ctypes.data_as(dbl), f.ctypes.data_as(dbl), work.ctypes.data_as(dbl),
-       ctypes.byref(info))
-    if info.value != 0:
-        return None
-    return np.sort(d)
-
-
 def _tgk(c, want, w_cap):
     n_el = want - c.n_rigid
     out = np.zeros(c.n_rigid)
-    fn = _dlasq1()
-    if fn is not None and w_cap is None and 8 * n_el > c.n:
+    if w_cap is None and 8 * n_el > c.n:
         # many modes wanted: dqds for all of them beats bisecting each one (n^2 vs n_el n log)
-        w = _dqds(c, fn)
+        w = golub_kahan_singular_values(c.e)
         if w is not None:
             c.last = "tgk-dqds"
             w = w[len(w) - (c.n - c.n_rigid):][:max(n_el, 0)]

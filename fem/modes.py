@@ -1,19 +1,17 @@
 """FEM modes: assemble, constrain (MCS or RCS), solve, expand to every coordinate."""
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
-from rotortrain.common import (ModalResult, Mode, RotortrainError, kinematic_groups,
-                               rigid_body_shape)
+from rotortrain.common import ModalResult, RotortrainError, kinematic_groups, rigid_body_shape
 from rotortrain.common.blade import (check_blade_model, choose_representation,
                                      flexible_mechanisms, rpm_to_rad_s)
-from rotortrain.common.results import check_rpm, check_selection, linf_normalise, sort_and_select
+from rotortrain.common.results import check_rpm, check_selection
 
 from .assemble import coordinate_names, physical_matrices
 from .beam import DEFAULT_ELEMENTS
 from .constraints import mcs_projection, rcs_jacobian, rcs_null_space
+from . import lumped
 from .eigen import damped, damped_flexibility, damped_twist, undamped_indefinite, undamped_svd
 from .twist import physical_stiffness_factor, stiffness_factor, twist_basis, twist_stiffness
 
@@ -72,6 +70,10 @@ def modes(model, rpm=0.0, count=None, fmax=None, method="mcs", rotor=None, blade
     """
     check_rpm(rpm)
     check_selection(count, fmax)
+    if method == "mcs" and not model.rotors and not model.damped:
+        check_blade_model(model, blades, choose_representation(model, rotor))  # as below
+        if np.all(lumped.compiled(model).m > 0.0):
+            return _lumped_modes(model, rpm, count, fmax)
     Mr, Cr, Kr, E, names = reduced_matrices(model, method, rpm, rotor, blades, elements)
     _check_positive_mass(model, Mr)
     first_order = bool(np.any(Cr != 0.0))  # dampers, or Coriolis terms in 'mbc'
@@ -126,35 +128,10 @@ def modes(model, rpm=0.0, count=None, fmax=None, method="mcs", rotor=None, blade
         raise RotortrainError("numerical failure: the eigen-solution is not finite (are the "
                               "model's values within a sane range?)")
     X = E @ sol.q
-    public = np.array([name[0] != "_" for name in names])   # '_' = internal beam DOFs
     grounded = _grounded_disks(model)
-    fixed = [i for i, name in enumerate(names) if name in grounded]
-    X[fixed, :] = 0.0                    # angle fixed at zero, exactly (RCS gives 1e-16)
-    # only the modes that will be listed are expanded (same order as sort_and_select)
-    order = sorted(range(len(sol.s)), key=lambda j: (sol.s[j].imag / (2 * math.pi),
-                                                     abs(sol.s[j])))
-    if count is not None:
-        order = order[:int(count)]
-    if fmax is not None:
-        order = [j for j in order if sol.s[j].imag / (2 * math.pi) <= fmax]
-    found = []
-    for j in order:
-        s = complex(sol.s[j])
-        column = X[:, j] if first_order else X[:, j].real
-        x = np.zeros_like(column)
-        x[public] = linf_normalise(column[public])     # internal beam DOFs are not reported
-
-        def value(z, _complex=first_order):
-            return complex(z) if _complex else float(np.real(z))
-
-        shape = {name: value(x[i]) for i, name in enumerate(names) if name[0] != "_"}
-        torque = {}
-        for sh in model.shafts:
-            twist = shape[sh.between[1]] - shape[sh.between[0]]
-            torque[sh.id] = value((sh.stiffness + s * sh.damping) * twist)
-        found.append(Mode(eigenvalue=s, shape=shape, shaft_torque=torque,
-                          rigid_body=bool(sol.rigid[j]), damped=first_order))
-    selected = sort_and_select(found, count, fmax)
+    X[[i for i, name in enumerate(names) if name in grounded], :] = 0.0   # exact (RCS: 1e-16)
+    public = [i for i, name in enumerate(names) if name[0] != "_"]  # '_': internal beam DOFs
+    X = X[public] if first_order else X[public].real
     diagnostics = {
         "method": method,
         "rotor": choose_representation(model, rotor) if model.rotors else None,
@@ -167,7 +144,32 @@ def modes(model, rpm=0.0, count=None, fmax=None, method="mcs", rotor=None, blade
                          "Jacobi SVD (dgejsv)" if blades == "rigid" else
                          "symmetric pencil (flexibility form)"),
         "max_relative_residual": sol.residual,
-        "modes_total": len(found),
     }
-    return ModalResult(model=model.name, solver="fem", rpm=float(rpm) + 0.0, modes=selected,
-                       diagnostics=diagnostics)
+    return _result(model, rpm, sol.s, X, [names[i] for i in public], sol.rigid, first_order,
+                   count, fmax, diagnostics)
+
+
+def _result(model, rpm, s, X, coordinates, rigid, first_order, count, fmax, diagnostics):
+    """The sorted, selected ModalResult of eigenvalues s [m] and shapes X [n, m] over the
+    reported coordinates (normalised, eq. 13, and torques by ModalResult.from_arrays)."""
+    column = {name: i for i, name in enumerate(coordinates)}
+    ends = np.array([[column[sh.between[0]], column[sh.between[1]]] for sh in model.shafts],
+                    int).reshape(-1, 2)
+    result = ModalResult.from_arrays(
+        model.name, "fem", float(rpm) + 0.0, s, X.T, coordinates,
+        [sh.id for sh in model.shafts], [sh.stiffness for sh in model.shafts],
+        [sh.damping for sh in model.shafts], ends, rigid_body=rigid, damped=first_order,
+        count=count, fmax=fmax, diagnostics=diagnostics)
+    diagnostics["modes_total"] = len(result.s)
+    return result
+
+
+def _lumped_modes(model, rpm, count, fmax):
+    """Undamped lumped tree, MCS (fem/lumped.py: cached O(n) assembly, solver by size)."""
+    s, Q, rigid, residual, solver = lumped.solve(model)
+    diagnostics = {"method": "mcs", "rotor": None, "blades": None, "dof": int(Q.shape[0]),
+                   "constraints": 0, "rigid_body_modes": int(rigid.sum()),
+                   "first_order": False, "eigen_solver": solver,
+                   "max_relative_residual": residual}
+    return _result(model, rpm, s, lumped.expand(model, Q), model.disk_ids, rigid, False,
+                   count, fmax, diagnostics)

@@ -75,7 +75,7 @@ def damped(M, C, K, R=None) -> EigenSolution:
     q = W @ Y[off:off + m, :]
     if rigid_damped:
         q = q + np.outer(R[:, 0], Y[0, :] / s_all)
-    s, q, rigid = _with_rigid(s_all, q.astype(complex).reshape(n, -1),
+    s, q, rigid = _with_rigid(s_all, q.astype(complex).reshape(n, len(s_all)),
                               None if R is None else R[:, :1])
     return EigenSolution(s=s, q=q, rigid=rigid, residual=_residual(M, C, K, s, q))
 
@@ -112,7 +112,8 @@ def undamped_indefinite(M, K, R=None, mechanisms=0) -> EigenSolution:
             zero = np.argsort(np.abs(lam))[:int(mechanisms)]
             lam[zero] = 0.0
     s = np.where(lam >= 0, 1j * np.sqrt(np.abs(lam)), np.sqrt(np.abs(lam)) + 0j)
-    s, q, rigid = _with_rigid(s, (W @ V).reshape(n, -1), None if R is None else R[:, :1])
+    s, q, rigid = _with_rigid(s, (W @ V).reshape(n, V.shape[1]),
+                              None if R is None else R[:, :1])
     return EigenSolution(s=s, q=q, rigid=rigid, residual=_residual(M, None, K, s, q))
 
 
@@ -127,19 +128,24 @@ def _norm2(a) -> float:
     return float(np.linalg.norm(a, 2))
 
 
-def _residual(M, C, K, s, q):
+def _residual(M, C, K, s, q, norms=None):
     """max over modes of |(s^2 M + s C + K) q| / ((|s|^2 |M| + |s| |C| + |K|) |q|), all modes
-    at once (C None or zero: undamped)."""
+    at once (C None or zero: undamped); ``norms``: the spectral norms (|M|, |K|) if known."""
     if q.shape[1] == 0:
         return 0.0
     s = np.asarray(s, complex)
-    R = (s * s)[None, :] * (M @ q) + K @ q
+    s2 = s * s
+    if not np.iscomplexobj(q) and not np.any(s2.imag):
+        s2 = s2.real                                  # undamped: real arithmetic
+    R = s2 * (M @ q) + K @ q
     nC = 0.0 if C is None else _norm2(C)
     if nC:
-        R = R + s[None, :] * (C @ q)
-    mag = np.abs(s)
-    scale = (mag ** 2 * _norm2(M) + mag * nC + _norm2(K)) * np.linalg.norm(q, axis=0)
-    r = np.linalg.norm(R, axis=0)
+        R = R + s * (C @ q)
+    mag2 = s.real ** 2 + s.imag ** 2
+    nM, nK = (_norm2(M), _norm2(K)) if norms is None else norms
+    scale = (mag2 * nM + np.sqrt(mag2) * nC + nK) * np.sqrt(np.einsum("ij,ij->j", q.conj(),
+                                                                      q).real)
+    r = np.sqrt(np.einsum("ij,ij->j", R.conj(), R).real)
     ok = scale > 0
     return float(np.max(r[ok] / scale[ok], initial=0.0))
 
@@ -157,7 +163,30 @@ def _with_rigid(s, q, R):
 
 # --- twist coordinates (minimal coordinate set of a tree, see twist.py) -----------------
 
-def undamped_svd(F, M, rigid=None) -> EigenSolution:
+@dataclass
+class SvdFactor:
+    """What ``undamped_svd`` derives from (F, M) alone: M = C C^T, A = G = F C^-T (or G^T,
+    Fortran order, the dgejsv input), K = F^T F and the spectral norms of M and K; a caller
+    that solves one model repeatedly keeps it (fem/lumped.py)."""
+
+    M: np.ndarray
+    C: np.ndarray
+    A: np.ndarray
+    tall: bool
+    K: np.ndarray
+    norms: tuple
+
+
+def svd_factor(F, M) -> SvdFactor:
+    C = np.linalg.cholesky(M)
+    G = scipy.linalg.solve_triangular(C, F.T, lower=True).T      # F C^-T
+    tall = G.shape[0] >= G.shape[1]
+    K = F.T @ F
+    return SvdFactor(M=M, C=C, A=np.asfortranarray(G if tall else G.T), tall=tall, K=K,
+                     norms=(_norm2(M), _norm2(K)))
+
+
+def undamped_svd(F, M, rigid=None, factor=None) -> EigenSolution:
     """Undamped modes from the stiffness factor K = F^T F (F: one row per shaft twist, with
     sqrt(k) and the gear factors, then the blade-coordinate rows) and M = C C^T.
 
@@ -165,28 +194,30 @@ def undamped_svd(F, M, rigid=None) -> EigenSolution:
     (LAPACK dgejsv), which keeps high relative accuracy for graded G = D1 X D2 (a stiffness
     ratio of 1e12, inertias over 12 decades); q = C^-T y with y the right singular vectors.
     rigid: the exact rigid-body vector in q (then G has one row fewer than columns).
+    factor: ``svd_factor(F, M)`` if already known (F and M are then not read).
     """
-    n = M.shape[0]
-    C = np.linalg.cholesky(M)
-    G = scipy.linalg.solve_triangular(C, F.T, lower=True).T      # F C^-T
-    rows, cols = G.shape
-    tall = rows >= cols
-    A = G if tall else G.T
+    f = svd_factor(F, M) if factor is None else factor
+    n, A = f.M.shape[0], f.A
     if A.size == 0:
         sv, Y = np.zeros(0), np.zeros((n, 0))
     else:
         sva, U, V, work, _, info = scipy.linalg.lapack.dgejsv(
-            np.asfortranarray(A), joba=3, jobu=0, jobv=0 if tall else 3)
+            A, joba=3, jobu=0, jobv=0 if f.tall else 3)
         if info != 0:
             raise RuntimeError(f"dgejsv failed (info = {info})")
         sv = sva * (work[0] / work[1])
-        Y = V if tall else U[:, :A.shape[1]]       # right singular vectors of G
+        Y = V if f.tall else U[:, :A.shape[1]]       # right singular vectors of G
     order = np.argsort(sv, kind="stable")
     sv, Y = sv[order], Y[:, order]
-    Q = scipy.linalg.solve_triangular(C.T, Y, lower=False)       # q = C^-T y
-    s, q, rigid_mask = _with_rigid(1j * sv, Q.reshape(n, -1),
+    # q = C^-T y: LAPACK dtrtrs on the F-ordered C^T, as scipy.linalg.solve_triangular calls it
+    Q, info = (scipy.linalg.lapack.dtrtrs(f.C.T, Y, lower=0, trans=0) if Y.size
+               else (np.zeros((n, len(sv))), 0))
+    if info != 0:
+        raise RuntimeError(f"dtrtrs failed (info = {info})")
+    s, q, rigid_mask = _with_rigid(1j * sv, Q.reshape(n, len(sv)),
                                    None if rigid is None else np.reshape(rigid, (-1, 1)))
-    return EigenSolution(s=s, q=q, rigid=rigid_mask, residual=_residual(M, None, F.T @ F, s, q))
+    return EigenSolution(s=s, q=q, rigid=rigid_mask,
+                         residual=_residual(f.M, None, f.K, s, q, f.norms))
 
 
 def _rigid_damped_pencil(M, C, K):

@@ -31,8 +31,8 @@ import scipy.linalg
 from rotortrain.common import kinematic_groups, rigid_body_shape
 
 from .constraints import mcs_projection
-from .eigen import undamped_svd
-from .twist import stiffness_factor
+from .eigen import svd_factor, undamped_svd
+from .twist import group_columns, stiffness_factor
 
 JACOBI_MAX = 40       # up to this many coordinates: the Jacobi SVD (cheap at this size)
 SPARSE_MIN = 200      # more coordinates: F and G are kept sparse
@@ -45,13 +45,7 @@ def minimal_factor(model):
     """(diag M [n], rows): the minimal coordinates' inertia (J f^2 summed per free group,
     kg m^2) and the rows of F (K = F^T F), each a dict column -> sqrt(k) (+-f), shafts
     between two grounded groups dropped; O(n), no dense matrix."""
-    groups = kinematic_groups(model)
-    free = [i for i, g in enumerate(groups) if not g.grounded]
-    col = {g: j for j, g in enumerate(free)}
-    group_of, factor = {}, {}
-    for i, g in enumerate(groups):
-        for disk_id, f in g.factor.items():
-            group_of[disk_id], factor[disk_id] = i, f
+    free, col, group_of, factor = group_columns(model)
     m = np.zeros(len(free))
     for dsk in model.disks:
         g = group_of[dsk.id]
@@ -152,7 +146,7 @@ class LumpedTree:
     grounded disk) and, for a chain, its Golub-Kahan off-diagonal and tridiagonal A."""
 
     __slots__ = ("n", "m", "F", "G", "knorm", "rigid_q", "col", "fac", "identity", "chain",
-                 "e", "ground", "tri", "small")
+                 "e", "ground", "tri", "small", "shafts")
 
     def __init__(self, model):
         m, rows = minimal_factor(model)
@@ -169,6 +163,7 @@ class LumpedTree:
         if n <= SPARSE_MIN:
             self.F, self.G = self.F.toarray(), np.asfortranarray(self.G.toarray())
         self.knorm = None
+        self.shafts = None        # (coordinates, shaft arrays of the result), set by fem.modes
         rigid = rigid_body_shape(model)
         groups = [g for g in kinematic_groups(model) if not g.grounded]
         self.rigid_q = None if rigid is None else np.array([rigid[g.root] for g in groups])
@@ -186,7 +181,7 @@ class LumpedTree:
             # so that a small model's numbers do not move by an ulp (the goldens)
             T = mcs_projection(model)[0]
             Mr = T.T @ np.diag([d.inertia for d in model.disks]) @ T
-            self.small = (stiffness_factor(model, 0, None), Mr)
+            self.small = svd_factor(stiffness_factor(model, 0, None), Mr)
         order = chain_order(rows, n) if n > JACOBI_MAX else None
         self.chain = None if order is None else np.array(order, int)
         if order is not None:
@@ -336,7 +331,7 @@ def solve(model):
             return s, Q, _rigid_mask(len(s), n_rigid), res, name
     name = "Jacobi SVD (dgejsv)"
     if c.small is not None:
-        sol = undamped_svd(c.small[0], c.small[1], c.rigid_q)
+        sol = undamped_svd(None, None, c.rigid_q, factor=c.small)
         return sol.s, sol.q, sol.rigid, sol.residual, name
     if c.chain is None:
         got, name = _dense(c, n_rigid), "dense eigh (dsyevr) + Rayleigh quotients"

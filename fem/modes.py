@@ -149,17 +149,24 @@ def modes(model, rpm=0.0, count=None, fmax=None, method="mcs", rotor=None, blade
                    count, fmax, diagnostics)
 
 
-def _result(model, rpm, s, X, coordinates, rigid, first_order, count, fmax, diagnostics):
-    """The sorted, selected ModalResult of eigenvalues s [m] and shapes X [n, m] over the
-    reported coordinates (normalised, eq. 13, and torques by ModalResult.from_arrays)."""
+def shaft_arrays(model, coordinates):
+    """(ids, stiffness, damping, ends [h, 2]) of the shafts, ends as columns of
+    ``coordinates`` (the arguments of ModalResult.from_arrays)."""
     column = {name: i for i, name in enumerate(coordinates)}
     ends = np.array([[column[sh.between[0]], column[sh.between[1]]] for sh in model.shafts],
                     int).reshape(-1, 2)
+    return ([sh.id for sh in model.shafts], np.array([sh.stiffness for sh in model.shafts]),
+            np.array([sh.damping for sh in model.shafts]), ends)
+
+
+def _result(model, rpm, s, X, coordinates, rigid, first_order, count, fmax, diagnostics,
+            shafts=None):
+    """The sorted, selected ModalResult of eigenvalues s [m] and shapes X [n, m] over the
+    reported coordinates (normalised, eq. 13, and torques by ModalResult.from_arrays)."""
+    ids, k, c, ends = shaft_arrays(model, coordinates) if shafts is None else shafts
     result = ModalResult.from_arrays(
-        model.name, "fem", float(rpm) + 0.0, s, X.T, coordinates,
-        [sh.id for sh in model.shafts], [sh.stiffness for sh in model.shafts],
-        [sh.damping for sh in model.shafts], ends, rigid_body=rigid, damped=first_order,
-        count=count, fmax=fmax, diagnostics=diagnostics)
+        model.name, "fem", float(rpm) + 0.0, s, X.T, coordinates, ids, k, c, ends,
+        rigid_body=rigid, damped=first_order, count=count, fmax=fmax, diagnostics=diagnostics)
     diagnostics["modes_total"] = len(result.s)
     return result
 
@@ -171,5 +178,8 @@ def _lumped_modes(model, rpm, count, fmax):
                    "constraints": 0, "rigid_body_modes": int(rigid.sum()),
                    "first_order": False, "eigen_solver": solver,
                    "max_relative_residual": residual}
-    return _result(model, rpm, s, lumped.expand(model, Q), model.disk_ids, rigid, False,
-                   count, fmax, diagnostics)
+    c = lumped.compiled(model)
+    if c.shafts is None:
+        c.shafts = (tuple(model.disk_ids), shaft_arrays(model, model.disk_ids))
+    return _result(model, rpm, s, lumped.expand(model, Q), c.shafts[0], rigid, False,
+                   count, fmax, diagnostics, c.shafts[1])

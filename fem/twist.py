@@ -83,10 +83,10 @@ def twist_stiffness(model, basis: TwistBasis, K_q: np.ndarray) -> np.ndarray:
     return K
 
 
-def stiffness_factor(model, n_extra: int, K_q: np.ndarray) -> np.ndarray | None:
-    """F with K_q = F^T F (None when the blade block is indefinite: spin-softening divergence) in the MCS coordinates, assembled exactly: one row per shaft,
-    sqrt(k) (f_b e_B - f_a e_A) (f the gear factors, grounded groups dropped), then rows for
-    the blade-coordinate block of K_q (sqrt(k) on the diagonal when it is diagonal)."""
+def group_columns(model):
+    """(free, col, group_of, factor): the free kinematic groups (indices into
+    ``kinematic_groups(model)``), each one's MCS column, and per disk id its group and gear
+    factor (angle = factor x the group coordinate)."""
     groups = kinematic_groups(model)
     free = [i for i, g in enumerate(groups) if not g.grounded]
     col = {g: j for j, g in enumerate(free)}
@@ -94,6 +94,14 @@ def stiffness_factor(model, n_extra: int, K_q: np.ndarray) -> np.ndarray | None:
     for i, g in enumerate(groups):
         for disk_id, f in g.factor.items():
             group_of[disk_id], factor[disk_id] = i, f
+    return free, col, group_of, factor
+
+
+def stiffness_factor(model, n_extra: int, K_q: np.ndarray) -> np.ndarray | None:
+    """F with K_q = F^T F (None when the blade block is indefinite: spin-softening divergence) in the MCS coordinates, assembled exactly: one row per shaft,
+    sqrt(k) (f_b e_B - f_a e_A) (f the gear factors, grounded groups dropped), then rows for
+    the blade-coordinate block of K_q (sqrt(k) on the diagonal when it is diagonal)."""
+    free, col, group_of, factor = group_columns(model)
     n_q = len(free) + n_extra
     rows = []
     for s in model.shafts:

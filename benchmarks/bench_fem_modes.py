@@ -13,8 +13,10 @@ The chains of the frequencies section (J ~ U(1, 10) kg m^2, k ~ U(1e5, 1e6) N m/
 Before any time is reported the frequencies must agree (fem.modes with eigh and with
 openTorsion, elastic modes, to 1e-8 relative; openTorsion lists each frequency twice) and
 fem.modes' shapes with eigh's (normwise, after the same normalisation; the largest
-difference is in the note). Ratios: eigh / fem.modes (target: within 3x, i.e. >= 0.33x;
-stretch >= 1x) and openTorsion / fem.modes (target >= 10x on 200 and 1 000 disks).
+difference is in the note). Ratios: eigh / fem.modes (target on 200 and 1 000 disks: within
+3x, i.e. >= 0.33x; stretch >= 1x) and openTorsion / fem.modes (target >= 10x on 200 and
+1 000 disks). The 10-disk chain has no target (issue 12 sets them on 200 and 1 000 disks):
+there fem.modes is the Jacobi SVD path (kept below 41 coordinates) plus the result object.
 """
 from __future__ import annotations
 
@@ -64,7 +66,7 @@ def case_rows(n, repeats, budget, ot):
     out = [row(SECTION, name, "scipy.linalg.eigh(K, M) with vectors", t_eigh, s_eigh,
                note="dense reduced matrices of fem.reduced_matrices"),
            row(SECTION, name, "fem.modes, all modes with shapes (vs eigh)", t_fem, s_fem,
-               t_eigh / t_fem, ">= 0.33x (within 3x; stretch >= 1x)",
+               t_eigh / t_fem, ">= 0.33x (within 3x; stretch >= 1x)" if n >= 200 else None,
                f"ratio = eigh / fem.modes; solver: {solver}; agrees with eigh: frequencies "
                f"{rel:.1e}, shapes {shape:.1e} (normwise)")]
     if ot is None:

@@ -151,8 +151,10 @@ def test_graded_trees_through_the_new_paths_match_mpmath(monkeypatch):
     """60 of the graded random trees (2-12 disks, six decades) with JACOBI_MAX = 1, so that
     every tree tries the tridiagonal (chains) or dense-eigh path first: every elastic mode
     within 1e-12 of the 50-digit reference, whichever path the certificate lets through
-    (measured over the 200 trees of test_tmm_random_trees: 6e-15 tridiagonal, 4e-15 dense,
-    the rest on the Jacobi SVD)."""
+    (measured over the 200 trees of test_tmm_random_trees: 4.0e-16 on 57 by dstevd, 4.3e-16
+    on 118 by dense eigh, 3.2e-15 on 25 by the Jacobi SVD (one coordinate, or refused by the
+    certificates); 12 graded chains of 41-60 disks over three and six decades at the default
+    JACOBI_MAX: 5.8e-16 by dstevd, 7.6e-16 by dstemr)."""
     monkeypatch.setattr(lumped, "JACOBI_MAX", 1)
     rng = np.random.default_rng(20240601)
     paths = set()

@@ -118,11 +118,18 @@ def undamped_indefinite(M, K, R=None, mechanisms=0) -> EigenSolution:
 
 
 def _norm2(a) -> float:
-    """Spectral norm: the largest |eigenvalue| of a symmetric matrix, else the largest
-    singular value; 0 for an empty or zero matrix."""
+    """Spectral norm: the largest |eigenvalue| of a symmetric matrix (Lanczos above 200
+    rows), else the largest singular value; 0 for an empty or zero matrix."""
     if not a.size or not np.any(a):
         return 0.0
     if np.array_equal(a, a.T):
+        if a.shape[0] > 200:           # Lanczos (ARPACK, fixed start vector) to 1e-12
+            from scipy.sparse.linalg import ArpackError, eigsh
+            try:
+                return float(abs(eigsh(a, k=1, which="LM", tol=1e-12, v0=np.ones(a.shape[0]),
+                                       return_eigenvectors=False)[0]))
+            except ArpackError:
+                pass
         lam = scipy.linalg.eigvalsh(a, check_finite=False)
         return float(max(abs(lam[0]), abs(lam[-1])))
     return float(np.linalg.norm(a, 2))

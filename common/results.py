@@ -182,8 +182,10 @@ class ModalResult:
         sk = s[keep]
         ends = np.asarray(shaft_ends, int).reshape(-1, 2)
         twist = x[:, ends[:, 1]] - x[:, ends[:, 0]]
-        gain = (np.asarray(stiffness, float)[None, :]
-                + sk[:, None] * np.asarray(damping, float)[None, :])
+        k, c = np.asarray(stiffness, float)[None, :], np.asarray(damping, float)[None, :]
+        # real shapes (undamped: s = i w or a real divergence root, no damper acting): the
+        # real part of (k + s c) twist is (k + Re(s) c) twist, in real arithmetic
+        gain = k + (sk.real if np.isrealobj(x) else sk)[:, None] * c
         torque = gain * twist
         rb = np.zeros(len(s), bool) if rigid_body is None else np.asarray(rigid_body, bool)
         return cls(model, solver, rpm, diagnostics=diagnostics, s=sk, shapes=x,
@@ -375,8 +377,6 @@ class ModalResult:
 
 def check_rpm(rpm):
     """rpm (rev/min, every rotor of the model) must be a finite speed >= 0."""
-    from .errors import RotortrainError
-
     if isinstance(rpm, bool) or not isinstance(rpm, (int, float)) or not math.isfinite(rpm) \
             or rpm < 0:
         raise RotortrainError(f"rpm must be a finite speed >= 0 (got {rpm!r})")
@@ -384,8 +384,6 @@ def check_rpm(rpm):
 
 def check_selection(count, fmax):
     """Validate the count / fmax arguments shared by both back-ends (fmax may be inf)."""
-    from .errors import RotortrainError
-
     if count is not None and fmax is not None:
         raise RotortrainError("give count or fmax, not both")
     if count is not None and (isinstance(count, bool) or not isinstance(count, (int, float))

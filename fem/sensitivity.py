@@ -456,9 +456,12 @@ def sensitivity(model, rpm=0.0, params=None, rotor=None, count=None, fmax=None,
     of the cluster, in ascending order, with a note. blades: 'rigid' or 'flexible'
     (``elements`` Hermite elements per blade, default fem.beam.DEFAULT_ELEMENTS); keys
     ROTOR.segmentN.mass (kg/m) and .lag_stiffness (N m^2) as in common.parameters.
-    ``steps`` is the TMM's resolution (tmm.sensitivity has the same signature); FEM has no
-    use for it.
+    ``steps`` (the TMM's blade resolution) is in the signature only so that both back-ends
+    share it: the FEM does not use it, and a value is an error (as through the registry).
     """
+    if steps is not None:
+        raise RotortrainError("option 'steps' is not used by the fem back-end's sensitivity "
+                              "(it is an option of tmm); the FEM mesh is set by elements")
     blades = blades or "rigid"
     elements = DEFAULT_ELEMENTS if elements is None else elements
     keys = resolve_params(model, params, blades)

@@ -252,3 +252,11 @@ def test_compare_mode_table_and_options_cover_both_back_ends():
     assert set(opts) == set(SOLVERS) | {"compare"}
     assert opts["fem"]["elements"] == 8 and "steps" not in opts["fem"]
     assert opts["tmm"]["steps"] == 9 and "elements" not in opts["tmm"]
+
+
+def test_fem_sensitivity_called_directly_refuses_the_tmm_steps():
+    """fem.sensitivity keeps ``steps`` in its signature (shared with tmm.sensitivity) but a
+    value is an error, as through the registry, not silently ignored."""
+    model = rotortrain.load("wang_xia_2022")
+    with pytest.raises(RotortrainError, match="'steps' is not used by the fem back-end"):
+        rotortrain.fem.sensitivity(model, steps=8)

@@ -7,7 +7,12 @@
   positive control: the first solve in the same process does compile and write the cache,
   so the check can fail;
 * ``rotortrain --version`` imports neither numpy nor Numba; verbs that do not solve
-  (models, validate) do not import Numba; the first TMM solve does.
+  (models, validate) do not import Numba; the first TMM solve does;
+* the cold-start notice (tmm/_coldstart.py): the first TMM solve on an empty cache prints
+  exactly one line on stderr (what compiles, roughly how long, where the cache is), a
+  second process on the same cache prints nothing. The cold run is the one the import check
+  above pays anyway (tmm.frequencies on wang_xia_2022, the smallest kernel module: a few
+  seconds cold); the warm one costs an interpreter start and a cache load (~1 s).
 """
 import json
 import os
@@ -15,15 +20,18 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 KERNELS = sorted(p.stem for p in (Path(__file__).resolve().parents[1] / "tmm").glob("_*kernels.py"))
 
 
-def fresh(code, env=None, tmp_path=None):
-    """stdout of ``code`` run in a fresh interpreter (fails the test on a non-zero exit)."""
+def fresh(code, env=None, tmp_path=None, stderr=False):
+    """stdout of ``code`` run in a fresh interpreter (fails the test on a non-zero exit);
+    (stdout, stderr) with ``stderr=True``."""
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                           env=env, cwd=tmp_path, timeout=600)
     assert proc.returncode == 0, proc.stderr
-    return proc.stdout.strip()
+    return (proc.stdout.strip(), proc.stderr) if stderr else proc.stdout.strip()
 
 
 def test_kernel_modules_found():
@@ -38,9 +46,14 @@ def test_import_rotortrain_and_backends_do_not_import_numba():
     assert json.loads(fresh("import json\n" + code)) == []
 
 
-def test_kernel_import_compiles_nothing_and_first_solve_does(tmp_path):
-    cache = tmp_path / "numba-cache"
-    cache.mkdir()
+FIRST_SOLVE = 'import rotortrain\nrotortrain.tmm.frequencies(rotortrain.load("wang_xia_2022"))\n'
+
+
+@pytest.fixture(scope="module")
+def cold_run(tmp_path_factory):
+    """(result, stderr, cache) of the first solve on an empty NUMBA_CACHE_DIR, after every
+    kernel module was imported and its dispatchers and the cache were looked at."""
+    cache = tmp_path_factory.mktemp("numba-cache")
     code = f"""
 import importlib, json, os
 from numba.core.dispatcher import Dispatcher
@@ -51,16 +64,20 @@ for name in {KERNELS!r}:
         if isinstance(obj, Dispatcher) and obj.__module__ == mod.__name__:
             out[name + "." + attr] = len(obj.signatures) + len(obj.overloads)
 files = [f for _, _, fs in os.walk({str(cache)!r}) for f in fs]
-import rotortrain
 from rotortrain.tmm import _fast_kernels
-rotortrain.tmm.frequencies(rotortrain.load("wang_xia_2022"))
+{FIRST_SOLVE}
 after = [f for _, _, fs in os.walk({str(cache)!r}) for f in fs]
 print(json.dumps({{"dispatchers": out, "files": files,
                   "solve_signatures": len(_fast_kernels.solve.signatures),
                   "index_files_after": sum(f.endswith(".nbi") for f in after)}}))
 """
     env = dict(os.environ, NUMBA_CACHE_DIR=str(cache))
-    got = json.loads(fresh(code, env=env).splitlines()[-1])
+    out, err = fresh(code, env=env, stderr=True)
+    return json.loads(out.splitlines()[-1]), err, cache
+
+
+def test_kernel_import_compiles_nothing_and_first_solve_does(cold_run):
+    got = cold_run[0]
     assert len(got["dispatchers"]) >= 10, got["dispatchers"]
     compiled = {k: v for k, v in got["dispatchers"].items() if v}
     assert compiled == {}, f"compiled at import: {compiled}"
@@ -90,3 +107,16 @@ def test_verbs_that_do_not_solve_do_not_import_numba_and_first_tmm_solve_does():
             "    main(['modes', 'wang_xia_2022', '--solver', 'tmm'])\n"
             "print(before, 'numba' in sys.modules, 'Hz' in buf.getvalue())")
     assert fresh(code) == "False True True"
+
+
+def test_cold_solve_prints_one_line_and_a_warm_one_nothing(cold_run):
+    got, err, cache = cold_run
+    assert got["index_files_after"] >= 1          # it did compile (and cache) the kernels
+    lines = err.splitlines()
+    assert len(lines) == 1, err
+    assert lines[0].startswith("rotortrain: compiling the TMM kernels (_fast_kernels) once, ")
+    assert lines[0].split("; cache in ")[1].startswith(str(cache)), lines[0]
+    # a later process on the same cache: nothing on stderr, and the same cache is used
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(cache))
+    out, err = fresh(FIRST_SOLVE + "print('done')", env=env, stderr=True)
+    assert out == "done" and err == ""

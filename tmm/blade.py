@@ -34,6 +34,8 @@ import numpy as np
 
 from rotortrain.common import RotortrainError
 
+from . import _coldstart
+
 DEFAULT_STEPS = 32          # per blade (Magnus 6): <= 1e-6 on 5 lag modes of Table 7, 0-600 rpm
 DEFAULT_ORDER = 6
 RTOL = 1e-13                # bracket width on lam = omega^2 (omega: 5e-14 relative)
@@ -126,6 +128,7 @@ def discretize(rotor, omega, steps=None, root=None, flap=False, order=DEFAULT_OR
 
 def _kernels():
     from . import _blade_kernels
+    _coldstart.notice(_blade_kernels)
     return _blade_kernels
 
 

@@ -18,6 +18,8 @@ import numpy as np
 from rotortrain.common import RotortrainError, kinematic_groups
 from rotortrain.common.results import check_rpm, check_selection
 
+from . import _coldstart
+
 _ATTR = "_rotortrain_tmm_fast"
 _TWO_PI = 2.0 * math.pi
 
@@ -125,6 +127,7 @@ def compiled(model) -> _Compiled:
     if c is None:
         _refuse(model)
         from . import _fast_kernels
+        _coldstart.notice(_fast_kernels)
 
         c = _Compiled(*_arrays(model), _fast_kernels.solve)
         object.__setattr__(model, _ATTR, c)

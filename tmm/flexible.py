@@ -33,6 +33,7 @@ from rotortrain.common import ModalResult, Mode, RotortrainError, rigid_body_sha
 from rotortrain.common.blade import flexible_station_names, rpm_to_rad_s
 from rotortrain.common.results import linf_normalise, sort_and_select
 
+from . import _coldstart
 from . import blade as tmm_blade
 from ._compile import GEAR, SHAFT, _compile
 
@@ -102,6 +103,7 @@ def _count(k, st, packed, lam):
 
 def _kernels():
     from . import _flex_kernels
+    _coldstart.notice(_flex_kernels)
     return _flex_kernels
 
 

@@ -51,6 +51,7 @@ from rotortrain.common import ModalResult, Mode, RotortrainError, rigid_body_sha
 from rotortrain.common.blade import flexible_station_names
 from rotortrain.common.results import linf_normalise, sort_and_select
 
+from . import _coldstart
 from . import flexible as flex
 from ._compile import GEAR, SHAFT
 from ._diagnostics import conditioning
@@ -84,6 +85,7 @@ def undamped(model):
 
 def _kernels():
     from . import _flex_damped_kernels
+    _coldstart.notice(_flex_damped_kernels, "_flex_kernels")
     return _flex_damped_kernels
 
 

@@ -27,6 +27,7 @@ from rotortrain.common import RotortrainError
 from rotortrain.common.blade import check_blade_model, choose_representation, rpm_to_rad_s
 from rotortrain.common.results import check_rpm
 
+from . import _coldstart
 from . import flexible as tmm_flexible
 
 RTOL = tmm_flexible.RTOL
@@ -83,6 +84,7 @@ def _with_speed(st, omega):
 def _upper_bound(model, st, want, omega):
     """lam_hi with N(lam_hi) >= want at rotor speed omega (grown by 4 as tmm.modes does)."""
     from . import _flex_kernels as k
+    _coldstart.notice(k, "_flex_fast_kernels")
 
     lam_hi = max(st.scale, 1.0)
     s = _with_speed(st, omega)

@@ -42,6 +42,7 @@ from rotortrain.common.blade import (check_blade_model, choose_representation,
 from rotortrain.common.parameters import (extended_selection, parameter_value, resolve_params,
                                           split_segment_key, trim_selection)
 
+from . import _coldstart
 from . import blade as tmm_blade
 
 CLUSTER = 1e-6
@@ -258,6 +259,7 @@ def sensitivity(model, rpm=0.0, params=None, rotor=None, count=None, fmax=None, 
     """``tmm.modes(..., blades='flexible', steps=steps)`` with every mode's eigenvalue
     sensitivities attached (keys, conventions and output as ``fem.sensitivity``)."""
     from . import _flex_sens_kernels as kernels
+    _coldstart.notice(kernels, "_flex_kernels")
     from .modes import modes as tmm_modes
 
     representation = choose_representation(model, rotor)

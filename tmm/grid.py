@@ -31,6 +31,7 @@ import numpy as np
 from rotortrain.common import RotortrainError, kinematic_groups, with_parameters
 from rotortrain.common.results import check_selection
 
+from . import _coldstart
 from . import fast
 
 _TWO_PI = 2.0 * math.pi
@@ -289,6 +290,7 @@ def _run(parent, flts, rows, cols, vals, scr0, bounds, out, found, work, lam_cap
     import numba
 
     from ._grid_kernels import solve_grid
+    _coldstart.notice(solve_grid)
 
     before = numba.get_num_threads()
     if threads is not None:

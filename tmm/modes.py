@@ -24,6 +24,7 @@ import numpy as np
 from rotortrain.common import ModalResult, Mode, RotortrainError, rigid_body_shape
 from rotortrain.common.results import check_rpm, check_selection, linf_normalise, sort_and_select
 
+from . import _coldstart
 from ._compile import compile_model
 from ._diagnostics import conditioning
 
@@ -126,6 +127,7 @@ def _cap(fmax):
 
 def _run_undamped(cm, want, cap, shapes):
     from . import _kernels
+    _coldstart.notice(_kernels)
 
     return _kernels.undamped_modes(cm.tree, cm.skeleton, cm.n_dof, _n_zero_modes(cm), cm.omega_lo,
                                    cm.omega_hi, cap, want, RTOL_BISECT, shapes)
@@ -133,6 +135,7 @@ def _run_undamped(cm, want, cap, shapes):
 
 def _undamped(model, cm, want, cap):
     from . import _kernels
+    _coldstart.notice(_kernels)
 
     tree_out, cyc_out = _kernels.solve_undamped(
         cm.tree, cm.skeleton, cm.n_dof, _n_zero_modes(cm), cm.omega_lo, cm.omega_hi, cap, want,
@@ -157,6 +160,7 @@ def _undamped_gyroscopic(model, cm):
     """'mbc' at rpm > 0 without dampers: the tree's undamped roots as s = i w with complex
     shapes (as FEM's first-order form gives them), plus the cyclic pairs."""
     from . import _kernels
+    _coldstart.notice(_kernels)
 
     tree_out, cyc_out = _kernels.solve_undamped(
         cm.tree, cm.skeleton, cm.n_dof, cm.n_rigid, cm.omega_lo, cm.omega_hi, -1.0, cm.n_dof,
@@ -206,6 +210,7 @@ def _cyclic(model, cm, cyc_out):
 
 def _damped(model, cm):
     from . import _kernels
+    _coldstart.notice(_kernels)
 
     if not (model.damped or np.any(cm.damping.c_disk > 0)) and not cm.cyclic_damped:
         return _undamped_gyroscopic(model, cm)

@@ -28,6 +28,7 @@ from rotortrain.common import RotortrainError
 from rotortrain.common.parameters import (parameter_value, resolve_params, segment_mass_chain,
                                           split_segment_key)
 
+from . import _coldstart
 from ._compile import compile_model, tangent
 from .modes import modes as tmm_modes
 
@@ -100,6 +101,7 @@ def sensitivity(model, rpm=0.0, params=None, rotor=None, count=None, fmax=None,
     ``elements`` is the FEM's mesh (same signature as fem.sensitivity); the TMM has no mesh.
     """
     from . import _kernels
+    _coldstart.notice(_kernels)
 
     if model.rotors and (blades or "rigid") != "rigid":
         from rotortrain.common.blade import check_blade_model, choose_representation

@@ -1,0 +1,134 @@
+"""The cold-start notice: one line on stderr before the TMM kernels compile (issue 12 item 5).
+
+A first TMM solve on an empty Numba cache compiles its kernels, which takes seconds to a
+minute with no output (it looks hung). A driver calls :func:`notice` with the kernel
+modules it is about to call, right after importing them (importing a kernel module
+compiles nothing): if none of the Numba dispatchers of a module (or of the kernel modules
+it takes dispatchers from) has a fresh cache index, the kernels are about to compile, and
+one line says so::
+
+    rotortrain: compiling the TMM kernels (_kernels) once, about 25 s; cache in DIR
+
+Nothing is printed when the cache is warm, and each module is looked at once per process
+(a later call is a set lookup). "Fresh" is Numba's own rule, read through the dispatcher's
+cache object (``Dispatcher._cache._cache_file._load_index()``): the index file
+``<module>.<function>-<line>.py<ver>.nbi`` exists in the directory Numba caches that
+function in (``NUMBA_CACHE_DIR/<folder>_<sha1>`` when that variable is set, else
+``__pycache__`` next to the module when writable, else the user-wide cache), was written by
+the installed Numba version and stamps the current source (a content hash in recent Numba,
+mtime and size in older ones). A module with any fresh index counts as cached: a path that adds
+new kernels or signatures to a partly cached module compiles them without a notice. If
+the private cache API is missing (another Numba) or jitting is disabled, nothing is
+printed.
+
+The estimate is the module's source lines times :data:`SECONDS_PER_LINE`, the cold compile
+of all TMM kernels divided by their lines (``benchmarks/bench_compile.py`` prints both the
+measured time and this estimate, so the rate can be checked after a refactor). Only the
+standard library is imported here; Numba is already loaded by the kernel modules.
+"""
+from __future__ import annotations
+
+import importlib
+import sys
+
+# s per source line of a kernel module: ~66 s cold for the ~3 600 lines of tmm/_*kernels.py
+# on the 2-core machine (issue 12); benchmarks/bench_compile.py prints the current ratio
+SECONDS_PER_LINE = 66.0 / 3600.0
+
+_looked_at: set[str] = set()        # kernel modules looked at in this process
+_calls: set[tuple] = set()          # notice() arguments seen in this process
+
+
+def _dispatchers(module):
+    from numba.core.dispatcher import Dispatcher
+
+    return [obj for obj in vars(module).values() if isinstance(obj, Dispatcher)]
+
+
+def _with_dependencies(modules):
+    """The given kernel modules and, transitively, those they import dispatchers from."""
+    out, todo = {}, list(modules)
+    while todo:
+        mod = todo.pop()
+        if mod.__name__ in out:
+            continue
+        out[mod.__name__] = mod
+        todo += [sys.modules[d.__module__] for d in _dispatchers(mod)
+                 if d.__module__ != mod.__name__ and d.__module__ in sys.modules]
+    return list(out.values())
+
+
+def _index(dispatcher):
+    """(fresh, cache directory) of one dispatcher; fresh is None when it cannot be told."""
+    cache = getattr(dispatcher, "_cache", None)
+    index = getattr(cache, "_cache_file", None)
+    if index is None or not hasattr(index, "_load_index"):
+        return None, None
+    try:
+        return bool(index._load_index()), getattr(cache, "_cache_path", None)
+    except Exception:  # an unreadable index: Numba recompiles too, but do not guess
+        return None, None
+
+
+def cold(module):
+    """The cache directory of ``module``'s kernels if none of them has a fresh cache index
+    (so its first call compiles), else None (cached, or cannot be told)."""
+    folder = None
+    for d in _dispatchers(module):
+        if d.__module__ != module.__name__:
+            continue
+        fresh, path = _index(d)
+        if fresh is None or fresh:
+            return None
+        folder = folder or path
+    return folder
+
+
+def lines(module) -> int:
+    """Source lines of ``module`` (0 if its file cannot be read)."""
+    try:
+        with open(module.__file__, "rb") as fh:
+            return sum(1 for _ in fh)
+    except (OSError, TypeError, AttributeError):
+        return 0
+
+
+def estimate(modules) -> float:
+    """Rough cold compile time (s) of the kernels of ``modules`` on the 2-core machine."""
+    return SECONDS_PER_LINE * sum(lines(m) for m in modules)
+
+
+def _module(kernels):
+    """A kernel module from a module, a dispatcher or function in it, or its name in
+    ``rotortrain.tmm`` (imported: importing a kernel module compiles nothing)."""
+    if isinstance(kernels, str):
+        return importlib.import_module(f"{__package__}.{kernels}")
+    if hasattr(kernels, "__file__"):
+        return kernels
+    return sys.modules[kernels.__module__]
+
+
+def notice(*kernels, stream=None) -> bool:
+    """Print one line on ``stream`` (stderr) if the kernel modules ``kernels`` (modules,
+    functions in them or their names in ``rotortrain.tmm``; with the kernel modules they
+    draw dispatchers from) are about to compile cold; True if printed. Name every kernel
+    module of the driver's path in its first call, so a cold path prints one line. Each
+    module is looked at once per process: a later call is a set lookup."""
+    if kernels in _calls:                 # the per-solve cost: one tuple hash, one lookup
+        return False
+    _calls.add(kernels)
+    todo = [m for m in _with_dependencies([_module(k) for k in kernels])
+            if m.__name__ not in _looked_at]
+    if not todo:
+        return False
+    _looked_at.update(m.__name__ for m in todo)
+    found = [(m, cold(m)) for m in todo]
+    found = [(m, folder) for m, folder in found if folder is not None]
+    if not found:
+        return False
+    names = ", ".join(m.__name__.rsplit(".", 1)[-1] for m, _ in found)
+    seconds = estimate([m for m, _ in found])
+    rough = f"about {5 * round(seconds / 5):.0f} s" if seconds >= 7.5 else "a few seconds"
+    print(f"rotortrain: compiling the TMM kernels ({names}) once, {rough}; cache in "
+          f"{found[0][1]}", file=stream or sys.stderr, flush=True)
+    return True

@@ -1,7 +1,22 @@
-"""Shared helpers for the tests: small models written as TOML text."""
+"""Shared helpers for the tests: small models written as TOML text; BLAS threads.
+
+BLAS runs on one thread in the suite (and the subprocesses it starts, which inherit the
+environment), unless OPENBLAS_NUM_THREADS is set already: numpy's and scipy's wheels each
+bundle an OpenBLAS that starts a pool per core, and on the 2 shared cores the 4 spinning
+threads made the dense FEM solves of the flexible-blade tests 4-15x slower (measured:
+tests/test_tmm_flexible_damped.py 177 s -> 44 s warm; one damped flexible fem.modes 107 s ->
+6.8 s). Set here, before any test imports numpy. No tolerance depends on it; the goldens
+do (their last digits follow the BLAS blocking), so tests/test_golden.py runs at the
+thread count recorded with them (:func:`blas_threads`).
+"""
+import contextlib
+import ctypes
+import os
 import textwrap
 
-import pytest
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import pytest  # noqa: E402
 
 
 def toml_model(body: str, name: str = "t") -> str:
@@ -32,3 +47,43 @@ def uniform_blade_rotor(root="hingeless", ei=1.0, m=1.0, e=0.0, length=1.0, spri
     for a, b in zip(edges[:-1], edges[1:]):
         body += f"[[rotor.segment]]\nspan = [{a}, {b}]\nmass = {m}\nlag_stiffness = {ei}\n"
     return loads(toml_model(body)).rotors[0]
+
+
+def _openblas_libraries():
+    """(get, set) thread functions of every OpenBLAS loaded in this process (numpy's and
+    scipy's; load them first)."""
+    out = []
+    try:
+        maps = open("/proc/self/maps").read().splitlines()
+    except OSError:
+        return out
+    for path in sorted({ln.split()[-1] for ln in maps if "openblas" in ln}):
+        lib = ctypes.CDLL(path)
+        for prefix in ("scipy_openblas_", "openblas_"):
+            for suffix in ("64_", ""):
+                get = getattr(lib, f"{prefix}get_num_threads{suffix}", None)
+                put = getattr(lib, f"{prefix}set_num_threads{suffix}", None)
+                if get is not None and put is not None:
+                    out.append((get, put))
+                    break
+            else:
+                continue
+            break
+    return out
+
+
+@contextlib.contextmanager
+def blas_threads(n):
+    """Run the block with every loaded OpenBLAS on ``n`` threads (restored afterwards)."""
+    import numpy  # noqa: F401  (load both BLAS libraries)
+    import scipy.linalg  # noqa: F401
+
+    libs = _openblas_libraries()
+    before = [get() for get, _ in libs]
+    for _, put in libs:
+        put(int(n))
+    try:
+        yield
+    finally:
+        for (_, put), b in zip(libs, before):
+            put(int(b))

@@ -30,7 +30,9 @@ def run_all(monkeypatch):
 
 def test_quick_bench_prints_header_and_sections(tmp_path):
     out_json = tmp_path / "bench.json"
-    proc = subprocess.run(CLI + ["bench", "--quick", "--json", str(out_json)],
+    # one repeat: the checks are of structure and agreement, never of timing statistics
+    # (start-up section 11.7 s -> 4.7 s, frequencies 4.1 s -> 2.9 s, measured under load)
+    proc = subprocess.run(CLI + ["bench", "--quick", "--repeats", "1", "--json", str(out_json)],
                           capture_output=True, text=True, timeout=900)
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert "Traceback" not in proc.stderr

@@ -95,10 +95,14 @@ def _recorder():
     return module
 
 
+_RECORDED_HOSTS = []        # the host fingerprint of every golden file read
+
+
 def _golden_cases():
     out = []
     for path in sorted(GOLDEN.glob("*.json")):
         doc = json.loads(path.read_text())
+        _RECORDED_HOSTS.append(doc.get("host") or {})
         for case in doc["cases"]:
             out.append(pytest.param(dict(case, host=doc.get("host")), id=" ".join(case["argv"])))
     return out
@@ -223,6 +227,20 @@ def case_rtol(case) -> float:
 
 
 _RECORDER = None
+
+
+@pytest.fixture(scope="module", autouse=True)
+def recorded_blas_threads():
+    """The BLAS thread count the goldens were recorded with (tests/conftest.py puts the rest
+    of the suite on one thread; another count moves 42 cases by 1e-12..1e-10)."""
+    from conftest import blas_threads
+
+    counts = {n for host in _RECORDED_HOSTS for n in host.get("openblas_threads", [])}
+    if len(counts) != 1:          # no goldens or mixed recordings: leave the threads alone
+        yield
+        return
+    with blas_threads(counts.pop()):
+        yield
 
 
 @pytest.mark.parametrize("case", _golden_cases())

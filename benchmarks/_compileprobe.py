@@ -2,7 +2,9 @@
 
     NUMBA_CACHE_DIR=DIR python benchmarks/_compileprobe.py
 
-Prints one JSON object {entry: seconds}: the time of the first call of each entry point, in
+Prints one JSON object {"times": {entry: seconds}, "notices": {entry: stderr}}: the time of
+the first call of each entry point and what it printed on stderr (the cold-start notice of
+tmm/_coldstart.py, or nothing), in
 this order (each compiles, or loads from DIR, only the kernels not yet loaded by the ones
 before it): 'import' (import rotortrain.tmm), 'numba' (import numba, which the first solve
 would otherwise pay), 'frequencies' (tmm.frequencies on
@@ -12,6 +14,8 @@ table7_blade_hinged, first 4 modes), 'sensitivity' (tmm.sensitivity on wang_xia_
 """
 from __future__ import annotations
 
+import contextlib
+import io
 import json
 import time
 
@@ -40,11 +44,15 @@ def main():
              ("flexible", lambda: tmm.modes(rotortrain.load("table7_blade_hinged"),
                                             blades="flexible", count=4)),
              ("sensitivity", lambda: tmm.sensitivity(wx))]
+    notices = {}
     for name, fn in calls:
+        err = io.StringIO()
         t = time.perf_counter()
-        fn()
+        with contextlib.redirect_stderr(err):
+            fn()
         out[name] = time.perf_counter() - t
-    print(json.dumps(out))
+        notices[name] = err.getvalue().strip()
+    print(json.dumps({"times": out, "notices": notices}))
 
 
 if __name__ == "__main__":

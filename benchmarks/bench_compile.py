@@ -9,7 +9,9 @@ loads them from that cache ("from cache"). Rows: the first-call time of each ent
 each pays only for the kernels the earlier ones did not load), ``import rotortrain.tmm``
 and ``import numba``, and their total. Ratio = cold / cached. The warm solve itself is
 microseconds to milliseconds (see the frequencies and modes sections), so a first call is
-almost all compile or cache load. Repeats are capped at 3 (a cold compile of all kernels
+almost all compile or cache load. The cold rows' note gives the estimate the cold-start
+notice (tmm/_coldstart.py) printed before that call; a cached row says whether any notice
+was printed (it must not be). Repeats are capped at 3 (a cold compile of all kernels
 takes about a minute on 2 loaded cores); --quick skips the section.
 """
 from __future__ import annotations
@@ -43,15 +45,25 @@ def probe(cache):
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
+def _estimate(line):
+    """The estimate in a cold-start notice line ('about 20 s', 'a few seconds'), or 'none'."""
+    if not line:
+        return "none"
+    return line.split(" once, ", 1)[-1].split(";", 1)[0]
+
+
 def rows(repeats: int = 7, quick: bool = False) -> list[dict]:
     if quick:
         return [row(SECTION, "-", "Numba compile cold / from cache",
                     note="skipped in --quick (a cold compile takes about a minute)")]
-    cold, cached = [], []
+    cold, cached, said_cold, said_cached = [], [], {}, set()
     for _ in range(max(1, min(repeats, 3))):
         with tempfile.TemporaryDirectory(prefix="rotortrain-bench-numba-") as cache:
-            cold.append(probe(cache))
-            cached.append(probe(cache))
+            c, w = probe(cache), probe(cache)
+            cold.append(c["times"])
+            cached.append(w["times"])
+            said_cold = c["notices"]
+            said_cached |= {k for k, v in w["notices"].items() if v}
     out = []
     for key, what, case in ENTRIES + [("total", "all of the above", "")]:
         c = [sum(d.values()) if key == "total" else d[key] for d in cold]
@@ -63,10 +75,13 @@ def rows(repeats: int = 7, quick: bool = False) -> list[dict]:
                            note=f"{len(c + w)} fresh processes (no compile at import)"))
             continue
         (mc, sc), (mw, sw) = median_spread(c), median_spread(w)
+        notice = "" if key == "total" else f"; notice: {_estimate(said_cold.get(key))}"
+        warm = ("" if key == "total" else
+                "; NOTICE PRINTED FROM CACHE" if key in said_cached else "; no notice")
         out.append(row(SECTION, label, f"{what}: first call, cold", mc, sc,
-                       note=f"fresh NUMBA_CACHE_DIR, {len(c)} repeats"))
+                       note=f"fresh NUMBA_CACHE_DIR, {len(c)} repeats{notice}"))
         out.append(row(SECTION, label, f"{what}: first call, from cache", mw, sw,
-                       mc / mw if mw > 0 else None, note="ratio = cold/cached"))
+                       mc / mw if mw > 0 else None, note=f"ratio = cold/cached{warm}"))
     return out
 
 

@@ -8,12 +8,19 @@ in a fresh process, timed from spawn to exit; median and spread over the repeats
 with a warm Numba cache < 2 s. The ``import rotortrain`` row also checks that Numba was
 not imported (the note says so). --quick: the first three commands only. The ``rotortrain`` script next to this interpreter is
 used when present, else ``python -m rotortrain.cli``.
+
+Cold rows (not in --quick): the first ``rotortrain modes wang_xia_2022 --solver tmm`` on
+a fresh empty ``NUMBA_CACHE_DIR`` (once; the note counts the cold-start notice lines it
+printed on stderr: one expected), and, only with ``ROTORTRAIN_BENCH_CLONE=1`` (it takes
+minutes), ``git clone`` of this checkout and ``make test`` in the clone, timed from clone
+to exit (fresh venv, empty Numba cache).
 """
 from __future__ import annotations
 
 import os
 import subprocess
 import sys
+import tempfile
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
@@ -69,7 +76,38 @@ def rows(repeats: int = 7, quick: bool = False) -> list[dict]:
         if label.startswith("python"):
             note += "; numba imported: " + text.strip()
         out.append(row(SECTION, "fresh process", label, med, spread, target=target, note=note))
-    return out
+    return out if quick else out + cold_rows()
+
+
+def cold_rows() -> list[dict]:
+    """The first CLI result on an empty Numba cache; the fresh-clone ``make test`` (opt-in)."""
+    label = "rotortrain modes wang_xia_2022 --solver tmm"
+    out = []
+    with tempfile.TemporaryDirectory(prefix="rotortrain-bench-numba-") as cache:
+        t = time.perf_counter()
+        proc = subprocess.run(cli() + ["modes", "wang_xia_2022", "--solver", "tmm"],
+                              capture_output=True, text=True, timeout=1800,
+                              env=dict(os.environ, NUMBA_CACHE_DIR=cache))
+        dt = time.perf_counter() - t
+    said = [ln for ln in proc.stderr.splitlines() if ln.startswith("rotortrain: compiling")]
+    out.append(row(SECTION, "empty Numba cache", f"{label}: first result, cold",
+                   dt if proc.returncode == 0 else None,
+                   note=(f"one fresh process and NUMBA_CACHE_DIR; {len(said)} notice line(s)"
+                         if proc.returncode == 0 else f"FAILED: {proc.stderr[-300:]}")))
+    what = "git clone + make test (fresh venv, empty Numba cache)"
+    if os.environ.get("ROTORTRAIN_BENCH_CLONE") != "1":
+        return out + [row(SECTION, "fresh clone", what,
+                          note="skipped: set ROTORTRAIN_BENCH_CLONE=1 (takes minutes)")]
+    here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    with tempfile.TemporaryDirectory(prefix="rotortrain-bench-clone-") as tmp:
+        t = time.perf_counter()
+        proc = subprocess.run(f"git clone -q {here} {tmp}/x && make -C {tmp}/x test",
+                              shell=True, capture_output=True, text=True, timeout=7200)
+        dt = time.perf_counter() - t
+    tail = proc.stdout.strip().splitlines()[-1:] or ["?"]
+    return out + [row(SECTION, "fresh clone", what, dt if proc.returncode == 0 else None,
+                      target="< 240 s", note=(tail[0] if proc.returncode == 0
+                                              else f"FAILED: {tail[0]}"))]
 
 
 if __name__ == "__main__":

@@ -286,12 +286,13 @@ def test_string_limit_is_legendre_and_bounded():
     tension vanishes, has width (EI / (m Omega^2 L))^(1/3). Consecutive deficits at EI =
     1e-4, 1e-5, 1e-6 therefore shrink by ~10^(1/3) = 2.154."""
     eis = (1e-4, 1e-5, 1e-6)
-    deficits = []
+    deficits, w = [], {}
     for ei in eis:
         lower, upper, slope = string_bounds(3, ei)
         assert slope[1] == pytest.approx(525.0, rel=1e-12)
-        lam = tmm_blade.blade_lag_frequencies(uniform_blade_rotor(root="hinged", ei=ei), 1.0,
-                                              steps=1024, count=3, flap=True) ** 2
+        w[ei] = tmm_blade.blade_lag_frequencies(uniform_blade_rotor(root="hinged", ei=ei), 1.0,
+                                                steps=1024, count=3, flap=True)
+        lam = w[ei] ** 2
         assert lam[0] == pytest.approx(1.0, abs=1e-9)
         assert np.all(lam[1:] >= lower[1:]) and np.all(lam <= upper * (1 + 1e-12)), (ei, lam)
         deficits.append(slope[1] - (lam[1] - lower[1]) / ei)
@@ -300,9 +301,8 @@ def test_string_limit_is_legendre_and_bounded():
     assert ratios[-1] == pytest.approx(10 ** (1 / 3), rel=0.03), ratios
     # the FEM (Richardson, 128/256 elements resolve the 0.05-wide layer at EI = 1e-4)
     blade = uniform_blade_rotor(root="hinged", ei=1e-4)
-    w_t = tmm_blade.blade_lag_frequencies(blade, 1.0, steps=1024, count=3, flap=True)
-    np.testing.assert_allclose(fem_reference(blade, 1.0, 3, elements=128, flap=True)[0], w_t,
-                               rtol=1e-6)
+    np.testing.assert_allclose(fem_reference(blade, 1.0, 3, elements=128, flap=True)[0],
+                               w[1e-4], rtol=1e-6)     # the TMM roots of the loop's first EI
 
 
 def test_string_limit_in_lag():

@@ -170,8 +170,14 @@ def blade_alone():
     return hinged(m, 2.0e5, [2.0e3])
 
 
-def test_blade_alone_root_damper_equals_fem(blade_alone):
-    res = rotortrain.tmm.modes(blade_alone, rpm=300.0, blades="flexible", count=6)
+@pytest.fixture(scope="module")
+def blade_alone_modes(blade_alone):
+    """The TMM solve both blade-alone tests check (one solve, two sets of assertions)."""
+    return rotortrain.tmm.modes(blade_alone, rpm=300.0, blades="flexible", count=6)
+
+
+def test_blade_alone_root_damper_equals_fem(blade_alone, blade_alone_modes):
+    res = blade_alone_modes
     d = res.diagnostics
     assert d["certificate_ok"] and d["aberth_converged"]
     assert all(m.damped for m in res)
@@ -188,7 +194,7 @@ def test_blade_alone_root_damper_equals_fem(blade_alone):
         assert np.min(np.abs(fem - z)) / abs(z) <= RTOL
 
 
-def test_blade_alone_boundary_layer_root(blade_alone):
+def test_blade_alone_boundary_layer_root(blade_alone, blade_alone_modes):
     """The hinged root damper adds one real root far out: near the root the blade is a beam
     on the 'foundation' m sigma^2 (s = -sigma), V = e^{-ax} sin(ax), a = (m sigma^2/EI)^(1/4)
     / sqrt 2, and the root condition EI V'' = (k - sigma c) V' gives c u^2 - A u - k = 0,
@@ -198,7 +204,7 @@ def test_blade_alone_boundary_layer_root(blade_alone):
     sigma ~ c / (m h^3)) run off with the mesh. Converged (Richardson of 192 and 384
     elements, which resolve the 0.1 m layer) the FEM is within 1e-6 of the TMM (6.4e-8
     measured)."""
-    res = rotortrain.tmm.modes(blade_alone, rpm=300.0, blades="flexible", count=6)
+    res = blade_alone_modes
     real = [m.eigenvalue.real for m in res if m.eigenvalue.imag == 0]
     assert len(real) == 1 and res.diagnostics["real_axis"]["roots"] == 1
     sig = -real[0]

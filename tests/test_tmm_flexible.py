@@ -3,8 +3,6 @@
 Hermite elements' h^4 rate, tests/test_fem_beam.py), the blade-alone chain and the count."""
 import json
 import math
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -135,19 +133,20 @@ def test_refusals():
         rotortrain.tmm.modes(damped, blades="flexible", count=2)
 
 
-def test_cli_flexible_tmm():
-    out = subprocess.run([sys.executable, "-m", "rotortrain.cli", "modes", "xv15_config2_table7",
-                          "--blades", "flexible", "--solver", "tmm", "--rpm", "565", "--count",
-                          "8", "--steps", "40", "--json"], capture_output=True, text=True,
-                         check=True).stdout
-    data = json.loads(out)
+def test_cli_flexible_tmm(capsys):
+    # in process (the real-process CLI: tests/test_validation_cli.py, the README blocks)
+    from rotortrain.cli import main
+
+    assert main(["modes", "xv15_config2_table7", "--blades", "flexible", "--solver", "tmm",
+                 "--rpm", "565", "--count", "8", "--steps", "40", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
     ref = rotortrain.tmm.modes(rotortrain.load("xv15_config2_table7"), rpm=565.0,
                                blades="flexible", count=8, steps=40).frequencies_hz
     np.testing.assert_allclose([m["frequency_hz"] for m in data["modes"]], ref, rtol=1e-14)
     assert "r1.V6" in data["modes"][1]["shape"]
 
 
-def test_convergence_study_rates_and_agreement(tmp_path):
+def test_convergence_study_rates_and_agreement(tmp_path, capsys):
     """FEM converges like h^4, TMM (Magnus 6) like h^6, and FEM's Richardson limit meets the
     TMM reference to ~1e-7 (rotortrain converge; README). Measured on these meshes: rates
     4.11 and 6.91 (the fit over 12/24/48 steps is pre-asymptotic, above 6), agreement
@@ -161,8 +160,9 @@ def test_convergence_study_rates_and_agreement(tmp_path):
     assert st.tmm_error[-1] < 1e-9 and st.fem_error[-1] < 1e-5
     assert st.agreement < 2e-7
     png = tmp_path / "conv.png"
-    out = subprocess.run([sys.executable, "-m", "rotortrain.cli", "converge",
-                          "table7_blade_hinged", "--rpm", "458", "--count", "3", "--json",
-                          "--plot", str(png)], capture_output=True, text=True, check=True)
-    data = json.loads(out.stdout)
+    from rotortrain.cli import main
+
+    assert main(["converge", "table7_blade_hinged", "--rpm", "458", "--count", "3", "--json",
+                 "--plot", str(png)]) == 0
+    data = json.loads(capsys.readouterr().out)
     assert data["fem_richardson_vs_tmm"] < RTOL and png.stat().st_size > 1000

@@ -1,11 +1,11 @@
 """The cold-start notice: one line on stderr before the TMM kernels compile (issue 12 item 5).
 
 A first TMM solve on an empty Numba cache compiles its kernels, which takes seconds to a
-minute with no output (it looks hung). A driver calls :func:`notice` with the kernel
-modules it is about to call, right after importing them (importing a kernel module
-compiles nothing): if none of the Numba dispatchers of a module (or of the kernel modules
-it takes dispatchers from) has a fresh cache index, the kernels are about to compile, and
-one line says so::
+minute with no output (it looks hung). A driver calls :func:`notice` with the entry
+kernels (or kernel modules) it is about to call, right after importing them (importing a
+kernel module compiles nothing): if an entry dispatcher has no fresh cache index (a module:
+if none of its dispatchers, nor of the kernel modules it takes dispatchers from, has one),
+it is about to compile, and one line says so::
 
     rotortrain: compiling the TMM kernels (_kernels) once, about 25 s; cache in DIR
 
@@ -16,8 +16,9 @@ cache object (``Dispatcher._cache._cache_file._load_index()``): the index file
 function in (``NUMBA_CACHE_DIR/<folder>_<sha1>`` when that variable is set, else
 ``__pycache__`` next to the module when writable, else the user-wide cache), was written by
 the installed Numba version and stamps the current source (a content hash in recent Numba,
-mtime and size in older ones). A module with any fresh index counts as cached: a path that adds
-new kernels or signatures to a partly cached module compiles them without a notice. If
+mtime and size in older ones). A cached entry compiled for other argument types compiles the new
+signature without a notice (the damped/complex paths have entries of their own), and so
+does a module with any fresh index (hence entries where a module is shared by paths). If
 the private cache API is missing (another Numba) or jitting is disabled, nothing is
 printed.
 
@@ -108,27 +109,38 @@ def _module(kernels):
     return sys.modules[kernels.__module__]
 
 
+def _entry_cold(dispatcher):
+    """The cache directory of one entry dispatcher if it has no fresh index, else None (its
+    callees compile with it and load from its cache entry with it)."""
+    fresh, path = _index(dispatcher)
+    return path if fresh is False else None
+
+
 def notice(*kernels, stream=None) -> bool:
-    """Print one line on ``stream`` (stderr) if the kernel modules ``kernels`` (modules,
-    functions in them or their names in ``rotortrain.tmm``; with the kernel modules they
-    draw dispatchers from) are about to compile cold; True if printed. Name every kernel
-    module of the driver's path in its first call, so a cold path prints one line. Each
-    module is looked at once per process: a later call is a set lookup."""
+    """Print one line on ``stream`` (stderr) if ``kernels`` are about to compile cold; True
+    if printed. Each is an entry dispatcher the driver is about to call (cold when it has
+    no fresh cache index), or a kernel module, or its name in ``rotortrain.tmm`` (cold when
+    none of its dispatchers, nor of the kernel modules it draws dispatchers from, has
+    one). Name every kernel of the driver's path in its first call, so a cold path prints
+    one line. Each is looked at once per process: a later call is a set lookup."""
     if kernels in _calls:                 # the per-solve cost: one tuple hash, one lookup
         return False
     _calls.add(kernels)
-    todo = [m for m in _with_dependencies([_module(k) for k in kernels])
-            if m.__name__ not in _looked_at]
+    entries = [k for k in kernels if not isinstance(k, str) and not hasattr(k, "__file__")]
+    modules = _with_dependencies([_module(k) for k in kernels if k not in entries])
+    todo = [(f"{e.__module__}.{e.__name__}", _module(e), _entry_cold, e) for e in entries]
+    todo += [(m.__name__, m, cold, m) for m in modules]
+    todo = [t for t in todo if t[0] not in _looked_at]
     if not todo:
         return False
-    _looked_at.update(m.__name__ for m in todo)
-    found = [(m, cold(m)) for m in todo]
-    found = [(m, folder) for m, folder in found if folder is not None]
+    _looked_at.update(t[0] for t in todo)
+    found = [(name, mod, check(obj)) for name, mod, check, obj in todo]
+    found = [(name, mod, folder) for name, mod, folder in found if folder is not None]
     if not found:
         return False
-    names = ", ".join(m.__name__.rsplit(".", 1)[-1] for m, _ in found)
-    seconds = estimate([m for m, _ in found])
+    names = ", ".join(name.split(".", 2)[-1] for name, _, _ in found)
+    seconds = estimate(list({id(m): m for _, m, _ in found}.values()))
     rough = f"about {5 * round(seconds / 5):.0f} s" if seconds >= 7.5 else "a few seconds"
     print(f"rotortrain: compiling the TMM kernels ({names}) once, {rough}; cache in "
-          f"{found[0][1]}", file=stream or sys.stderr, flush=True)
+          f"{found[0][2]}", file=stream or sys.stderr, flush=True)
     return True

@@ -127,7 +127,7 @@ def _cap(fmax):
 
 def _run_undamped(cm, want, cap, shapes):
     from . import _kernels
-    _coldstart.notice(_kernels)
+    _coldstart.notice(_kernels.undamped_modes)
 
     return _kernels.undamped_modes(cm.tree, cm.skeleton, cm.n_dof, _n_zero_modes(cm), cm.omega_lo,
                                    cm.omega_hi, cap, want, RTOL_BISECT, shapes)
@@ -135,7 +135,7 @@ def _run_undamped(cm, want, cap, shapes):
 
 def _undamped(model, cm, want, cap):
     from . import _kernels
-    _coldstart.notice(_kernels)
+    _coldstart.notice(_kernels.solve_undamped)
 
     tree_out, cyc_out = _kernels.solve_undamped(
         cm.tree, cm.skeleton, cm.n_dof, _n_zero_modes(cm), cm.omega_lo, cm.omega_hi, cap, want,
@@ -160,7 +160,7 @@ def _undamped_gyroscopic(model, cm):
     """'mbc' at rpm > 0 without dampers: the tree's undamped roots as s = i w with complex
     shapes (as FEM's first-order form gives them), plus the cyclic pairs."""
     from . import _kernels
-    _coldstart.notice(_kernels)
+    _coldstart.notice(_kernels.solve_undamped)
 
     tree_out, cyc_out = _kernels.solve_undamped(
         cm.tree, cm.skeleton, cm.n_dof, cm.n_rigid, cm.omega_lo, cm.omega_hi, -1.0, cm.n_dof,
@@ -210,7 +210,7 @@ def _cyclic(model, cm, cyc_out):
 
 def _damped(model, cm):
     from . import _kernels
-    _coldstart.notice(_kernels)
+    _coldstart.notice(_kernels.solve_damped)
 
     if not (model.damped or np.any(cm.damping.c_disk > 0)) and not cm.cyclic_damped:
         return _undamped_gyroscopic(model, cm)

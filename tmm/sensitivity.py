@@ -101,7 +101,7 @@ def sensitivity(model, rpm=0.0, params=None, rotor=None, count=None, fmax=None,
     ``elements`` is the FEM's mesh (same signature as fem.sensitivity); the TMM has no mesh.
     """
     from . import _kernels
-    _coldstart.notice(_kernels)
+    _coldstart.notice(_kernels.sensitivities)
 
     if model.rotors and (blades or "rigid") != "rigid":
         from rotortrain.common.blade import check_blade_model, choose_representation

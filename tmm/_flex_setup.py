@@ -18,6 +18,7 @@ import numpy as np
 from rotortrain.common import ModalResult, RotortrainError
 from rotortrain.common.blade import flexible_station_names, rpm_to_rad_s
 
+from . import _coldstart
 from . import blade as tmm_blade
 from ._compile import GEAR, SHAFT, _compile
 
@@ -55,6 +56,7 @@ class Setup:
 
 def setup(model, rpm, representation, steps):
     """Setup of an undamped model with flexible blades at ``rpm`` (rev/min)."""
+    _coldstart.notice("_flex_kernels")          # every flexible driver starts here
     bare = dataclasses.replace(model, rotors=(), symmetry=())
     cm = _compile(bare, 0.0, None)
     if cm.damped or model.damped:

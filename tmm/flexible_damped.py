@@ -49,6 +49,7 @@ import numpy as np
 
 from rotortrain.common import RotortrainError, rigid_body_shape
 
+from . import _coldstart
 from . import _flex_setup as fs
 from ._compile import GEAR, _compile
 from ._diagnostics import conditioning
@@ -62,6 +63,7 @@ _TWO_PI = 2.0 * math.pi
 
 def _kernels():
     from . import _flex_damped_kernels
+    _coldstart.notice(_flex_damped_kernels, "_flex_kernels")
     return _flex_damped_kernels
 
 

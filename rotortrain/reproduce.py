@@ -77,6 +77,13 @@ def _seed_position(reference: str) -> float:
 def reproduce(out=None, figures=True) -> str:
     """Compute every reproducible seed table; return the text report. With ``out``, also write
     every table as Markdown and CSV, every figure as PNG, and index.md in the seed's order."""
+    if out is not None:                # a bad --out fails at once, before minutes of work
+        outdir = Path(out)
+        try:
+            (outdir / "figures").mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise RotortrainError(f"--out {out}: cannot create the directory "
+                                  f"({exc.strerror})") from None
     cmps = comparisons()
     ident = identification_text()
     realisable, realisable_finding = realisable_text()
@@ -85,12 +92,6 @@ def reproduce(out=None, figures=True) -> str:
         return text
     from rotortrain import table9
 
-    outdir = Path(out)
-    try:
-        (outdir / "figures").mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise RotortrainError(f"--out {out}: cannot create the directory ({exc.strerror})") \
-            from None
     entries = []
     for c in cmps:
         stem = c.published.table.lower().replace(" ", "")

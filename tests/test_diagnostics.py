@@ -25,10 +25,11 @@ station alone at every speed):
 Fields that record the path of the search, not a property of the result, cannot be
 recomputed independently; they are checked for consistency with one another and with the
 result: function_evaluations (= the sum over the roots of their evaluations; at least one
-per count-bisection step), evaluations_per_root (= evaluations / entries), brackets (=
-the Brent rows), bisection_roots (= the count-bisection rows), poles_rejected and
-cancelled_roots (cancelled <= bisection entries; a pole is a sign change without a root, it
-has no FEM counterpart), certificate_evaluations (two counts per root), search_range_hz
+per root), evaluations_per_root (= evaluations / entries), brackets (= the Laguerre rows,
+the simple roots), bisection_roots (= the count-bisection rows, the clusters), poles_rejected
+and cancelled_roots (cancelled <= entries; a pole is a sign change without a root, it has no
+FEM counterpart), certificate_evaluations (two counts per root, two more where a pole is
+next to it), search_range_hz
 (must hold every FEM tree root), aberth_sweeps / aberth_converged /
 max_relative_correction (converged and the eigenvalues = FEM to 1e-8),
 undamped_skeleton_evaluations (<= function_evaluations), radius (the circle holds the FEM
@@ -271,12 +272,13 @@ def _check_search(td, tree_f, n_zero):
     if entries:
         assert td["evaluations_per_root"] == pytest.approx(td["function_evaluations"] / entries,
                                                            rel=1e-15)
-    assert td["brackets"] == sum(r["method"] == "brent" for r in rows)
+    assert td["brackets"] == sum(r["method"] == "laguerre" for r in rows)
     assert td["bisection_roots"] == sum(r["method"] == "count-bisection" for r in rows)
-    assert 0 <= td["cancelled_roots"] <= sum(r["multiplicity"] for r in rows
-                                             if r["method"] == "count-bisection")
+    assert all((r["method"] == "laguerre") == (r["multiplicity"] == 1) for r in rows)
+    assert 0 <= td["cancelled_roots"] <= entries
     assert td["poles_rejected"] >= 0
-    assert td["certificate_evaluations"] == 2 * len(rows)
+    # two counts per root, two more (1e-13 apart) where the clamped count jumps next to it
+    assert 2 * len(rows) <= td["certificate_evaluations"] <= 4 * len(rows)
     lo, hi = td["search_range_hz"]
     assert all(lo <= v * hz <= hi for v in om)
     return ok

@@ -28,7 +28,7 @@ def test_roots_table_and_plot(capsys, tmp_path):
     png = tmp_path / "det.png"
     code, out, err = run(capsys, "roots", "xv15_config1_drivetrain", "--plot", str(png))
     assert code == 0, err
-    assert "count-bisection" in out and "certificate: ok" in out and "poles [Hz]" in out
+    assert "laguerre" in out and "certificate: ok" in out and "poles [Hz]" in out
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 

@@ -27,7 +27,7 @@ def test_pole_is_not_reported_as_a_root():
     assert len(res) == 2 and res[0].rigid_body and res[0].omega_rad_s == 0.0
     np.testing.assert_allclose(res[1].omega_rad_s, root, rtol=1e-14)
     assert res.diagnostics["poles_rejected"] == 1
-    assert res.diagnostics["roots"][0]["method"] == "brent"
+    assert res.diagnostics["roots"][0]["method"] == "laguerre"
 
 
 def geared_pair(copies, J=0.3, k=2.0e4, ratio=2.5):
@@ -49,13 +49,15 @@ def test_two_identical_branches_give_the_cancelled_root():
     res, fem = rotortrain.tmm.modes(model), rotortrain.fem.modes(model)
     np.testing.assert_allclose(res.frequencies_hz, fem.frequencies_hz, rtol=1e-9)
     antiphase = math.sqrt(k / J)          # branch on a clamped junction
-    # a cancelled root is bisected on the count to 1e-13 relative (README; tmm.modes
-    # RTOL_BISECT): measured 1.7e-14 off the closed form, bracket 8.5e-14 wide
+    # a cancelled root is a simple root of the pole-free determinant: Laguerre, certified by
+    # the count to 1e-12 (README): measured 0 .. 2e-16 off the closed form
     hit = [m for m in res if abs(m.omega_rad_s / antiphase - 1) < 1e-13]
     assert len(hit) == 1
-    rows = [r for r in res.diagnostics["roots"] if r["method"] == "count-bisection"]
-    assert rows and all(r["bracket_hz"][1] - r["bracket_hz"][0] <= 1e-13 * r["bracket_hz"][1]
-                        for r in rows)
+    rows = [r for r in res.diagnostics["roots"]
+            if abs(2 * math.pi * r["frequency_hz"] / antiphase - 1) < 1e-13]
+    assert len(rows) == 1 and rows[0]["method"] == "laguerre"
+    lo, hi = rows[0]["bracket_hz"]
+    assert lo <= rows[0]["frequency_hz"] <= hi and hi - lo <= 1e-12 * hi
     shape = hit[0].shape
     assert abs(shape["gear"]) < 1e-12 and abs(shape["hub"]) < 1e-12 and abs(shape["eng"]) < 1e-12
     assert abs(shape["b0"] + shape["b1"]) < 1e-12 and abs(abs(shape["b0"]) - 1) < 1e-12

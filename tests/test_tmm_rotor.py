@@ -165,8 +165,9 @@ def test_identical_blades_hub_at_rest_found_with_independent_shapes(blades):
     w_r = math.sqrt((2.0e5 + 0.3 * om ** 2 * b.S_xi) / b.J_xixi)
     roots = tmm.diagnostics["roots"]
     cancelled = [r for r in roots if r["multiplicity"] == blades - 1]
-    assert len(cancelled) == 1 and cancelled[0]["method"] == "count-bisection"
-    # count bisection to 1e-13 (README): measured 1.4e-14 .. 2.9e-14 off the closed form
+    assert len(cancelled) == 1 and cancelled[0]["method"] == (
+        "count-bisection" if blades > 2 else "laguerre")
+    # a cluster is bisected on the count to 1e-13 (README), a simple root polished by Laguerre
     assert 2 * math.pi * cancelled[0]["frequency_hz"] == pytest.approx(w_r, rel=1e-13)
     at_rest = [m for m in tmm if not m.rigid_body and abs(m.shape["hub"]) < 1e-10]
     assert len(at_rest) == blades - 1

@@ -35,10 +35,14 @@ import math
 import numpy as np
 from numba import njit
 
+from ._root_kernels import (COUNT, DONE, FULL, LAGUERRE, S_NBAD, S_NBIS, S_NEVAL, S_NREC,
+                            laguerre_next, laguerre_right, laguerre_start, laguerre_state,
+                            laguerre_take)
+
 TOP, SHAFT, GEAR, BLADE = 0, 1, 2, 3
 EPS = 2.220446049250313e-16
 GUARD = 1e-30          # a pivot smaller than GUARD x its scale is replaced by +-GUARD x scale
-BRENT, BISECTION = 0, 1
+BRENT, BISECTION, LAGUERRE_ROOT = 0, 1, 2
 # numpy error model: x/0 gives inf/nan (guarded where it matters) instead of raising
 kernel = njit(cache=True, error_model="numpy")
 NOISE_FLOOR = 1e-12  # damped: a stalled Aberth correction below this is rounding noise
@@ -154,116 +158,109 @@ def clamped_jumps(tree, lo, hi, rtol):
 
 
 @kernel
-def _brent(tree, comp, a, b, fa, fb, acc, tops):
-    """Zero of the top pivot of component ``comp`` on [a, b] (rad/s), Brent's method.
+def lam_eval(tree, lam, work):
+    """(N, C, G, H) at lam = omega^2 (rad^2/s^2) for the Laguerre search (undamped tree).
 
-    Only called on brackets where the pivot is continuous (no pole), so the sign change
-    is a root. Converges to 2 eps |omega|. Returns (omega, evaluations).
+    N, C: the counts of ``count_real``; G = d log|det(K - lam M)| / dlam and
+    H = -d2 log|det| / dlam2: every pivot carries its first and second lam-derivative
+    forward (shaft: the child seen as k Z / (k + Z); gear: n^2 Z; blade: the condensed
+    coupling -(lam m)^2 / d). ``work`` (float64[3, nf]) is returned to zeros.
     """
-    c, fc = a, fa
-    d = b - a
-    e = d
-    nev = 0
-    for _ in range(200):
-        if (fb > 0.0 and fc > 0.0) or (fb < 0.0 and fc < 0.0):
-            c, fc = a, fa
-            d = b - a
-            e = d
-        if abs(fc) < abs(fb):
-            a, b, c = b, c, b
-            fa, fb, fc = fb, fc, fb
-        tol = 2.0 * EPS * abs(b) + 1e-300
-        m = 0.5 * (c - b)
-        if abs(m) <= tol or fb == 0.0:
-            break
-        if abs(e) >= tol and abs(fa) > abs(fb):
-            s = fb / fa
-            if a == c:
-                p = 2.0 * m * s
-                q = 1.0 - s
-            else:
-                q = fa / fc
-                r = fb / fc
-                p = s * (2.0 * m * q * (q - r) - (b - a) * (r - 1.0))
-                q = (q - 1.0) * (r - 1.0) * (s - 1.0)
-            if p > 0.0:
-                q = -q
-            else:
-                p = -p
-            if 2.0 * p < min(3.0 * m * q - abs(tol * q), abs(e * q)):
-                e = d
-                d = p / q
-            else:
-                d = m
-                e = m
+    a0 = work[0]
+    a1 = work[1]
+    a2 = work[2]
+    n_all = 0
+    n_top = 0
+    g_sum = 0.0
+    h_sum = 0.0
+    for i in range(tree.kind.shape[0] - 1, -1, -1):
+        jj = tree.inertia[i]
+        z = tree.k_ground[i] - lam * jj + a0[i]
+        z1 = a1[i] - jj
+        z2 = a2[i]
+        a0[i] = 0.0
+        a1[i] = 0.0
+        a2[i] = 0.0
+        kd = tree.kind[i]
+        p = tree.parent[i]
+        if kd == GEAR:
+            n2 = tree.n_par[i] * tree.n_par[i]
+            a0[p] += n2 * z
+            a1[p] += n2 * z1
+            a2[p] += n2 * z2
+            continue
+        if kd == SHAFT:
+            k = tree.k_par[i]
+            d = k + z
+            if abs(d) < GUARD * k:
+                d = GUARD * k if d >= 0.0 else -GUARD * k
+        elif kd == BLADE:
+            scale = tree.k_ground[i] + lam * jj
+            d = z
+            if abs(d) < GUARD * scale:
+                d = GUARD * scale if d >= 0.0 else -GUARD * scale
         else:
-            d = m
-            e = m
-        a, fa = b, fb
-        b = b + d if abs(d) > tol else b + (tol if m > 0.0 else -tol)
-        count_real(tree, b * b, acc, tops)
-        fb = tops[comp]
-        nev += 1
-    return b, nev
+            d = z
+        if d < 0.0:
+            n_all += 1
+            if kd == TOP:
+                n_top += 1
+        r = 1.0 / d
+        g = z1 * r
+        g_sum += g
+        h_sum += g * g - z2 * r
+        if kd == SHAFT:
+            kr = k * r
+            kr2 = kr * kr
+            a0[p] += kr * z
+            a1[p] += kr2 * z1
+            a2[p] += kr2 * (z2 - 2.0 * z1 * g)
+        elif kd == BLADE:
+            # q = -b^2 / d with b = lam m: q' = -2 b m / d + b^2 d' / d^2,
+            # q'' = -2 m^2 / d + 4 b m d' / d^2 + b^2 d'' / d^2 - 2 b^2 d'^2 / d^3
+            m = tree.m_par[i]
+            b = lam * m
+            br = b * r
+            a0[p] -= b * br
+            a1[p] += -2.0 * m * br + br * br * z1
+            a2[p] += (-2.0 * m * m * r + 4.0 * m * br * g + br * br * z2
+                      - 2.0 * br * br * z1 * g)
+    return n_all, n_all - n_top, g_sum, h_sum
 
 
 @kernel
-def _push_log(log, nlog, tops):
-    """Append the top pivots of one evaluation to the log (grown by doubling)."""
-    if nlog == log.shape[0]:
-        bigger = np.zeros((2 * log.shape[0], log.shape[1]))
-        bigger[:nlog] = log
-        log = bigger
-    log[nlog] = tops
-    return log, nlog + 1
-
-
-@kernel
-def search_roots(tree, n_dof, n_rigid, omega_lo, omega_hi, omega_cap, want, rtol_bisect):
+def tree_roots(tree, n_dof, n_zero, omega_lo, omega_hi, omega_cap, want, rtol_mult):
     """Natural frequencies (rad/s) of the undamped tree, certified by the count.
 
-    want: number of entries wanted counting the rigid-body one (<= n_dof).
+    want: number of entries wanted counting the n_zero zero-frequency ones (<= n_dof).
     omega_cap > 0: only roots below omega_cap; else widen the range until ``want`` are in.
-    The sweep halves (geometric mean on wide intervals) every interval whose count jump
-    is not one isolated simple root; a jump of 1 with no pole (clamped count constant)
-    is refined by Brent on the top pivot whose sign changes; anything else (multiple
-    root, pole on a zero) is bisected on the count to ``rtol_bisect`` relative.
+    The search range [wl, wh] (rad/s): wl = omega_lo / 1000^j until N(wl) <= n_zero, wh =
+    omega_cap or omega_hi x 2^j until N(wh) >= want. Roots: the Laguerre search of
+    ``_root_kernels`` on the pole-free log-determinant (``lam_eval``), clusters bisected on
+    the count to ``rtol_mult`` relative in omega. Certificate: fresh counts just below and
+    above every root (1e-9 relative, or the midpoint to a neighbour), which must jump by the
+    multiplicity and nowhere else; the clamped count there tells a root on a pole (a
+    cancelled root: the clamped count jumps within 1e-13 of it too).
 
     Returns (roots, mult, method, evals, br_lo, br_hi, cert_lo, cert_hi, cert_jump,
-    stats) with stats = [evaluations, brackets, poles_rejected, cancelled,
-    bisection_roots, certificate_evaluations, staircase_ok, omega_lo, omega_hi].
+    stats) with stats = [evaluations, Laguerre roots, poles in range not on a root,
+    cancelled, clusters (count-bisection roots), certificate_evaluations, staircase_ok,
+    omega_lo, omega_hi].
     """
     nf = tree.kind.shape[0]
-    ncomp = tree.tops.shape[0]
     acc = np.zeros(nf)
-    tops = np.zeros(ncomp)
-    log = np.zeros((64, ncomp))
-    nlog = 0
-    roots = np.zeros(n_dof)
-    mult = np.zeros(n_dof, np.int64)
-    method = np.zeros(n_dof, np.int64)
-    evals = np.zeros(n_dof, np.int64)
-    br_lo = np.zeros(n_dof)
-    br_hi = np.zeros(n_dof)
-    stats = np.zeros(9)
-    nroot = 0
+    tops = np.zeros(tree.tops.shape[0])
+    work = np.zeros((3, nf))
     n_eval = 0
-    brackets = 0
-    poles = 0
-    cancelled = 0
-    n_bis = 0
-
     wl = omega_lo
-    nl, cl = count_real(tree, wl * wl, acc, tops)
+    nl, cl, gl, hl = lam_eval(tree, wl * wl, work)
     n_eval += 1
     for _ in range(200):
-        if nl <= n_rigid:
+        if nl <= n_zero:
             break
         wl *= 1e-3
-        nl, cl = count_real(tree, wl * wl, acc, tops)
+        nl, cl, gl, hl = lam_eval(tree, wl * wl, work)
         n_eval += 1
-    log, nlog = _push_log(log, nlog, tops)
-    il = nlog - 1
     if omega_cap > 0.0:
         wh = omega_cap
         nh, ch = count_real(tree, wh * wh, acc, tops)
@@ -278,60 +275,50 @@ def search_roots(tree, n_dof, n_rigid, omega_lo, omega_hi, omega_cap, want, rtol
             wh *= 2.0
             nh, ch = count_real(tree, wh * wh, acc, tops)
             n_eval += 1
-    log, nlog = _push_log(log, nlog, tops)
-    ih = nlog - 1
     want = min(want, nh)
-    last = 0
-    if want > n_rigid and wh > wl:
-        stack = [(wl, wh, nl, nh, cl, ch, il, ih)]
-        while len(stack) > 0:
-            a, b, na, nb, ca, cb, ia, ib = stack.pop()
-            if na >= want:
-                continue
-            jump = nb - na
-            if jump == 0:
-                poles += cb - ca
-                continue
-            if jump == 1 and cb == ca:
-                comp = -1
-                for c in range(ncomp):
-                    fa, fb = log[ia, c], log[ib, c]
-                    if (fa > 0.0 and fb < 0.0) or (fa < 0.0 and fb > 0.0):
-                        comp = c if comp == -1 else -2
-                if comp >= 0:
-                    r, nev = _brent(tree, comp, a, b, log[ia, comp], log[ib, comp], acc, tops)
-                    n_eval += nev
-                    roots[nroot], mult[nroot], method[nroot] = r, 1, BRENT
-                    br_lo[nroot], br_hi[nroot] = a, b
-                    evals[nroot] = n_eval - last
-                    last = n_eval
-                    nroot += 1
-                    brackets += 1
-                    continue
-            if b - a <= rtol_bisect * b:
-                roots[nroot], mult[nroot], method[nroot] = 0.5 * (a + b), jump, BISECTION
-                br_lo[nroot], br_hi[nroot] = a, b
-                evals[nroot] = n_eval - last
-                last = n_eval
-                nroot += 1
-                n_bis += 1
-                cancelled += min(jump, cb - ca)
-                continue
-            m = math.sqrt(a * b) if b > 4.0 * a else 0.5 * (a + b)
-            nm, cm = count_real(tree, m * m, acc, tops)
-            n_eval += 1
-            log, nlog = _push_log(log, nlog, tops)
-            stack.append((m, b, nm, nb, cm, cb, nlog - 1, ib))
-            stack.append((a, m, na, nm, ca, cm, ia, nlog - 1))
+    st, lam_roots, ring, rec = laguerre_state(n_dof)
+    laguerre_start(st, lam_roots, n_dof, n_zero, want, wh * wh, 2.0 * rtol_mult)
+    if want > n_zero and wh > wl:
+        laguerre_take(st, lam_roots, ring, rec, wl * wl, FULL, nl, gl, hl)
+        laguerre_right(st, ring, wh * wh, nh)
+        for _ in range(1 << 20):
+            x, req = laguerre_next(st, lam_roots, ring, rec)
+            if req == DONE:
+                break
+            if req == COUNT:
+                n = count_real(tree, x, acc, tops)[0]
+                g = h = 0.0
+            else:
+                n, c, g, h = lam_eval(tree, x, work)
+            laguerre_take(st, lam_roots, ring, rec, x, req, n, g, h)
+    if st[S_NEVAL] > 0:
+        n_eval += int(st[S_NEVAL]) - 1      # the point wl was counted above
+    nroot = int(st[S_NREC])
+    roots = np.zeros(nroot)
+    mult = np.zeros(nroot, np.int64)
+    method = np.zeros(nroot, np.int64)
+    evals = np.zeros(nroot, np.int64)
+    br_lo = np.zeros(nroot)
+    br_hi = np.zeros(nroot)
+    for j in range(nroot):
+        roots[j] = math.sqrt(rec[j, 0])
+        mult[j] = int(rec[j, 1])
+        method[j] = LAGUERRE_ROOT if rec[j, 6] == LAGUERRE else BISECTION
+        evals[j] = int(rec[j, 4])
+        br_lo[j], br_hi[j] = math.sqrt(rec[j, 2]), math.sqrt(rec[j, 3])
+    if nroot > 0:                           # the search range: charged to the first root
+        evals[0] += n_eval - int(st[S_NEVAL])
 
     # certificate: fresh counts just below and above every root (1e-9 relative, or the
     # midpoint to a neighbour), which must jump by the multiplicity and nowhere else
     cert_lo = np.zeros(nroot)
     cert_hi = np.zeros(nroot)
     cert_jump = np.zeros(nroot, np.int64)
-    stair_ok = 1.0
-    below = n_rigid
+    stair_ok = 1.0 if int(st[S_NBAD]) == 0 else 0.0
+    below = n_zero
     n_cert = 0
+    cancelled = 0
+    on_roots = 0
     for j in range(nroot):
         r = roots[j]
         lo = r * (1.0 - 1e-9)
@@ -340,18 +327,30 @@ def search_roots(tree, n_dof, n_rigid, omega_lo, omega_hi, omega_cap, want, rtol
             lo = max(lo, 0.5 * (roots[j - 1] + r))
         if j < nroot - 1:
             hi = min(hi, 0.5 * (r + roots[j + 1]))
-        n_lo = count_real(tree, lo * lo, acc, tops)[0]
-        n_hi = count_real(tree, hi * hi, acc, tops)[0]
+        n_lo, c_lo = count_real(tree, lo * lo, acc, tops)
+        n_hi, c_hi = count_real(tree, hi * hi, acc, tops)
         n_cert += 2
+        if c_hi > c_lo:                 # a pole nearby: on the root itself?
+            t_lo = r * (1.0 - 5e-14)
+            t_hi = r * (1.0 + 5e-14)
+            c_tight = (count_real(tree, t_hi * t_hi, acc, tops)[1]
+                       - count_real(tree, t_lo * t_lo, acc, tops)[1])
+            n_cert += 2
+            cancelled += min(mult[j], c_tight)
+            on_roots += c_tight
         cert_lo[j], cert_hi[j], cert_jump[j] = lo, hi, n_hi - n_lo
         if n_lo != below or n_hi - n_lo != mult[j]:
             stair_ok = 0.0
         below += mult[j]
-    stats[0], stats[1], stats[2], stats[3] = n_eval, brackets, poles, cancelled
-    stats[4], stats[5], stats[6], stats[7], stats[8] = n_bis, n_cert, stair_ok, wl, wh
-    return (roots[:nroot], mult[:nroot], method[:nroot], evals[:nroot], br_lo[:nroot],
-            br_hi[:nroot], cert_lo, cert_hi, cert_jump, stats)
-
+    stats = np.zeros(9)
+    n_cluster = 0
+    for j in range(nroot):
+        if method[j] == BISECTION:
+            n_cluster += 1
+    stats[0], stats[1] = n_eval, nroot - n_cluster
+    stats[2], stats[3] = max(ch - cl - on_roots, 0), cancelled
+    stats[4], stats[5], stats[6], stats[7], stats[8] = n_cluster, n_cert, stair_ok, wl, wh
+    return (roots, mult, method, evals, br_lo, br_hi, cert_lo, cert_hi, cert_jump, stats)
 
 # ---------------------------------------------------------------------------------------
 # complex s: forced solve, inverse iteration, residual, log-derivative of det D(s)
@@ -633,7 +632,7 @@ def undamped_modes(tree, skel, n_dof, n_rigid, omega_lo, omega_hi, omega_cap, wa
 
     Returns search_roots(...) + (vectors[nf, entries] complex, residual[entries]).
     """
-    out = search_roots(tree, n_dof, n_rigid, omega_lo, omega_hi, omega_cap, want, rtol_bisect)
+    out = tree_roots(tree, n_dof, n_rigid, omega_lo, omega_hi, omega_cap, want, rtol_bisect)
     roots, mult = out[0], out[1]
     nf = tree.kind.shape[0]
     entries = 0

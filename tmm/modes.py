@@ -21,8 +21,8 @@ import math
 
 import numpy as np
 
-from rotortrain.common import ModalResult, Mode, RotortrainError, rigid_body_shape
-from rotortrain.common.results import check_rpm, check_selection, linf_normalise, sort_and_select
+from rotortrain.common import ModalResult, RotortrainError, rigid_body_shape
+from rotortrain.common.results import check_rpm, check_selection, linf_normalise
 
 from ._compile import compile_model
 from ._diagnostics import conditioning
@@ -30,6 +30,9 @@ from ._diagnostics import conditioning
 RTOL_BISECT = 1e-13     # count bisection stops at this relative width (pole on a zero, m > 1)
 MAX_SWEEPS = 500        # Aberth sweeps (damped)
 _TWO_PI = 2.0 * math.pi
+# per-root method codes of the kernel: a simple root polished by Laguerre, a cluster (m > 1)
+# bisected on the count to RTOL_BISECT
+_METHODS = {0: "brent", 1: "count-bisection", 2: "laguerre"}
 
 
 def check_lumped(model):
@@ -78,16 +81,9 @@ def modes(model, rpm=0.0, count=None, fmax=None, rotor=None, blades="rigid",
         raise RotortrainError("a blade without lag stiffness (lag_spring 0 at rest) in a damped "
                               "or gyroscopic analysis is not available in the TMM back-end")
     if cm.damped:
-        found, diagnostics = _damped(model, cm)
-    else:
-        want = cm.n_dof if count is None else min(int(count), cm.n_dof)
-        cap = _cap(fmax)
-        found, diagnostics = _undamped(model, cm, want, cap)
-    selected = sort_and_select(found, count, fmax)
-    diagnostics["modes_total"] = len(found)
-    diagnostics["rotor"] = cm.representation
-    return ModalResult(model=model.name, solver="tmm", rpm=float(rpm) + 0.0, modes=selected,
-                       diagnostics=diagnostics)
+        return _damped(model, cm, rpm, count, fmax)
+    want = cm.n_dof if count is None else min(int(count), cm.n_dof)
+    return _undamped(model, cm, rpm, want, _cap(fmax), count, fmax)
 
 
 def natural_frequencies(model, count=None, fmax=None, rpm=0.0, rotor=None) -> np.ndarray:
@@ -131,29 +127,96 @@ def _run_undamped(cm, want, cap, shapes):
                                    cm.omega_hi, cap, want, RTOL_BISECT, shapes)
 
 
-def _undamped(model, cm, want, cap):
+class _Rows:
+    """Unsorted eigen-solutions collected as arrays (s, shapes over cm.names, flags)."""
+
+    def __init__(self, cm, size, dtype):
+        self.s = np.zeros(size, complex)
+        self.x = np.zeros((size, len(cm.names)), dtype)
+        self.rigid = np.zeros(size, bool)
+        self.damped = np.zeros(size, bool)
+        self.n = 0
+
+    def add(self, s, x, damped, rigid=False):
+        i = self.n
+        self.s[i], self.x[i], self.damped[i], self.rigid[i] = s, x, damped, rigid
+        self.n = i + 1
+
+    def stations(self, cm, s, vec, damped):
+        """Rows for the kernel's station vectors vec[:, k] at roots s[k] (disks at rest 0)."""
+        k = len(s)
+        i = self.n
+        self.s[i:i + k] = s
+        self.x[i:i + k][:, cm.disk_of] = vec.T if self.x.dtype == complex else vec.T.real
+        self.damped[i:i + k] = damped
+        self.n = i + k
+
+
+def _result(model, cm, rpm, rows, count, fmax, diagnostics):
+    """The ModalResult of the collected rows (sorted, selected, normalised, torques)."""
+    n = rows.n
+    ids, k, c, ends = _shafts(model, cm)
+    out = ModalResult.from_arrays(model.name, "tmm", float(rpm) + 0.0, rows.s[:n], rows.x[:n],
+                                  cm.names, ids, k, c, ends, rigid_body=rows.rigid[:n],
+                                  damped=rows.damped[:n], count=count, fmax=fmax,
+                                  diagnostics=diagnostics)
+    if out.rigid_body.any():
+        out.shaft_torques[out.rigid_body] = 0.0
+    return out
+
+
+_SHAFTS: dict = {}
+
+
+def _shafts(model, cm):
+    """(ids, stiffness, damping, ends [h, 2] columns of cm.names) of the model's shafts."""
+    key = id(cm)
+    hit = _SHAFTS.get(key)
+    if hit is not None and hit[0] is cm:
+        return hit[1]
+    col = {nm: i for i, nm in enumerate(cm.names)}
+    sh = model.shafts
+    val = (tuple(x.id for x in sh), np.array([x.stiffness for x in sh], float),
+           np.array([x.damping for x in sh], float),
+           np.array([[col[x.between[0]], col[x.between[1]]] for x in sh], int).reshape(-1, 2))
+    if len(_SHAFTS) > 256:
+        _SHAFTS.clear()
+    _SHAFTS[key] = (cm, val)
+    return val
+
+
+def _rigid_row(model, cm, rows, damped):
+    """The rigid-body entry (s = 0 exactly) of a free model, with the shape of
+    ``rigid_body_shape`` (L-inf normalised)."""
+    if cm.n_rigid:
+        rb = rigid_body_shape(model)
+        x = linf_normalise(np.array([rb.get(n, 0.0) for n in cm.names], dtype=float))
+        rows.add(0j, x, damped, rigid=True)
+
+
+def _undamped(model, cm, rpm, want, cap, count, fmax):
     from . import _kernels
 
     tree_out, cyc_out = _kernels.solve_undamped(
         cm.tree, cm.skeleton, cm.n_dof, _n_zero_modes(cm), cm.omega_lo, cm.omega_hi, cap, want,
         RTOL_BISECT, True, cm.cyclic)
     roots, mult, method, evals, br_lo, br_hi, c_lo, c_hi, c_jump, stats, vec, res = tree_out
-    found = _rigid(model, cm, damped=False)
+    entries = int(np.sum(mult))
+    rows = _Rows(cm, cm.n_rigid + len(cm.free_blades) + entries, float)
+    _rigid_row(model, cm, rows, False)
     for i in cm.free_blades:              # a blade without stiffness: free lag at s = 0
         x = np.zeros(len(cm.names))
         x[cm.disk_of[i]] = 1.0
-        found.append(_mode(model, cm, 0j, x, damped=False, full=True))
-    col = 0
-    for j in range(len(roots)):
-        for _ in range(mult[j]):
-            found.append(_mode(model, cm, 1j * roots[j], vec[:, col].real, damped=False))
-            col += 1
+        rows.add(0j, x, False)
+    rows.stations(cm, 1j * np.repeat(roots, mult), vec, False)
     diag = _search_diagnostics(cm, roots, mult, method, evals, br_lo, br_hi, c_lo, c_hi,
                                c_jump, stats, res)
-    return found, diag
+    diag["modes_total"] = rows.n
+    diag["rotor"] = cm.representation
+    return _result(model, cm, rpm, rows, count, fmax, diag)
 
 
-def _undamped_gyroscopic(model, cm):
+def _undamped_gyroscopic(model, cm, rpm, count, fmax):
     """'mbc' at rpm > 0 without dampers: the tree's undamped roots as s = i w with complex
     shapes (as FEM's first-order form gives them), plus the cyclic pairs."""
     from . import _kernels
@@ -162,63 +225,56 @@ def _undamped_gyroscopic(model, cm):
         cm.tree, cm.skeleton, cm.n_dof, cm.n_rigid, cm.omega_lo, cm.omega_hi, -1.0, cm.n_dof,
         RTOL_BISECT, True, cm.cyclic)
     roots, mult, method, evals, br_lo, br_hi, c_lo, c_hi, c_jump, stats, vec, res = tree_out
-    found = _rigid(model, cm, damped=True)
-    col = 0
-    for j in range(len(roots)):
-        for _ in range(mult[j]):
-            found.append(_mode(model, cm, 1j * roots[j], vec[:, col].real.astype(complex),
-                               damped=True))
-            col += 1
+    rows = _Rows(cm, cm.n_rigid + int(np.sum(mult)) + len(cyc_out[0]), complex)
+    _rigid_row(model, cm, rows, True)
+    rows.stations(cm, 1j * np.repeat(roots, mult), vec.real.astype(complex), True)
     diag = _search_diagnostics(cm, roots, mult, method, evals, br_lo, br_hi, c_lo, c_hi,
                                c_jump, stats, res)
     diag["method"] += "; gyroscopic 'mbc' cyclic pairs apart (argument principle)"
-    cyc_modes, cyc_diag = _cyclic(model, cm, cyc_out)
+    cyc_diag = _cyclic(cm, cyc_out, rows)
     diag["cyclic_pairs"] = cyc_diag
     diag["certificate_ok"] = bool(diag["certificate_ok"] and cyc_diag["certificate_ok"])
-    return found + cyc_modes, diag
+    diag["modes_total"] = rows.n
+    diag["rotor"] = cm.representation
+    return _result(model, cm, rpm, rows, count, fmax, diag)
 
 
-def _cyclic(model, cm, cyc_out):
-    """Modes and certificate of the 'mbc' cyclic pairs (hub and drive train at rest)."""
+def _cyclic(cm, cyc_out, rows):
+    """Rows and certificate of the 'mbc' cyclic pairs (hub and drive train at rest)."""
     s, row, xs, wind, radius, res, stats = cyc_out
-    found = []
     for z, j, x in zip(s, row, xs):
         vec = np.zeros(len(cm.names), dtype=complex)
         vec[int(cm.cyclic[j, 5])] = 1.0
         vec[int(cm.cyclic[j, 6])] = x
-        found.append(_mode(model, cm, complex(z), vec, damped=True, full=True))
-    rows = [{"s": [float(z.real), float(z.imag)], "pair": cm.names[int(cm.cyclic[j, 5])],
-             "winding": int(w), "radius": float(r), "relative_residual": float(e)}
-            for z, j, w, r, e in zip(s, row, wind, radius, res)]
+        rows.add(complex(z), vec, True)
+    roots = [{"s": [float(z.real), float(z.imag)], "pair": cm.names[int(cm.cyclic[j, 5])],
+              "winding": int(w), "radius": float(r), "relative_residual": float(e)}
+             for z, j, w, r, e in zip(s, row, wind, radius, res)]
     pairs = [{"pair": cm.names[int(cm.cyclic[j, 5])],
               "winding_all_roots": int(stats[j, 0]), "expected": 4,
               "symmetric_count_at_0": int(stats[j, 1]),
               "soft_in_plane": bool(cm.cyclic[j, 2] < cm.cyclic[j, 0] * cm.cyclic[j, 3] ** 2)}
              for j in range(len(cm.cyclic))]
-    ok = all(r["winding"] == 1 for r in rows) and all(p["winding_all_roots"] == 4
-                                                      for p in pairs)
-    diag = {"method": "rotating-frame blade roots shifted by -+ i k Omega0; winding of the "
+    ok = all(r["winding"] == 1 for r in roots) and all(p["winding_all_roots"] == 4
+                                                       for p in pairs)
+    return {"method": "rotating-frame blade roots shifted by -+ i k Omega0; winding of the "
                       "pair determinant (mbc matrices) around every root and all four",
-            "roots": rows, "pairs": pairs, "certificate_ok": bool(ok),
+            "roots": roots, "pairs": pairs, "certificate_ok": bool(ok),
             "max_relative_residual": float(np.max(res)) if len(res) else 0.0}
-    return found, diag
 
 
-def _damped(model, cm):
+def _damped(model, cm, rpm, count, fmax):
     from . import _kernels
 
     if not (model.damped or np.any(cm.damping.c_disk > 0)) and not cm.cyclic_damped:
-        return _undamped_gyroscopic(model, cm)
+        return _undamped_gyroscopic(model, cm, rpm, count, fmax)
     tree_out, cyc_out = _kernels.solve_damped(
         cm.tree, cm.damping, cm.skeleton, cm.n_dof, cm.n_rigid, cm.n_zero_roots, cm.omega_lo,
         cm.omega_hi, RTOL_BISECT, MAX_SWEEPS, cm.cyclic)
     s, mult, wind, radius, vec, res, skel_stats, stats = tree_out
-    found = _rigid(model, cm, damped=True)
-    col = 0
-    for j in range(len(s)):
-        for _ in range(mult[j]):
-            found.append(_mode(model, cm, complex(s[j]), vec[:, col], damped=True))
-            col += 1
+    rows = _Rows(cm, cm.n_rigid + int(np.sum(mult)) + len(cyc_out[0]), complex)
+    _rigid_row(model, cm, rows, True)
+    rows.stations(cm, np.repeat(s, mult), vec, True)
     expected_total = 2 * cm.n_dof
     certificate = [{"s": [float(z.real), float(z.imag)], "multiplicity": int(m),
                     "winding": int(w), "radius": float(r)}
@@ -247,41 +303,12 @@ def _damped(model, cm):
         "conditioning": conditioning(cm, np.abs(s[np.abs(s) > 0])),
     }
     if len(cm.cyclic):
-        cyc_modes, cyc_diag = _cyclic(model, cm, cyc_out)
-        found += cyc_modes
+        cyc_diag = _cyclic(cm, cyc_out, rows)
         diag["cyclic_pairs"] = cyc_diag
         diag["certificate_ok"] = bool(ok and cyc_diag["certificate_ok"])
-    return found, diag
-
-
-def _rigid(model, cm, damped):
-    """The rigid-body entry (s = 0 exactly) of a free model, else nothing."""
-    if not cm.n_rigid:
-        return []
-    rb = rigid_body_shape(model)
-    x = linf_normalise(np.array([rb.get(n, 0.0) for n in cm.names], dtype=float))
-    value = complex if damped else float
-    shape = {n: value(x[i]) for i, n in enumerate(cm.names)}
-    torque = {sh.id: value(0.0) for sh in model.shafts}
-    return [Mode(eigenvalue=0j, shape=shape, shaft_torque=torque, rigid_body=True, damped=damped)]
-
-
-def _mode(model, cm, s, station_vec, damped, full=False):
-    """A Mode from the station angles: disks at rest get 0, L-inf normalised, torques.
-
-    full: station_vec is already over every coordinate (cm.names)."""
-    if full:
-        x = np.asarray(station_vec, dtype=complex if damped else float)
-    else:
-        x = np.zeros(len(cm.names), dtype=complex if damped else float)
-        x[cm.disk_of] = station_vec
-    x = linf_normalise(x)
-    value = complex if damped else (lambda z: float(np.real(z)))
-    shape = {n: value(x[i]) for i, n in enumerate(cm.names)}
-    torque = {sh.id: value((sh.stiffness + s * sh.damping)
-                           * (shape[sh.between[1]] - shape[sh.between[0]]))
-              for sh in model.shafts}
-    return Mode(eigenvalue=complex(s), shape=shape, shaft_torque=torque, damped=damped)
+    diag["modes_total"] = rows.n
+    diag["rotor"] = cm.representation
+    return _result(model, cm, rpm, rows, count, fmax, diag)
 
 
 def _search_diagnostics(cm, roots, mult, method, evals, br_lo, br_hi, c_lo, c_hi, c_jump,
@@ -289,7 +316,7 @@ def _search_diagnostics(cm, roots, mult, method, evals, br_lo, br_hi, c_lo, c_hi
     """JSON-ready record of the undamped root search (frequencies in Hz)."""
     hz = 1.0 / _TWO_PI
     rows = [{"frequency_hz": float(r * hz), "multiplicity": int(m),
-             "method": "brent" if k == 0 else "count-bisection",
+             "method": _METHODS[k],
              "evaluations": int(e), "bracket_hz": [float(a * hz), float(b * hz)],
              "certificate_hz": [float(lo * hz), float(hi * hz)],
              "expected": int(cj), "found": int(m)}

@@ -91,6 +91,23 @@ class Compiled(NamedTuple):
     deps: dict                     # key -> [(array, index, derivative)]
     omega0: float                  # rotor speed, rad/s
     free_blades: np.ndarray        # int64: blade stations with k~ = 0 (a zero-frequency mode each)
+    ints: np.ndarray = None        # int64[4, nf]: parent, kind, comp, tops (padded with -1)
+    flts: np.ndarray = None        # float64[8, nf]: k_par, n_par, inertia, k_ground, m_par,
+    #                                c_par, c_disk, c_ground (tree and damping are views of
+    #                                these rows: the packed form the entry kernels take, one
+    #                                array argument each instead of a NamedTuple of nine)
+
+
+FLTS = ("k_par", "n_par", "inertia", "k_ground", "m_par", "c_par", "c_disk", "c_ground")
+
+
+def views(ints, flts):
+    """(FlatTree, FlatDamping) as views of the packed rows (see ``Compiled.ints``)."""
+    ncomp = int(np.count_nonzero(ints[1] == TOP))
+    tree = FlatTree(parent=ints[0], kind=ints[1], k_par=flts[0], n_par=flts[1],
+                    inertia=flts[2], k_ground=flts[3], comp=ints[2], tops=ints[3, :ncomp],
+                    m_par=flts[4])
+    return tree, FlatDamping(c_par=flts[5], c_disk=flts[6], c_ground=flts[7])
 
 
 _CACHE: dict[tuple, tuple] = {}
@@ -245,14 +262,16 @@ def _compile(model, omega0, representation) -> Compiled:
         dep(f"{rid}.speed", "cyc_W", j, float(k))
 
     ids = [r[0] for r in rows]
-    f64 = lambda xs: np.ascontiguousarray(xs, dtype=np.float64)  # noqa: E731
     i64 = lambda xs: np.ascontiguousarray(xs, dtype=np.int64)    # noqa: E731
-    tree = FlatTree(parent=i64([r[1] for r in rows]), kind=i64([r[2] for r in rows]),
-                    k_par=f64(arrays["k_par"]), n_par=f64(arrays["n_par"]),
-                    inertia=f64(arrays["inertia"]), k_ground=f64(arrays["k_ground"]),
-                    comp=i64([r[5] for r in rows]), tops=i64(tops), m_par=f64(arrays["m_par"]))
-    damping = FlatDamping(c_par=f64(arrays["c_par"]), c_disk=f64(arrays["c_disk"]),
-                          c_ground=f64(arrays["c_ground"]))
+    ints = np.full((4, nf), -1, np.int64)
+    ints[0] = [r[1] for r in rows]
+    ints[1] = [r[2] for r in rows]
+    ints[2] = [r[5] for r in rows]
+    ints[3, :len(tops)] = tops
+    flts = np.zeros((8, nf))
+    for q, nm in enumerate(FLTS):
+        flts[q] = arrays[nm]
+    tree, damping = views(ints, flts)
     _check_positive_mass(model, tree)
     skeleton = FlatDamping(*(np.zeros(nf) for _ in range(3)))
     n_dof = int(np.count_nonzero(tree.kind != GEAR))
@@ -261,7 +280,7 @@ def _compile(model, omega0, representation) -> Compiled:
     n_zero = 0 if not n_rigid else (1 if disk_damped else 2)
     lo, hi = _omega_guesses(tree)
     damped = bool(model.damped or np.any(damping.c_disk > 0) or len(cyclic))
-    return Compiled(tree=tree, damping=damping, skeleton=skeleton,
+    return Compiled(ints=ints, flts=flts, tree=tree, damping=damping, skeleton=skeleton,
                     disk_of=i64([col[i] for i in ids]), n_dof=n_dof, n_rigid=n_rigid,
                     n_zero_roots=n_zero, omega_lo=lo, omega_hi=hi, damped=damped,
                     names=names, representation=representation, cyclic=cyc,

@@ -35,6 +35,7 @@ import math
 import numpy as np
 from numba import njit
 
+from ._compile import FlatDamping, FlatTree
 from ._root_kernels import (COUNT, DONE, FULL, LAGUERRE, S_NBAD, S_NBIS, S_NEVAL, S_NREC,
                             laguerre_next, laguerre_right, laguerre_start, laguerre_state,
                             laguerre_take)
@@ -1186,3 +1187,108 @@ def sensitivities(tree, damp, D, s_tree, radius, cyc, dcyc, s_cyc, row_cyc):
             fs, fp = _pair_partials(cyc[row_cyc[j]], dcyc[key, row_cyc[j]], s_cyc[j])
             out_c[j, key] = -fp / fs
     return out, out_c
+
+
+# ---------------------------------------------------------------------------------------
+# undamped results: L-infinity rows and shaft torques (the rules of linf_normalise_rows)
+# ---------------------------------------------------------------------------------------
+@kernel
+def real_rows(x, first, ends, k, torque):
+    """Normalise the rows first.. of x [m, n] in place as ``common.results.linf_normalise``
+    does for a real vector (largest |entry| 1, the first entry tied with it within 1e-10
+    positive) and set torque[r, h] = k[h] (x[r, ends[h, 1]] - x[r, ends[h, 0]]) (N m);
+    rows before ``first`` (exact zero-frequency shapes) are taken as they are."""
+    m, n = x.shape
+    for r in range(m):
+        if r >= first:
+            big = 0.0
+            j = 0
+            for i in range(n):
+                a = abs(x[r, i])
+                if a > big:
+                    big = a
+                    j = i
+            thr = (1.0 - 1e-10) * big
+            kk = 0
+            for i in range(n):
+                if abs(x[r, i]) >= thr:
+                    kk = i
+                    break
+            f = abs(x[r, kk]) / x[r, kk]
+            for i in range(n):
+                x[r, i] = x[r, i] * f / big
+            x[r, j] = x[r, j] / abs(x[r, j])
+            for i in range(n):
+                if abs(x[r, i]) > 1.0:
+                    x[r, i] = x[r, i] / abs(x[r, i])
+            x[r, kk] = min(abs(x[r, kk]), 1.0)
+            for i in range(n):
+                x[r, i] += 0.0
+        for h in range(ends.shape[0]):
+            torque[r, h] = k[h] * (x[r, ends[h, 1]] - x[r, ends[h, 0]]) if r >= first else 0.0
+
+
+@kernel
+def unpack(ints, flts):
+    """(FlatTree, FlatDamping) from the packed rows of ``Compiled.ints`` / ``flts`` (an
+    entry kernel takes two arrays: a NamedTuple of nine costs ~5 us to dispatch)."""
+    nf = ints.shape[1]
+    ncomp = 0
+    for i in range(nf):
+        if ints[1, i] == TOP:
+            ncomp += 1
+    tree = FlatTree(ints[0], ints[1], flts[0], flts[1], flts[2], flts[3], ints[2],
+                    ints[3, :ncomp], flts[4])
+    return tree, FlatDamping(flts[5], flts[6], flts[7])
+
+
+@kernel
+def undamped_result(ints, flts, n_dof, n_zero, omega_lo, omega_hi, omega_cap, want,
+                    rtol_bisect, lead, n_rigid, disk_of, n_names, ends, k, keep_max, fmax):
+    """One undamped solve mapped to the listing: (x[keep, n_names], torque[keep, h],
+    omega[keep - len(lead)] rad/s, table[roots, 9], stats, residual[entries], total).
+
+    The rows are the zero-frequency ``lead`` rows (exact shapes: the first ``n_rigid``
+    rigid), then every root entry in ascending order, its station vector on the
+    coordinates ``disk_of`` (0 elsewhere), L-inf normalised (``real_rows``); kept: the first
+    ``keep_max`` rows and, fmax >= 0, those with omega / 2 pi <= fmax Hz. table columns:
+    omega, multiplicity, method, evaluations, bracket lo, hi, certificate lo, hi, count
+    jump (rad/s, as ``tree_roots`` returns them)."""
+    tree, damp = unpack(ints, flts)
+    nf = tree.kind.shape[0]
+    zero = np.zeros(nf)
+    skel = FlatDamping(zero, zero, zero)
+    out = undamped_modes(tree, skel, n_dof, n_zero, omega_lo, omega_hi, omega_cap, want,
+                         rtol_bisect, True)
+    roots, mult = out[0], out[1]
+    vec, res = out[10], out[11]
+    n_lead = lead.shape[0]
+    entries = vec.shape[1]
+    total = n_lead + entries
+    keep = min(total, keep_max)
+    om = np.zeros(entries)
+    e = 0
+    for j in range(roots.shape[0]):
+        for _ in range(mult[j]):
+            om[e] = roots[j]
+            e += 1
+    if fmax >= 0.0:
+        for e in range(entries):
+            if n_lead + e < keep and om[e] / (2.0 * math.pi) > fmax:
+                keep = n_lead + e
+                break
+    x = np.zeros((keep, n_names))
+    for r in range(min(n_lead, keep)):
+        for i in range(n_names):
+            x[r, i] = lead[r, i]
+    for r in range(n_lead, keep):
+        for i in range(nf):
+            x[r, disk_of[i]] = vec[i, r - n_lead].real
+    torque = np.empty((keep, ends.shape[0]))
+    real_rows(x, n_rigid, ends, k, torque)
+    table = np.zeros((roots.shape[0], 9))
+    for j in range(roots.shape[0]):
+        table[j, 0], table[j, 1], table[j, 2], table[j, 3] = roots[j], mult[j], out[2][j], out[3][j]
+        table[j, 4], table[j, 5], table[j, 6], table[j, 7] = out[4][j], out[5][j], out[6][j], out[7][j]
+        table[j, 8] = out[8][j]
+    return x, torque, om[:max(keep - n_lead, 0)], table, out[9], res, total

@@ -25,11 +25,12 @@ from rotortrain.common import ModalResult, RotortrainError, rigid_body_shape
 from rotortrain.common.results import check_rpm, check_selection, linf_normalise
 
 from ._compile import compile_model
-from ._diagnostics import conditioning
+from ._diagnostics import conditioning, static_conditioning
 
 RTOL_BISECT = 1e-13     # count bisection stops at this relative width (pole on a zero, m > 1)
 MAX_SWEEPS = 500        # Aberth sweeps (damped)
 _TWO_PI = 2.0 * math.pi
+_BIG = 1 << 62          # "no count"
 # per-root method codes of the kernel: a simple root polished by Laguerre, a cluster (m > 1)
 # bisected on the count to RTOL_BISECT
 _METHODS = {0: "brent", 1: "count-bisection", 2: "laguerre"}
@@ -194,26 +195,66 @@ def _rigid_row(model, cm, rows, damped):
         rows.add(0j, x, damped, rigid=True)
 
 
+class _Plan:
+    """What a solve of one compiled model maps back with (built once per model, speed and
+    representation): the shaft arrays, the exact zero-frequency rows, the static conditioning."""
+
+    __slots__ = ("cm", "shafts", "lead", "n_lead", "cond")
+
+    def __init__(self, model, cm):
+        self.cm = cm
+        self.shafts = _shafts(model, cm)
+        n_lead = cm.n_rigid + len(cm.free_blades)
+        lead = np.zeros((n_lead, len(cm.names)))
+        if cm.n_rigid:
+            rb = rigid_body_shape(model)
+            lead[0] = linf_normalise(np.array([rb.get(n, 0.0) for n in cm.names], dtype=float))
+        for q, i in enumerate(cm.free_blades):   # a blade without stiffness: free lag at s = 0
+            lead[cm.n_rigid + q, cm.disk_of[i]] = 1.0
+        self.lead, self.n_lead = lead, n_lead
+        self.cond = static_conditioning(cm)
+
+
+_PLANS: dict = {}
+
+
+def _plan(model, cm):
+    hit = _PLANS.get(id(cm))
+    if hit is not None and hit.cm is cm:
+        return hit
+    if len(_PLANS) > 256:
+        _PLANS.clear()
+    plan = _PLANS[id(cm)] = _Plan(model, cm)
+    return plan
+
+
 def _undamped(model, cm, rpm, want, cap, count, fmax):
+    """Real modes in one kernel call: roots, station vectors mapped to the coordinates, rows
+    normalised, torques; the listing is already in order (zero-frequency rows, ascending)."""
     from . import _kernels
 
-    tree_out, cyc_out = _kernels.solve_undamped(
-        cm.tree, cm.skeleton, cm.n_dof, _n_zero_modes(cm), cm.omega_lo, cm.omega_hi, cap, want,
-        RTOL_BISECT, True, cm.cyclic)
-    roots, mult, method, evals, br_lo, br_hi, c_lo, c_hi, c_jump, stats, vec, res = tree_out
-    entries = int(np.sum(mult))
-    rows = _Rows(cm, cm.n_rigid + len(cm.free_blades) + entries, float)
-    _rigid_row(model, cm, rows, False)
-    for i in cm.free_blades:              # a blade without stiffness: free lag at s = 0
-        x = np.zeros(len(cm.names))
-        x[cm.disk_of[i]] = 1.0
-        rows.add(0j, x, False)
-    rows.stations(cm, 1j * np.repeat(roots, mult), vec, False)
-    diag = _search_diagnostics(cm, roots, mult, method, evals, br_lo, br_hi, c_lo, c_hi,
-                               c_jump, stats, res)
-    diag["modes_total"] = rows.n
+    plan = _plan(model, cm)
+    ids, k, c, ends = plan.shafts
+    x, torque, omega, table, stats, res, total = _kernels.undamped_result(
+        cm.ints, cm.flts, cm.n_dof, _n_zero_modes(cm), cm.omega_lo, cm.omega_hi, cap, want,
+        RTOL_BISECT, plan.lead, cm.n_rigid, cm.disk_of, len(cm.names), ends, k,
+        _BIG if count is None else int(count), -1.0 if fmax is None else float(fmax))
+    keep = x.shape[0]
+    s = np.zeros(keep, complex)
+    s.imag[plan.n_lead:] = omega
+    rigid = np.zeros(keep, bool)
+    rigid[:min(cm.n_rigid, keep)] = True
+    diag = _search_diagnostics(cm, table, stats, res, plan.cond)
+    diag["modes_total"] = total
     diag["rotor"] = cm.representation
-    return _result(model, cm, rpm, rows, count, fmax, diag)
+    return ModalResult(model.name, "tmm", float(rpm) + 0.0, diagnostics=diag, s=s, shapes=x,
+                       coordinates=cm.names, shaft_torques=torque, shafts=ids,
+                       rigid_body=rigid)
+
+
+def _table(roots, mult, method, evals, br_lo, br_hi, c_lo, c_hi, c_jump):
+    """The per-root columns of ``undamped_result`` from the separate arrays."""
+    return np.column_stack([roots, mult, method, evals, br_lo, br_hi, c_lo, c_hi, c_jump])
 
 
 def _undamped_gyroscopic(model, cm, rpm, count, fmax):
@@ -228,8 +269,8 @@ def _undamped_gyroscopic(model, cm, rpm, count, fmax):
     rows = _Rows(cm, cm.n_rigid + int(np.sum(mult)) + len(cyc_out[0]), complex)
     _rigid_row(model, cm, rows, True)
     rows.stations(cm, 1j * np.repeat(roots, mult), vec.real.astype(complex), True)
-    diag = _search_diagnostics(cm, roots, mult, method, evals, br_lo, br_hi, c_lo, c_hi,
-                               c_jump, stats, res)
+    diag = _search_diagnostics(cm, _table(roots, mult, method, evals, br_lo, br_hi, c_lo,
+                                          c_hi, c_jump), stats, res)
     diag["method"] += "; gyroscopic 'mbc' cyclic pairs apart (argument principle)"
     cyc_diag = _cyclic(cm, cyc_out, rows)
     diag["cyclic_pairs"] = cyc_diag
@@ -311,35 +352,33 @@ def _damped(model, cm, rpm, count, fmax):
     return _result(model, cm, rpm, rows, count, fmax, diag)
 
 
-def _search_diagnostics(cm, roots, mult, method, evals, br_lo, br_hi, c_lo, c_hi, c_jump,
-                        stats, res):
-    """JSON-ready record of the undamped root search (frequencies in Hz)."""
+def _search_diagnostics(cm, table, stats, res, cond=None):
+    """JSON-ready record of the undamped root search (frequencies in Hz); table[roots, 9] as
+    ``_kernels.undamped_result`` returns it."""
     hz = 1.0 / _TWO_PI
-    rows = [{"frequency_hz": float(r * hz), "multiplicity": int(m),
-             "method": _METHODS[k],
-             "evaluations": int(e), "bracket_hz": [float(a * hz), float(b * hz)],
-             "certificate_hz": [float(lo * hz), float(hi * hz)],
-             "expected": int(cj), "found": int(m)}
-            for r, m, k, e, a, b, lo, hi, cj in zip(roots, mult, method, evals, br_lo, br_hi,
-                                                    c_lo, c_hi, c_jump)]
-    n_entries = int(np.sum(mult))
-    n_eval = int(stats[0])
+    rows = [{"frequency_hz": r * hz, "multiplicity": int(m), "method": _METHODS[int(k)],
+             "evaluations": int(e), "bracket_hz": [a * hz, b * hz],
+             "certificate_hz": [lo * hz, hi * hz], "expected": int(cj), "found": int(m)}
+            for r, m, k, e, a, b, lo, hi, cj in table.tolist()]
+    n_entries = sum(r["multiplicity"] for r in rows)
+    st = stats.tolist()
+    n_eval = int(st[0])
     return {
         "method": "Riccati (impedance) tree sweep; count-certified bisection; Brent on the "
                   "pole-free top pivot; count bisection on cancelled or multiple roots",
         "dof": cm.n_dof,
         "rigid_body_modes": cm.n_rigid,
         "free_components": int(len(cm.tree.tops)),
-        "search_range_hz": [float(stats[7] * hz), float(stats[8] * hz)],
+        "search_range_hz": [st[7] * hz, st[8] * hz],
         "function_evaluations": n_eval,
         "evaluations_per_root": float(n_eval / n_entries) if n_entries else 0.0,
-        "brackets": int(stats[1]),
-        "bisection_roots": int(stats[4]),
-        "poles_rejected": int(stats[2]),
-        "cancelled_roots": int(stats[3]),
-        "certificate_evaluations": int(stats[5]),
-        "certificate_ok": bool(stats[6]) and all(r["expected"] == r["found"] for r in rows),
+        "brackets": int(st[1]),
+        "bisection_roots": int(st[4]),
+        "poles_rejected": int(st[2]),
+        "cancelled_roots": int(st[3]),
+        "certificate_evaluations": int(st[5]),
+        "certificate_ok": bool(st[6]) and all(r["expected"] == r["found"] for r in rows),
         "roots": rows,
-        "max_relative_residual": float(np.max(res)) if len(res) else 0.0,
-        "conditioning": conditioning(cm, roots),
+        "max_relative_residual": float(res.max()) if len(res) else 0.0,
+        "conditioning": conditioning(cm, table[:, 0], cond),
     }

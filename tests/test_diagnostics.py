@@ -374,7 +374,7 @@ def test_tmm_residual_reads_a_wrong_shape_as_wrong(name, rep, rpm, c):
     """The reverse failure: the TMM's kernel residual of a shape moved off the mode (by 1e-6
     in the constraint-satisfying coordinates) reads at least the independent residual /
     FACTOR, never rounding."""
-    from rotortrain.tmm import _kernels
+    from rotortrain.tmm import _shape_kernels as _kernels
     from rotortrain.tmm._compile import compile_model
 
     model = rotortrain.load(name)

@@ -27,7 +27,7 @@ def fresh(code, env=None, tmp_path=None):
 
 
 def test_kernel_modules_found():
-    assert {"_kernels", "_fast_kernels"} <= set(KERNELS)
+    assert {"_tree_kernels", "_root_kernels", "_undamped_kernels"} <= set(KERNELS)
 
 
 def test_import_rotortrain_and_backends_do_not_import_numba():
@@ -52,11 +52,11 @@ for name in {KERNELS!r}:
             out[name + "." + attr] = len(obj.signatures) + len(obj.overloads)
 files = [f for _, _, fs in os.walk({str(cache)!r}) for f in fs]
 import rotortrain
-from rotortrain.tmm import _fast_kernels
+from rotortrain.tmm import _undamped_kernels
 rotortrain.tmm.frequencies(rotortrain.load("wang_xia_2022"))
 after = [f for _, _, fs in os.walk({str(cache)!r}) for f in fs]
 print(json.dumps({{"dispatchers": out, "files": files,
-                  "solve_signatures": len(_fast_kernels.solve.signatures),
+                  "solve_signatures": len(_undamped_kernels.tree_frequencies.signatures),
                   "index_files_after": sum(f.endswith(".nbi") for f in after)}}))
 """
     env = dict(os.environ, NUMBA_CACHE_DIR=str(cache))

@@ -1,12 +1,17 @@
 """rotortrain.tmm: the branched transfer-matrix back-end (never reads FEM matrices).
 
 Reads only the ``rotortrain.common`` description. ``_compile`` turns a model into flat
-arrays once; ``_kernels`` holds every Numba kernel (Riccati / impedance form of the
-disk, shaft and gear transfer matrices, seed eq. 2-3, with the Sturm / Wittrick-Williams
-count that certifies the roots); ``modes`` maps the kernel output to a ModalResult; ``sweep`` evaluates the
-frequency function and its poles for plots; ``sensitivity`` differentiates the frequency
-function implicitly (forward-mode partials through the same recursion).
-Numba is imported by ``_kernels`` only, on the first solve.
+arrays once (the one flattening of every solve). Numba kernels by layer: ``_tree_kernels``
+(Riccati / impedance form of the disk, shaft and gear transfer matrices, seed eq. 2-3, with
+the Sturm / Wittrick-Williams count that certifies the roots), ``_shape_kernels`` (solves with
+D(s): inverse iteration, residual), ``_root_kernels`` (root finding, reverse communication),
+``_undamped_kernels`` / ``_damped_kernels`` / ``_cyclic_kernels`` (drivers: one solve is one
+compiled call), ``_sens_kernels`` (forward-mode sensitivities), ``_grid_kernels`` (prange
+grids); the flexible blade's in ``_blade_kernels`` and ``_flex_*``. ``modes`` maps the kernel
+output to a ModalResult; ``fast`` / ``grid`` are the frequencies-only paths; ``sweep``
+evaluates the frequency function and its poles for plots; ``sensitivity`` differentiates the
+frequency function implicitly. Numba is imported by the kernel modules only, on the first
+solve.
 """
 from .fast import frequencies
 from .flexible_fast import flexible_frequencies

@@ -139,6 +139,13 @@ def laguerre_right(st, ring, x, n):
 
 
 @kernel
+def laguerre_cap(st, ring, x, n):
+    """Search only below x (count ``n`` there): fewer entries wanted, and a right point."""
+    st[S_WANT] = min(st[S_WANT], n)
+    laguerre_right(st, ring, x, n)
+
+
+@kernel
 def _choose_start(st, roots, ring):
     found = int(st[S_FOUND])
     nr = int(st[S_NRING])
@@ -277,11 +284,12 @@ def laguerre_next(st, roots, ring, rec):
             return st[S_X], FULL
         if ph == PH_CLUSTER:
             lo_x, hi_x = st[S_LOX], st[S_HIX]
-            if hi_x - lo_x <= st[S_MTOL] * hi_x:
+            mid = 0.5 * (lo_x + hi_x)
+            if hi_x - lo_x <= st[S_MTOL] * hi_x or mid <= lo_x or mid >= hi_x:
                 _record(st, roots, rec, 0.5 * (lo_x + hi_x), int(st[S_M]), True, CLUSTER)
                 continue
-            st[S_X] = 0.5 * (lo_x + hi_x)
-            return st[S_X], COUNT
+            st[S_X] = mid
+            return mid, COUNT
         if ph == PH_START:
             _choose_start(st, roots, ring)
         x, req = _inner(st)

@@ -122,7 +122,7 @@ def _cap(fmax):
 
 
 def _run_undamped(cm, want, cap, shapes):
-    from . import _kernels
+    from . import _undamped_kernels as _kernels
 
     return _kernels.undamped_modes(cm.tree, cm.skeleton, cm.n_dof, _n_zero_modes(cm), cm.omega_lo,
                                    cm.omega_hi, cap, want, RTOL_BISECT, shapes)
@@ -231,7 +231,7 @@ def _plan(model, cm):
 def _undamped(model, cm, rpm, want, cap, count, fmax):
     """Real modes in one kernel call: roots, station vectors mapped to the coordinates, rows
     normalised, torques; the listing is already in order (zero-frequency rows, ascending)."""
-    from . import _kernels
+    from . import _undamped_kernels as _kernels
 
     plan = _plan(model, cm)
     ids, k, c, ends = plan.shafts
@@ -260,7 +260,7 @@ def _table(roots, mult, method, evals, br_lo, br_hi, c_lo, c_hi, c_jump):
 def _undamped_gyroscopic(model, cm, rpm, count, fmax):
     """'mbc' at rpm > 0 without dampers: the tree's undamped roots as s = i w with complex
     shapes (as FEM's first-order form gives them), plus the cyclic pairs."""
-    from . import _kernels
+    from . import _undamped_kernels as _kernels
 
     tree_out, cyc_out = _kernels.solve_undamped(
         cm.tree, cm.skeleton, cm.n_dof, cm.n_rigid, cm.omega_lo, cm.omega_hi, -1.0, cm.n_dof,
@@ -305,11 +305,11 @@ def _cyclic(cm, cyc_out, rows):
 
 
 def _damped(model, cm, rpm, count, fmax):
-    from . import _kernels
+    from . import _damped_kernels
 
     if not (model.damped or np.any(cm.damping.c_disk > 0)) and not cm.cyclic_damped:
         return _undamped_gyroscopic(model, cm, rpm, count, fmax)
-    tree_out, cyc_out = _kernels.solve_damped(
+    tree_out, cyc_out = _damped_kernels.solve_damped(
         cm.tree, cm.damping, cm.skeleton, cm.n_dof, cm.n_rigid, cm.n_zero_roots, cm.omega_lo,
         cm.omega_hi, RTOL_BISECT, MAX_SWEEPS, cm.cyclic)
     s, mult, wind, radius, vec, res, skel_stats, stats = tree_out

@@ -99,7 +99,7 @@ def sensitivity(model, rpm=0.0, params=None, rotor=None, count=None, fmax=None,
     (``steps`` Magnus steps per blade): :func:`rotortrain.tmm.flexible_sensitivity.sensitivity`.
     ``elements`` is the FEM's mesh (same signature as fem.sensitivity); the TMM has no mesh.
     """
-    from . import _kernels
+    from . import _sens_kernels as _kernels
 
     if model.rotors and (blades or "rigid") != "rigid":
         from rotortrain.common.blade import check_blade_model, choose_representation
@@ -155,7 +155,7 @@ def sensitivity(model, rpm=0.0, params=None, rotor=None, count=None, fmax=None,
 def _branches(cm, modes, group, source, ds, D, nkeys):
     """Branch derivatives of one cluster per key: the tree members' eigenvalues of
     -(X^T D_s X)^-1 X^T D_p X, and the cyclic members' own (decoupled) derivatives."""
-    from . import _kernels
+    from . import _sens_kernels as _kernels
 
     tree_members = [i for i in group if source[i] is None]
     out = [[] for _ in range(nkeys)]

@@ -16,7 +16,7 @@ from ._compile import compile_model
 
 def frequency_function(model, omega):
     """(sign, log10 |F|, N, C) at each omega (rad/s, 1-D array); damping is ignored."""
-    from . import _kernels
+    from . import _tree_kernels as _kernels
 
     omega = np.ascontiguousarray(omega, dtype=np.float64).reshape(-1)
     return _kernels.frequency_function(compile_model(model).tree, omega)
@@ -24,7 +24,7 @@ def frequency_function(model, omega):
 
 def poles(model, omega_lo, omega_hi, rtol=1e-12):
     """Poles of F in (omega_lo, omega_hi] rad/s: (omega, multiplicity), by count bisection."""
-    from . import _kernels
+    from . import _tree_kernels as _kernels
 
     return _kernels.clamped_jumps(compile_model(model).tree, float(omega_lo), float(omega_hi),
                                   float(rtol))

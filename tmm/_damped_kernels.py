@@ -1,0 +1,241 @@
+"""Damped driver of the lumped TMM kernels: complex roots of det(s^2 M + s C + K) (eq. 4-7).
+
+Continuation from the undamped skeleton (``_undamped_kernels.undamped_modes``), Ehrlich-Aberth
+corrector on the tree's log-derivative, argument-principle certificate (``winding``), shapes
+by inverse iteration; ``solve_damped`` adds the 'mbc' cyclic pairs.
+"""
+from __future__ import annotations
+
+import cmath
+import math
+
+import numpy as np
+from numba import njit
+
+from ._compile import BLADE, GEAR, SHAFT, TOP
+from ._cyclic_kernels import cyclic_modes
+from ._shape_kernels import eigenvectors
+from ._tree_kernels import EPS, log_derivative, winding
+from ._undamped_kernels import undamped_modes
+
+
+kernel = njit(cache=True, error_model="numpy")   # x/0 gives inf/nan, guarded where it matters
+NOISE_FLOOR = 1e-12  # damped: a stalled Aberth correction below this is rounding noise
+CLUSTER = 1e-11     # damped: approximations closer than this (relative) are one multiple root
+
+
+@kernel
+def _rigid_vector(tree):
+    """Rigid rotation on the stations: tops 1, shafts carry no twist, gears scale by n."""
+    nf = tree.kind.shape[0]
+    x = np.zeros(nf)
+    for i in range(nf):
+        if tree.kind[i] == TOP:
+            x[i] = 1.0
+        elif tree.kind[i] == SHAFT:
+            x[i] = x[tree.parent[i]]
+        elif tree.kind[i] == GEAR:
+            x[i] = tree.n_par[i] * x[tree.parent[i]]
+    return x
+
+
+@kernel
+def _modal_coefficients(tree, damp, x):
+    """(m, c) = kinetic-energy and dissipation quadratic forms of a real shape x."""
+    m = 0.0
+    c = 0.0
+    for i in range(tree.kind.shape[0]):
+        a2 = abs(x[i]) ** 2
+        m += tree.inertia[i] * a2
+        c += (damp.c_disk[i] + damp.c_ground[i]) * a2
+        if tree.kind[i] == SHAFT:
+            c += damp.c_par[i] * abs(x[i] - x[tree.parent[i]]) ** 2
+        elif tree.kind[i] == BLADE:
+            m -= 2.0 * tree.m_par[i] * (x[i] * x[tree.parent[i]]).real
+    return m, c
+
+
+@kernel
+def damped_modes(tree, damp, skel, n_dof, n_rigid, n_zero, omega_lo, omega_hi, rtol_bisect,
+                 max_sweeps):
+    """Complex roots s (1/s) of det(s^2 M + s C + K), kept with Im s >= 0, and their shapes.
+
+    1. undamped skeleton: all roots and shapes (undamped_modes);
+    2. continuation predictor: each undamped mode gives m s^2 + c s + k = 0 with its modal
+       mass, damping and stiffness (two starting points; a free model with a disk damper
+       adds the real root -c/m of the rigid rotation);
+    3. corrector: Ehrlich-Aberth iteration (simultaneous Newton with implicit deflation)
+       on det D(s) through its log-derivative, the s = 0 roots of the rigid motion
+       divided out;
+    4. approximations closer than CLUSTER (relative) form one multiple root (their mean);
+    5. argument principle on a circle around every kept root and around s = 0: the
+       winding numbers certify the multiplicities and, summed with the conjugates, the
+       degree 2 n_dof (no root missed);
+    6. shapes by block inverse iteration, residuals.
+
+    Returns (s[k], mult[k], wind[k], radius[k], vectors[nf, entries], residual[entries],
+    skeleton_stats, stats) with stats = [sweeps, converged, evaluations, winding_zero,
+    conjugates_ok, total_winding, max_correction].
+    """
+    nf = tree.kind.shape[0]
+    und = undamped_modes(tree, skel, n_dof, n_rigid, omega_lo, omega_hi, -1.0, n_dof,
+                         rtol_bisect, True)
+    roots, mult, vec0 = und[0], und[1], und[10]
+    n_app = 2 * n_dof - n_zero
+    app = np.zeros(n_app, np.complex128)
+    k = 0
+    col = 0
+    for j in range(roots.shape[0]):
+        for q in range(mult[j]):
+            x = vec0[:, col].real.copy()
+            col += 1
+            mm, cc = _modal_coefficients(tree, damp, x)
+            kk = roots[j] ** 2 * mm
+            disc = cmath.sqrt(complex(cc * cc - 4.0 * mm * kk, 0.0))
+            app[k] = (-cc + disc) / (2.0 * mm)
+            app[k + 1] = (-cc - disc) / (2.0 * mm)
+            k += 2
+    if n_zero == 1:
+        mm, cc = _modal_coefficients(tree, damp, _rigid_vector(tree))
+        app[k] = -cc / mm
+        k += 1
+    for j in range(n_app):          # break exact ties (identical branches) and symmetry
+        t = 2.399963 * (j + 1)
+        app[j] *= 1.0 + 1e-6 * complex(math.cos(t), math.sin(t))
+
+    z = np.zeros(nf, np.complex128)
+    dz = np.zeros(nf, np.complex128)
+    done = np.zeros(n_app, np.bool_)
+    n_eval = 0
+    sweeps = 0
+    converged = 0.0
+    worst = 0.0
+    last = np.full(n_app, np.inf)   # previous relative correction of each approximation
+    for sweep in range(max_sweeps):
+        sweeps = sweep + 1
+        worst = 0.0
+        for j in range(n_app):
+            if done[j]:
+                continue
+            sj = app[j]
+            ld = log_derivative(tree, damp, sj, z, dz)[0]
+            if n_zero > 0:
+                ld -= n_zero / sj
+            n_eval += 1
+            sigma = 0j
+            for q in range(n_app):
+                if q != j and app[q] != sj:
+                    sigma += 1.0 / (sj - app[q])
+            den = ld - sigma
+            w = 1.0 / den if den != 0.0 else 0j
+            if not (math.isfinite(w.real) and math.isfinite(w.imag)):
+                w = 0j                      # s_j is a root to the last bit (a zero pivot)
+            app[j] = sj - w
+            rel = abs(w) / max(abs(app[j]), 1e-300)
+            # done at 4 eps, or at the rounding floor of det D: a correction below 1e-12
+            # that no longer decreases (Aberth converges cubically; a stalled one is noise,
+            # e.g. 8e-15 on a lag-damped rotor, which used to sweep 500 times and read
+            # 'not converged' on roots = FEM to 1e-14)
+            if rel <= 4.0 * EPS or (rel <= NOISE_FLOOR and rel >= last[j]):
+                done[j] = True
+            else:
+                worst = max(worst, rel)
+            last[j] = rel
+        if worst <= 4.0 * EPS:
+            converged = 1.0
+            break
+
+    # clusters of approximations = multiple roots
+    label = np.arange(n_app)
+    for j in range(n_app):
+        for q in range(j):
+            if abs(app[j] - app[q]) <= CLUSTER * max(abs(app[j]), abs(app[q])):
+                old, new = label[j], label[q]
+                for r in range(n_app):
+                    if label[r] == old:
+                        label[r] = new
+    centers = np.zeros(n_app, np.complex128)
+    sizes = np.zeros(n_app, np.int64)
+    ncl = 0
+    for j in range(n_app):
+        if label[j] == j:
+            tot = 0j
+            cnt = 0
+            for q in range(n_app):
+                if label[q] == j:
+                    tot += app[q]
+                    cnt += 1
+            c = tot / cnt
+            if abs(c.imag) <= 1e-9 * abs(c):
+                c = complex(c.real, 0.0)
+            centers[ncl] = c
+            sizes[ncl] = cnt
+            ncl += 1
+    upper = 0
+    lower = 0
+    keep = np.zeros(ncl, np.bool_)
+    for j in range(ncl):
+        if centers[j].imag > 0.0:
+            upper += sizes[j]
+            keep[j] = True
+        elif centers[j].imag < 0.0:
+            lower += sizes[j]
+        else:
+            keep[j] = True
+    nk = 0
+    for j in range(ncl):
+        if keep[j]:
+            nk += 1
+    s_out = np.zeros(nk, np.complex128)
+    m_out = np.zeros(nk, np.int64)
+    w_out = np.zeros(nk, np.int64)
+    r_out = np.zeros(nk)
+    smallest = 1e300
+    for j in range(ncl):
+        smallest = min(smallest, abs(centers[j]))
+    total_wind = 0
+    kk = 0
+    for j in range(ncl):
+        if not keep[j]:
+            continue
+        c = centers[j]
+        near = abs(c) if n_zero > 0 else 1e300
+        for q in range(ncl):
+            if q != j:
+                near = min(near, abs(c - centers[q]))
+        if c.imag != 0.0:
+            near = min(near, 2.0 * abs(c.imag))
+        rad = min(0.25 * near, 1e-3 * abs(c))
+        wd = winding(tree, damp, c, rad, 64, z, dz)
+        n_eval += 64
+        total_wind += wd if c.imag == 0.0 else 2 * wd
+        s_out[kk], m_out[kk], w_out[kk], r_out[kk] = c, sizes[j], wd, rad
+        kk += 1
+    w_zero = 0
+    if n_zero > 0:
+        w_zero = winding(tree, damp, 0j, 0.25 * smallest, 64, z, dz)
+        n_eval += 64
+        total_wind += w_zero
+    entries = 0
+    for j in range(nk):
+        entries += m_out[j]
+    vec = np.zeros((nf, entries), np.complex128)
+    res = np.zeros(entries)
+    col = 0
+    for j in range(nk):
+        res[col:col + m_out[j]] = eigenvectors(tree, damp, s_out[j], m_out[j], vec, col)
+        col += m_out[j]
+    stats = np.zeros(7)
+    stats[0], stats[1], stats[2], stats[3] = sweeps, converged, n_eval, w_zero
+    stats[4] = 1.0 if upper == lower else 0.0
+    stats[5], stats[6] = total_wind, max(worst, np.max(last) if n_app else 0.0)
+    return s_out, m_out, w_out, r_out, vec, res, und[9], stats
+
+
+@kernel
+def solve_damped(tree, damp, skel, n_dof, n_rigid, n_zero, omega_lo, omega_hi, rtol_bisect,
+                 max_sweeps, cyc):
+    """One solve: damped_modes(...) of the tree plus cyclic_modes(cyc)."""
+    out = damped_modes(tree, damp, skel, n_dof, n_rigid, n_zero, omega_lo, omega_hi,
+                       rtol_bisect, max_sweeps)
+    return out, cyclic_modes(cyc)

@@ -1,0 +1,309 @@
+"""Tree layer of the lumped TMM kernels: the impedance recursion with its count (eq. 1-7, 35-48).
+
+Contract: ``@njit(cache=True, error_model="numpy")`` nopython leaf functions on the C-contiguous float64/int64
+arrays of :class:`~rotortrain.tmm._compile.FlatTree` / ``FlatDamping`` (0-based station
+indices, ``parent[i] < i``). No Python objects, no closures, no allocation of model size
+inside the frequency loops except work arrays created once per call.
+
+Riccati (impedance) form of the branched transfer matrices
+-----------------------------------------------------------
+Per station the state is (angle theta, torque T). The transfer matrices are the disk point
+matrix [[1, 0], [s^2 J + s c, 1]] (undamped: s^2 = -omega^2), the shaft field matrix
+[[1, 1/kappa], [0, 1]] with kappa = k + s c, and the ideal gear [[n, 0], [0, 1/n]]
+(seed eq. 2-3, angle x n, torque / n). Instead of multiplying 2x2 matrices, which
+overflows on long chains and loses the small modes next to stiff shafts, the kernels carry
+the impedance Z = T / theta of every subtree from the leaves to the top:
+
+* disk:            Z = k_ground + s c_ground + s^2 J + s c_disk + sum(children)
+* through a gear:  the child's Z is seen by the parent as n^2 Z            (eq. 3)
+* through a shaft: the child's Z is seen by the parent as kappa Z / (kappa + Z)
+
+This is exactly the leaf-first Gaussian elimination of the dynamic stiffness
+D(s) = s^2 M + s C + K on the minimal coordinates (seed eq. 4-7) without forming it: the
+pivot of a shaft-hung station is d = kappa + Z, the pivot of a component top is Z. Hence
+det D(s) = product of pivots (a polynomial: no poles), and for real omega the number of
+negative pivots is the number of eigenvalues below omega^2 (Sylvester's law of inertia,
+the Wittrick-Williams count with J0 = 0 for massless shafts). The *clamped count* (all
+pivots but the tops) counts the eigenvalues of the system with every top held: those are
+the poles of the top pivot, the frequency function of the sweep.
+
+This module: the count and the frequency function on the real axis (``count_real``,
+``frequency_function``, ``clamped_jumps``), the pivots' lam-derivatives for the Laguerre
+search (``lam_eval``), the log-derivative and winding of det D(s) for complex s
+(``log_derivative``, ``winding``) and ``unpack`` (the packed rows of ``Compiled`` as the
+NamedTuples). Layers above: ``_shape_kernels`` (forced solve, inverse iteration, residual),
+``_root_kernels`` (root finding), ``_undamped_kernels`` / ``_damped_kernels`` /
+``_cyclic_kernels`` (drivers), ``_sens_kernels`` (sensitivities), ``_grid_kernels``.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from ._compile import BLADE, GEAR, SHAFT, TOP, FlatDamping, FlatTree
+
+
+kernel = njit(cache=True, error_model="numpy")   # x/0 gives inf/nan, guarded where it matters
+EPS = 2.220446049250313e-16
+GUARD = 1e-30          # a pivot smaller than GUARD x its scale is replaced by +-GUARD x scale
+
+
+@kernel
+def count_real(tree, lam, acc, tops):
+    """Negative pivots of K - lam M (lam = omega^2, rad^2/s^2).
+
+    Returns (N, C): N = eigenvalues below lam, C = the same with every component top
+    clamped. ``tops[c]`` receives the top pivot of component c (N m/rad), ``acc`` is work.
+    """
+    nf = tree.kind.shape[0]
+    for i in range(nf):
+        acc[i] = 0.0
+    n_all = 0
+    n_top = 0
+    for i in range(nf - 1, -1, -1):
+        z = tree.k_ground[i] - lam * tree.inertia[i] + acc[i]
+        kd = tree.kind[i]
+        if kd == GEAR:
+            n = tree.n_par[i]
+            acc[tree.parent[i]] += n * n * z
+        elif kd == SHAFT:
+            k = tree.k_par[i]
+            d = k + z
+            if abs(d) < GUARD * k:
+                d = GUARD * k if d >= 0.0 else -GUARD * k
+            if d < 0.0:
+                n_all += 1
+            acc[tree.parent[i]] += k * z / d
+        elif kd == BLADE:
+            # blade clamped at the hub: pivot z (the J0 of Wittrick-Williams), coupling
+            # -s^2 J_xipsi = lam m to the hub, condensed: -(lam m)^2 / z
+            scale = tree.k_ground[i] + lam * tree.inertia[i]
+            d = z
+            if abs(d) < GUARD * scale:
+                d = GUARD * scale if d >= 0.0 else -GUARD * scale
+            if d < 0.0:
+                n_all += 1
+            b = lam * tree.m_par[i]
+            acc[tree.parent[i]] -= b * b / d
+        else:
+            if z < 0.0:
+                n_all += 1
+                n_top += 1
+            tops[tree.comp[i]] = z
+    return n_all, n_all - n_top
+
+
+@kernel
+def frequency_function(tree, omegas):
+    """Sweep for plots: (sign, log10 |F|, N, C) at each omega (rad/s).
+
+    F is the product of the component top pivots (N m/rad; one factor per free
+    component), the function whose sign changes are the roots and the poles.
+    """
+    nf = tree.kind.shape[0]
+    m = omegas.shape[0]
+    acc = np.zeros(nf)
+    tops = np.zeros(tree.tops.shape[0])
+    sign = np.zeros(m)
+    mag = np.zeros(m)
+    n_all = np.zeros(m, np.int64)
+    n_clamped = np.zeros(m, np.int64)
+    for j in range(m):
+        n_all[j], n_clamped[j] = count_real(tree, omegas[j] * omegas[j], acc, tops)
+        sg = 1.0
+        lg = 0.0
+        for c in range(tops.shape[0]):
+            t = tops[c]
+            if t < 0.0:
+                sg = -sg
+            lg += math.log10(abs(t)) if t != 0.0 else -300.0
+        sign[j] = sg
+        mag[j] = lg
+    return sign, mag, n_all, n_clamped
+
+
+@kernel
+def clamped_jumps(tree, lo, hi, rtol):
+    """Poles of the frequency function in (lo, hi] rad/s: jumps of the clamped count.
+
+    Returns (omega, size) arrays, omega located by bisection to ``rtol`` relative.
+    """
+    nf = tree.kind.shape[0]
+    acc = np.zeros(nf)
+    tops = np.zeros(tree.tops.shape[0])
+    c_lo = count_real(tree, lo * lo, acc, tops)[1]
+    c_hi = count_real(tree, hi * hi, acc, tops)[1]
+    where = np.zeros(max(c_hi - c_lo, 0))
+    size = np.zeros(max(c_hi - c_lo, 0), np.int64)
+    found = 0
+    stack = [(lo, hi, c_lo, c_hi)]
+    while len(stack) > 0:
+        a, b, ca, cb = stack.pop()
+        if cb == ca:
+            continue
+        if b - a <= rtol * b:
+            where[found] = 0.5 * (a + b)
+            size[found] = cb - ca
+            found += 1
+            continue
+        m = math.sqrt(a * b) if b > 4.0 * a else 0.5 * (a + b)
+        cm = count_real(tree, m * m, acc, tops)[1]
+        stack.append((m, b, cm, cb))
+        stack.append((a, m, ca, cm))
+    return where[:found], size[:found]
+
+
+@kernel
+def lam_eval(tree, lam, work):
+    """(N, C, G, H) at lam = omega^2 (rad^2/s^2) for the Laguerre search (undamped tree).
+
+    N, C: the counts of ``count_real``; G = d log|det(K - lam M)| / dlam and
+    H = -d2 log|det| / dlam2: every pivot carries its first and second lam-derivative
+    forward (shaft: the child seen as k Z / (k + Z); gear: n^2 Z; blade: the condensed
+    coupling -(lam m)^2 / d). ``work`` (float64[3, nf]) is returned to zeros.
+    """
+    a0 = work[0]
+    a1 = work[1]
+    a2 = work[2]
+    n_all = 0
+    n_top = 0
+    g_sum = 0.0
+    h_sum = 0.0
+    for i in range(tree.kind.shape[0] - 1, -1, -1):
+        jj = tree.inertia[i]
+        z = tree.k_ground[i] - lam * jj + a0[i]
+        z1 = a1[i] - jj
+        z2 = a2[i]
+        a0[i] = 0.0
+        a1[i] = 0.0
+        a2[i] = 0.0
+        kd = tree.kind[i]
+        p = tree.parent[i]
+        if kd == GEAR:
+            n2 = tree.n_par[i] * tree.n_par[i]
+            a0[p] += n2 * z
+            a1[p] += n2 * z1
+            a2[p] += n2 * z2
+            continue
+        if kd == SHAFT:
+            k = tree.k_par[i]
+            d = k + z
+            if abs(d) < GUARD * k:
+                d = GUARD * k if d >= 0.0 else -GUARD * k
+        elif kd == BLADE:
+            scale = tree.k_ground[i] + lam * jj
+            d = z
+            if abs(d) < GUARD * scale:
+                d = GUARD * scale if d >= 0.0 else -GUARD * scale
+        else:
+            d = z
+        if d < 0.0:
+            n_all += 1
+            if kd == TOP:
+                n_top += 1
+        r = 1.0 / d
+        g = z1 * r
+        g_sum += g
+        h_sum += g * g - z2 * r
+        if kd == SHAFT:
+            kr = k * r
+            kr2 = kr * kr
+            a0[p] += kr * z
+            a1[p] += kr2 * z1
+            a2[p] += kr2 * (z2 - 2.0 * z1 * g)
+        elif kd == BLADE:
+            # q = -b^2 / d with b = lam m: q' = -2 b m / d + b^2 d' / d^2,
+            # q'' = -2 m^2 / d + 4 b m d' / d^2 + b^2 d'' / d^2 - 2 b^2 d'^2 / d^3
+            m = tree.m_par[i]
+            b = lam * m
+            br = b * r
+            a0[p] -= b * br
+            a1[p] += -2.0 * m * br + br * br * z1
+            a2[p] += (-2.0 * m * m * r + 4.0 * m * br * g + br * br * z2
+                      - 2.0 * br * br * z1 * g)
+    return n_all, n_all - n_top, g_sum, h_sum
+
+
+@kernel
+def _local(tree, damp, i, s):
+    """Impedance of station i alone (N m/rad): ground spring/damper, disk inertia/damper."""
+    return (tree.k_ground[i] + s * damp.c_ground[i] + s * s * tree.inertia[i]
+            + s * damp.c_disk[i])
+
+
+@kernel
+def log_derivative(tree, damp, s, z, dz):
+    """(d/ds log det D(s), arg det D(s) mod 2 pi) from the pivots and their derivatives."""
+    nf = tree.kind.shape[0]
+    for i in range(nf):
+        z[i] = _local(tree, damp, i, s)
+        dz[i] = (damp.c_ground[i] + 2.0 * s * tree.inertia[i] + damp.c_disk[i])
+    ld = 0j
+    phase = 0.0
+    for i in range(nf - 1, -1, -1):
+        kd = tree.kind[i]
+        p = tree.parent[i]
+        if kd == GEAR:
+            n2 = tree.n_par[i] ** 2
+            z[p] += n2 * z[i]
+            dz[p] += n2 * dz[i]
+        elif kd == SHAFT:
+            c = damp.c_par[i]
+            kap = tree.k_par[i] + s * c
+            d = kap + z[i]
+            if abs(d) < GUARD * abs(kap):
+                d = GUARD * abs(kap)
+            dd = c + dz[i]
+            ld += dd / d
+            phase += math.atan2(d.imag, d.real)
+            z[p] += kap * z[i] / d
+            dz[p] += (c * z[i] + kap * dz[i]) / d - kap * z[i] * dd / (d * d)
+        elif kd == BLADE:
+            d = z[i]
+            if d == 0.0:
+                d = complex(1e-300, 0.0)
+            dd = dz[i]
+            ld += dd / d
+            phase += math.atan2(d.imag, d.real)
+            cpl = -s * s * tree.m_par[i]
+            dcpl = -2.0 * s * tree.m_par[i]
+            z[p] -= cpl * cpl / d
+            dz[p] -= 2.0 * cpl * dcpl / d - cpl * cpl * dd / (d * d)
+        else:
+            d = z[i]
+            if d == 0.0:
+                d = complex(1e-300, 0.0)    # s is a root to the last bit
+            ld += dz[i] / d
+            phase += math.atan2(d.imag, d.real)
+    return ld, phase
+
+
+@kernel
+def winding(tree, damp, center, radius, points, z, dz):
+    """Zeros of det D(s) inside the circle |s - center| = radius (argument principle)."""
+    total = 0.0
+    prev = log_derivative(tree, damp, center + radius, z, dz)[1]
+    for p in range(1, points + 1):
+        t = 2.0 * math.pi * p / points
+        s = center + radius * complex(math.cos(t), math.sin(t))
+        ph = log_derivative(tree, damp, s, z, dz)[1]
+        step = (ph - prev + math.pi) % (2.0 * math.pi) - math.pi
+        total += step
+        prev = ph
+    return int(round(total / (2.0 * math.pi)))
+
+
+@kernel
+def unpack(ints, flts):
+    """(FlatTree, FlatDamping) from the packed rows of ``Compiled.ints`` / ``flts`` (an
+    entry kernel takes two arrays: a NamedTuple of nine costs ~5 us to dispatch)."""
+    nf = ints.shape[1]
+    ncomp = 0
+    for i in range(nf):
+        if ints[1, i] == TOP:
+            ncomp += 1
+    tree = FlatTree(ints[0], ints[1], flts[0], flts[1], flts[2], flts[3], ints[2],
+                    ints[3, :ncomp], flts[4])
+    return tree, FlatDamping(flts[5], flts[6], flts[7])

@@ -1,0 +1,302 @@
+"""Undamped drivers of the lumped TMM kernels: certified roots, shapes, one call per solve.
+
+``tree_roots`` drives the Laguerre search of ``_root_kernels`` with the tree's ``lam_eval``
+(count, d log|det| / dlam, d2 log|det| / dlam2) and certifies every root by fresh counts;
+``undamped_modes`` adds the shapes (``_shape_kernels.eigenvectors``); ``undamped_result``
+is the entry of ``tmm.modes`` (packed arrays in, the listing out); ``solve_undamped`` the
+same with the 'mbc' cyclic pairs; ``tree_frequencies`` the entry of ``tmm.frequencies`` and
+of every ``tmm.frequencies_grid`` point (the same search, no shapes).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from ._compile import SHAFT, FlatDamping
+from ._cyclic_kernels import cyclic_modes
+from ._root_kernels import (CERT, COUNT, DONE, FULL, LAGUERRE, S_FOUND, S_NBAD, S_NBIS, S_NCERT,
+                            S_NEVAL, S_NREC, S_WANT, S_X, laguerre_cap, laguerre_next,
+                            laguerre_right, laguerre_start, laguerre_state, laguerre_take)
+from ._shape_kernels import eigenvectors, real_rows
+from ._tree_kernels import count_real, lam_eval, unpack
+
+
+kernel = njit(cache=True, error_model="numpy")   # x/0 gives inf/nan, guarded where it matters
+BRENT, BISECTION, LAGUERRE_ROOT = 0, 1, 2   # per-root method codes (BRENT: no longer made)
+
+
+@kernel
+def _drive(tree, st, roots, ring, rec, acc, tops, work):
+    """Run the Laguerre search of ``_root_kernels`` to the end with the tree's evaluations:
+    ``count_real`` where it asks for the count only, ``lam_eval`` where it asks for all."""
+    for _ in range(1 << 20):
+        x, req = laguerre_next(st, roots, ring, rec)
+        if req == DONE:
+            break
+        if req == COUNT:
+            n = count_real(tree, x, acc, tops)[0]
+            g = h = 0.0
+        else:
+            n, c, g, h = lam_eval(tree, x, work)
+        laguerre_take(st, roots, ring, rec, x, req, n, g, h)
+
+
+@kernel
+def tree_roots(tree, n_dof, n_zero, omega_lo, omega_hi, omega_cap, want, rtol_mult):
+    """Natural frequencies (rad/s) of the undamped tree, certified by the count.
+
+    want: number of entries wanted counting the n_zero zero-frequency ones (<= n_dof).
+    omega_cap > 0: only roots below omega_cap; else widen the range until ``want`` are in.
+    The search range [wl, wh] (rad/s): wl = omega_lo / 1000^j until N(wl) <= n_zero, wh =
+    omega_cap or omega_hi x 2^j until N(wh) >= want. Roots: the Laguerre search of
+    ``_root_kernels`` on the pole-free log-determinant (``lam_eval``), clusters bisected on
+    the count to ``rtol_mult`` relative in omega. Certificate: fresh counts just below and
+    above every root (1e-9 relative, or the midpoint to a neighbour), which must jump by the
+    multiplicity and nowhere else; the clamped count there tells a root on a pole (a
+    cancelled root: the clamped count jumps within 1e-13 of it too).
+
+    Returns (roots, mult, method, evals, br_lo, br_hi, cert_lo, cert_hi, cert_jump,
+    stats) with stats = [evaluations, Laguerre roots, poles in range not on a root,
+    cancelled, clusters (count-bisection roots), certificate_evaluations, staircase_ok,
+    omega_lo, omega_hi].
+    """
+    nf = tree.kind.shape[0]
+    acc = np.zeros(nf)
+    tops = np.zeros(tree.tops.shape[0])
+    work = np.zeros((3, nf))
+    n_eval = 0
+    wl = omega_lo
+    nl, cl, gl, hl = lam_eval(tree, wl * wl, work)
+    n_eval += 1
+    for _ in range(200):
+        if nl <= n_zero:
+            break
+        wl *= 1e-3
+        nl, cl, gl, hl = lam_eval(tree, wl * wl, work)
+        n_eval += 1
+    if omega_cap > 0.0:
+        wh = omega_cap
+        nh, ch = count_real(tree, wh * wh, acc, tops)
+        n_eval += 1
+    else:
+        wh = max(omega_hi, 2.0 * wl)
+        nh, ch = count_real(tree, wh * wh, acc, tops)
+        n_eval += 1
+        for _ in range(2000):
+            if nh >= want:
+                break
+            wh *= 2.0
+            nh, ch = count_real(tree, wh * wh, acc, tops)
+            n_eval += 1
+    want = min(want, nh)
+    st, lam_roots, ring, rec = laguerre_state(n_dof)
+    laguerre_start(st, lam_roots, n_dof, n_zero, want, wh * wh, 2.0 * rtol_mult)
+    if want > n_zero and wh > wl:
+        laguerre_take(st, lam_roots, ring, rec, wl * wl, FULL, nl, gl, hl)
+        laguerre_right(st, ring, wh * wh, nh)
+        _drive(tree, st, lam_roots, ring, rec, acc, tops, work)
+    if st[S_NEVAL] > 0:
+        n_eval += int(st[S_NEVAL]) - 1      # the point wl was counted above
+    nroot = int(st[S_NREC])
+    roots = np.zeros(nroot)
+    mult = np.zeros(nroot, np.int64)
+    method = np.zeros(nroot, np.int64)
+    evals = np.zeros(nroot, np.int64)
+    br_lo = np.zeros(nroot)
+    br_hi = np.zeros(nroot)
+    for j in range(nroot):
+        roots[j] = math.sqrt(rec[j, 0])
+        mult[j] = int(rec[j, 1])
+        method[j] = LAGUERRE_ROOT if rec[j, 6] == LAGUERRE else BISECTION
+        evals[j] = int(rec[j, 4])
+        br_lo[j], br_hi[j] = math.sqrt(rec[j, 2]), math.sqrt(rec[j, 3])
+    if nroot > 0:                           # the search range: charged to the first root
+        evals[0] += n_eval - int(st[S_NEVAL])
+
+    # certificate: fresh counts just below and above every root (1e-9 relative, or the
+    # midpoint to a neighbour), which must jump by the multiplicity and nowhere else
+    cert_lo = np.zeros(nroot)
+    cert_hi = np.zeros(nroot)
+    cert_jump = np.zeros(nroot, np.int64)
+    stair_ok = 1.0 if int(st[S_NBAD]) == 0 else 0.0
+    below = n_zero
+    n_cert = 0
+    cancelled = 0
+    on_roots = 0
+    for j in range(nroot):
+        r = roots[j]
+        lo = r * (1.0 - 1e-9)
+        hi = r * (1.0 + 1e-9)
+        if j > 0:
+            lo = max(lo, 0.5 * (roots[j - 1] + r))
+        if j < nroot - 1:
+            hi = min(hi, 0.5 * (r + roots[j + 1]))
+        n_lo, c_lo = count_real(tree, lo * lo, acc, tops)
+        n_hi, c_hi = count_real(tree, hi * hi, acc, tops)
+        n_cert += 2
+        if c_hi > c_lo:                 # a pole nearby: on the root itself?
+            t_lo = r * (1.0 - 5e-14)
+            t_hi = r * (1.0 + 5e-14)
+            c_tight = (count_real(tree, t_hi * t_hi, acc, tops)[1]
+                       - count_real(tree, t_lo * t_lo, acc, tops)[1])
+            n_cert += 2
+            cancelled += min(mult[j], c_tight)
+            on_roots += c_tight
+        cert_lo[j], cert_hi[j], cert_jump[j] = lo, hi, n_hi - n_lo
+        if n_lo != below or n_hi - n_lo != mult[j]:
+            stair_ok = 0.0
+        below += mult[j]
+    stats = np.zeros(9)
+    n_cluster = 0
+    for j in range(nroot):
+        if method[j] == BISECTION:
+            n_cluster += 1
+    stats[0], stats[1] = n_eval, nroot - n_cluster
+    stats[2], stats[3] = max(ch - cl - on_roots, 0), cancelled
+    stats[4], stats[5], stats[6], stats[7], stats[8] = n_cluster, n_cert, stair_ok, wl, wh
+    return (roots, mult, method, evals, br_lo, br_hi, cert_lo, cert_hi, cert_jump, stats)
+
+
+@kernel
+def undamped_modes(tree, skel, n_dof, n_rigid, omega_lo, omega_hi, omega_cap, want,
+                   rtol_bisect, shapes):
+    """Roots (search_roots) plus, if ``shapes``, one eigenvector column per entry.
+
+    Returns search_roots(...) + (vectors[nf, entries] complex, residual[entries]).
+    """
+    out = tree_roots(tree, n_dof, n_rigid, omega_lo, omega_hi, omega_cap, want, rtol_bisect)
+    roots, mult = out[0], out[1]
+    nf = tree.kind.shape[0]
+    entries = 0
+    for j in range(mult.shape[0]):
+        entries += mult[j]
+    vec = np.zeros((nf, entries if shapes else 0), np.complex128)
+    res = np.zeros(entries if shapes else 0)
+    if shapes:
+        col = 0
+        for j in range(roots.shape[0]):
+            worst = eigenvectors(tree, skel, complex(0.0, roots[j]), mult[j], vec, col)
+            res[col:col + mult[j]] = worst
+            col += mult[j]
+    return out + (vec, res)
+
+
+@kernel
+def solve_undamped(tree, skel, n_dof, n_rigid, omega_lo, omega_hi, omega_cap, want,
+                   rtol_bisect, shapes, cyc):
+    """One solve: undamped_modes(...) of the tree plus cyclic_modes(cyc)."""
+    out = undamped_modes(tree, skel, n_dof, n_rigid, omega_lo, omega_hi, omega_cap, want,
+                         rtol_bisect, shapes)
+    return out, cyclic_modes(cyc)
+
+
+@kernel
+def undamped_result(ints, flts, n_dof, n_zero, omega_lo, omega_hi, omega_cap, want,
+                    rtol_bisect, lead, n_rigid, disk_of, n_names, ends, k, keep_max, fmax):
+    """One undamped solve mapped to the listing: (x[keep, n_names], torque[keep, h],
+    omega[keep - len(lead)] rad/s, table[roots, 9], stats, residual[entries], total).
+
+    The rows are the zero-frequency ``lead`` rows (exact shapes: the first ``n_rigid``
+    rigid), then every root entry in ascending order, its station vector on the
+    coordinates ``disk_of`` (0 elsewhere), L-inf normalised (``real_rows``); kept: the first
+    ``keep_max`` rows and, fmax >= 0, those with omega / 2 pi <= fmax Hz. table columns:
+    omega, multiplicity, method, evaluations, bracket lo, hi, certificate lo, hi, count
+    jump (rad/s, as ``tree_roots`` returns them)."""
+    tree, damp = unpack(ints, flts)
+    nf = tree.kind.shape[0]
+    zero = np.zeros(nf)
+    skel = FlatDamping(zero, zero, zero)
+    out = undamped_modes(tree, skel, n_dof, n_zero, omega_lo, omega_hi, omega_cap, want,
+                         rtol_bisect, True)
+    roots, mult = out[0], out[1]
+    vec, res = out[10], out[11]
+    n_lead = lead.shape[0]
+    entries = vec.shape[1]
+    total = n_lead + entries
+    keep = min(total, keep_max)
+    om = np.zeros(entries)
+    e = 0
+    for j in range(roots.shape[0]):
+        for _ in range(mult[j]):
+            om[e] = roots[j]
+            e += 1
+    if fmax >= 0.0:
+        for e in range(entries):
+            if n_lead + e < keep and om[e] / (2.0 * math.pi) > fmax:
+                keep = n_lead + e
+                break
+    x = np.zeros((keep, n_names))
+    for r in range(min(n_lead, keep)):
+        for i in range(n_names):
+            x[r, i] = lead[r, i]
+    for r in range(n_lead, keep):
+        for i in range(nf):
+            x[r, disk_of[i]] = vec[i, r - n_lead].real
+    torque = np.empty((keep, ends.shape[0]))
+    real_rows(x, n_rigid, ends, k, torque)
+    table = np.zeros((roots.shape[0], 9))
+    for j in range(roots.shape[0]):
+        table[j, 0], table[j, 1], table[j, 2], table[j, 3] = roots[j], mult[j], out[2][j], out[3][j]
+        table[j, 4], table[j, 5], table[j, 6], table[j, 7] = out[4][j], out[5][j], out[6][j], out[7][j]
+        table[j, 8] = out[8][j]
+    return x, torque, om[:max(keep - n_lead, 0)], table, out[9], res, total
+
+
+@kernel
+def lam_guesses(tree):
+    """Rough bounds (lam_lo, lam_hi) of the spectrum, rad^2/s^2, from the arrays alone (the
+    search checks them with the count): the squares of ``_compile._omega_guesses`` without
+    the blade term (the fast path has no rotors)."""
+    nf = tree.kind.shape[0]
+    k_min, k_max = math.inf, 0.0
+    scale = 1.0
+    j_total = 0.0
+    j_min = math.inf
+    for i in range(nf):
+        k = tree.k_par[i] if tree.kind[i] == SHAFT else 0.0
+        for v in (k, tree.k_ground[i]):
+            if v > 0.0:
+                k_min = min(k_min, v)
+                k_max = max(k_max, v)
+        n = tree.n_par[i]
+        scale = max(scale, n, 1.0 / n)
+        j_total += tree.inertia[i]
+        j_min = min(j_min, tree.inertia[i])
+    if k_max == 0.0:
+        return 1.0, 4.0
+    lo = k_min / (j_total * scale * scale)
+    hi = 4.0 * k_max * scale * scale / j_min
+    return lo, max(hi, 4.0 * lo)
+
+
+@kernel
+def tree_frequencies(ints, flts, n_dof, n_zero, lam_cap, out, stats):
+    """Natural frequencies in Hz (ascending, the n_zero zero entries first) of the undamped
+    tree into ``out`` (len(out) = entries wanted); lam_cap > 0: only roots below lam_cap
+    (rad^2/s^2). Returns how many were written; stats <- evaluations, bisection steps,
+    roots certified (a cluster once), roots accepted without a certificate (never seen).
+
+    The entry of ``tmm.frequencies`` and of every ``tmm.frequencies_grid`` point: packed
+    arrays in (see ``_compile.Compiled.ints``), the same Laguerre search as ``tree_roots``
+    (a cluster is reported at its certified bracket, 1e-12, without the extra bisection)."""
+    tree, damp = unpack(ints, flts)
+    nf = tree.kind.shape[0]
+    acc = np.zeros(nf)
+    tops = np.zeros(tree.tops.shape[0])
+    work = np.zeros((3, nf))
+    lam_lo, lam_hi = lam_guesses(tree)
+    st, roots, ring, rec = laguerre_state(n_dof)
+    laguerre_start(st, roots, n_dof, n_zero, out.shape[0], lam_hi, CERT)
+    if lam_cap > 0.0 and st[S_FOUND] < st[S_WANT]:
+        n = count_real(tree, lam_cap, acc, tops)[0]
+        st[S_NEVAL] += 1
+        laguerre_cap(st, ring, lam_cap, n)
+    st[S_X] = 0.0 if n_zero == 0 else lam_lo
+    _drive(tree, st, roots, ring, rec, acc, tops, work)
+    found = int(st[S_FOUND])
+    for j in range(found):
+        out[j] = math.sqrt(roots[j]) / (2.0 * math.pi)
+    stats[0], stats[1], stats[2], stats[3] = st[S_NEVAL], st[S_NBIS], st[S_NCERT], st[S_NBAD]
+    return found

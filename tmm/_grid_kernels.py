@@ -22,7 +22,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from ._undamped_kernels import tree_frequencies
+from ._undamped_kernels import frequencies_scratch, tree_frequencies
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
@@ -31,6 +31,7 @@ def solve_grid(ints, flts, rows, cols, vals, n_dof, n_zero, out, found, stats, l
     n_points = out.shape[0]
     q = np.int64(flts.shape[0])
     n_edit = rows.shape[0]
+    size = frequencies_scratch(n_dof, ints.shape[1])
     for p in prange(n_points):
         src = p * (q > 1)          # not "p if q > 1 else 0": the unsigned parfor index and
         #                            an int64 0 would unify to float64
@@ -38,6 +39,7 @@ def solve_grid(ints, flts, rows, cols, vals, n_dof, n_zero, out, found, stats, l
         for j in range(n_edit):
             f[rows[j], cols[j]] = vals[p, j]
         st = np.zeros(4)
-        found[p] = tree_frequencies(ints, f, n_dof, n_zero, lam_cap, out[p], st)
+        found[p] = tree_frequencies(ints, f, n_dof, n_zero, lam_cap, out[p], st,
+                                    np.zeros(size))
         for j in range(4):
             stats[p, j] = st[j]

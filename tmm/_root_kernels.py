@@ -82,6 +82,23 @@ def laguerre_state(n_dof):
 
 
 @kernel
+def scratch_size(n_dof):
+    """Floats of a scratch buffer for ``laguerre_views`` (a caller that keeps one per model
+    allocates nothing per solve)."""
+    return STATE + (n_dof + 1) + 4 * RING + (n_dof + 1) * REC
+
+
+@kernel
+def laguerre_views(scr, n_dof):
+    """(st, roots, ring, rec) as views of a scratch buffer of ``scratch_size(n_dof)`` floats."""
+    a = STATE
+    b = a + n_dof + 1
+    c = b + 4 * RING
+    return (scr[:a], scr[a:b], scr[b:c].reshape((4, RING)),
+            scr[c:c + (n_dof + 1) * REC].reshape((n_dof + 1, REC)))
+
+
+@kernel
 def laguerre_start(st, roots, n_dof, n_zero, want, lam_hi, mult_tol):
     """Start a search for the first ``want`` entries (the ``n_zero`` zero roots included) of
     a real-rooted polynomial of degree ``n_dof``; ``lam_hi``: where to start looking for a

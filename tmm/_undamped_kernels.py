@@ -18,7 +18,8 @@ from ._compile import SHAFT, FlatDamping
 from ._cyclic_kernels import cyclic_modes
 from ._root_kernels import (CERT, COUNT, DONE, FULL, LAGUERRE, S_FOUND, S_NBAD, S_NBIS, S_NCERT,
                             S_NEVAL, S_NREC, S_WANT, S_X, laguerre_cap, laguerre_next,
-                            laguerre_right, laguerre_start, laguerre_state, laguerre_take)
+                            laguerre_right, laguerre_start, laguerre_state, laguerre_take,
+                            laguerre_views, scratch_size)
 from ._shape_kernels import eigenvectors, real_rows
 from ._tree_kernels import count_real, lam_eval, unpack
 
@@ -245,6 +246,12 @@ def undamped_result(ints, flts, n_dof, n_zero, omega_lo, omega_hi, omega_cap, wa
 
 
 @kernel
+def frequencies_scratch(n_dof, nf):
+    """Floats of the scratch buffer of ``tree_frequencies``."""
+    return scratch_size(n_dof) + 5 * nf
+
+
+@kernel
 def lam_guesses(tree):
     """Rough bounds (lam_lo, lam_hi) of the spectrum, rad^2/s^2, from the arrays alone (the
     search checks them with the count): the squares of ``_compile._omega_guesses`` without
@@ -272,7 +279,7 @@ def lam_guesses(tree):
 
 
 @kernel
-def tree_frequencies(ints, flts, n_dof, n_zero, lam_cap, out, stats):
+def tree_frequencies(ints, flts, n_dof, n_zero, lam_cap, out, stats, scr):
     """Natural frequencies in Hz (ascending, the n_zero zero entries first) of the undamped
     tree into ``out`` (len(out) = entries wanted); lam_cap > 0: only roots below lam_cap
     (rad^2/s^2). Returns how many were written; stats <- evaluations, bisection steps,
@@ -280,14 +287,17 @@ def tree_frequencies(ints, flts, n_dof, n_zero, lam_cap, out, stats):
 
     The entry of ``tmm.frequencies`` and of every ``tmm.frequencies_grid`` point: packed
     arrays in (see ``_compile.Compiled.ints``), the same Laguerre search as ``tree_roots``
-    (a cluster is reported at its certified bracket, 1e-12, without the extra bisection)."""
+    (a cluster is reported at its certified bracket, 1e-12, without the extra bisection).
+    scr: zeros of ``frequencies_scratch(n_dof, nf)`` floats, kept by the caller (returned
+    to a reusable state)."""
     tree, damp = unpack(ints, flts)
     nf = tree.kind.shape[0]
-    acc = np.zeros(nf)
-    tops = np.zeros(tree.tops.shape[0])
-    work = np.zeros((3, nf))
+    base = scratch_size(n_dof)
+    work = scr[base:base + 3 * nf].reshape((3, nf))
+    acc = scr[base + 3 * nf:base + 4 * nf]
+    tops = scr[base + 4 * nf:base + 4 * nf + tree.tops.shape[0]]
     lam_lo, lam_hi = lam_guesses(tree)
-    st, roots, ring, rec = laguerre_state(n_dof)
+    st, roots, ring, rec = laguerre_views(scr, n_dof)
     laguerre_start(st, roots, n_dof, n_zero, out.shape[0], lam_hi, CERT)
     if lam_cap > 0.0 and st[S_FOUND] < st[S_WANT]:
         n = count_real(tree, lam_cap, acc, tops)[0]

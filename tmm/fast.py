@@ -29,12 +29,14 @@ _TWO_PI = 2.0 * math.pi
 class _Compiled:
     """The compiled model, its degrees of freedom and the statistics of the last solve."""
 
-    __slots__ = ("ints", "flts", "n_dof", "n_rigid", "stats", "kernel")
+    __slots__ = ("ints", "flts", "n_dof", "n_rigid", "stats", "scr", "kernel")
 
-    def __init__(self, cm, kernel):
+    def __init__(self, cm, kernel, scratch):
         self.ints, self.flts, self.kernel = cm.ints, cm.flts, kernel
         self.n_dof, self.n_rigid = cm.n_dof, cm.n_rigid
         self.stats = np.zeros(4)
+        # the kernel holds the GIL: one model is never solved twice at once
+        self.scr = np.zeros(scratch)
 
 
 def _refuse(model):
@@ -53,9 +55,10 @@ def compiled(model) -> _Compiled:
     c = model.__dict__.get(_ATTR)
     if c is None:
         _refuse(model)
-        from ._undamped_kernels import tree_frequencies
+        from ._undamped_kernels import frequencies_scratch, tree_frequencies
 
-        c = _Compiled(compile_model(model), tree_frequencies)
+        cm = compile_model(model)
+        c = _Compiled(cm, tree_frequencies, frequencies_scratch(cm.n_dof, cm.ints.shape[1]))
         object.__setattr__(model, _ATTR, c)
     return c
 
@@ -77,16 +80,16 @@ def frequencies(model, rpm=0.0, count=None, fmax=None) -> np.ndarray:
         check_rpm(rpm)
     if count is None and fmax is None:
         out = np.empty(c.n_dof)
-        c.kernel(c.ints, c.flts, c.n_dof, c.n_rigid, -1.0, out, c.stats)
+        c.kernel(c.ints, c.flts, c.n_dof, c.n_rigid, -1.0, out, c.stats, c.scr)
         return out
     check_selection(count, fmax)
     if count is not None or not math.isfinite(fmax):
         out = np.empty(c.n_dof if count is None else min(int(count), c.n_dof))
-        c.kernel(c.ints, c.flts, c.n_dof, c.n_rigid, -1.0, out, c.stats)
+        c.kernel(c.ints, c.flts, c.n_dof, c.n_rigid, -1.0, out, c.stats, c.scr)
         return out
     out = np.empty(c.n_dof)
     found = c.kernel(c.ints, c.flts, c.n_dof, c.n_rigid, (_TWO_PI * fmax * (1.0 + 1e-12)) ** 2,
-                     out, c.stats)
+                     out, c.stats, c.scr)
     out = out[:found]
     return out[out <= fmax * (1.0 + 1e-12)]
 

@@ -35,7 +35,7 @@ def fresh(code, env=None, tmp_path=None, stderr=False):
 
 
 def test_kernel_modules_found():
-    assert {"_kernels", "_fast_kernels"} <= set(KERNELS)
+    assert {"_tree_kernels", "_root_kernels", "_undamped_kernels"} <= set(KERNELS)
 
 
 def test_import_rotortrain_and_backends_do_not_import_numba():
@@ -64,11 +64,11 @@ for name in {KERNELS!r}:
         if isinstance(obj, Dispatcher) and obj.__module__ == mod.__name__:
             out[name + "." + attr] = len(obj.signatures) + len(obj.overloads)
 files = [f for _, _, fs in os.walk({str(cache)!r}) for f in fs]
-from rotortrain.tmm import _fast_kernels
+from rotortrain.tmm import _undamped_kernels
 {FIRST_SOLVE}
 after = [f for _, _, fs in os.walk({str(cache)!r}) for f in fs]
 print(json.dumps({{"dispatchers": out, "files": files,
-                  "solve_signatures": len(_fast_kernels.solve.signatures),
+                  "solve_signatures": len(_undamped_kernels.tree_frequencies.signatures),
                   "index_files_after": sum(f.endswith(".nbi") for f in after)}}))
 """
     env = dict(os.environ, NUMBA_CACHE_DIR=str(cache))
@@ -114,7 +114,8 @@ def test_cold_solve_prints_one_line_and_a_warm_one_nothing(cold_run):
     assert got["index_files_after"] >= 1          # it did compile (and cache) the kernels
     lines = err.splitlines()
     assert len(lines) == 1, err
-    assert lines[0].startswith("rotortrain: compiling the TMM kernels (_fast_kernels) once, ")
+    assert lines[0].startswith("rotortrain: compiling the TMM kernels "
+                               "(_undamped_kernels.tree_frequencies) once, ")
     assert lines[0].split("; cache in ")[1].startswith(str(cache)), lines[0]
     # a later process on the same cache: nothing on stderr, and the same cache is used
     env = dict(os.environ, NUMBA_CACHE_DIR=str(cache))

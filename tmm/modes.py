@@ -21,16 +21,20 @@ import math
 
 import numpy as np
 
-from rotortrain.common import ModalResult, Mode, RotortrainError, rigid_body_shape
-from rotortrain.common.results import check_rpm, check_selection, linf_normalise, sort_and_select
+from rotortrain.common import ModalResult, RotortrainError, rigid_body_shape
+from rotortrain.common.results import check_rpm, check_selection, linf_normalise
 
 from . import _coldstart
 from ._compile import compile_model
-from ._diagnostics import conditioning
+from ._diagnostics import conditioning, static_conditioning
 
 RTOL_BISECT = 1e-13     # count bisection stops at this relative width (pole on a zero, m > 1)
 MAX_SWEEPS = 500        # Aberth sweeps (damped)
 _TWO_PI = 2.0 * math.pi
+_BIG = 1 << 62          # "no count"
+# per-root method codes of the kernel: a simple root polished by Laguerre, a cluster (m > 1)
+# bisected on the count to RTOL_BISECT
+_METHODS = {0: "brent", 1: "count-bisection", 2: "laguerre"}
 
 
 def check_lumped(model):
@@ -79,16 +83,9 @@ def modes(model, rpm=0.0, count=None, fmax=None, rotor=None, blades="rigid",
         raise RotortrainError("a blade without lag stiffness (lag_spring 0 at rest) in a damped "
                               "or gyroscopic analysis is not available in the TMM back-end")
     if cm.damped:
-        found, diagnostics = _damped(model, cm)
-    else:
-        want = cm.n_dof if count is None else min(int(count), cm.n_dof)
-        cap = _cap(fmax)
-        found, diagnostics = _undamped(model, cm, want, cap)
-    selected = sort_and_select(found, count, fmax)
-    diagnostics["modes_total"] = len(found)
-    diagnostics["rotor"] = cm.representation
-    return ModalResult(model=model.name, solver="tmm", rpm=float(rpm) + 0.0, modes=selected,
-                       diagnostics=diagnostics)
+        return _damped(model, cm, rpm, count, fmax)
+    want = cm.n_dof if count is None else min(int(count), cm.n_dof)
+    return _undamped(model, cm, rpm, want, _cap(fmax), count, fmax)
 
 
 def natural_frequencies(model, count=None, fmax=None, rpm=0.0, rotor=None) -> np.ndarray:
@@ -126,104 +123,204 @@ def _cap(fmax):
 
 
 def _run_undamped(cm, want, cap, shapes):
-    from . import _kernels
+    from . import _undamped_kernels as _kernels
     _coldstart.notice(_kernels.undamped_modes)
 
     return _kernels.undamped_modes(cm.tree, cm.skeleton, cm.n_dof, _n_zero_modes(cm), cm.omega_lo,
                                    cm.omega_hi, cap, want, RTOL_BISECT, shapes)
 
 
-def _undamped(model, cm, want, cap):
-    from . import _kernels
-    _coldstart.notice(_kernels.solve_undamped)
+class _Rows:
+    """Unsorted eigen-solutions collected as arrays (s, shapes over cm.names, flags)."""
 
-    tree_out, cyc_out = _kernels.solve_undamped(
-        cm.tree, cm.skeleton, cm.n_dof, _n_zero_modes(cm), cm.omega_lo, cm.omega_hi, cap, want,
-        RTOL_BISECT, True, cm.cyclic)
-    roots, mult, method, evals, br_lo, br_hi, c_lo, c_hi, c_jump, stats, vec, res = tree_out
-    found = _rigid(model, cm, damped=False)
-    for i in cm.free_blades:              # a blade without stiffness: free lag at s = 0
-        x = np.zeros(len(cm.names))
-        x[cm.disk_of[i]] = 1.0
-        found.append(_mode(model, cm, 0j, x, damped=False, full=True))
-    col = 0
-    for j in range(len(roots)):
-        for _ in range(mult[j]):
-            found.append(_mode(model, cm, 1j * roots[j], vec[:, col].real, damped=False))
-            col += 1
-    diag = _search_diagnostics(cm, roots, mult, method, evals, br_lo, br_hi, c_lo, c_hi,
-                               c_jump, stats, res)
-    return found, diag
+    def __init__(self, cm, size, dtype):
+        self.s = np.zeros(size, complex)
+        self.x = np.zeros((size, len(cm.names)), dtype)
+        self.rigid = np.zeros(size, bool)
+        self.damped = np.zeros(size, bool)
+        self.n = 0
+
+    def add(self, s, x, damped, rigid=False):
+        i = self.n
+        self.s[i], self.x[i], self.damped[i], self.rigid[i] = s, x, damped, rigid
+        self.n = i + 1
+
+    def stations(self, cm, s, vec, damped):
+        """Rows for the kernel's station vectors vec[:, k] at roots s[k] (disks at rest 0)."""
+        k = len(s)
+        i = self.n
+        self.s[i:i + k] = s
+        self.x[i:i + k][:, cm.disk_of] = vec.T if self.x.dtype == complex else vec.T.real
+        self.damped[i:i + k] = damped
+        self.n = i + k
 
 
-def _undamped_gyroscopic(model, cm):
+def _result(model, cm, rpm, rows, count, fmax, diagnostics):
+    """The ModalResult of the collected rows (sorted, selected, normalised, torques)."""
+    n = rows.n
+    ids, k, c, ends = _shafts(model, cm)
+    out = ModalResult.from_arrays(model.name, "tmm", float(rpm) + 0.0, rows.s[:n], rows.x[:n],
+                                  cm.names, ids, k, c, ends, rigid_body=rows.rigid[:n],
+                                  damped=rows.damped[:n], count=count, fmax=fmax,
+                                  diagnostics=diagnostics)
+    if out.rigid_body.any():
+        out.shaft_torques[out.rigid_body] = 0.0
+    return out
+
+
+_SHAFTS: dict = {}
+
+
+def _shafts(model, cm):
+    """(ids, stiffness, damping, ends [h, 2] columns of cm.names) of the model's shafts."""
+    key = id(cm)
+    hit = _SHAFTS.get(key)
+    if hit is not None and hit[0] is cm:
+        return hit[1]
+    col = {nm: i for i, nm in enumerate(cm.names)}
+    sh = model.shafts
+    val = (tuple(x.id for x in sh), np.array([x.stiffness for x in sh], float),
+           np.array([x.damping for x in sh], float),
+           np.array([[col[x.between[0]], col[x.between[1]]] for x in sh], int).reshape(-1, 2))
+    if len(_SHAFTS) > 256:
+        _SHAFTS.clear()
+    _SHAFTS[key] = (cm, val)
+    return val
+
+
+def _rigid_row(model, cm, rows, damped):
+    """The rigid-body entry (s = 0 exactly) of a free model, with the shape of
+    ``rigid_body_shape`` (L-inf normalised)."""
+    if cm.n_rigid:
+        rb = rigid_body_shape(model)
+        x = linf_normalise(np.array([rb.get(n, 0.0) for n in cm.names], dtype=float))
+        rows.add(0j, x, damped, rigid=True)
+
+
+class _Plan:
+    """What a solve of one compiled model maps back with (built once per model, speed and
+    representation): the shaft arrays, the exact zero-frequency rows, the static conditioning."""
+
+    __slots__ = ("cm", "shafts", "lead", "n_lead", "cond")
+
+    def __init__(self, model, cm):
+        self.cm = cm
+        self.shafts = _shafts(model, cm)
+        n_lead = cm.n_rigid + len(cm.free_blades)
+        lead = np.zeros((n_lead, len(cm.names)))
+        if cm.n_rigid:
+            rb = rigid_body_shape(model)
+            lead[0] = linf_normalise(np.array([rb.get(n, 0.0) for n in cm.names], dtype=float))
+        for q, i in enumerate(cm.free_blades):   # a blade without stiffness: free lag at s = 0
+            lead[cm.n_rigid + q, cm.disk_of[i]] = 1.0
+        self.lead, self.n_lead = lead, n_lead
+        self.cond = static_conditioning(cm)
+
+
+_PLANS: dict = {}
+
+
+def _plan(model, cm):
+    hit = _PLANS.get(id(cm))
+    if hit is not None and hit.cm is cm:
+        return hit
+    if len(_PLANS) > 256:
+        _PLANS.clear()
+    plan = _PLANS[id(cm)] = _Plan(model, cm)
+    return plan
+
+
+def _undamped(model, cm, rpm, want, cap, count, fmax):
+    """Real modes in one kernel call: roots, station vectors mapped to the coordinates, rows
+    normalised, torques; the listing is already in order (zero-frequency rows, ascending)."""
+    from . import _undamped_kernels as _kernels
+    _coldstart.notice(_kernels.undamped_result)
+
+    plan = _plan(model, cm)
+    ids, k, c, ends = plan.shafts
+    x, torque, omega, table, stats, res, total = _kernels.undamped_result(
+        cm.ints, cm.flts, cm.n_dof, _n_zero_modes(cm), cm.omega_lo, cm.omega_hi, cap, want,
+        RTOL_BISECT, plan.lead, cm.n_rigid, cm.disk_of, len(cm.names), ends, k,
+        _BIG if count is None else int(count), -1.0 if fmax is None else float(fmax))
+    keep = x.shape[0]
+    s = np.zeros(keep, complex)
+    s.imag[plan.n_lead:] = omega
+    rigid = np.zeros(keep, bool)
+    rigid[:min(cm.n_rigid, keep)] = True
+    diag = _search_diagnostics(cm, table, stats, res, plan.cond)
+    diag["modes_total"] = total
+    diag["rotor"] = cm.representation
+    return ModalResult(model.name, "tmm", float(rpm) + 0.0, diagnostics=diag, s=s, shapes=x,
+                       coordinates=cm.names, shaft_torques=torque, shafts=ids,
+                       rigid_body=rigid)
+
+
+def _table(roots, mult, method, evals, br_lo, br_hi, c_lo, c_hi, c_jump):
+    """The per-root columns of ``undamped_result`` from the separate arrays."""
+    return np.column_stack([roots, mult, method, evals, br_lo, br_hi, c_lo, c_hi, c_jump])
+
+
+def _undamped_gyroscopic(model, cm, rpm, count, fmax):
     """'mbc' at rpm > 0 without dampers: the tree's undamped roots as s = i w with complex
     shapes (as FEM's first-order form gives them), plus the cyclic pairs."""
-    from . import _kernels
+    from . import _undamped_kernels as _kernels
     _coldstart.notice(_kernels.solve_undamped)
 
     tree_out, cyc_out = _kernels.solve_undamped(
         cm.tree, cm.skeleton, cm.n_dof, cm.n_rigid, cm.omega_lo, cm.omega_hi, -1.0, cm.n_dof,
         RTOL_BISECT, True, cm.cyclic)
     roots, mult, method, evals, br_lo, br_hi, c_lo, c_hi, c_jump, stats, vec, res = tree_out
-    found = _rigid(model, cm, damped=True)
-    col = 0
-    for j in range(len(roots)):
-        for _ in range(mult[j]):
-            found.append(_mode(model, cm, 1j * roots[j], vec[:, col].real.astype(complex),
-                               damped=True))
-            col += 1
-    diag = _search_diagnostics(cm, roots, mult, method, evals, br_lo, br_hi, c_lo, c_hi,
-                               c_jump, stats, res)
+    rows = _Rows(cm, cm.n_rigid + int(np.sum(mult)) + len(cyc_out[0]), complex)
+    _rigid_row(model, cm, rows, True)
+    rows.stations(cm, 1j * np.repeat(roots, mult), vec.real.astype(complex), True)
+    diag = _search_diagnostics(cm, _table(roots, mult, method, evals, br_lo, br_hi, c_lo,
+                                          c_hi, c_jump), stats, res)
     diag["method"] += "; gyroscopic 'mbc' cyclic pairs apart (argument principle)"
-    cyc_modes, cyc_diag = _cyclic(model, cm, cyc_out)
+    cyc_diag = _cyclic(cm, cyc_out, rows)
     diag["cyclic_pairs"] = cyc_diag
     diag["certificate_ok"] = bool(diag["certificate_ok"] and cyc_diag["certificate_ok"])
-    return found + cyc_modes, diag
+    diag["modes_total"] = rows.n
+    diag["rotor"] = cm.representation
+    return _result(model, cm, rpm, rows, count, fmax, diag)
 
 
-def _cyclic(model, cm, cyc_out):
-    """Modes and certificate of the 'mbc' cyclic pairs (hub and drive train at rest)."""
+def _cyclic(cm, cyc_out, rows):
+    """Rows and certificate of the 'mbc' cyclic pairs (hub and drive train at rest)."""
     s, row, xs, wind, radius, res, stats = cyc_out
-    found = []
     for z, j, x in zip(s, row, xs):
         vec = np.zeros(len(cm.names), dtype=complex)
         vec[int(cm.cyclic[j, 5])] = 1.0
         vec[int(cm.cyclic[j, 6])] = x
-        found.append(_mode(model, cm, complex(z), vec, damped=True, full=True))
-    rows = [{"s": [float(z.real), float(z.imag)], "pair": cm.names[int(cm.cyclic[j, 5])],
-             "winding": int(w), "radius": float(r), "relative_residual": float(e)}
-            for z, j, w, r, e in zip(s, row, wind, radius, res)]
+        rows.add(complex(z), vec, True)
+    roots = [{"s": [float(z.real), float(z.imag)], "pair": cm.names[int(cm.cyclic[j, 5])],
+              "winding": int(w), "radius": float(r), "relative_residual": float(e)}
+             for z, j, w, r, e in zip(s, row, wind, radius, res)]
     pairs = [{"pair": cm.names[int(cm.cyclic[j, 5])],
               "winding_all_roots": int(stats[j, 0]), "expected": 4,
               "symmetric_count_at_0": int(stats[j, 1]),
               "soft_in_plane": bool(cm.cyclic[j, 2] < cm.cyclic[j, 0] * cm.cyclic[j, 3] ** 2)}
              for j in range(len(cm.cyclic))]
-    ok = all(r["winding"] == 1 for r in rows) and all(p["winding_all_roots"] == 4
-                                                      for p in pairs)
-    diag = {"method": "rotating-frame blade roots shifted by -+ i k Omega0; winding of the "
+    ok = all(r["winding"] == 1 for r in roots) and all(p["winding_all_roots"] == 4
+                                                       for p in pairs)
+    return {"method": "rotating-frame blade roots shifted by -+ i k Omega0; winding of the "
                       "pair determinant (mbc matrices) around every root and all four",
-            "roots": rows, "pairs": pairs, "certificate_ok": bool(ok),
+            "roots": roots, "pairs": pairs, "certificate_ok": bool(ok),
             "max_relative_residual": float(np.max(res)) if len(res) else 0.0}
-    return found, diag
 
 
-def _damped(model, cm):
-    from . import _kernels
-    _coldstart.notice(_kernels.solve_damped)
+def _damped(model, cm, rpm, count, fmax):
+    from . import _damped_kernels
+    _coldstart.notice(_damped_kernels.solve_damped)
 
     if not (model.damped or np.any(cm.damping.c_disk > 0)) and not cm.cyclic_damped:
-        return _undamped_gyroscopic(model, cm)
-    tree_out, cyc_out = _kernels.solve_damped(
+        return _undamped_gyroscopic(model, cm, rpm, count, fmax)
+    tree_out, cyc_out = _damped_kernels.solve_damped(
         cm.tree, cm.damping, cm.skeleton, cm.n_dof, cm.n_rigid, cm.n_zero_roots, cm.omega_lo,
         cm.omega_hi, RTOL_BISECT, MAX_SWEEPS, cm.cyclic)
     s, mult, wind, radius, vec, res, skel_stats, stats = tree_out
-    found = _rigid(model, cm, damped=True)
-    col = 0
-    for j in range(len(s)):
-        for _ in range(mult[j]):
-            found.append(_mode(model, cm, complex(s[j]), vec[:, col], damped=True))
-            col += 1
+    rows = _Rows(cm, cm.n_rigid + int(np.sum(mult)) + len(cyc_out[0]), complex)
+    _rigid_row(model, cm, rows, True)
+    rows.stations(cm, np.repeat(s, mult), vec, True)
     expected_total = 2 * cm.n_dof
     certificate = [{"s": [float(z.real), float(z.imag)], "multiplicity": int(m),
                     "winding": int(w), "radius": float(r)}
@@ -252,72 +349,41 @@ def _damped(model, cm):
         "conditioning": conditioning(cm, np.abs(s[np.abs(s) > 0])),
     }
     if len(cm.cyclic):
-        cyc_modes, cyc_diag = _cyclic(model, cm, cyc_out)
-        found += cyc_modes
+        cyc_diag = _cyclic(cm, cyc_out, rows)
         diag["cyclic_pairs"] = cyc_diag
         diag["certificate_ok"] = bool(ok and cyc_diag["certificate_ok"])
-    return found, diag
+    diag["modes_total"] = rows.n
+    diag["rotor"] = cm.representation
+    return _result(model, cm, rpm, rows, count, fmax, diag)
 
 
-def _rigid(model, cm, damped):
-    """The rigid-body entry (s = 0 exactly) of a free model, else nothing."""
-    if not cm.n_rigid:
-        return []
-    rb = rigid_body_shape(model)
-    x = linf_normalise(np.array([rb.get(n, 0.0) for n in cm.names], dtype=float))
-    value = complex if damped else float
-    shape = {n: value(x[i]) for i, n in enumerate(cm.names)}
-    torque = {sh.id: value(0.0) for sh in model.shafts}
-    return [Mode(eigenvalue=0j, shape=shape, shaft_torque=torque, rigid_body=True, damped=damped)]
-
-
-def _mode(model, cm, s, station_vec, damped, full=False):
-    """A Mode from the station angles: disks at rest get 0, L-inf normalised, torques.
-
-    full: station_vec is already over every coordinate (cm.names)."""
-    if full:
-        x = np.asarray(station_vec, dtype=complex if damped else float)
-    else:
-        x = np.zeros(len(cm.names), dtype=complex if damped else float)
-        x[cm.disk_of] = station_vec
-    x = linf_normalise(x)
-    value = complex if damped else (lambda z: float(np.real(z)))
-    shape = {n: value(x[i]) for i, n in enumerate(cm.names)}
-    torque = {sh.id: value((sh.stiffness + s * sh.damping)
-                           * (shape[sh.between[1]] - shape[sh.between[0]]))
-              for sh in model.shafts}
-    return Mode(eigenvalue=complex(s), shape=shape, shaft_torque=torque, damped=damped)
-
-
-def _search_diagnostics(cm, roots, mult, method, evals, br_lo, br_hi, c_lo, c_hi, c_jump,
-                        stats, res):
-    """JSON-ready record of the undamped root search (frequencies in Hz)."""
+def _search_diagnostics(cm, table, stats, res, cond=None):
+    """JSON-ready record of the undamped root search (frequencies in Hz); table[roots, 9] as
+    ``_kernels.undamped_result`` returns it."""
     hz = 1.0 / _TWO_PI
-    rows = [{"frequency_hz": float(r * hz), "multiplicity": int(m),
-             "method": "brent" if k == 0 else "count-bisection",
-             "evaluations": int(e), "bracket_hz": [float(a * hz), float(b * hz)],
-             "certificate_hz": [float(lo * hz), float(hi * hz)],
-             "expected": int(cj), "found": int(m)}
-            for r, m, k, e, a, b, lo, hi, cj in zip(roots, mult, method, evals, br_lo, br_hi,
-                                                    c_lo, c_hi, c_jump)]
-    n_entries = int(np.sum(mult))
-    n_eval = int(stats[0])
+    rows = [{"frequency_hz": r * hz, "multiplicity": int(m), "method": _METHODS[int(k)],
+             "evaluations": int(e), "bracket_hz": [a * hz, b * hz],
+             "certificate_hz": [lo * hz, hi * hz], "expected": int(cj), "found": int(m)}
+            for r, m, k, e, a, b, lo, hi, cj in table.tolist()]
+    n_entries = sum(r["multiplicity"] for r in rows)
+    st = stats.tolist()
+    n_eval = int(st[0])
     return {
         "method": "Riccati (impedance) tree sweep; count-certified bisection; Brent on the "
                   "pole-free top pivot; count bisection on cancelled or multiple roots",
         "dof": cm.n_dof,
         "rigid_body_modes": cm.n_rigid,
         "free_components": int(len(cm.tree.tops)),
-        "search_range_hz": [float(stats[7] * hz), float(stats[8] * hz)],
+        "search_range_hz": [st[7] * hz, st[8] * hz],
         "function_evaluations": n_eval,
         "evaluations_per_root": float(n_eval / n_entries) if n_entries else 0.0,
-        "brackets": int(stats[1]),
-        "bisection_roots": int(stats[4]),
-        "poles_rejected": int(stats[2]),
-        "cancelled_roots": int(stats[3]),
-        "certificate_evaluations": int(stats[5]),
-        "certificate_ok": bool(stats[6]) and all(r["expected"] == r["found"] for r in rows),
+        "brackets": int(st[1]),
+        "bisection_roots": int(st[4]),
+        "poles_rejected": int(st[2]),
+        "cancelled_roots": int(st[3]),
+        "certificate_evaluations": int(st[5]),
+        "certificate_ok": bool(st[6]) and all(r["expected"] == r["found"] for r in rows),
         "roots": rows,
-        "max_relative_residual": float(np.max(res)) if len(res) else 0.0,
-        "conditioning": conditioning(cm, roots),
+        "max_relative_residual": float(res.max()) if len(res) else 0.0,
+        "conditioning": conditioning(cm, table[:, 0], cond),
     }

@@ -100,7 +100,7 @@ def sensitivity(model, rpm=0.0, params=None, rotor=None, count=None, fmax=None,
     (``steps`` Magnus steps per blade): :func:`rotortrain.tmm.flexible_sensitivity.sensitivity`.
     ``elements`` is the FEM's mesh (same signature as fem.sensitivity); the TMM has no mesh.
     """
-    from . import _kernels
+    from . import _sens_kernels as _kernels
     _coldstart.notice(_kernels.sensitivities)
 
     if model.rotors and (blades or "rigid") != "rigid":
@@ -157,7 +157,7 @@ def sensitivity(model, rpm=0.0, params=None, rotor=None, count=None, fmax=None,
 def _branches(cm, modes, group, source, ds, D, nkeys):
     """Branch derivatives of one cluster per key: the tree members' eigenvalues of
     -(X^T D_s X)^-1 X^T D_p X, and the cyclic members' own (decoupled) derivatives."""
-    from . import _kernels
+    from . import _sens_kernels as _kernels
 
     tree_members = [i for i in group if source[i] is None]
     out = [[] for _ in range(nkeys)]

@@ -1,7 +1,8 @@
 """``rotortrain roots``: the TMM root search laid open (diagnostics table, JSON, plot).
 
-For every root: frequency, multiplicity, how it was refined (Brent on the pole-free top
-pivot, or count bisection where a pole sits on the zero or the root is multiple), the
+For every root: frequency, multiplicity, how it was refined (deflated Laguerre on the
+pole-free log-determinant, or count bisection where a pole sits on the zero or the root is
+multiple), the
 evaluations it cost, its bracket and the count certificate (roots expected by the
 Sturm / Wittrick-Williams count vs found). Damped models list the complex roots with
 their argument-principle winding numbers.

@@ -52,8 +52,9 @@ def modes(model, rpm=0.0, count=None, fmax=None, rotor=None, blades="rigid",
     non-isotropic rotors).
     count: the first N modes; fmax: the modes with frequency <= fmax Hz; neither: all
     modes of the model (rigid-body and zero-frequency modes count like any other).
-    Undamped roots come from a count-certified sweep (Brent on the top pivot, count
-    bisection on a pole or a multiple root); damped roots from continuation of the
+    Undamped roots come from a count-certified search (deflated Laguerre on the pole-free
+    log-determinant, count bisection on a pole or a multiple root), shapes from inverse
+    iteration; damped roots from continuation of the
     undamped ones with an Aberth corrector and an argument-principle check. The result's
     ``diagnostics`` record how (see ``rotortrain roots``).
 
@@ -369,8 +370,9 @@ def _search_diagnostics(cm, table, stats, res, cond=None):
     st = stats.tolist()
     n_eval = int(st[0])
     return {
-        "method": "Riccati (impedance) tree sweep; count-certified bisection; Brent on the "
-                  "pole-free top pivot; count bisection on cancelled or multiple roots",
+        "method": "Riccati (impedance) tree sweep; deflated Laguerre on the pole-free "
+                  "log-determinant, certified by the Wittrick-Williams count; count bisection "
+                  "on cancelled or multiple roots; shapes by inverse iteration",
         "dof": cm.n_dof,
         "rigid_body_modes": cm.n_rigid,
         "free_components": int(len(cm.tree.tops)),

@@ -260,3 +260,11 @@ def test_fem_sensitivity_called_directly_refuses_the_tmm_steps():
     model = rotortrain.load("wang_xia_2022")
     with pytest.raises(RotortrainError, match="'steps' is not used by the fem back-end"):
         rotortrain.fem.sensitivity(model, steps=8)
+
+
+def test_tmm_sensitivity_called_directly_refuses_the_fem_elements():
+    """tmm.sensitivity keeps ``elements`` in its signature (shared with fem.sensitivity) but a
+    value is an error, not silently ignored."""
+    model = rotortrain.load("wang_xia_2022")
+    with pytest.raises(RotortrainError, match="'elements' is not used by the tmm back-end"):
+        rotortrain.tmm.sensitivity(model, elements=16)

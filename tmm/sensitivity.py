@@ -98,8 +98,13 @@ def sensitivity(model, rpm=0.0, params=None, rotor=None, count=None, fmax=None,
 
     Same signature, keys and output as ``rotortrain.fem.sensitivity``; blades='flexible'
     (``steps`` Magnus steps per blade): :func:`rotortrain.tmm.flexible_sensitivity.sensitivity`.
-    ``elements`` is the FEM's mesh (same signature as fem.sensitivity); the TMM has no mesh.
+    ``elements`` (the FEM's mesh) is in the signature only so that both back-ends share it:
+    the TMM has no mesh, and a value is an error (as through the registry).
     """
+    if elements is not None:
+        raise RotortrainError("option 'elements' is not used by the tmm back-end's sensitivity "
+                              "(it is an option of fem); the TMM blade resolution is set by "
+                              "steps")
     from . import _sens_kernels as _kernels
     _coldstart.notice(_kernels.sensitivities)
 

@@ -140,14 +140,16 @@ def limit_blas(threads):
 
 # ------------------------------------------------------------------ table
 def met(r) -> str:
-    """'yes' / 'NO' for a target '>= Nx' (on ratio) or '< X s' (on median_s), else ''."""
+    """'yes' / 'NO' for a target '>= Nx' (on ratio) or '< X s' / '<= X s' (on median_s), else ''."""
     target = r.get("target") or ""
     m = re.match(r"\s*>=\s*([\d.]+)\s*x", target)
     if m and r.get("ratio") is not None:
         return "yes" if r["ratio"] >= float(m.group(1)) else "NO"
-    m = re.match(r"\s*<\s*([\d.]+)\s*s", target)
+    m = re.match(r"\s*(<=?)\s*([\d.]+)\s*s", target)
     if m and r.get("median_s") is not None:
-        return "yes" if r["median_s"] < float(m.group(1)) else "NO"
+        limit = float(m.group(2))
+        ok = r["median_s"] <= limit if m.group(1) == "<=" else r["median_s"] < limit
+        return "yes" if ok else "NO"
     return ""
 
 

@@ -52,7 +52,8 @@ def test_quick_bench_prints_header_and_sections(tmp_path):
     assert {"wang_xia_2022", "chain_10", "tree_10", "chain_100", "tree_100"} <= cases
     wx = next(r for r in freq if r["case"] == "wang_xia_2022" and r["what"] == "tmm.frequencies")
     assert wx["target"].startswith(">= 5x") and wx["ratio"] > 0 and "evaluations/root" in wx["note"]
-    assert {r["section"] for r in rows} >= {"frequencies", "modes", "start-up", "compile"}
+    assert {r["section"] for r in rows} >= {"frequencies", "modes", "start-up", "compile",
+                                           "campbell"}
     startup = {r["what"]: r for r in rows if r["section"] == "start-up"}
     assert startup["rotortrain --version"]["target"] == "< 0.3 s"
     assert startup["python -c 'import rotortrain'"]["note"].endswith("numba imported: False")
@@ -79,6 +80,9 @@ def test_met_column_reads_the_target(run_all):
     assert met(row("s", "c", "w", ratio=4.9, target=">= 5x")) == "NO"
     assert met(row("s", "c", "w", median_s=0.25, target="< 0.3 s")) == "yes"
     assert met(row("s", "c", "w", median_s=2.5, target="< 2 s")) == "NO"
+    assert met(row("s", "c", "w", median_s=0.2, target="<= 0.2 s")) == "yes"
+    assert met(row("s", "c", "w", median_s=0.2, target="< 0.2 s")) == "NO"
+    assert met(row("s", "c", "w", median_s=0.21, target="<= 0.2 s")) == "NO"
     assert met(row("s", "c", "w", ratio=3.0)) == ""
 
 

@@ -36,8 +36,8 @@ def rows(repeats: int = 7, quick: bool = False) -> list[dict]:
     for s in SOLVERS:
         if not agree:
             out.append(row(SECTION, f"{MODEL}, {n} speeds", f"campbell --solver {s}",
-                           note="DISAGREE: the back-ends' critical speeds differ by more than 1e-6 rpm; "
-                                "not timed"))
+                           note="DISAGREE: the back-ends' critical speeds differ by more "
+                                "than 1e-6 rpm; not timed"))
             continue
         med, spread = timed(lambda s=s: campbell(model, rpm, solver=s), repeats, budget=2.0)
         out.append(row(SECTION, f"{MODEL}, {n} speeds", f"campbell --solver {s}", med, spread,

@@ -108,8 +108,20 @@ def kinematic_groups(model) -> list[KinematicGroup]:
     """Groups of disks joined by gears, in order of each group's first disk in the file.
 
     A group is grounded if any member disk is grounded (seed: every disk geared to a
-    grounded one is fixed too).
+    grounded one is fixed too). Computed once per model (a Model is immutable; a derived
+    model is a new object) and returned as a new list of the same read-only groups.
     """
+    cached = model.__dict__.get(_GROUPS_ATTR)
+    if cached is None:
+        cached = _kinematic_groups(model)
+        object.__setattr__(model, _GROUPS_ATTR, cached)
+    return list(cached)
+
+
+_GROUPS_ATTR = "_rotortrain_kinematic_groups"
+
+
+def _kinematic_groups(model) -> list[KinematicGroup]:
     grounded = {d.id for d in model.disks if d.grounded}
     gear_adj = {d.id: [] for d in model.disks}
     for g in model.gears:

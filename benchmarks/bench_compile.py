@@ -5,12 +5,20 @@ Run: .venv/bin/python benchmarks/bench_compile.py [--repeats 3] [--quick]
 Each repeat: a fresh empty ``NUMBA_CACHE_DIR``; ``benchmarks/_compileprobe.py`` runs twice
 in fresh interpreters with it -- the first compiles every TMM kernel ("cold"), the second
 loads them from that cache ("from cache"). Rows: the first-call time of each entry point
-(tmm.frequencies, tmm.modes undamped / damped / rotor / flexible blades, tmm.sensitivity;
-each pays only for the kernels the earlier ones did not load), ``import rotortrain.tmm``
-and ``import numba``, and their total. Ratio = cold / cached. The warm solve itself is
-microseconds to milliseconds (see the frequencies and modes sections), so a first call is
-almost all compile or cache load. Repeats are capped at 3 (a cold compile of all kernels
-takes about a minute on 2 loaded cores); --quick skips the section.
+(lumped: tmm.frequencies, tmm.modes undamped / damped / rotor, tmm.sensitivity; flexible
+blades: the blade alone, tmm.modes, tmm.flexible_frequencies, tmm.modes damped,
+tmm.sensitivity; each pays only for the kernels the earlier ones did not load),
+``import rotortrain.tmm`` and ``import numba``, the flexible entries' sum and the total.
+Times are the probe's process CPU time (Numba compiles on one thread, so on a loaded
+machine CPU time is the stable figure; the median wall time is in the note). Ratio = cold /
+cached. The warm solve itself is microseconds to milliseconds (see the frequencies and
+modes sections), so a first call is almost all compile or cache load. Repeats are capped at
+3 (a cold compile of all kernels takes about a minute on 2 loaded cores); --quick skips
+the section.
+
+For one group and the kernels that cost the time (exclusive compile time per dispatcher,
+its LLVM part, the number of signatures compiled):
+``NUMBA_CACHE_DIR=$(mktemp -d) python benchmarks/_compileprobe.py --group flexible --events``.
 """
 from __future__ import annotations
 
@@ -31,8 +39,15 @@ ENTRIES = [("import", "import rotortrain.tmm", ""),
            ("modes", "tmm.modes", "wang_xia_2022"),
            ("damped", "tmm.modes damped", "2-disk damped"),
            ("rotor", "tmm.modes rotor", "leadlag_validation"),
+           ("sensitivity", "tmm.sensitivity", "wang_xia_2022"),
+           ("blade", "tmm.blade (blade alone: frequencies, shape, hub impedance)",
+            "table7_blade_hinged"),
            ("flexible", "tmm.modes flexible blades", "table7_blade_hinged"),
-           ("sensitivity", "tmm.sensitivity", "wang_xia_2022")]
+           ("flexible_frequencies", "tmm.flexible_frequencies", "xv15_config2_table7"),
+           ("flexible_damped", "tmm.modes flexible blades, dampers", "leadlag_validation"),
+           ("flexible_sensitivity", "tmm.sensitivity flexible blades", "table7_blade_hinged")]
+FLEXIBLE = ("blade", "flexible", "flexible_frequencies", "flexible_damped",
+            "flexible_sensitivity")
 
 
 def probe(cache):
@@ -52,19 +67,30 @@ def rows(repeats: int = 7, quick: bool = False) -> list[dict]:
         with tempfile.TemporaryDirectory(prefix="rotortrain-bench-numba-") as cache:
             cold.append(probe(cache))
             cached.append(probe(cache))
+
+    def pick(d, key, i):
+        if key == "total":
+            return sum(v[i] for v in d.values())
+        if key == "flexible_total":
+            return sum(d[k][i] for k in FLEXIBLE)
+        return d[key][i]
+
     out = []
-    for key, what, case in ENTRIES + [("total", "all of the above", "")]:
-        c = [sum(d.values()) if key == "total" else d[key] for d in cold]
-        w = [sum(d.values()) if key == "total" else d[key] for d in cached]
+    for key, what, case in ENTRIES + [("flexible_total", "all flexible-blade entries", ""),
+                                      ("total", "all of the above", "")]:
+        c = [pick(d, key, 0) for d in cold]
+        w = [pick(d, key, 0) for d in cached]
+        wall = median_spread([pick(d, key, 1) for d in cold])[0]
         label = case or "-"
         if key in ("import", "numba"):           # nothing compiled: one row, all processes
             m, s = median_spread(c + w)
             out.append(row(SECTION, label, what, m, s,
-                           note=f"{len(c + w)} fresh processes (no compile at import)"))
+                           note=f"{len(c + w)} fresh processes (no compile at import), CPU"))
             continue
         (mc, sc), (mw, sw) = median_spread(c), median_spread(w)
         out.append(row(SECTION, label, f"{what}: first call, cold", mc, sc,
-                       note=f"fresh NUMBA_CACHE_DIR, {len(c)} repeats"))
+                       note=f"process CPU time, fresh NUMBA_CACHE_DIR, {len(c)} repeats; "
+                            f"wall {wall:.1f} s"))
         out.append(row(SECTION, label, f"{what}: first call, from cache", mw, sw,
                        mc / mw if mw > 0 else None, note="ratio = cold/cached"))
     return out

@@ -41,8 +41,8 @@ TINY = 1e-300
 _G2 = 0.5 - math.sqrt(3.0) / 6.0
 _G3 = 0.5 - math.sqrt(15.0) / 10.0
 # scratch slots of w (NSLOTS, 4, 4)
-_A1, _A2, _A3, _B2, _B3, _C1, _C2, _T1, _T2, _OM, _RES, _TERM, _TMP = range(13)
-NSLOTS = 13
+_OM, _RES, _TERM, _TMP = range(4)
+NSLOTS = 4
 
 
 # ---------------------------------------------------------------------------------------
@@ -65,30 +65,90 @@ def _mm4(a, b, out):
 
 
 @kernel
-def _comm4(a, b, out, tmp):
-    """out = a b - b a (tmp: work)."""
-    _mm4(a, b, out)
-    _mm4(b, a, tmp)
-    for i in range(4):
-        for k in range(4):
-            out[i, k] -= tmp[i, k]
+def _alpha(t, j, xa, h, m, ei, pc, om2, r, ell):
+    """Entry (2, 1) of the scaled system matrix of step j at t in [0, 1]: r P(x) l^2 / EI."""
+    x = xa[j] + h[j] * t
+    p = om2 * (pc[j] - 0.5 * m[j] * x * x)
+    return r * p * ell * ell / ei[j]
 
 
 @kernel
-def _scaled_a(t, j, lam, xa, h, m, ei, pc, om2, sigma, ell, out):
-    """Scaled system matrix of step j at t in [0, 1] (eq. 51 as a first-order system)."""
+def _exponent(j, lam, xa, h, m, ei, pc, om2, sigma, order, ell, om):
+    """Magnus exponent of step j (order 2, 4 or 6) into om (4x4, zero where not set).
+
+    The scaled system matrix (eq. 51 as a first-order system) is A(t) = N + alpha(t) E21:
+    N = r (E01 + E12 + E23) + g E30 is constant on the step (r = h / l, g = r m l^4
+    (lam + sigma Omega^2) / EI; Eik the unit matrix of entry (i, k)), only alpha = r P(x)
+    l^2 / EI varies. Order 2: A(1/2); order 4 (Gauss points t1, t2): (A1 + A2) / 2 +
+    (sqrt 3 / 12) [A2, A1]; order 6 (Blanes, Casas & Ros 2000): b1 = A(1/2), b2 = (sqrt 15
+    / 3) (A3 - A1), b3 = (10 / 3) (A3 - 2 A2 + A1), c1 = [b1, b2], c2 = -[b1, 2 b3 + c1] /
+    60, exponent b1 + b3 / 12 + [-20 b1 - b3 + c1, b2 + c2] / 240. Written out entry by
+    entry: the dense 4x4 evaluation with its structural zeros dropped -- the same products
+    and sums in the same order, so every entry equals the dense one to the last bit (the
+    constant entries of A cancel exactly in b2 and b3, which are nonzero at (2, 1) only).
+    Names: matrix_ik for entry (i, k) of b2, b3, c1, c2, t = 2 b3 + c1, d = [b1, t],
+    x = -20 b1 - b3 + c1, y = b2 + c2, w = [x, y]."""
     for i in range(4):
         for k in range(4):
-            out[i, k] = 0.0
+            om[i, k] = 0.0
     r = h[j] / ell
-    x = xa[j] + h[j] * t
-    p = om2 * (pc[j] - 0.5 * m[j] * x * x)
-    e = ei[j]
-    out[0, 1] = r
-    out[1, 2] = r
-    out[2, 1] = r * p * ell * ell / e
-    out[2, 3] = r
-    out[3, 0] = r * m[j] * ell ** 4 * (lam + sigma * om2) / e
+    g = r * m[j] * ell ** 4 * (lam + sigma * om2) / ei[j]
+    om[0, 1] = r
+    om[1, 2] = r
+    om[2, 3] = r
+    om[3, 0] = g
+    if order == 2:
+        om[2, 1] = _alpha(0.5, j, xa, h, m, ei, pc, om2, r, ell)
+        return
+    if order == 4:
+        a1 = _alpha(_G2, j, xa, h, m, ei, pc, om2, r, ell)
+        a2 = _alpha(1.0 - _G2, j, xa, h, m, ei, pc, om2, r, ell)
+        c = math.sqrt(3.0) / 12.0
+        om[2, 1] = 0.5 * (a1 + a2)
+        om[1, 1] = c * ((r * a1) - (r * a2))
+        om[2, 2] = c * ((a2 * r) - (a1 * r))
+        return
+    a1 = _alpha(_G3, j, xa, h, m, ei, pc, om2, r, ell)
+    a2 = _alpha(0.5, j, xa, h, m, ei, pc, om2, r, ell)
+    a3 = _alpha(1.0 - _G3, j, xa, h, m, ei, pc, om2, r, ell)
+    f2 = math.sqrt(15.0) / 3.0
+    k60 = -(1.0 / 60.0)
+    b2_21 = f2 * (a3 - a1)
+    b3_21 = (10.0 / 3.0) * (a3 - 2.0 * a2 + a1)
+    c1_11 = r * b2_21
+    c1_22 = -(b2_21 * r)
+    t_21 = 2.0 * b3_21
+    c2_01 = (r * c1_11) * k60
+    c2_11 = (r * t_21) * k60
+    c2_12 = ((r * c1_22) - (c1_11 * r)) * k60
+    c2_21 = ((a2 * c1_11) - (c1_22 * a2)) * k60
+    c2_22 = (-(t_21 * r)) * k60
+    c2_23 = (-(c1_22 * r)) * k60
+    xr = -20.0 * r                  # x_01 = x_12 = x_23
+    x_21 = -20.0 * a2 - b3_21
+    x_30 = -20.0 * g
+    y_21 = b2_21 + c2_21
+    w_01 = (xr * c2_11) - (c2_01 * c1_11)
+    w_02 = (xr * c2_12) - (c2_01 * xr)
+    w_11 = (c1_11 * c2_11 + xr * y_21) - (c2_11 * c1_11 + c2_12 * x_21)
+    w_12 = (c1_11 * c2_12 + xr * c2_22) - (c2_11 * xr + c2_12 * c1_22)
+    w_13 = (xr * c2_23) - (c2_12 * xr)
+    w_20 = -(c2_23 * x_30)
+    w_21 = (x_21 * c2_11 + c1_22 * y_21) - (y_21 * c1_11 + c2_22 * x_21)
+    w_22 = (x_21 * c2_12 + c1_22 * c2_22) - (y_21 * xr + c2_22 * c1_22)
+    w_23 = (c1_22 * c2_23) - (c2_22 * xr)
+    w_31 = x_30 * c2_01
+    f = 1.0 / 240.0
+    om[0, 1] = r + f * w_01
+    om[0, 2] = f * w_02
+    om[1, 1] = f * w_11
+    om[1, 2] = r + f * w_12
+    om[1, 3] = f * w_13
+    om[2, 0] = f * w_20
+    om[2, 1] = a2 + b3_21 / 12.0 + f * w_21
+    om[2, 2] = f * w_22
+    om[2, 3] = r + f * w_23
+    om[3, 1] = f * w_31
 
 
 @kernel
@@ -98,53 +158,7 @@ def magnus_step(j, lam, xa, h, m, ei, pc, om2, sigma, order, w):
     kap = h[j] ** 4 * m[j] * abs(lam + sigma * om2) / ei[j]
     ell = h[j] / max(1.0, kap ** 0.25)
     om = w[_OM]
-    if order == 2:
-        _scaled_a(0.5, j, lam, xa, h, m, ei, pc, om2, sigma, ell, om)
-    elif order == 4:
-        a1 = w[_A1]
-        a2 = w[_A2]
-        _scaled_a(_G2, j, lam, xa, h, m, ei, pc, om2, sigma, ell, a1)
-        _scaled_a(1.0 - _G2, j, lam, xa, h, m, ei, pc, om2, sigma, ell, a2)
-        _comm4(a2, a1, w[_C1], w[_TMP])
-        c = math.sqrt(3.0) / 12.0
-        for i in range(4):
-            for k in range(4):
-                om[i, k] = 0.5 * (a1[i, k] + a2[i, k]) + c * w[_C1][i, k]
-    else:
-        a1 = w[_A1]
-        a2 = w[_A2]
-        a3 = w[_A3]
-        _scaled_a(_G3, j, lam, xa, h, m, ei, pc, om2, sigma, ell, a1)
-        _scaled_a(0.5, j, lam, xa, h, m, ei, pc, om2, sigma, ell, a2)
-        _scaled_a(1.0 - _G3, j, lam, xa, h, m, ei, pc, om2, sigma, ell, a3)
-        b1 = a2
-        b2 = w[_B2]
-        b3 = w[_B3]
-        f2 = math.sqrt(15.0) / 3.0
-        for i in range(4):
-            for k in range(4):
-                b2[i, k] = f2 * (a3[i, k] - a1[i, k])
-                b3[i, k] = (10.0 / 3.0) * (a3[i, k] - 2.0 * a2[i, k] + a1[i, k])
-        c1 = w[_C1]
-        _comm4(b1, b2, c1, w[_TMP])
-        t1 = w[_T1]
-        for i in range(4):
-            for k in range(4):
-                t1[i, k] = 2.0 * b3[i, k] + c1[i, k]
-        c2 = w[_C2]
-        _comm4(b1, t1, c2, w[_TMP])
-        for i in range(4):
-            for k in range(4):
-                c2[i, k] *= -(1.0 / 60.0)
-        t2 = w[_T2]
-        for i in range(4):
-            for k in range(4):
-                t1[i, k] = -20.0 * b1[i, k] - b3[i, k] + c1[i, k]
-                t2[i, k] = b2[i, k] + c2[i, k]
-        _comm4(t1, t2, om, w[_TMP])
-        for i in range(4):
-            for k in range(4):
-                om[i, k] = b1[i, k] + b3[i, k] / 12.0 + (1.0 / 240.0) * om[i, k]
+    _exponent(j, lam, xa, h, m, ei, pc, om2, sigma, order, ell, om)
     # exp(om): scaling and squaring with a Taylor series (||x|| <= 1/2, 18 terms)
     nrm = 0.0
     for i in range(4):
@@ -313,7 +327,7 @@ def eliminate(lam, kroot, xa, h, m, ei, pc, om2, root, order, w, fwd):
     t = (z0, z0, z0, z0)
     n_c = 0
     mant = z0 + 1.0
-    ex = 0
+    ex = np.int64(0)       # not the literal 0: one compiled ``times`` per dtype
     for j in range(ns - 1, -1, -1):
         a, b, c, d = blocks(magnus_step(j, lam, xa, h, m, ei, pc, om2, 1.0, order, w))
         s = sub2(d, mm2(t, b))

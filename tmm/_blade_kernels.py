@@ -94,7 +94,8 @@ def sweep(lam, xa, h, m, ei, pc, om2, sigma, root, kroot, order, rtip, store):
     ns = xa.shape[0]
     keep = store.shape[0] == ns + 1
     w = np.zeros((NSLOTS, 4, 4))
-    a, b, c, d = blocks(magnus_step(0, lam, xa, h, m, ei, pc, om2, sigma, order, w))
+    j0 = np.int64(0)       # an int64, not the literal 0 (which Numba compiles apart)
+    a, b, c, d = blocks(magnus_step(j0, lam, xa, h, m, ei, pc, om2, sigma, order, w))
     wr, z = _root_w(a, b, c, d, root, kroot)
     n_neg = 0
     if root == HINGED:
@@ -103,7 +104,7 @@ def sweep(lam, xa, h, m, ei, pc, om2, sigma, root, kroot, order, rtip, store):
             n_neg += 1
     r = sym2(mm2(z, inv2(wr)))
     if keep:
-        put2(store, 1, r)
+        put2(store, j0 + 1, r)
     for j in range(1, ns):
         a, b, c, d = blocks(magnus_step(j, lam, xa, h, m, ei, pc, om2, sigma, order, w))
         s = add2(a, mm2(b, r))

@@ -92,7 +92,7 @@ def value(which, s, tree, damp, gseg, ghub, gw, gz0, gk, gc, groot, xa, h, m, ei
         zz[i] = (tree.k_ground[i] + s * damp.c_ground[i] + s * s * tree.inertia[i]
                  + s * damp.c_disk[i])
     mant = complex(1.0, 0.0)
-    ex = 0
+    ex = np.int64(0)       # not the literal 0: one compiled ``times`` per dtype
     for g in range(ghub.shape[0]):
         if ghub[g] < 0:
             continue

@@ -22,14 +22,15 @@ sign exactly once in the bracket. Brent stops when the count-certified bracket (
 N(b) = j + 1 at its ends) is <= rtol |lam| wide (the tolerance of ``tmm.modes``; + atol
 only for a bracket reaching down to ~0, the rigid-body mode, where the count jitters at the
 rounding level), and the root is its mid-point. ``sweep_speeds`` runs contiguous chunks of
-the speed grid in parallel (prange), each chunk from one cold start.
+the speed grid in parallel (threads, ``sweep_chunk`` releases the GIL), each chunk from one
+cold start.
 """
 from __future__ import annotations
 
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from ._blade_algebra import NSLOTS, eliminate, log_abs
 from ._flex_kernels import tree_count
@@ -117,7 +118,7 @@ def solve_speed(om2, want, lam_lo, lam_hi, guess, width, rtol, atol, tree, hubs,
         return BAD_LOW, npt
     if n1 < want:
         return BAD_HIGH, npt
-    j = 0
+    j = np.int64(0)        # not the literal 0: one compiled ``_brent_value``
     while j < want:
         # bracket from the kept points
         ia = 0
@@ -329,33 +330,51 @@ def _predict(lam, i, start, j, guess, width, floor):
     width[j] = 2.0 * abs(p2 - p1) + floor
 
 
-@njit(cache=True, error_model="numpy", parallel=True)
-def sweep_speeds(om2s, chunks, want, lam_lo, lam_hi, rtol, atol, tree, hubs, wz, wc, rep, seg,
-                 xa, h, m, ei, pc, roots, kroots, order, g_ext, w_ext, lam, lam_a, lam_b, mult,
-                 status, evals):
-    """All speeds: om2s[i] = Omega_i^2 (sorted ascending within each chunk); chunk c is the
-    points chunks[c] .. chunks[c + 1] - 1. lam_lo[i], lam_hi[i]: search bounds; g_ext,
-    w_ext [point, root]: start values and widths for a chunk's first point (w_ext <= 0:
-    cold start). Fills lam, lam_a, lam_b, mult [point, root], status and evals [point]."""
-    nch = chunks.shape[0] - 1
-    for c in prange(nch):
-        guess = np.zeros(want)
-        width = np.zeros(want)
-        start = chunks[c]
-        for i in range(chunks[c], chunks[c + 1]):
-            for j in range(want):
-                _predict(lam, i, start, j, guess, width,
-                         1e-12 * abs(lam[i - 1, j]) + atol if i > start else 0.0)
-                if i - start == 1:
-                    # one previous point: a relative step of 1e-4 to start bracketing
-                    width[j] = 1e-4 * abs(guess[j]) + 1e3 * atol
-                elif i == start and w_ext[i, j] > 0.0:
-                    guess[j] = g_ext[i, j]
-                    width[j] = w_ext[i, j]
-            st, ne = solve_speed(om2s[i], want, lam_lo[i], lam_hi[i], guess, width, rtol, atol,
-                                 tree, hubs, wz, wc, rep, seg, xa, h, m, ei, pc, roots,
-                                 kroots, order, lam[i], lam_a[i], lam_b[i], mult[i])
-            status[i] = st
-            evals[i] = ne
-            if st != OK:
-                start = i + 1          # no extrapolation across a failed point
+@njit(cache=True, error_model="numpy", nogil=True)
+def sweep_chunk(c, om2s, chunks, want, lam_lo, lam_hi, rtol, atol, tree, hubs, wz, wc, rep, seg,
+                xa, h, m, ei, pc, roots, kroots, order, g_ext, w_ext, lam, lam_a, lam_b, mult,
+                status, evals):
+    """Chunk c of the speed grid: the points chunks[c] .. chunks[c + 1] - 1 (om2s[i] =
+    Omega_i^2, sorted ascending within the chunk), each from the roots of the previous
+    points (``_predict``), the chunk's first point from g_ext, w_ext [point, root] (start
+    values and widths; w_ext <= 0: cold start). lam_lo[i], lam_hi[i]: search bounds. Fills
+    rows of lam, lam_a, lam_b, mult [point, root], status and evals [point]. Releases the
+    GIL: ``sweep_speeds`` runs the chunks on threads."""
+    guess = np.zeros(want)
+    width = np.zeros(want)
+    start = chunks[c]
+    for i in range(chunks[c], chunks[c + 1]):
+        for j in range(want):
+            _predict(lam, i, start, j, guess, width,
+                     1e-12 * abs(lam[i - 1, j]) + atol if i > start else 0.0)
+            if i - start == 1:
+                # one previous point: a relative step of 1e-4 to start bracketing
+                width[j] = 1e-4 * abs(guess[j]) + 1e3 * atol
+            elif i == start and w_ext[i, j] > 0.0:
+                guess[j] = g_ext[i, j]
+                width[j] = w_ext[i, j]
+        st, ne = solve_speed(om2s[i], want, lam_lo[i], lam_hi[i], guess, width, rtol, atol,
+                             tree, hubs, wz, wc, rep, seg, xa, h, m, ei, pc, roots,
+                             kroots, order, lam[i], lam_a[i], lam_b[i], mult[i])
+        status[i] = st
+        evals[i] = ne
+        if st != OK:
+            start = i + 1          # no extrapolation across a failed point
+
+
+def sweep_speeds(*args):
+    """All speeds: ``sweep_chunk(c, *args)`` for every chunk c of ``args[1]`` (chunks), the
+    chunks on parallel threads (one per chunk; the kernel releases the GIL, so they run on
+    separate cores, writing disjoint rows of the outputs). A thread pool instead of a
+    ``prange`` loop: the same parallel sweep without compiling the solver a second time
+    into a parallel region (Numba's parfor lowering builds its own copy of the call graph).
+    """
+    nch = args[1].shape[0] - 1
+    if nch == 1:
+        sweep_chunk(0, *args)
+        return
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(max_workers=nch) as pool:
+        for f in [pool.submit(sweep_chunk, c, *args) for c in range(nch)]:
+            f.result()

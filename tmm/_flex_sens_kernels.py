@@ -91,12 +91,13 @@ def blade_state(lam, psi, xa, h, m, ei, pc, om2, root, kroot, order, rtip, tq):
     Bs = np.zeros((ns, 2, 2))
     e = xa[0]
     ws = np.zeros((NSLOTS, 4, 4))
-    a, b, c, d = blocks(magnus_step(0, lam, xa, h, m, ei, pc, om2, 1.0, order, ws))
+    j0 = np.int64(0)       # an int64, not the literal 0 (which Numba compiles apart)
+    a, b, c, d = blocks(magnus_step(j0, lam, xa, h, m, ei, pc, om2, 1.0, order, ws))
     W, w, Z, z, U, up, G, gp = _root_maps(a, b, c, d, root, kroot, e)
     Winv = inv2(W)
     r = sym2(mm2(Z, Winv))
     f = _vsub(z, mv2(r, w))
-    put2(Rs, 1, r)
+    put2(Rs, j0 + 1, r)
     fs[1, 0], fs[1, 1] = f
     for j in range(1, ns):
         a, b, c, d = blocks(magnus_step(j, lam, xa, h, m, ei, pc, om2, 1.0, order, ws))
@@ -147,7 +148,7 @@ def blade_state(lam, psi, xa, h, m, ei, pc, om2, root, kroot, order, rtip, tq):
                 yq = y.copy()
             else:
                 one_h[0] = tq[q] * h[j]
-                sub = magnus_step(0, lam, one_x, one_h, one_m, one_e, one_p, om2, 1.0,
+                sub = magnus_step(j0, lam, one_x, one_h, one_m, one_e, one_p, om2, 1.0,
                                   order, ws)
                 yq = np.zeros(4)
                 for i in range(4):

@@ -2,9 +2,9 @@
 
 The same discrete problem as ``tmm.modes(..., blades='flexible')`` (drive-train impedance
 tree of :mod:`rotortrain.tmm.flexible`, Magnus-Riccati blades of
-:mod:`rotortrain.tmm.blade`), solved for all speeds in one parallel compiled call
+:mod:`rotortrain.tmm.blade`), solved for all speeds by one compiled kernel per chunk
 (:func:`rotortrain.tmm._flex_fast_kernels.sweep_speeds`): contiguous chunks of the speed
-grid run on the Numba threads, each speed's roots start from an extrapolation of the
+grid run on parallel threads (the kernel releases the GIL), each speed's roots start from an extrapolation of the
 previous speeds' roots and are refined by Brent's method on the pole-free log-determinant,
 every root certified by the Wittrick-Williams count at both ends of its final bracket
 (width <= 1e-13 relative in lam = omega^2, the tolerance of ``tmm.modes``; its absolute

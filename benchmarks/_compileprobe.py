@@ -3,8 +3,10 @@
     NUMBA_CACHE_DIR=DIR python benchmarks/_compileprobe.py [--group all|lumped|flexible]
                                                           [--events]
 
-Prints one JSON object {entry: [cpu seconds, wall seconds]}: the process CPU time and the
-wall time of the first call of each entry point, in this order (each compiles, or loads
+Prints one JSON object {entry: [cpu seconds, wall seconds]} (plus "_notices": {entry:
+stderr}, what each call printed on stderr: the cold-start notice of tmm/_coldstart.py, or
+nothing): the process CPU time and the wall time of the first call of each entry point, in
+this order (each compiles, or loads
 from DIR, only the kernels not yet loaded by the ones before it). Lumped group: 'import'
 (import rotortrain.tmm), 'numba' (import numba, which the first solve would otherwise
 pay), 'frequencies' (tmm.frequencies on wang_xia_2022), 'modes' (tmm.modes, same model),
@@ -27,6 +29,8 @@ which kernels cost the time.
 from __future__ import annotations
 
 import argparse
+import contextlib
+import io
 import json
 import time
 from dataclasses import replace
@@ -123,12 +127,17 @@ def main():
     out["numba"] = [time.process_time() - c, time.perf_counter() - t]
     calls = _calls(rotortrain, tmm, from_dict)
     names = {"all": LUMPED + FLEXIBLE, "lumped": LUMPED, "flexible": FLEXIBLE}[args.group]
+    notices = {}
     with event.install_recorder("numba:compile") as rec, \
             event.install_recorder("numba:llvm_lock") as rec_llvm:
         for name in names:
+            err = io.StringIO()
             c, t = time.process_time(), time.perf_counter()
-            calls[name]()
+            with contextlib.redirect_stderr(err):
+                calls[name]()
             out[name] = [time.process_time() - c, time.perf_counter() - t]
+            notices[name] = err.getvalue().strip()
+    out["_notices"] = notices
     if args.events:
         out["_events"] = _exclusive(rec.buffer, rec_llvm.buffer)
     print(json.dumps(out))

@@ -12,9 +12,11 @@ tmm.sensitivity; each pays only for the kernels the earlier ones did not load),
 Times are the probe's process CPU time (Numba compiles on one thread, so on a loaded
 machine CPU time is the stable figure; the median wall time is in the note). Ratio = cold /
 cached. The warm solve itself is microseconds to milliseconds (see the frequencies and
-modes sections), so a first call is almost all compile or cache load. Repeats are capped at
-3 (a cold compile of all kernels takes about a minute on 2 loaded cores); --quick skips
-the section.
+modes sections), so a first call is almost all compile or cache load. The cold rows' note
+gives the estimate the cold-start notice (tmm/_coldstart.py) printed before that call; a
+cached row says whether any notice was printed (it must not be). Repeats are capped at 3
+(a cold compile of all kernels takes about a minute on 2 loaded cores); --quick skips the
+section.
 
 For one group and the kernels that cost the time (exclusive compile time per dispatcher,
 its LLVM part, the number of signatures compiled):
@@ -58,15 +60,25 @@ def probe(cache):
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
+def _estimate(line):
+    """The estimate in a cold-start notice line ('about 20 s', 'a few seconds'), or 'none'."""
+    if not line:
+        return "none"
+    return line.split(" once, ", 1)[-1].split(";", 1)[0]
+
+
 def rows(repeats: int = 7, quick: bool = False) -> list[dict]:
     if quick:
         return [row(SECTION, "-", "Numba compile cold / from cache",
                     note="skipped in --quick (a cold compile takes about a minute)")]
-    cold, cached = [], []
+    cold, cached, said_cold, said_cached = [], [], {}, set()
     for _ in range(max(1, min(repeats, 3))):
         with tempfile.TemporaryDirectory(prefix="rotortrain-bench-numba-") as cache:
-            cold.append(probe(cache))
-            cached.append(probe(cache))
+            c, w = probe(cache), probe(cache)
+            said_cold = c.pop("_notices")
+            said_cached |= {k for k, v in w.pop("_notices").items() if v}
+            cold.append(c)
+            cached.append(w)
 
     def pick(d, key, i):
         if key == "total":
@@ -88,11 +100,15 @@ def rows(repeats: int = 7, quick: bool = False) -> list[dict]:
                            note=f"{len(c + w)} fresh processes (no compile at import), CPU"))
             continue
         (mc, sc), (mw, sw) = median_spread(c), median_spread(w)
+        total = key in ("total", "flexible_total")
+        notice = "" if total else f"; notice: {_estimate(said_cold.get(key))}"
+        warm = ("" if total else
+                "; NOTICE PRINTED FROM CACHE" if key in said_cached else "; no notice")
         out.append(row(SECTION, label, f"{what}: first call, cold", mc, sc,
                        note=f"process CPU time, fresh NUMBA_CACHE_DIR, {len(c)} repeats; "
-                            f"wall {wall:.1f} s"))
+                            f"wall {wall:.1f} s{notice}"))
         out.append(row(SECTION, label, f"{what}: first call, from cache", mw, sw,
-                       mc / mw if mw > 0 else None, note="ratio = cold/cached"))
+                       mc / mw if mw > 0 else None, note=f"ratio = cold/cached{warm}"))
     return out
 
 

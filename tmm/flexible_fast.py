@@ -27,6 +27,7 @@ from rotortrain.common import RotortrainError
 from rotortrain.common.blade import check_blade_model, choose_representation, rpm_to_rad_s
 from rotortrain.common.results import check_rpm
 
+from . import _coldstart
 from . import _flex_setup as fs
 from .flexible import result as flexible_result
 
@@ -107,6 +108,7 @@ class FlexibleSweep:
 
     def _kernel(self, om2s, chunks, g_ext, w_ext):
         from . import _flex_fast_kernels as fk
+        _coldstart.notice(fk, "_flex_fast_kernels")
 
         st, t = self.st, self.st.cm.tree
         seg, xa, h, m, ei, pc, _, roots, kroots, order, _ = self.packed
@@ -131,6 +133,7 @@ class FlexibleSweep:
     def run(self, rpm):
         """(frequencies [point, root] Hz, lam [point, root], diagnostics) over the grid."""
         from . import _flex_fast_kernels as fk
+        _coldstart.notice(fk, "_flex_fast_kernels")
 
         omegas = np.array([rpm_to_rad_s(float(r)) for r in rpm])
         if np.max(omegas) > self.omega_top * (1.0 + 1e-12):
@@ -179,6 +182,7 @@ class FlexibleSweep:
         """Frequencies (Hz) at one speed, the search started from lam_start (the roots at a
         nearby speed; each bracketed by steps of 1e-4 relative)."""
         from . import _flex_fast_kernels as fk
+        _coldstart.notice(fk, "_flex_fast_kernels")
 
         omega = rpm_to_rad_s(float(rpm))
         if omega > self.omega_top * (1.0 + 1e-12):

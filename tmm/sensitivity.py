@@ -28,6 +28,7 @@ from rotortrain.common import RotortrainError
 from rotortrain.common.parameters import (parameter_value, resolve_params, segment_mass_chain,
                                           split_segment_key)
 
+from . import _coldstart
 from ._compile import compile_model, tangent
 from .modes import modes as tmm_modes
 
@@ -97,9 +98,15 @@ def sensitivity(model, rpm=0.0, params=None, rotor=None, count=None, fmax=None,
 
     Same signature, keys and output as ``rotortrain.fem.sensitivity``; blades='flexible'
     (``steps`` Magnus steps per blade): :func:`rotortrain.tmm.flexible_sensitivity.sensitivity`.
-    ``elements`` is the FEM's mesh (same signature as fem.sensitivity); the TMM has no mesh.
+    ``elements`` (the FEM's mesh) is in the signature only so that both back-ends share it:
+    the TMM has no mesh, and a value is an error (as through the registry).
     """
-    from . import _kernels
+    if elements is not None:
+        raise RotortrainError("option 'elements' is not used by the tmm back-end's sensitivity "
+                              "(it is an option of fem); the TMM blade resolution is set by "
+                              "steps")
+    from . import _sens_kernels as _kernels
+    _coldstart.notice(_kernels.sensitivities)
 
     if model.rotors and (blades or "rigid") != "rigid":
         from rotortrain.common.blade import check_blade_model, choose_representation
@@ -155,7 +162,7 @@ def sensitivity(model, rpm=0.0, params=None, rotor=None, count=None, fmax=None,
 def _branches(cm, modes, group, source, ds, D, nkeys):
     """Branch derivatives of one cluster per key: the tree members' eigenvalues of
     -(X^T D_s X)^-1 X^T D_p X, and the cyclic members' own (decoupled) derivatives."""
-    from . import _kernels
+    from . import _sens_kernels as _kernels
 
     tree_members = [i for i in group if source[i] is None]
     out = [[] for _ in range(nkeys)]

@@ -73,8 +73,11 @@ def _alpha(t, j, xa, h, m, ei, pc, om2, r, ell):
 
 
 @kernel
-def _exponent(j, lam, xa, h, m, ei, pc, om2, sigma, order, ell, om):
-    """Magnus exponent of step j (order 2, 4 or 6) into om (4x4, zero where not set).
+def _exponent(j, xa, h, m, ei, pc, om2, order, ell, r):
+    """The real entries of the Magnus exponent of step j (order 2, 4 or 6), those that do
+    not involve lam: (E01, E02, E11, E12, E13, E21, E22, E23, k20, k31) with E_ik the entry
+    (i, k) and E20 = -(k20 (-20 g)) / 240, E31 = ((-20 g) k31) / 240 (``magnus_step``; g =
+    E30 is the only entry of lam's dtype). float64 whatever lam is: compiled once.
 
     The scaled system matrix (eq. 51 as a first-order system) is A(t) = N + alpha(t) E21:
     N = r (E01 + E12 + E23) + g E30 is constant on the step (r = h / l, g = r m l^4
@@ -86,28 +89,17 @@ def _exponent(j, lam, xa, h, m, ei, pc, om2, sigma, order, ell, om):
     entry: the dense 4x4 evaluation with its structural zeros dropped -- the same products
     and sums in the same order, so every entry equals the dense one to the last bit (the
     constant entries of A cancel exactly in b2 and b3, which are nonzero at (2, 1) only).
-    Names: matrix_ik for entry (i, k) of b2, b3, c1, c2, t = 2 b3 + c1, d = [b1, t],
-    x = -20 b1 - b3 + c1, y = b2 + c2, w = [x, y]."""
-    for i in range(4):
-        for k in range(4):
-            om[i, k] = 0.0
-    r = h[j] / ell
-    g = r * m[j] * ell ** 4 * (lam + sigma * om2) / ei[j]
-    om[0, 1] = r
-    om[1, 2] = r
-    om[2, 3] = r
-    om[3, 0] = g
+    Names: matrix_ik for entry (i, k) of b2, b3, c1, c2, t = 2 b3 + c1, x = -20 b1 - b3 +
+    c1, y = b2 + c2, w = [x, y]."""
     if order == 2:
-        om[2, 1] = _alpha(0.5, j, xa, h, m, ei, pc, om2, r, ell)
-        return
+        a = _alpha(0.5, j, xa, h, m, ei, pc, om2, r, ell)
+        return r, 0.0, 0.0, r, 0.0, a, 0.0, r, 0.0, 0.0
     if order == 4:
         a1 = _alpha(_G2, j, xa, h, m, ei, pc, om2, r, ell)
         a2 = _alpha(1.0 - _G2, j, xa, h, m, ei, pc, om2, r, ell)
         c = math.sqrt(3.0) / 12.0
-        om[2, 1] = 0.5 * (a1 + a2)
-        om[1, 1] = c * ((r * a1) - (r * a2))
-        om[2, 2] = c * ((a2 * r) - (a1 * r))
-        return
+        return (r, 0.0, c * ((r * a1) - (r * a2)), r, 0.0, 0.5 * (a1 + a2),
+                c * ((a2 * r) - (a1 * r)), r, 0.0, 0.0)
     a1 = _alpha(_G3, j, xa, h, m, ei, pc, om2, r, ell)
     a2 = _alpha(0.5, j, xa, h, m, ei, pc, om2, r, ell)
     a3 = _alpha(1.0 - _G3, j, xa, h, m, ei, pc, om2, r, ell)
@@ -124,31 +116,20 @@ def _exponent(j, lam, xa, h, m, ei, pc, om2, sigma, order, ell, om):
     c2_21 = ((a2 * c1_11) - (c1_22 * a2)) * k60
     c2_22 = (-(t_21 * r)) * k60
     c2_23 = (-(c1_22 * r)) * k60
-    xr = -20.0 * r                  # x_01 = x_12 = x_23
+    xr = -20.0 * r                  # x_01 = x_12 = x_23 (x_30 = -20 g: in magnus_step)
     x_21 = -20.0 * a2 - b3_21
-    x_30 = -20.0 * g
     y_21 = b2_21 + c2_21
     w_01 = (xr * c2_11) - (c2_01 * c1_11)
     w_02 = (xr * c2_12) - (c2_01 * xr)
     w_11 = (c1_11 * c2_11 + xr * y_21) - (c2_11 * c1_11 + c2_12 * x_21)
     w_12 = (c1_11 * c2_12 + xr * c2_22) - (c2_11 * xr + c2_12 * c1_22)
     w_13 = (xr * c2_23) - (c2_12 * xr)
-    w_20 = -(c2_23 * x_30)
     w_21 = (x_21 * c2_11 + c1_22 * y_21) - (y_21 * c1_11 + c2_22 * x_21)
     w_22 = (x_21 * c2_12 + c1_22 * c2_22) - (y_21 * xr + c2_22 * c1_22)
     w_23 = (c1_22 * c2_23) - (c2_22 * xr)
-    w_31 = x_30 * c2_01
     f = 1.0 / 240.0
-    om[0, 1] = r + f * w_01
-    om[0, 2] = f * w_02
-    om[1, 1] = f * w_11
-    om[1, 2] = r + f * w_12
-    om[1, 3] = f * w_13
-    om[2, 0] = f * w_20
-    om[2, 1] = a2 + b3_21 / 12.0 + f * w_21
-    om[2, 2] = f * w_22
-    om[2, 3] = r + f * w_23
-    om[3, 1] = f * w_31
+    return (r + f * w_01, f * w_02, f * w_11, r + f * w_12, f * w_13,
+            a2 + b3_21 / 12.0 + f * w_21, f * w_22, r + f * w_23, c2_23, c2_01)
 
 
 @kernel
@@ -158,7 +139,26 @@ def magnus_step(j, lam, xa, h, m, ei, pc, om2, sigma, order, w):
     kap = h[j] ** 4 * m[j] * abs(lam + sigma * om2) / ei[j]
     ell = h[j] / max(1.0, kap ** 0.25)
     om = w[_OM]
-    _exponent(j, lam, xa, h, m, ei, pc, om2, sigma, order, ell, om)
+    r = h[j] / ell
+    g = r * m[j] * ell ** 4 * (lam + sigma * om2) / ei[j]
+    e01, e02, e11, e12, e13, e21, e22, e23, k20, k31 = _exponent(j, xa, h, m, ei, pc, om2,
+                                                                 order, ell, r)
+    for i in range(4):
+        for k in range(4):
+            om[i, k] = 0.0
+    om[0, 1] = e01
+    om[0, 2] = e02
+    om[1, 1] = e11
+    om[1, 2] = e12
+    om[1, 3] = e13
+    om[2, 1] = e21
+    om[2, 2] = e22
+    om[2, 3] = e23
+    om[3, 0] = g
+    if order != 2 and order != 4:
+        x_30 = -20.0 * g
+        om[2, 0] = (1.0 / 240.0) * -(k20 * x_30)
+        om[3, 1] = (1.0 / 240.0) * (x_30 * k31)
     # exp(om): scaling and squaring with a Taylor series (||x|| <= 1/2, 18 terms)
     nrm = 0.0
     for i in range(4):

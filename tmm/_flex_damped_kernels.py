@@ -50,13 +50,16 @@ from numba import njit
 from ._blade_algebra import NSLOTS, TINY, eliminate, hub_shape, times
 
 kernel = njit(cache=True, error_model="numpy")
+# thin wrappers: inlined into their callers by Numba (no compiled function of their own,
+# so no extra copy of the blade elimination for LLVM to generate code for)
+wrapper = njit(cache=True, error_model="numpy", inline="always")
 SHAFT, GEAR = 1, 2
 DONE_TOL = 1e-12        # Aberth: relative correction below which an approximation is a root
 NOISE_TOL = 1e-8        # ... or below this when the corrections stop shrinking (noise floor)
 CLUSTER = 1e-9          # approximations closer than this (relative) are one multiple root
 
 
-@kernel
+@wrapper
 def blade_eval(lam, kroot, xa, h, m, ei, pc, om2, root, order, shape):
     """(Z, Delta mantissa, Delta exponent) of one blade at complex lam, root spring+damper
     kroot = k + s c (hinged): :func:`rotortrain.tmm._blade_algebra.eliminate` in complex
@@ -71,7 +74,7 @@ def blade_eval(lam, kroot, xa, h, m, ei, pc, om2, root, order, shape):
     return z, mant, ex
 
 
-@kernel
+@wrapper
 def group_value(s, g, gseg, gk, gc, groot, xa, h, m, ei, pc, om2, order):
     """(Z_g, Delta_g mantissa, exponent) of group g at s."""
     lo = gseg[g]
@@ -118,7 +121,7 @@ def value(which, s, tree, damp, gseg, ghub, gw, gz0, gk, gc, groot, xa, h, m, ei
     return mant, ex
 
 
-@kernel
+@wrapper
 def log_derivative(which, s, hrel, scale, tree, damp, gseg, ghub, gw, gz0, gk, gc, groot, xa, h,
                    m, ei, pc, om2, order):
     """(F'/F at s by a forward difference of step hrel max(|s|, scale), arg F(s))."""
@@ -134,7 +137,7 @@ def log_derivative(which, s, hrel, scale, tree, damp, gseg, ghub, gw, gz0, gk, g
     return (ratio - 1.0) / hs, phase
 
 
-@kernel
+@wrapper
 def _phase(which, s, tree, damp, gseg, ghub, gw, gz0, gk, gc, groot, xa, h, m, ei, pc, om2, order):
     mant, ex = value(which, s, tree, damp, gseg, ghub, gw, gz0, gk, gc, groot, xa, h, m, ei, pc,
                      om2, order)

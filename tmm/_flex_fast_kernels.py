@@ -84,7 +84,7 @@ def _brent_value(n, ld, j, ref):
     return v if (n - j) % 2 == 0 else -v
 
 
-@kernel
+@njit(cache=True, error_model="numpy", inline="always")
 def solve_speed(om2, want, lam_lo, lam_hi, guess, width, rtol, atol, tree, hubs, wz, wc, rep,
                 seg, xa, h, m, ei, pc, roots, kroots, order, out, out_lo, out_hi, mult):
     """The first ``want`` eigenvalues lam at rotor speed^2 om2 into out (mid-points of
@@ -92,7 +92,9 @@ def solve_speed(om2, want, lam_lo, lam_hi, guess, width, rtol, atol, tree, hubs,
 
     guess[j], width[j]: start value and its expected error (width <= 0: no start value).
     Returns (status, evaluations): status OK, BAD_LOW (N(lam_lo) != 0), BAD_HIGH
-    (N(lam_hi) < want) or TOO_MANY (points or Brent steps exhausted)."""
+    (N(lam_hi) < want) or TOO_MANY (points or Brent steps exhausted). Inlined into its one
+    caller ``sweep_chunk`` (a one-point chunk solves one speed from given start values), so
+    the solver is compiled once."""
     nf = tree.kind.shape[0]
     nr = hubs.shape[0]
     acc = np.zeros(nf)

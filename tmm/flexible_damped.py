@@ -114,7 +114,9 @@ def _data(cm, groups, arrs, omega0):
     groot = i64([arrs[g.rotor].root for g in groups])
     blade = (arr["xa"], arr["h"], arr["m"], arr["ei"], arr["pc"], float(omega0) ** 2, order)
     k = _kernels()
-    gz0 = f64([k.group_value(0j, g, seg, gk, gc, groot, *blade)[0].real
+    # Z_g(0) by the shapes' kernel (the same elimination; group_value is inlined into
+    # the characteristic function, not compiled on its own)
+    gz0 = f64([k.forced_shape(0j, g, seg, gk, gc, groot, *blade)[0].real
                for g in range(len(groups))])
     return (cm.tree, cm.damping, seg, i64([g.hub for g in groups]),
             f64([g.weight for g in groups]), gz0, gk, gc, groot) + blade

@@ -191,13 +191,17 @@ class FlexibleSweep:
         w = 1e-4 * np.abs(g) + 1e3 * self.atol
         st, t = self.st, self.st.cm.tree
         seg, xa, h, m, ei, pc, _, roots, kroots, order, _ = self.packed
-        lam, lo, hi = np.zeros(self.want), np.zeros(self.want), np.zeros(self.want)
-        mult = np.zeros(self.want, np.int64)
-        om2 = omega ** 2
-        status, _ = fk.solve_speed(om2, self.want, -(om2 + 1e-9 * st.scale), self.lam_top, g, w,
-                                   RTOL, self.atol, t, st.hubs, st.wz, st.wc, self.share, seg,
-                                   xa, h, m, ei, pc, roots, kroots, order, lam, lo, hi, mult)
-        if status != fk.OK:
+        lam, lo, hi = (np.zeros((1, self.want)) for _ in range(3))
+        mult = np.zeros((1, self.want), np.int64)
+        status, evals = np.zeros(1, np.int64), np.zeros(1, np.int64)
+        om2 = np.array([omega ** 2])
+        # a one-point chunk: fk.solve_speed from the start values g, w
+        fk.sweep_chunk(0, om2, np.array([0, 1], np.int64), self.want, -(om2 + 1e-9 * st.scale),
+                       np.array([self.lam_top]), RTOL, self.atol, t, st.hubs, st.wz, st.wc,
+                       self.share, seg, xa, h, m, ei, pc, roots, kroots, order, g[None, :],
+                       w[None, :], lam, lo, hi, mult, status, evals)
+        lam = lam[0]
+        if status[0] != fk.OK:
             res = flexible_result(self.model, float(rpm), self.want, None, self.rep,
                                   self.steps)
             return res.frequencies_hz

@@ -2,8 +2,9 @@
 
     NUMBA_CACHE_DIR=DIR python benchmarks/_compileprobe.py
 
-Prints one JSON object {"times": {entry: seconds}, "notices": {entry: stderr}}: the time of
-the first call of each entry point and what it printed on stderr (the cold-start notice of
+Prints one JSON object {"times": {entry: seconds}, "cpu": {entry: seconds}, "notices": {entry:
+stderr}}: the wall and process CPU time of the first call of each entry point (CPU time is
+the figure to compare on a loaded host) and what it printed on stderr (the cold-start notice of
 tmm/_coldstart.py, or nothing), in
 this order (each compiles, or loads from DIR, only the kernels not yet loaded by the ones
 before it): 'import' (import rotortrain.tmm), 'numba' (import numba, which the first solve
@@ -26,6 +27,7 @@ DAMPED = {"schema": 1, "name": "damped_pair",
 
 def main():
     out = {}
+    cpu = {}
     t = time.perf_counter()
     import rotortrain
     from rotortrain import tmm
@@ -48,11 +50,13 @@ def main():
     for name, fn in calls:
         err = io.StringIO()
         t = time.perf_counter()
+        c = time.process_time()
         with contextlib.redirect_stderr(err):
             fn()
+        cpu[name] = time.process_time() - c
         out[name] = time.perf_counter() - t
         notices[name] = err.getvalue().strip()
-    print(json.dumps({"times": out, "notices": notices}))
+    print(json.dumps({"times": out, "cpu": cpu, "notices": notices}))
 
 
 if __name__ == "__main__":

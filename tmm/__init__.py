@@ -4,7 +4,7 @@ Reads only the ``rotortrain.common`` description. ``_compile`` turns a model int
 arrays once (the one flattening of every solve). Numba kernels by layer: ``_tree_kernels``
 (Riccati / impedance form of the disk, shaft and gear transfer matrices, seed eq. 2-3, with
 the Sturm / Wittrick-Williams count that certifies the roots), ``_shape_kernels`` (solves with
-D(s): inverse iteration, residual), ``_root_kernels`` (root finding, reverse communication),
+D(s): inverse iteration, residual), ``_root_kernels`` (root finding: one Laguerre search),
 ``_undamped_kernels`` / ``_damped_kernels`` / ``_cyclic_kernels`` (drivers: one solve is one
 compiled call), ``_sens_kernels`` (forward-mode sensitivities), ``_grid_kernels`` (prange
 grids); the flexible blade's in ``_blade_kernels`` and ``_flex_*``. ``modes`` maps the kernel

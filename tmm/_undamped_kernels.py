@@ -1,7 +1,7 @@
 """Undamped drivers of the lumped TMM kernels: certified roots, shapes, one call per solve.
 
-``tree_roots`` drives the Laguerre search of ``_root_kernels`` with the tree's ``lam_eval``
-(count, d log|det| / dlam, d2 log|det| / dlam2) and certifies every root by fresh counts;
+``tree_roots`` runs the Laguerre search of ``_root_kernels`` (on the tree's ``lam_eval``:
+count, d log|det| / dlam, d2 log|det| / dlam2) and certifies every root by fresh counts;
 ``undamped_modes`` adds the shapes (``_shape_kernels.eigenvectors``); ``undamped_result``
 is the entry of ``tmm.modes`` (packed arrays in, the listing out); ``solve_undamped`` the
 same with the 'mbc' cyclic pairs; ``tree_frequencies`` the entry of ``tmm.frequencies`` and
@@ -16,32 +16,13 @@ from numba import njit
 
 from ._compile import SHAFT, FlatDamping
 from ._cyclic_kernels import cyclic_modes
-from ._root_kernels import (CERT, COUNT, DONE, FULL, LAGUERRE, S_FOUND, S_NBAD, S_NBIS, S_NCERT,
-                            S_NEVAL, S_NREC, S_WANT, S_X, laguerre_cap, laguerre_next,
-                            laguerre_right, laguerre_start, laguerre_state, laguerre_take,
-                            laguerre_views, scratch_size)
+from ._root_kernels import CERT, LAGUERRE, laguerre_search, scratch_size, search_views
 from ._shape_kernels import eigenvectors, real_rows
 from ._tree_kernels import count_real, lam_eval, unpack
 
 
 kernel = njit(cache=True, error_model="numpy")   # x/0 gives inf/nan, guarded where it matters
 BRENT, BISECTION, LAGUERRE_ROOT = 0, 1, 2   # per-root method codes (BRENT: no longer made)
-
-
-@kernel
-def _drive(tree, st, roots, ring, rec, acc, tops, work):
-    """Run the Laguerre search of ``_root_kernels`` to the end with the tree's evaluations:
-    ``count_real`` where it asks for the count only, ``lam_eval`` where it asks for all."""
-    for _ in range(1 << 20):
-        x, req = laguerre_next(st, roots, ring, rec)
-        if req == DONE:
-            break
-        if req == COUNT:
-            n = count_real(tree, x, acc, tops)[0]
-            g = h = 0.0
-        else:
-            n, c, g, h = lam_eval(tree, x, work)
-        laguerre_take(st, roots, ring, rec, x, req, n, g, h)
 
 
 @kernel
@@ -64,9 +45,9 @@ def tree_roots(tree, n_dof, n_zero, omega_lo, omega_hi, omega_cap, want, rtol_mu
     omega_lo, omega_hi].
     """
     nf = tree.kind.shape[0]
-    acc = np.zeros(nf)
-    tops = np.zeros(tree.tops.shape[0])
-    work = np.zeros((3, nf))
+    n_comp = tree.tops.shape[0]
+    lam_roots, ring, rec, work, acc, tops = search_views(
+        np.zeros(scratch_size(n_dof, nf, n_comp)), n_dof, nf, n_comp)
     n_eval = 0
     wl = omega_lo
     nl, cl, gl, hl = lam_eval(tree, wl * wl, work)
@@ -92,15 +73,13 @@ def tree_roots(tree, n_dof, n_zero, omega_lo, omega_hi, omega_cap, want, rtol_mu
             nh, ch = count_real(tree, wh * wh, acc, tops)
             n_eval += 1
     want = min(want, nh)
-    st, lam_roots, ring, rec = laguerre_state(n_dof)
-    laguerre_start(st, lam_roots, n_dof, n_zero, want, wh * wh, 2.0 * rtol_mult)
+    nroot = n_search = n_bad = 0
     if want > n_zero and wh > wl:
-        laguerre_take(st, lam_roots, ring, rec, wl * wl, FULL, nl, gl, hl)
-        laguerre_right(st, ring, wh * wh, nh)
-        _drive(tree, st, lam_roots, ring, rec, acc, tops, work)
-    if st[S_NEVAL] > 0:
-        n_eval += int(st[S_NEVAL]) - 1      # the point wl was counted above
-    nroot = int(st[S_NREC])
+        out = laguerre_search(tree, n_dof, n_zero, want, wh * wh, 2.0 * rtol_mult, wl * wl,
+                              (wl * wl, float(nl), gl, hl), (wh * wh, float(nh)), 0,
+                              lam_roots, ring, rec, work, acc, tops)
+        nroot, n_search, n_bad = out[1], out[2], out[5]
+        n_eval += n_search - 1      # the point wl was counted above
     roots = np.zeros(nroot)
     mult = np.zeros(nroot, np.int64)
     method = np.zeros(nroot, np.int64)
@@ -114,14 +93,14 @@ def tree_roots(tree, n_dof, n_zero, omega_lo, omega_hi, omega_cap, want, rtol_mu
         evals[j] = int(rec[j, 4])
         br_lo[j], br_hi[j] = math.sqrt(rec[j, 2]), math.sqrt(rec[j, 3])
     if nroot > 0:                           # the search range: charged to the first root
-        evals[0] += n_eval - int(st[S_NEVAL])
+        evals[0] += n_eval - n_search
 
     # certificate: fresh counts just below and above every root (1e-9 relative, or the
     # midpoint to a neighbour), which must jump by the multiplicity and nowhere else
     cert_lo = np.zeros(nroot)
     cert_hi = np.zeros(nroot)
     cert_jump = np.zeros(nroot, np.int64)
-    stair_ok = 1.0 if int(st[S_NBAD]) == 0 else 0.0
+    stair_ok = 1.0 if n_bad == 0 else 0.0
     below = n_zero
     n_cert = 0
     cancelled = 0
@@ -248,7 +227,7 @@ def undamped_result(ints, flts, n_dof, n_zero, omega_lo, omega_hi, omega_cap, wa
 @kernel
 def frequencies_scratch(n_dof, nf):
     """Floats of the scratch buffer of ``tree_frequencies``."""
-    return scratch_size(n_dof) + 5 * nf
+    return scratch_size(n_dof, nf, nf)
 
 
 @kernel
@@ -291,22 +270,20 @@ def tree_frequencies(ints, flts, n_dof, n_zero, lam_cap, out, stats, scr):
     scr: zeros of ``frequencies_scratch(n_dof, nf)`` floats, kept by the caller (returned
     to a reusable state)."""
     tree, damp = unpack(ints, flts)
-    nf = tree.kind.shape[0]
-    base = scratch_size(n_dof)
-    work = scr[base:base + 3 * nf].reshape((3, nf))
-    acc = scr[base + 3 * nf:base + 4 * nf]
-    tops = scr[base + 4 * nf:base + 4 * nf + tree.tops.shape[0]]
+    roots, ring, rec, work, acc, tops = search_views(scr, n_dof, tree.kind.shape[0],
+                                                     tree.tops.shape[0])
     lam_lo, lam_hi = lam_guesses(tree)
-    st, roots, ring, rec = laguerre_views(scr, n_dof)
-    laguerre_start(st, roots, n_dof, n_zero, out.shape[0], lam_hi, CERT)
-    if lam_cap > 0.0 and st[S_FOUND] < st[S_WANT]:
-        n = count_real(tree, lam_cap, acc, tops)[0]
-        st[S_NEVAL] += 1
-        laguerre_cap(st, ring, lam_cap, n)
-    st[S_X] = 0.0 if n_zero == 0 else lam_lo
-    _drive(tree, st, roots, ring, rec, acc, tops, work)
-    found = int(st[S_FOUND])
+    want = out.shape[0]
+    right = (lam_cap, -1.0)
+    n_eval = 0
+    if lam_cap > 0.0 and min(n_zero, want) < want:
+        right = (lam_cap, float(count_real(tree, lam_cap, acc, tops)[0]))
+        n_eval = 1
+    res = laguerre_search(tree, n_dof, n_zero, want, lam_hi, CERT,
+                          0.0 if n_zero == 0 else lam_lo, (0.0, -1.0, 0.0, 0.0), right, n_eval,
+                          roots, ring, rec, work, acc, tops)
+    found = res[0]
     for j in range(found):
         out[j] = math.sqrt(roots[j]) / (2.0 * math.pi)
-    stats[0], stats[1], stats[2], stats[3] = st[S_NEVAL], st[S_NBIS], st[S_NCERT], st[S_NBAD]
+    stats[0], stats[1], stats[2], stats[3] = res[2], res[3], res[4], res[5]
     return found

@@ -31,15 +31,13 @@ def solve_grid(ints, flts, rows, cols, vals, n_dof, n_zero, out, found, stats, l
     n_points = out.shape[0]
     q = np.int64(flts.shape[0])
     n_edit = rows.shape[0]
-    size = frequencies_scratch(n_dof, ints.shape[1])
     for p in prange(n_points):
         src = p * (q > 1)          # not "p if q > 1 else 0": the unsigned parfor index and
         #                            an int64 0 would unify to float64
         f = flts[src].copy()
         for j in range(n_edit):
             f[rows[j], cols[j]] = vals[p, j]
-        st = np.zeros(4)
-        found[p] = tree_frequencies(ints, f, n_dof, n_zero, lam_cap, out[p], st,
-                                    np.zeros(size))
+        scr = frequencies_scratch(n_dof, n_zero, ints.shape[1])
+        found[p] = tree_frequencies(ints, f, scr, out[p], lam_cap)
         for j in range(4):
-            stats[p, j] = st[j]
+            stats[p, j] = scr[2 + j]

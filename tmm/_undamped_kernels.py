@@ -23,6 +23,7 @@ from ._tree_kernels import count_real, lam_eval, unpack
 
 kernel = njit(cache=True, error_model="numpy")   # x/0 gives inf/nan, guarded where it matters
 BRENT, BISECTION, LAGUERRE_ROOT = 0, 1, 2   # per-root method codes (BRENT: no longer made)
+HEAD = 8            # header of the ``tree_frequencies`` scratch: n_dof, n_zero, 4 statistics
 
 
 @kernel
@@ -225,9 +226,12 @@ def undamped_result(ints, flts, n_dof, n_zero, omega_lo, omega_hi, omega_cap, wa
 
 
 @kernel
-def frequencies_scratch(n_dof, nf):
-    """Floats of the scratch buffer of ``tree_frequencies``."""
-    return scratch_size(n_dof, nf, nf)
+def frequencies_scratch(n_dof, n_zero, nf):
+    """The scratch buffer of ``tree_frequencies`` for a tree of ``nf`` stations: a header
+    (n_dof, n_zero, then the statistics of the last solve) and the search's arrays."""
+    scr = np.zeros(HEAD + scratch_size(n_dof, nf, nf))
+    scr[0], scr[1] = n_dof, n_zero
+    return scr
 
 
 @kernel
@@ -258,19 +262,21 @@ def lam_guesses(tree):
 
 
 @kernel
-def tree_frequencies(ints, flts, n_dof, n_zero, lam_cap, out, stats, scr):
+def tree_frequencies(ints, flts, scr, out, lam_cap):
     """Natural frequencies in Hz (ascending, the n_zero zero entries first) of the undamped
     tree into ``out`` (len(out) = entries wanted); lam_cap > 0: only roots below lam_cap
-    (rad^2/s^2). Returns how many were written; stats <- evaluations, bisection steps,
+    (rad^2/s^2). Returns how many were written; scr[2:6] <- evaluations, bisection steps,
     roots certified (a cluster once), roots accepted without a certificate (never seen).
 
     The entry of ``tmm.frequencies`` and of every ``tmm.frequencies_grid`` point: packed
     arrays in (see ``_compile.Compiled.ints``), the same Laguerre search as ``tree_roots``
     (a cluster is reported at its certified bracket, 1e-12, without the extra bisection).
-    scr: zeros of ``frequencies_scratch(n_dof, nf)`` floats, kept by the caller (returned
-    to a reusable state)."""
+    scr: ``frequencies_scratch(n_dof, n_zero, nf)``, kept by the caller (returned to a
+    reusable state). Five arguments: each one costs ~0.15 us of dispatch per call."""
+    n_dof = int(scr[0])
+    n_zero = int(scr[1])
     tree, damp = unpack(ints, flts)
-    roots, ring, rec, work, acc, tops = search_views(scr, n_dof, tree.kind.shape[0],
+    roots, ring, rec, work, acc, tops = search_views(scr[HEAD:], n_dof, tree.kind.shape[0],
                                                      tree.tops.shape[0])
     lam_lo, lam_hi = lam_guesses(tree)
     want = out.shape[0]
@@ -285,5 +291,5 @@ def tree_frequencies(ints, flts, n_dof, n_zero, lam_cap, out, stats, scr):
     found = res[0]
     for j in range(found):
         out[j] = math.sqrt(roots[j]) / (2.0 * math.pi)
-    stats[0], stats[1], stats[2], stats[3] = res[2], res[3], res[4], res[5]
+    scr[2], scr[3], scr[4], scr[5] = res[2], res[3], res[4], res[5]
     return found

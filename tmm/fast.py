@@ -30,14 +30,13 @@ _TWO_PI = 2.0 * math.pi
 class _Compiled:
     """The compiled model, its degrees of freedom and the statistics of the last solve."""
 
-    __slots__ = ("ints", "flts", "n_dof", "n_rigid", "stats", "scr", "kernel")
+    __slots__ = ("ints", "flts", "n_dof", "n_rigid", "scr", "kernel")
 
     def __init__(self, cm, kernel, scratch):
         self.ints, self.flts, self.kernel = cm.ints, cm.flts, kernel
         self.n_dof, self.n_rigid = cm.n_dof, cm.n_rigid
-        self.stats = np.zeros(4)
         # the kernel holds the GIL: one model is never solved twice at once
-        self.scr = np.zeros(scratch)
+        self.scr = scratch(cm.n_dof, cm.n_rigid, cm.ints.shape[1])
 
 
 def _refuse(model):
@@ -60,7 +59,7 @@ def compiled(model) -> _Compiled:
         _coldstart.notice(tree_frequencies)
 
         cm = compile_model(model)
-        c = _Compiled(cm, tree_frequencies, frequencies_scratch(cm.n_dof, cm.ints.shape[1]))
+        c = _Compiled(cm, tree_frequencies, frequencies_scratch)
         object.__setattr__(model, _ATTR, c)
     return c
 
@@ -82,16 +81,15 @@ def frequencies(model, rpm=0.0, count=None, fmax=None) -> np.ndarray:
         check_rpm(rpm)
     if count is None and fmax is None:
         out = np.empty(c.n_dof)
-        c.kernel(c.ints, c.flts, c.n_dof, c.n_rigid, -1.0, out, c.stats, c.scr)
+        c.kernel(c.ints, c.flts, c.scr, out, -1.0)
         return out
     check_selection(count, fmax)
     if count is not None or not math.isfinite(fmax):
         out = np.empty(c.n_dof if count is None else min(int(count), c.n_dof))
-        c.kernel(c.ints, c.flts, c.n_dof, c.n_rigid, -1.0, out, c.stats, c.scr)
+        c.kernel(c.ints, c.flts, c.scr, out, -1.0)
         return out
     out = np.empty(c.n_dof)
-    found = c.kernel(c.ints, c.flts, c.n_dof, c.n_rigid, (_TWO_PI * fmax * (1.0 + 1e-12)) ** 2,
-                     out, c.stats, c.scr)
+    found = c.kernel(c.ints, c.flts, c.scr, out, (_TWO_PI * fmax * (1.0 + 1e-12)) ** 2)
     out = out[:found]
     return out[out <= fmax * (1.0 + 1e-12)]
 
@@ -101,5 +99,6 @@ def evaluations(model) -> dict:
     tree sweep giving the count, or the count and the log-determinant derivatives),
     bisection steps, certified roots (a multiple root counts once)."""
     c = compiled(model)
-    return {"evaluations": int(c.stats[0]), "bisections": int(c.stats[1]),
-            "certified_roots": int(c.stats[2]), "uncertified_roots": int(c.stats[3])}
+    st = c.scr[2:6]
+    return {"evaluations": int(st[0]), "bisections": int(st[1]),
+            "certified_roots": int(st[2]), "uncertified_roots": int(st[3])}

@@ -77,8 +77,9 @@ def tree_roots(tree, n_dof, n_zero, omega_lo, omega_hi, omega_cap, want, rtol_mu
     nroot = n_search = n_bad = 0
     if want > n_zero and wh > wl:
         out = laguerre_search(tree, n_dof, n_zero, want, wh * wh, 2.0 * rtol_mult, wl * wl,
-                              (wl * wl, float(nl), gl, hl), (wh * wh, float(nh)), 0,
+                              (wl * wl, float(nl), gl, hl), (wh * wh, float(nh)), np.int64(0),
                               lam_roots, ring, rec, work, acc, tops)
+        # np.int64(0), not 0: a literal 0 would compile the search a second time (~3 s)
         nroot, n_search, n_bad = out[1], out[2], out[5]
         n_eval += n_search - 1      # the point wl was counted above
     roots = np.zeros(nroot)

@@ -88,7 +88,7 @@ def cyclic_modes(cyc):
         big = 0.0
         for q in range(4):
             big = max(big, abs(cand[q]))
-        stats[j, 0] = _pair_winding(row, 0j, 2.0 * big + 1e-300, 256)
+        stats[j, 0] = _pair_winding(row, 0j, 2.0 * big + 1e-300, np.int64(256))
         a0 = kt - jx * w * w                 # D(i 0+) = (N/2) [[a0, i w c], [-i w c, a0]]
         lo = a0 - abs(w * c)
         hi = a0 + abs(w * c)
@@ -103,7 +103,7 @@ def cyclic_modes(cyc):
                     near = min(near, abs(z - cand[u]))
             rad = min(0.25 * near, 1e-3 * abs(z)) if near > 0.0 else 1e-3 * abs(z)
             s_out[k], r_out[k], x_out[k] = z, j, complex(0.0, sgn[q])
-            w_out[k] = _pair_winding(row, z, rad, 64)
+            w_out[k] = _pair_winding(row, z, rad, np.int64(64))
             rad_out[k] = rad
             # residual of D_pair(z) (1, x) over the magnitudes of the terms
             a = jx * z * z + c * z + kt - jx * w * w

@@ -311,10 +311,10 @@ def _cyclic(cm, cyc_out, rows):
 
 def _damped(model, cm, rpm, count, fmax):
     from . import _damped_kernels
-    _coldstart.notice(_damped_kernels.solve_damped)
 
     if not (model.damped or np.any(cm.damping.c_disk > 0)) and not cm.cyclic_damped:
         return _undamped_gyroscopic(model, cm, rpm, count, fmax)
+    _coldstart.notice(_damped_kernels.solve_damped)   # only the kernel this path calls
     tree_out, cyc_out = _damped_kernels.solve_damped(
         cm.tree, cm.damping, cm.skeleton, cm.n_dof, cm.n_rigid, cm.n_zero_roots, cm.omega_lo,
         cm.omega_hi, RTOL_BISECT, MAX_SWEEPS, cm.cyclic)

@@ -202,11 +202,12 @@ class ModalResult:
 
     @modes.setter
     def modes(self, modes):
-        views = self._views
-        if views is not None and all(any(x is v for v in views) for x in modes):
-            self.take([next(i for i, v in enumerate(views) if v is x) for x in modes])
+        modes = list(modes)
+        position = {id(v): i for i, v in enumerate(self._views or ())}
+        if self._views is not None and all(id(x) in position for x in modes):
+            self.take([position[id(x)] for x in modes])       # a selection of our own views
         else:
-            self._from_modes(list(modes))
+            self._from_modes(modes)
 
     def _view(self, i) -> Mode:
         damped = bool(self.damped[i])

@@ -6,13 +6,15 @@ import numpy as np
 from rotortrain.common import ModalResult, RotortrainError, kinematic_groups, rigid_body_shape
 from rotortrain.common.blade import (check_blade_model, choose_representation,
                                      flexible_mechanisms, rpm_to_rad_s)
-from rotortrain.common.results import check_rpm, check_selection
+from rotortrain.common.results import check_rpm, check_selection, select_order
 
 from .assemble import coordinate_names, physical_matrices
 from .beam import DEFAULT_ELEMENTS
 from .constraints import mcs_projection, rcs_jacobian, rcs_null_space
 from . import lumped
-from .eigen import damped, damped_flexibility, damped_twist, undamped_indefinite, undamped_svd
+from . import pencil
+from .eigen import (EigenSolution, _residual, _with_rigid, damped, damped_flexibility,
+                    damped_twist, undamped_indefinite, undamped_svd)
 from .twist import physical_stiffness_factor, stiffness_factor, twist_basis, twist_stiffness
 
 METHODS = ("mcs", "rcs")
@@ -80,7 +82,7 @@ def modes(model, rpm=0.0, count=None, fmax=None, method="mcs", rotor=None, blade
     n_extra = len(names) - len(model.disks)
     basis = twist_basis(model, n_extra) if method == "mcs" else None
     rigid_phys = rigid_body_shape(model)
-    F, rigid_q = None, None
+    F, rigid_q, certificate = None, None, None
     exact_factor = blades == "rigid"       # a flexible blade's K (spin softening) has no F^T F
     if not first_order:
         if method == "mcs":
@@ -106,6 +108,9 @@ def modes(model, rpm=0.0, count=None, fmax=None, method="mcs", rotor=None, blade
         R = None if rigid_q is None else rigid_q.reshape(-1, 1)
         sol = undamped_indefinite(Mr, Kr, R, flexible_mechanisms(
             model, rpm_to_rad_s(rpm), choose_representation(model, rotor)))
+    elif not model.rotors:
+        # damped lumped tree: every root refined on the quadratic pencil and certified
+        sol, E, certificate = _damped_lumped(model, method, Mr, Cr, Kr, E, rigid_phys)
     elif basis is not None:
         # MCS damped: shaft-twist coordinates, stiffness exact and diagonal (twist.py)
         L = basis.L
@@ -145,8 +150,55 @@ def modes(model, rpm=0.0, count=None, fmax=None, method="mcs", rotor=None, blade
                          "symmetric pencil (flexibility form)"),
         "max_relative_residual": sol.residual,
     }
+    if certificate is not None:
+        eta, err = certificate
+        order = select_order(sol.s, count, fmax)
+        diagnostics["eigen_solver"] = ("QZ guesses, refined on the quadratic pencil and "
+                                       "certified (fem.pencil)")
+        diagnostics["backward_errors"] = [float(eta[i]) for i in order]
+        diagnostics["max_backward_error"] = float(np.max(eta, initial=0.0))
+        diagnostics["max_error_estimate"] = float(np.max(err, initial=0.0))
     return _result(model, rpm, sol.s, X, [names[i] for i in public], sol.rigid, first_order,
                    count, fmax, diagnostics)
+
+
+def _damped_lumped(model, method, Mr, Cr, Kr, E, rigid_phys):
+    """(EigenSolution in the minimal coordinates q, the expansion T, (eta, err) per mode)
+    of a damped lumped tree: guesses from the first-order QZ of the chosen method (MCS:
+    shaft-twist coordinates; RCS: the null space of the constraints, mapped over), then the
+    balanced and flexibility forms while roots are missing, every root refined on
+    Q(s) = s^2 M + s C + K and certified (fem/pencil.py; refuses when it cannot)."""
+    P = pencil.lumped_pencil(model)
+    T = mcs_projection(model, 0)[0]
+    M, C, K = P.dense()
+    free_root, rigid_damped = P.rigid is not None and P.rigid[0] == 1.0, P.rigid_damped
+    free_root = free_root and not np.any(K[0])         # t[0]: the free root angle
+
+    def twist_qz():
+        return pencil.qz_guesses(M, C, K, free_root, rigid_damped)
+
+    def rcs_qz():
+        R = None
+        if rigid_phys is not None:
+            x = np.array([rigid_phys[d.id] for d in model.disks])
+            R = np.linalg.lstsq(E, x, rcond=None)[0].reshape(-1, 1)
+        sol = damped(Mr, Cr, Kr, R)
+        q = np.linalg.lstsq(T, E @ sol.q[:, ~sol.rigid], rcond=None)[0]
+        return sol.s[~sol.rigid], P.from_q(q)
+
+    sources = [twist_qz if method == "mcs" else rcs_qz] + [
+        (lambda f=f: pencil.balanced_guesses(M, C, K, free_root, rigid_damped, f))
+        for f in (False, True)]
+    s, X, eta, err = pencil.solve(P, sources, model.name)
+    rigid = None if P.rigid is None else P.to_q(P.rigid).reshape(-1, 1)
+    s_all, q_all, mask = _with_rigid(s, X, rigid)
+    if P.rigid is not None:
+        eta, err = np.concatenate([[0.0], eta]), np.concatenate([[0.0], err])
+    Cq = P.V.T @ (P.c[:, None] * P.V) + np.diag(P.cd)
+    Kq = P.V.T @ (P.k[:, None] * P.V)
+    sol = EigenSolution(s=s_all, q=q_all, rigid=mask,
+                        residual=_residual(np.diag(P.m), Cq, Kq, s_all, q_all))
+    return sol, T, (eta, err)
 
 
 def shaft_arrays(model, coordinates):

@@ -1,0 +1,279 @@
+"""Damped property test (issue #13): random damped geared trees graded over 12 decades.
+
+1 200 trees per run (fixed seeds) of 2-5 disks: inertias 1e-6 ... 1e6 kg m^2, stiffnesses
+1 ... 1e12 N m/rad, gears (ratios 0.03 ... 30), grounded disks (one or two), shaft dampers
+light, near-critical (within 3e-5 ... 3e-2 of the local critical value 2 sqrt(k mu)) and
+overdamped (up to 1e6 x critical), disk dampers to ground. Truth is a 40-digit reference
+per tree built here from the description alone: the polynomial det(s^2 M + s C + K) of the
+minimal coordinates (``reference_matrices`` of test_tmm_random_trees, mpmath), every float
+root that either back-end returns refined on it by Newton in mpmath, and the refined roots
+checked distinct and complete (their count, a complex pair counting twice, is the degree
+less the rigid-body zeros; a missing one is searched by mpmath.polyroots). Both back-ends
+are held to it eigenvalue by eigenvalue, relative to each eigenvalue's own |s|, and to
+each other; Re s <= 0 on every mode of both (a passive tree: no mode may read as unstable).
+"""
+import math
+
+import mpmath
+import numpy as np
+import pytest
+from scipy.optimize import linear_sum_assignment
+
+import rotortrain
+from rotortrain.common import RotortrainError, from_dict
+from test_tmm_random_trees import reference_matrices
+
+TREES = 1200
+SEEDS = (1301, 1302, 1303)             # TREES / len(SEEDS) trees each
+RTOL = 1e-9                            # the issue's figure: every eigenvalue, relative to |s|
+DPS = 40
+
+
+def damped_tree(rng):
+    """A random damped tree of 2-5 disks graded over 12 decades (module docstring)."""
+    n = int(rng.integers(2, 6))
+    J = [float(10 ** rng.uniform(-6, 6)) for _ in range(n)]
+    disks = [{"id": f"d{i}", "inertia": J[i]} for i in range(n)]
+    shafts, gears = [], []
+    for i in range(1, n):
+        p = int(rng.integers(i))
+        if rng.random() < 0.25:
+            gears.append({"id": f"g{len(gears)}", "between": [f"d{p}", f"d{i}"],
+                          "ratio": float(10 ** rng.uniform(-1.5, 1.5))})
+            continue
+        k = float(10 ** rng.uniform(0, 12))
+        sh = {"id": f"s{len(shafts)}", "between": [f"d{p}", f"d{i}"], "stiffness": k}
+        crit = 2.0 * math.sqrt(k * J[p] * J[i] / (J[p] + J[i]))
+        kind = rng.choice(["none", "light", "near", "over"], p=[0.25, 0.25, 0.25, 0.25])
+        if kind == "light":
+            sh["damping"] = crit * float(10 ** rng.uniform(-6, -1))
+        elif kind == "near":
+            sh["damping"] = crit * (1.0 + float(rng.choice([-1.0, 1.0]))
+                                    * float(10 ** rng.uniform(-4.5, -1.5)))
+        elif kind == "over":
+            sh["damping"] = crit * float(10 ** rng.uniform(0.3, 6))
+        shafts.append(sh)
+    for i in range(n):
+        if rng.random() < 0.2 and shafts:
+            k = shafts[int(rng.integers(len(shafts)))]["stiffness"]
+            disks[i]["damping"] = 2.0 * math.sqrt(k * J[i]) * float(10 ** rng.uniform(-4, 3))
+    if rng.random() < 0.35:
+        for i in rng.choice(n, size=int(rng.integers(1, 3)) if n > 2 else 1, replace=False):
+            disks[int(i)]["grounded"] = True
+    if not any("damping" in x for x in shafts + disks):
+        disks[int(rng.integers(n))]["damping"] = 2.0 * math.sqrt(J[0]) * 10.0
+    return from_dict({"schema": 1, "name": "damped_random", "disk": disks, "shaft": shafts,
+                      "gear": gears})
+
+
+def trees():
+    """(name, model) of every tree of the run, name = 'seed/index'."""
+    out = []
+    for seed in SEEDS:
+        rng = np.random.default_rng(seed)
+        out += [(f"{seed}/{i}", damped_tree(rng)) for i in range(TREES // len(SEEDS))]
+    return out
+
+
+def _poly_mul(a, b):
+    out = [mpmath.mpf(0)] * (len(a) + len(b) - 1)
+    for i, x in enumerate(a):
+        if x:
+            for j, y in enumerate(b):
+                out[i + j] += x * y
+    return out
+
+
+def _poly_add(a, b, sign=1):
+    n = max(len(a), len(b))
+    a, b = a + [mpmath.mpf(0)] * (n - len(a)), b + [mpmath.mpf(0)] * (n - len(b))
+    return [x + sign * y for x, y in zip(a, b)]
+
+
+def characteristic_polynomial(M, C, K):
+    """Coefficients (lowest first) of det(s^2 M + s C + K), M diagonal, by cofactor
+    expansion on polynomial entries (n <= 5: at most 120 products)."""
+    n = len(M)
+    entry = [[[K[i, j], C[i, j], M[i] if i == j else mpmath.mpf(0)] for j in range(n)]
+             for i in range(n)]
+    memo = {}
+
+    def det(row, cols):
+        if row == n:
+            return [mpmath.mpf(1)]
+        key = (row, cols)
+        if key not in memo:
+            acc, sign = [mpmath.mpf(0)], 1
+            for j in range(n):
+                if cols >> j & 1:
+                    acc = _poly_add(acc, _poly_mul(entry[row][j], det(row + 1, cols & ~(1 << j))),
+                                    sign)
+                    sign = -sign
+            memo[key] = acc
+        return memo[key]
+
+    return det(0, (1 << n) - 1)
+
+
+def _newton(coeffs, z):
+    """Newton on the polynomial from z; the root or None if it does not converge."""
+    dc = [i * c for i, c in enumerate(coeffs)][1:]
+    for _ in range(60):
+        p = mpmath.polyval(coeffs[::-1], z)
+        dp = mpmath.polyval(dc[::-1], z)
+        if dp == 0:
+            return None
+        step = p / dp
+        z = z - step
+        if abs(step) <= mpmath.mpf(10) ** (8 - DPS) * abs(z):
+            return z
+    return None
+
+
+def reference_roots(model, guesses):
+    """Every non-zero root of det(s^2 M + s C + K) with Im >= 0, to DPS digits, from float
+    guesses (refined by Newton, checked distinct and complete; polyroots if incomplete)."""
+    with mpmath.workdps(DPS):
+        M, C, K, free = reference_matrices(model)
+        n = len(M)
+        coeffs = characteristic_polynomial(M, C, K)
+        zeros = 0
+        if free:                         # the rigid-body zeros: s^2 (undamped) or s (damped)
+            zeros = 1 if any(d.damping > 0 for d in model.disks) else 2
+        scale = max(abs(c) for c in coeffs)
+        assert all(abs(c) <= mpmath.mpf(10) ** (10 - DPS) * scale for c in coeffs[:zeros])
+        coeffs = coeffs[zeros:]
+        degree = 2 * n - zeros
+        roots = []
+        for g in guesses:
+            start = mpmath.mpf(g.real) if g.imag == 0 else mpmath.mpc(g.real, g.imag)
+            z = _newton(coeffs, start)
+            if z is None and g.imag == 0:       # a complex pair reported as two real roots
+                z = _newton(coeffs, mpmath.mpc(g.real, 1e-6 * abs(g.real)))
+            if z is None:
+                continue
+            if abs(mpmath.im(z)) <= mpmath.mpf(10) ** (10 - DPS) * abs(z):
+                z = mpmath.re(z)
+            if mpmath.im(z) < 0:
+                z = mpmath.conj(z)
+            if all(abs(z - r) > mpmath.mpf(10) ** (15 - DPS) * abs(z) for r in roots):
+                roots.append(z)
+
+        def count(rs):
+            return sum(2 if mpmath.im(r) != 0 else 1 for r in rs)
+
+        if count(roots) != degree:
+            allr = mpmath.polyroots(coeffs[::-1], maxsteps=400, extraprec=400)
+            roots = [mpmath.re(r) if abs(mpmath.im(r)) <= mpmath.mpf(10) ** (10 - DPS) * abs(r)
+                     else r for r in allr if mpmath.im(r) >= 0 or
+                     abs(mpmath.im(r)) <= mpmath.mpf(10) ** (10 - DPS) * abs(r)]
+        assert count(roots) == degree, (count(roots), degree)
+        for i, a in enumerate(roots):                 # distinct (the generator has no
+            for b in roots[:i]:                       # identical branches)
+                assert abs(a - b) > mpmath.mpf(10) ** (20 - DPS) * abs(a)
+        return np.array([complex(r) for r in roots]), free
+
+
+def matched_errors(got, ref):
+    """|got - ref| / |ref| per reference root, paired by a best assignment."""
+    if len(got) != len(ref):
+        return None
+    d = np.abs(got[:, None] - ref[None, :]) / np.abs(ref)[None, :]
+    i, j = linear_sum_assignment(np.minimum(d, 1e6))
+    return d[i, j]
+
+
+def _nonzero(result):
+    s = np.asarray(result.s, complex)
+    return s[~np.asarray(result.rigid_body)]
+
+
+# trees on which the TMM is known to fail the reference (another helper's part of #13,
+# item 2: large dampers in tmm/_damped_kernels.py); filled from the run below
+TMM_KNOWN = {}
+
+
+def _run():
+    rows = []
+    for name, model in trees():
+        fem = rotortrain.fem.modes(model)
+        try:
+            tmm = rotortrain.tmm.modes(model)
+            tmm_err = None
+        except (ZeroDivisionError, RotortrainError, FloatingPointError, ValueError) as e:
+            tmm, tmm_err = None, f"{type(e).__name__}: {e}"
+        guesses = list(_nonzero(fem)) + ([] if tmm is None else list(_nonzero(tmm)))
+        ref, free = reference_roots(model, guesses)
+        rows.append((name, model, fem, tmm, tmm_err, ref, free))
+    return rows
+
+
+_ROWS = []
+
+
+def rows():
+    if not _ROWS:
+        _ROWS.extend(_run())
+    return _ROWS
+
+
+def test_the_trees_are_graded_geared_and_damped_every_way():
+    """The generator exercises what the issue names: >= 10 decades, gears, grounded disks,
+    overdamped and near-critical dampers (counted on the run)."""
+    spread = gear = grounded = over = near = 0
+    for _, model, *_ in rows():
+        J = [d.inertia for d in model.disks]
+        k = [s.stiffness for s in model.shafts] or [1.0]
+        spread += max(max(J) / min(J), max(k) / min(k)) >= 1e10
+        gear += bool(model.gears)
+        grounded += any(d.grounded for d in model.disks)
+        for s in model.shafts:
+            a, b = (model.disk(x).inertia for x in s.between)
+            crit = 2.0 * math.sqrt(s.stiffness * a * b / (a + b))
+            over += s.damping > 2.0 * crit
+            near += 0 < abs(s.damping / crit - 1.0) < 0.05
+    assert len(rows()) >= 1000
+    assert spread >= 100 and gear >= 200 and grounded >= 200 and over >= 200 and near >= 200
+
+
+def test_fem_matches_the_reference_on_every_tree():
+    """Every FEM eigenvalue within 1e-9 of the reference relative to its own |s|, the count
+    complete, Re s <= 0, and the reported backward error / error estimate consistent."""
+    worst = 0.0
+    for name, model, fem, _, _, ref, free in rows():
+        got = _nonzero(fem)
+        assert int(np.sum(fem.rigid_body)) == int(free), name
+        assert np.all(got.real <= 0.0) and np.all(got.imag >= 0.0), name
+        err = matched_errors(got, ref)
+        assert err is not None, (name, len(got), len(ref))
+        assert np.all(err <= RTOL), (name, float(err.max()))
+        worst = max(worst, float(err.max(initial=0.0)))
+        d = fem.diagnostics
+        assert d["max_error_estimate"] <= pytest.approx(1e-9) and d["max_backward_error"] < 1e-13
+    print(f"FEM worst relative error {worst:.2g}")
+
+
+def test_tmm_matches_the_reference_on_every_tree():
+    """Every TMM eigenvalue within 1e-9 of the reference, Re s <= 0 (trees in TMM_KNOWN are
+    held by their own xfail below)."""
+    failures = {}
+    for name, model, _, tmm, tmm_err, ref, free in rows():
+        if tmm is None:
+            failures[name] = tmm_err
+            continue
+        got = _nonzero(tmm)
+        err = matched_errors(got, ref)
+        if err is None or not np.all(err <= RTOL) or not np.all(got.real <= 0.0):
+            failures[name] = ("count" if err is None else f"error {float(err.max()):.2g}; "
+                              f"max Re s {float(got.real.max(initial=-1)):.2g}")
+    unknown = {k: v for k, v in failures.items() if k not in TMM_KNOWN}
+    assert not unknown, unknown
+
+
+def test_fem_and_tmm_agree():
+    """FEM = TMM eigenvalue by eigenvalue (2e-9: both within 1e-9 of the reference)."""
+    for name, _, fem, tmm, _, _, _ in rows():
+        if tmm is None or name in TMM_KNOWN:
+            continue
+        err = matched_errors(_nonzero(fem), _nonzero(tmm))
+        assert err is not None and np.all(err <= 2 * RTOL), name

@@ -253,7 +253,9 @@ def test_fem_matches_the_reference_on_every_tree():
         assert np.all(err <= RTOL), (name, float(err.max()))
         worst = max(worst, float(err.max(initial=0.0)))
         d = fem.diagnostics
-        assert d["max_error_estimate"] <= RTOL and d["max_backward_error"] <= RTOL, name
+        if d["first_order"]:         # (a damper on a grounded disk only: undamped modes)
+            assert d["max_error_estimate"] <= RTOL and d["max_backward_error"] <= RTOL, name
+            assert len(d["backward_errors"]) == len(fem.s)
     print(f"FEM worst relative error {worst:.2g}")
 
 

@@ -186,7 +186,16 @@ def _damped_lumped(model, method, Mr, Cr, Kr, E, rigid_phys):
         q = np.linalg.lstsq(T, E @ sol.q[:, ~sol.rigid], rcond=None)[0]
         return sol.s[~sol.rigid], P.from_q(q)
 
-    sources = [twist_qz if method == "mcs" else rcs_qz] + [
+    first = twist_qz if method == "mcs" else rcs_qz
+    hint = []
+
+    def first_source():
+        g = first()
+        if g is not None:
+            hint.extend(g[0])
+        return g
+
+    sources = [first_source, lambda: pencil.shifted_guesses(P, hint)] + [
         (lambda f=f: pencil.balanced_guesses(M, C, K, free_root, rigid_damped, f))
         for f in (False, True)]
     s, X, eta, err = pencil.solve(P, sources, model.name)

@@ -48,6 +48,7 @@ CERT_TOL = 1e-9        # certified relative error of every eigenvalue (|ds| / |s
 CLUSTER = 1e-4         # guesses this close (relative) are refined together
 SAME = 1e-8            # two refined roots this close with parallel vectors are one root
 ITERATIONS = 6
+FLOOR = np.finfo(float).eps ** 2   # backward-error floor relative to a mode's largest term
 _EPS = np.finfo(float).eps
 
 
@@ -97,6 +98,10 @@ class LumpedPencil:
 
     def to_q(self, X):
         return self.L @ X
+
+    def left(self, s, X):
+        """The left eigenvector (Q is symmetric: x itself)."""
+        return X
 
     def from_q(self, Xq):
         return np.linalg.solve(self.L, Xq)
@@ -159,6 +164,11 @@ class MixedPencil:
 
     def to_q(self, X):
         return X[:self.nq]
+
+    def left(self, s, X):
+        """The left eigenvector w = (y, (k + s c) tau) of the mixed pencil."""
+        return np.concatenate([X[:self.nq], (self.k[:, None] + np.asarray(s) * self.c[:, None])
+                               * X[self.nq:]])
 
     def from_q(self, Xq):
         return np.concatenate([Xq, self.V @ Xq])
@@ -228,6 +238,9 @@ def residuals(P, s, X):
     componentwise backward error eta [p] (see the module docstring), from the physical
     terms."""
     R, scale = P.residuals(s, X)
+    # rows whose terms are below FLOOR (eps^2) of the mode's largest are the far tail of a
+    # localised mode (1e-40 deep): they cannot move its eigenvalue by FLOOR relative
+    scale = scale + FLOOR * np.max(scale, axis=0, initial=0.0)
     r = np.abs(R)
     with np.errstate(divide="ignore", invalid="ignore"):
         ratio = np.where(scale > 0, r / np.where(scale > 0, scale, 1.0),
@@ -497,9 +510,14 @@ def polish(P, s, X):
     Y, T = P.split(X)
     # a perturbation of each twist's definition (gear factors) by eta: sum |k + s c| |tau| |V| |y|
     structure = ((P.k[:, None] + a * P.c[:, None]) * np.abs(T) * (np.abs(P.V) @ np.abs(Y))).sum(0)
+    R, _ = P.residuals(s, X)
     with np.errstate(divide="ignore", invalid="ignore"):
-        kappa = (a * a * mh + a * ch + kh + structure) / (a * np.abs(2.0 * s * mb + cb))
-        err = np.maximum(kappa * eta, np.abs(s - ritz) / a)
+        denom = a * np.abs(2.0 * s * mb + cb)
+        kappa = (a * a * mh + a * ch + kh + structure) / denom
+        # first-order error |w^T r| / |w^T Q' x| with the left vector w (x itself, or
+        # (y, (k + s c) tau) in the mixed form), bounded by |w|^T |r|
+        direct = np.sum(np.abs(P.left(s, X)) * np.abs(R), axis=0) / denom
+        err = np.maximum(np.minimum(kappa * eta, direct), np.abs(s - ritz) / a)
     err = np.where(np.isfinite(err), err, np.inf)
     return s, eta, err
 
@@ -618,12 +636,8 @@ def balanced_guesses(M, C, K, free_root, rigid_damped, flexibility):
     lhs, rhs = (A, B) if flexibility else (B, A)
     with np.errstate(all="ignore"):
         try:
-            lu = scipy.linalg.lu_factor(lhs, check_finite=False)
-            piv = np.abs(np.diag(lu[0]))
-            if not np.all(np.isfinite(lu[0])) or not piv.min() > 0.0:
-                return None
-            X = scipy.linalg.lu_solve(lu, rhs, check_finite=False)
-        except (np.linalg.LinAlgError, ValueError):
+            X = np.linalg.solve(lhs, rhs)
+        except np.linalg.LinAlgError:                    # exactly singular
             return None
         if not np.all(np.isfinite(X)):
             return None
@@ -649,3 +663,55 @@ def _state_to_t(M, Y, s, free_root, first):
     if free_root:
         T[0] = Y[0] / s if first else -(M[0, off:] @ b) / M[0, 0]
     return T
+
+
+def shifted_guesses(P, s_hint=()):
+    """Guesses (s, t) from shift-and-invert sweeps of the mixed form: for each decade sigma = 10^j > 0 (no root
+    lies on the positive real axis, so Q(sigma) is definite and its scaled factorisation
+    accurate), theta = 1/(s - sigma) are the eigenvalues of
+    [[-Q(sigma)^-1 Q'(sigma), -Q(sigma)^-1 M], [I, 0]] (dgeev, balanced): every |theta| <=
+    1/sigma, so the roots of size ~ sigma come out to a few eps relative; each sweep keeps
+    those with sigma / sqrt(10) < |s| <= sigma sqrt(10). The decades span the diagonal
+    ratios k / c, c / J, sqrt(k / J) of every group (its own and its shafts') and the sizes
+    ``s_hint``, widened by a decade at each end."""
+    F = MixedPencil(P)                  # angles and twists: no cancellation in either
+    M, C, K = F.dense()
+    n = M.shape[0]
+    if not n:
+        return None
+    Va = np.abs(P.V)
+    dm, dc, dk = P.m, P.cd + Va.T @ P.c, Va.T @ P.k           # per group (q)
+    with np.errstate(all="ignore"):
+        sizes = np.concatenate([dk / dc, dc / dm, np.sqrt(dk / dm), np.abs(np.asarray(s_hint))])
+    sizes = sizes[np.isfinite(sizes) & (sizes > 0)]
+    if not sizes.size:
+        return None
+    lo, hi = int(np.floor(np.log10(sizes.min()))) - 1, int(np.ceil(np.log10(sizes.max()))) + 1
+    out_s, out_X = [], []
+    for j in range(max(lo, -300), min(hi, 300) + 1):
+        sigma = 10.0 ** j
+        Dr, Dc = (x[0] for x in F.scaling(np.array([sigma])))
+        Q0 = (sigma * sigma * M + sigma * C + K) * np.outer(Dr, Dc)
+        rhs = np.hstack([(2.0 * sigma * M + C) * Dr[:, None], M * Dr[:, None]])
+        try:
+            Z = np.linalg.solve(Q0, rhs) * Dc[:, None]
+        except np.linalg.LinAlgError:
+            continue
+        A = np.zeros((2 * n, 2 * n))
+        A[:n] = -Z
+        A[n:, :n] = np.eye(n)
+        with np.errstate(all="ignore"):
+            if not np.all(np.isfinite(A)):
+                continue
+            try:
+                theta, V = np.linalg.eig(A)
+            except np.linalg.LinAlgError:
+                continue
+            s = sigma + 1.0 / theta
+        keep = (np.isfinite(s) & (theta != 0) & (s.imag >= 0)
+                & (np.abs(s) > sigma / np.sqrt(10.0)) & (np.abs(s) <= sigma * np.sqrt(10.0)))
+        out_s += list(s[keep])
+        out_X += list(V[n:, keep].T)
+    if not out_s:
+        return None
+    return np.array(out_s), P.from_q(F.to_q(np.array(out_X).T))

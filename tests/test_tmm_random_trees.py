@@ -234,7 +234,7 @@ def test_random_trees_match_a_50_digit_reference():
 
 # measured worst relative error over these 30 trees and 500 more (seeds 7 and 98, same
 # generator): TMM 1.3e-15, FEM 4.2e-9 (see the docstring below)
-RTOL_DAMPED = {"rotortrain.tmm": 1e-12, "rotortrain.fem": 1e-8}
+RTOL_DAMPED = {"rotortrain.tmm": 1e-12, "rotortrain.fem": 1e-9}
 DAMPED_REFERENCE_CASES = 30
 
 

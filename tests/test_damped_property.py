@@ -13,6 +13,7 @@ are held to it eigenvalue by eigenvalue, relative to each eigenvalue's own |s|, 
 each other; Re s <= 0 on every mode of both (a passive tree: no mode may read as unstable).
 """
 import math
+import warnings
 
 import mpmath
 import numpy as np
@@ -296,3 +297,106 @@ def test_fem_and_tmm_agree():
             continue
         err = matched_errors(_nonzero(fem), _nonzero(tmm))
         assert err is not None and np.all(err <= 2 * RTOL), name
+
+
+# --- the issue's examples (#13 items 1 and 3), truth by Newton on det Q(s) in mpmath -------
+
+def det_newton_roots(model, guesses, dps=40):
+    """Every non-zero root (Im >= 0) of det(s^2 M + s C + K), to ``dps`` digits: each float
+    guess refined by Newton on the determinant (d log det / ds = tr(Q^-1 Q'), mpmath LU),
+    the refined roots asserted distinct and complete (count = 2n less the rigid zeros)."""
+    with mpmath.workdps(dps):
+        M, C, K, free = reference_matrices(model)
+        n = len(M)
+
+        def Q(s, d=0):
+            return mpmath.matrix([[(s * s * M[i] if i == j else 0) + s * C[i, j] + K[i, j]
+                                   if d == 0 else (2 * s * M[i] if i == j else 0) + C[i, j]
+                                   for j in range(n)] for i in range(n)])
+
+        roots = []
+        for g in guesses:
+            z = mpmath.mpf(g.real) if g.imag == 0 else mpmath.mpc(g.real, g.imag)
+            for _ in range(40):
+                try:
+                    inv = mpmath.inverse(Q(z))
+                except ZeroDivisionError:               # Q(z) exactly singular: a root
+                    break
+                D = Q(z, 1)
+                step = 1 / sum(inv[i, j] * D[j, i] for i in range(n) for j in range(n))
+                z -= step
+                if abs(step) <= mpmath.mpf(10) ** (10 - dps) * abs(z):
+                    break
+            else:
+                raise AssertionError(f"Newton did not converge from {g}")
+            if abs(mpmath.im(z)) <= mpmath.mpf(10) ** (10 - dps) * abs(z):
+                z = mpmath.re(z)
+            assert all(abs(z - r) > mpmath.mpf(10) ** (20 - dps) * abs(z) for r in roots)
+            roots.append(z)
+        zeros = (1 if any(d.damping > 0 for d in model.disks) else 2) if free else 0
+        assert sum(2 if mpmath.im(r) else 1 for r in roots) == 2 * n - zeros
+        return np.array([complex(r) for r in roots])
+
+
+def chain(J, k, shaft_c=None, disk_c=None):
+    disks = [{"id": f"d{i}", "inertia": float(j)} for i, j in enumerate(J)]
+    shafts = [{"id": f"s{i}", "between": [f"d{i}", f"d{i + 1}"], "stiffness": float(x)}
+              for i, x in enumerate(k)]
+    for i, c in enumerate(shaft_c or []):
+        if c:
+            shafts[i]["damping"] = float(c)
+    for i, c in enumerate(disk_c or []):
+        if c:
+            disks[i]["damping"] = float(c)
+    return from_dict({"schema": 1, "name": "chain", "disk": disks, "shaft": shafts, "gear": []})
+
+
+def assert_fem_equals_truth(model, method="mcs"):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")          # no RuntimeWarning on the way
+        res = rotortrain.fem.modes(model, method=method)
+    got = _nonzero(res)
+    ref = det_newton_roots(model, got)
+    err = matched_errors(got, ref)
+    assert err is not None and np.all(err <= RTOL), err
+    assert np.all(got.real <= 0.0)
+    return res, got, ref
+
+
+@pytest.mark.parametrize("method", ["mcs", "rcs"])
+def test_issue_example_graded_chain(method):
+    """3-disk chain 1e-5 / 1e5 / 1e4 kg m^2, 5e11 and 4e6 N m/rad, one shaft damper 1e4:
+    mode 3 at 35 588 127.17 Hz with Re s = -5e-12 (the FEM gave 35 588 121.14 Hz, Re s
+    +0.56, with a residual of 1.8e-17); Re s to 1e-6 of itself, the rest to 1e-9 of |s|."""
+    res, got, ref = assert_fem_equals_truth(chain([1e-5, 1e5, 1e4], [5e11, 4e6], [0, 1e4]),
+                                            method)
+    top = ref[np.argmax(np.abs(ref))]
+    assert abs(top.imag / (2 * math.pi) - 35588127.17) < 0.01
+    assert -5.1e-12 < top.real < -4.9e-12
+    mine = got[np.argmax(np.abs(got))]
+    assert abs(mine.real - top.real) <= 1e-6 * abs(top.real)
+    assert res.diagnostics["max_backward_error"] < 1e-15
+
+
+@pytest.mark.parametrize("c", [1e16, 1e20])
+def test_issue_example_huge_shaft_damper(c):
+    """3-disk chain with one shaft damper of 1e16 / 1e20 N m s/rad: the oscillation at
+    4.5016 Hz (the damper locks two disks), stable, plus the fast and slow real damper roots
+    and nothing else (the FEM gave 4.1796 Hz with Re s = +0.022, or spurious real roots)."""
+    _, got, ref = assert_fem_equals_truth(chain([1.0, 0.5, 0.5], [400.0, 400.0], [0, c]))
+    assert len(got) == 3                               # pair, fast and slow real roots
+    osc = got[got.imag > 0]
+    assert len(osc) == 1 and abs(osc[0].imag / (2 * math.pi) - 4.5016) < 1e-4
+
+
+@pytest.mark.parametrize("where", ["disk", "shaft"])
+def test_wide_range_chain_damping_001(where):
+    """10-disk chain with inertias 1e-9 ... 1e9 kg m^2 (1 N m/rad shafts), damping 0.01 on
+    every disk or shaft (#13 item 3: the FEM refused with 'not finite' and NumPy
+    RuntimeWarnings): every eigenvalue to 1e-9 of the 40-digit truth, no warning."""
+    n = 10
+    c = [0.01] * n
+    model = chain(np.logspace(-9, 9, n), [1.0] * (n - 1),
+                  shaft_c=c[:n - 1] if where == "shaft" else None,
+                  disk_c=c if where == "disk" else None)
+    assert_fem_equals_truth(model)

@@ -45,7 +45,8 @@ from rotortrain.common import RotortrainError, rigid_body_shape
 from .twist import group_columns, twist_basis
 
 CERT_TOL = 1e-9        # certified relative error of every eigenvalue (|ds| / |s|)
-CLUSTER = 1e-4         # guesses this close (relative) are refined together
+CLUSTER = 1e-9         # guesses this close (relative) are refined together (a multiple root)
+NEAR_REAL = 1e-4       # a complex guess this near the real axis is refined with its conjugate
 SAME = 1e-8            # two refined roots this close with parallel vectors are one root
 ITERATIONS = 6
 FLOOR = np.finfo(float).eps ** 2   # backward-error floor relative to a mode's largest term
@@ -408,7 +409,7 @@ def refine(P, s0, X0):
     single, out_s, out_X = [], [], []
     for group in _clusters(s0):
         sig = s0[group]
-        if len(group) == 1 and not 0 < abs(sig[0].imag) <= CLUSTER * abs(sig[0]):
+        if len(group) == 1 and not 0 < abs(sig[0].imag) <= NEAR_REAL * abs(sig[0]):
             single.append(group[0])
             continue
         Xc = X0[:, group].astype(complex)
@@ -523,23 +524,25 @@ def polish(P, s, X):
 
 
 def _merge(found, s, X, eta, err):
-    """Add the certified new roots to ``found`` (lists), one entry per distinct root."""
+    """Add the certified new roots to ``found`` (lists): a root equal (to SAME) to roots
+    already found is added only if its vector is independent of theirs (a multiple root
+    keeps one vector per multiplicity); a dependent one replaces a worse-certified twin."""
     for j in range(len(s)):
         if not err[j] <= CERT_TOL:
             continue
-        dup = False
-        for i, (si, xi) in enumerate(zip(found["s"], found["X"])):
-            if abs(si - s[j]) <= SAME * abs(s[j]):
-                c = abs(np.vdot(xi, X[:, j])) / (np.linalg.norm(xi) * np.linalg.norm(X[:, j]))
-                if c >= 1.0 - 1e-6:
-                    dup = True
-                    if err[j] < found["err"][i]:
-                        found["s"][i], found["X"][i] = s[j], X[:, j]
-                        found["eta"][i], found["err"][i] = eta[j], err[j]
-                    break
-        if not dup:
-            for key, v in (("s", s[j]), ("X", X[:, j]), ("eta", eta[j]), ("err", err[j])):
-                found[key].append(v)
+        x = X[:, j] / np.linalg.norm(X[:, j])
+        same = [i for i, si in enumerate(found["s"]) if abs(si - s[j]) <= SAME * abs(s[j])]
+        if same:
+            B = np.array([found["X"][i] / np.linalg.norm(found["X"][i]) for i in same]).T
+            coef = np.linalg.lstsq(B, x, rcond=None)[0]
+            if np.linalg.norm(x - B @ coef) <= 1e-6:
+                i = same[int(np.argmax(np.abs(coef)))]
+                if len(same) == 1 and err[j] < found["err"][i]:
+                    found["s"][i], found["X"][i] = s[j], X[:, j]
+                    found["eta"][i], found["err"][i] = eta[j], err[j]
+                continue
+        for key, v in (("s", s[j]), ("X", X[:, j]), ("eta", eta[j]), ("err", err[j])):
+            found[key].append(v)
 
 
 def _count(s):

@@ -49,6 +49,7 @@ CLUSTER = 1e-9         # guesses this close (relative) are refined together (a m
 NEAR_REAL = 1e-4       # a complex guess this near the real axis is refined with its conjugate
 SAME = 1e-8            # two refined roots this close with parallel vectors are one root
 ITERATIONS = 6
+GOOD = 64 * np.finfo(float).eps   # a backward error this small needs no second form
 FLOOR = np.finfo(float).eps ** 2   # backward-error floor relative to a mode's largest term
 _EPS = np.finfo(float).eps
 
@@ -494,7 +495,9 @@ def _orthonormal(Y):
 
 def polish(P, s, X):
     """(s, eta, err): the sign-safe eigenvalue from the Hermitian form of each refined x,
-    its backward error and error estimate (module docstring)."""
+    its backward error as the eigenvalue sees it (the row-wise eta, or the residual weighted
+    by the left vector where that is smaller: a localised mode's far tail barely moves s)
+    and its error estimate (module docstring)."""
     (mh, ch, kh), (mb, cb, kb) = _forms(P, X)
     s = np.array(s, complex)
     ritz = s.copy()
@@ -511,22 +514,28 @@ def polish(P, s, X):
     Y, T = P.split(X)
     # a perturbation of each twist's definition (gear factors) by eta: sum |k + s c| |tau| |V| |y|
     structure = ((P.k[:, None] + a * P.c[:, None]) * np.abs(T) * (np.abs(P.V) @ np.abs(Y))).sum(0)
-    R, _ = P.residuals(s, X)
+    R, scale = P.residuals(s, X)
+    Wa = np.abs(P.left(s, X))
     with np.errstate(divide="ignore", invalid="ignore"):
         denom = a * np.abs(2.0 * s * mb + cb)
         kappa = (a * a * mh + a * ch + kh + structure) / denom
         # first-order error |w^T r| / |w^T Q' x| with the left vector w (x itself, or
         # (y, (k + s c) tau) in the mixed form), bounded by |w|^T |r|
-        direct = np.sum(np.abs(P.left(s, X)) * np.abs(R), axis=0) / denom
+        direct = np.sum(Wa * np.abs(R), axis=0) / denom
         err = np.maximum(np.minimum(kappa * eta, direct), np.abs(s - ritz) / a)
+        # the backward error the eigenvalue sees: |w|^T |r| / |w|^T (|s|^2 |M| + |s| |C| +
+        # |K|) |x| (a relative perturbation of every J, c, k by this much moves w^T Q x by
+        # as much as the residual does)
+        seen = np.sum(Wa * np.abs(R), axis=0) / np.sum(Wa * scale, axis=0)
     err = np.where(np.isfinite(err), err, np.inf)
-    return s, eta, err
+    seen = np.where(np.isfinite(seen), seen, np.inf)
+    return s, np.minimum(eta, seen), err
 
 
 def _merge(found, s, X, eta, err):
     """Add the certified new roots to ``found`` (lists): a root equal (to SAME) to roots
     already found is added only if its vector is independent of theirs (a multiple root
-    keeps one vector per multiplicity); a dependent one replaces a worse-certified twin."""
+    keeps one vector per multiplicity); a dependent one replaces a twin with a larger backward error."""
     for j in range(len(s)):
         if not err[j] <= CERT_TOL:
             continue
@@ -537,7 +546,7 @@ def _merge(found, s, X, eta, err):
             coef = np.linalg.lstsq(B, x, rcond=None)[0]
             if np.linalg.norm(x - B @ coef) <= 1e-6:
                 i = same[int(np.argmax(np.abs(coef)))]
-                if len(same) == 1 and err[j] < found["err"][i]:
+                if len(same) == 1 and eta[j] < found["eta"][i]:
                     found["s"][i], found["X"][i] = s[j], X[:, j]
                     found["eta"][i], found["err"][i] = eta[j], err[j]
                 continue
@@ -577,7 +586,7 @@ def solve(P: LumpedPencil, guess_sources, model_name=""):
                 j = bad[np.argmax(np.where(np.isfinite(err[bad]), err[bad], np.inf))]
                 if worst is None or not err[j] <= worst[1]:
                     worst = (s[j], err[j])
-            if _count(found["s"]) >= P.expected:
+            if _count(found["s"]) >= P.expected and max(found["eta"], default=0.0) <= GOOD:
                 break
         if _count(found["s"]) >= P.expected:
             break

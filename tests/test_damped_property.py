@@ -255,7 +255,8 @@ def test_fem_matches_the_reference_on_every_tree():
         worst = max(worst, float(err.max(initial=0.0)))
         d = fem.diagnostics
         if d["first_order"]:         # (a damper on a grounded disk only: undamped modes)
-            assert d["max_error_estimate"] <= RTOL and d["max_backward_error"] <= RTOL, name
+            # measured worst backward error 1.3e-14 over the 4 121 modes of the run
+            assert d["max_error_estimate"] <= RTOL and d["max_backward_error"] <= 1e-13, name
             assert len(d["backward_errors"]) == len(fem.s)
     print(f"FEM worst relative error {worst:.2g}")
 
@@ -400,3 +401,26 @@ def test_wide_range_chain_damping_001(where):
                   shaft_c=c[:n - 1] if where == "shaft" else None,
                   disk_c=c if where == "disk" else None)
     assert_fem_equals_truth(model)
+
+
+@pytest.mark.parametrize("copies", [2, 3, 4])
+@pytest.mark.parametrize("c", [1.0, 50.0, 1e4])
+def test_identical_damped_branches_keep_every_multiple_root(copies, c):
+    """A hub carrying 2-4 identical damped geared branches: each branch root of multiplicity
+    copies - 1 is listed that many times (independent shapes), light to overdamped; FEM =
+    TMM to 1e-9 (a multiple root has no Newton reference: the TMM certifies its count)."""
+    disks = [{"id": "hub", "inertia": 3.0, "damping": 0.5}, {"id": "eng", "inertia": 1.0}]
+    shafts = [{"id": "se", "between": ["eng", "hub"], "stiffness": 5e4}]
+    gears = []
+    for i in range(copies):
+        disks += [{"id": f"p{i}", "inertia": 0.4}, {"id": f"t{i}", "inertia": 0.1}]
+        gears.append({"id": f"g{i}", "between": ["hub", f"p{i}"], "ratio": 2.5})
+        shafts.append({"id": f"s{i}", "between": [f"p{i}", f"t{i}"], "stiffness": 3e3,
+                       "damping": c})
+    model = from_dict({"schema": 1, "name": "branches", "disk": disks, "shaft": shafts,
+                       "gear": gears})
+    fem, tmm = rotortrain.fem.modes(model), rotortrain.tmm.modes(model)
+    err = matched_errors(_nonzero(fem), _nonzero(tmm))
+    assert err is not None and np.all(err <= RTOL)
+    s = _nonzero(fem)
+    assert max(int(np.sum(np.abs(s - z) <= 1e-9 * abs(z))) for z in s) == copies - 1

@@ -12,7 +12,7 @@ from .assemble import coordinate_names, physical_matrices
 from .beam import DEFAULT_ELEMENTS
 from .constraints import mcs_projection, rcs_jacobian, rcs_null_space
 from . import lumped
-from . import pencil
+from . import pencil, pencil_guesses
 from .eigen import (EigenSolution, _residual, _with_rigid, damped, damped_flexibility,
                     damped_twist, undamped_indefinite, undamped_svd)
 from .twist import physical_stiffness_factor, stiffness_factor, twist_basis, twist_stiffness
@@ -175,7 +175,7 @@ def _damped_lumped(model, method, Mr, Cr, Kr, E, rigid_phys):
     free_root = free_root and not np.any(K[0])         # t[0]: the free root angle
 
     def twist_qz():
-        return pencil.qz_guesses(M, C, K, free_root, rigid_damped)
+        return pencil_guesses.qz_guesses(M, C, K, free_root, rigid_damped)
 
     def rcs_qz():
         R = None
@@ -195,8 +195,8 @@ def _damped_lumped(model, method, Mr, Cr, Kr, E, rigid_phys):
             hint.extend(g[0])
         return g
 
-    sources = [first_source, lambda: pencil.shifted_guesses(P, hint)] + [
-        (lambda f=f: pencil.balanced_guesses(M, C, K, free_root, rigid_damped, f))
+    sources = [first_source, lambda: pencil_guesses.shifted_guesses(P, hint)] + [
+        (lambda f=f: pencil_guesses.balanced_guesses(M, C, K, free_root, rigid_damped, f))
         for f in (False, True)]
     s, X, eta, err = pencil.solve(P, sources, model.name)
     rigid = None if P.rigid is None else P.to_q(P.rigid).reshape(-1, 1)

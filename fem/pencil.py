@@ -7,42 +7,44 @@ and dampers over many decades) a root much smaller than the largest, or one next
 damper, comes out with an absolute error ~ eps max|s| (wrong digits, a wrong sign of Re s,
 spurious real roots). Here:
 
-* guesses (``guesses``): the QZ of the first-order form in shaft-twist coordinates (rigid
-  motion condensed, ``fem.eigen.damped_twist``), then, for what that leaves uncertified, its
-  flexibility form mu = 1/s and the balanced companion forms of both, each accurate at
-  another end of the spectrum (the damper-dominated fast and slow real roots and the
-  oscillations between them);
-* refinement (``refine``): per cluster of guesses (nearly equal s, or a complex guess near
-  the real axis together with its conjugate), inverse iteration Y = Q(sigma)^-1 Q'(sigma) X
-  on the symmetrically scaled Q (diagonal D Q D of order one: a graded tree is no harder than
-  a uniform one), then Rayleigh-Ritz on span(Y): the projected pencil Y^T Q(s) Y (its
-  coefficients summed from the physical terms J y^2, c t^2, k t^2 with t = V y the shaft
-  twists), repeated to convergence;
+* guesses (``fem.pencil_guesses``): the QZ of the first-order form of the chosen method,
+  then, while roots are missing, shift-and-invert sweeps of the mixed form a decade at a
+  time (every root of size ~ sigma to a few eps) and the balanced stiffness and
+  flexibility forms;
+* forms (``fem.pencil_forms``): shaft-twist coordinates (a stiff shaft's tiny twist is an
+  unknown, not a difference of angles) and the mixed form with angles and twists both
+  unknown (a resting disk far from the root is not a sum of twists either); each guess is
+  refined in the twist form and, where that leaves a backward error above GOOD, in the
+  mixed form, keeping the smaller;
+* refinement (``refine``, ``newton``): inverse iteration y = Q(s)^-1 Q'(s) x on the scaled
+  Q (unit diagonal: a graded tree is no harder than a uniform one) with s the nearest root
+  of y^T Q(s) y = 0 (a cluster of equal guesses: block iteration and Rayleigh-Ritz), then
+  Newton steps on the bordered system with the residual summed from the physical terms
+  (J y, c tau, k tau): fixed-precision iterative refinement down to rounding level;
 * sign: M, C, K are symmetric and M > 0, C, K >= 0 (a passive tree), so the Hermitian form
-  m s^2 + c s + k = 0 with m = sum J |x|^2, c = sum c |t|^2, k = sum k |t|^2 of the refined
-  x gives Re s = -c / 2m <= 0 exactly, and real roots <= 0: a mode whose Re s is below its
-  own accuracy never reads as unstable;
-* certificate: the componentwise backward error eta = max_i |Q(s) x|_i / (|s|^2 J |x| +
-  |s| |C| |x| + |K| |x|)_i (|C| |x|, |K| |x| summed over the shafts' |v| |t|: eta is the
-  relative perturbation of every J, c and k that makes (s, x) exact, relative to the
-  eigenvalue's own size), the condition kappa = (|s|^2 sum J |x|^2 + |s| sum c |t|^2 +
-  sum k |t|^2) / (|s| |x^T Q'(s) x|) and the error estimate kappa eta (plus the gap between
-  the Hermitian and the Ritz Re s); every root is certified to CERT_TOL and the roots are
-  counted (2 n - the rigid-body zeros, a complex root counting twice), or ``solve`` refuses
-  with a message naming the mode.
+  m s^2 + c s + k = 0 with m = sum J |y|^2, c = sum c |tau|^2, k = sum k |tau|^2 of the
+  refined x gives Re s = -c / 2m <= 0 exactly, and real roots <= 0: a mode whose Re s is
+  below its own accuracy never reads as unstable;
+* certificate (``polish``): the componentwise backward error eta = max_i |Q(s) x|_i /
+  (|s|^2 J |x| + |s| |C| |x| + |K| |x|)_i (the physical terms at the eigenvalue's own |s|;
+  rows below eps^2 of the largest floored), or, where smaller, the same residual weighted by
+  the left vector w (what the eigenvalue sees); the condition kappa = (|s|^2 sum J |y|^2 +
+  |s| sum c |tau|^2 + sum k |tau|^2 + the gear-factor term) / (|s| |x^T Q'(s) x|); the
+  error estimate min(kappa eta, |w|^T |r| / |w^T Q' x|), plus the gap between the
+  Hermitian and the Ritz s. Every root is certified to CERT_TOL and the roots are counted
+  (2 n - the rigid-body zeros, a complex root counting twice; equal roots by the rank of
+  their vectors), or ``solve`` refuses with a message naming the least accurate root.
 
 fem never imports tmm.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 import scipy.linalg
 
-from rotortrain.common import RotortrainError, rigid_body_shape
+from rotortrain.common import RotortrainError
 
-from .twist import group_columns, twist_basis
+from .pencil_forms import LumpedPencil, MixedPencil, _batch_scaling, lumped_pencil  # noqa: F401
 
 CERT_TOL = 1e-9        # certified relative error of every eigenvalue (|ds| / |s|)
 CLUSTER = 1e-9         # guesses this close (relative) are refined together (a multiple root)
@@ -52,187 +54,6 @@ ITERATIONS = 6
 GOOD = 64 * np.finfo(float).eps   # a backward error this small needs no second form
 FLOOR = np.finfo(float).eps ** 2   # backward-error floor relative to a mode's largest term
 _EPS = np.finfo(float).eps
-
-
-@dataclass
-class LumpedPencil:
-    """Q(s) = L^T (s^2 diag(m) + s diag(cd)) L + W^T diag(s c + k) W in coordinates t with
-    q = L t (shaft-twist coordinates of a tree, ``fem.twist``: W picks each shaft's twist out
-    of t exactly, so a stiff shaft's tiny twist is carried, not computed by cancellation; or
-    t = q with W = V, the shafts' twist rows f_b q_B - f_a q_A, when the twists are not
-    independent). m, cd: the disks' J f^2 and c f^2 summed per free group (kg m^2,
-    N m s/rad); k, c [h]: the shafts (N m/rad, N m s/rad); rigid: the rigid-body vector of a
-    free tree in t (else None)."""
-
-    m: np.ndarray
-    cd: np.ndarray
-    L: np.ndarray
-    W: np.ndarray
-    k: np.ndarray
-    c: np.ndarray
-    rigid: np.ndarray | None
-    V: np.ndarray | None = None      # the twist rows over q (W = V L)
-
-    @property
-    def rigid_damped(self) -> bool:
-        return self.rigid is not None and bool(np.any(self.cd * (self.L @ self.rigid) != 0.0))
-
-    @property
-    def expected(self) -> int:
-        """Number of non-zero roots (a complex pair counts twice)."""
-        n = self.L.shape[1]
-        if self.rigid is None:
-            return 2 * n
-        return 2 * n - (1 if self.rigid_damped else 2)
-
-    def dense(self):
-        """(M, C, K) in t as dense arrays (for the solves only; residuals and forms use the
-        physical terms)."""
-        L, W = self.L, self.W
-        M = L.T @ (self.m[:, None] * L)
-        C = L.T @ (self.cd[:, None] * L) + W.T @ (self.c[:, None] * W)
-        K = W.T @ (self.k[:, None] * W)
-        return M, C, K
-
-    def split(self, X):
-        """(group angles y = L t, shaft twists tau = W t) of the columns of X."""
-        return self.L @ X, self.W @ X
-
-    def to_q(self, X):
-        return self.L @ X
-
-    def left(self, s, X):
-        """The left eigenvector (Q is symmetric: x itself)."""
-        return X
-
-    def from_q(self, Xq):
-        return np.linalg.solve(self.L, Xq)
-
-    def scaling(self, a):
-        """(row, column) scalings [p, n] of Q(s) for |s| = a [p] (``_batch_scaling``)."""
-        D = _batch_scaling(*self.dense(), a)
-        return D, D
-
-    def residuals(self, s, X):
-        s = np.asarray(s, complex)
-        a = np.abs(s)
-        Y, T = self.split(X)
-        R = self.L.T @ ((s * s) * (self.m[:, None] * Y) + s * (self.cd[:, None] * Y)) \
-            + self.W.T @ ((s * self.c[:, None] + self.k[:, None]) * T)
-        Ay, At = np.abs(Y), np.abs(T)
-        scale = np.abs(self.L).T @ ((a * a) * (self.m[:, None] * Ay) + a * (self.cd[:, None] * Ay)) \
-            + np.abs(self.W).T @ ((a * self.c[:, None] + self.k[:, None]) * At)
-        return R, scale
-
-
-@dataclass
-class MixedPencil:
-    """The same roots from the mixed form: unknowns z = (y, tau), the group angles AND the
-    shaft twists, with the twists' definition as equations of their own,
-
-        s^2 m y + s cd y + V^T ((k + s c) tau) = 0,    V y - tau = 0,
-
-    so neither a stiff shaft's tiny twist (a difference of angles) nor a disk at rest far
-    from the root (a sum of twists) is computed by cancellation; det of this pencil is
-    det Q(s) (Schur complement of the -I block: no spurious root). The backward error of a
-    twist row is relative to |V| |y| + |tau| (a perturbation of the twist's definition,
-    i.e. of the gear factors, by eta)."""
-
-    base: LumpedPencil
-
-    def __post_init__(self):
-        b = self.base
-        self.nq, self.h = len(b.m), len(b.k)
-        self.rigid = None if b.rigid is None else np.concatenate([b.L @ b.rigid, np.zeros(self.h)])
-        self.m, self.cd, self.k, self.c, self.V = b.m, b.cd, b.k, b.c, b.V
-
-    rigid_damped = property(lambda self: self.base.rigid_damped)
-    expected = property(lambda self: self.base.expected)
-
-    def dense(self):
-        nq, h, V = self.nq, self.h, self.V
-        n = nq + h
-        M, C, K = np.zeros((n, n)), np.zeros((n, n)), np.zeros((n, n))
-        M[:nq, :nq] = np.diag(self.m)
-        C[:nq, :nq] = np.diag(self.cd)
-        C[:nq, nq:] = V.T * self.c
-        K[:nq, nq:] = V.T * self.k
-        K[nq:, :nq] = V
-        K[nq:, nq:] = -np.eye(h)
-        return M, C, K
-
-    def split(self, X):
-        return X[:self.nq], X[self.nq:]
-
-    def to_q(self, X):
-        return X[:self.nq]
-
-    def left(self, s, X):
-        """The left eigenvector w = (y, (k + s c) tau) of the mixed pencil."""
-        return np.concatenate([X[:self.nq], (self.k[:, None] + np.asarray(s) * self.c[:, None])
-                               * X[self.nq:]])
-
-    def from_q(self, Xq):
-        return np.concatenate([Xq, self.V @ Xq])
-
-    def scaling(self, a):
-        kq = np.abs(self.V).T @ self.k
-        cq = self.cd + np.abs(self.V).T @ self.c
-        g = (a * a)[:, None] * self.m + a[:, None] * cq + kq
-        dy = 1.0 / np.sqrt(np.where(g > 0, g, 1.0))
-        e = np.sqrt(self.k[None, :] + a[:, None] * self.c[None, :])
-        e = np.where(e > 0, e, 1.0)
-        return np.concatenate([dy, e], axis=1), np.concatenate([dy, 1.0 / e], axis=1)
-
-    def residuals(self, s, X):
-        s = np.asarray(s, complex)
-        a = np.abs(s)
-        Y, T = self.split(X)
-        R1 = (s * s) * (self.m[:, None] * Y) + s * (self.cd[:, None] * Y) \
-            + self.V.T @ ((s * self.c[:, None] + self.k[:, None]) * T)
-        Ay, At, Va = np.abs(Y), np.abs(T), np.abs(self.V)
-        S1 = (a * a) * (self.m[:, None] * Ay) + a * (self.cd[:, None] * Ay) \
-            + Va.T @ ((a * self.c[:, None] + self.k[:, None]) * At)
-        R2 = self.V @ Y - T
-        S2 = Va @ Ay + At
-        return np.concatenate([R1, R2]), np.concatenate([S1, S2])
-
-
-def lumped_pencil(model) -> LumpedPencil:
-    """The pencil of a lumped tree (disks, shafts with dampers, gears, grounded disks), in
-    twist coordinates when at most one kinematic group is grounded."""
-    free, col, group_of, factor = group_columns(model)
-    n = len(free)
-    m, cd = np.zeros(n), np.zeros(n)
-    for d in model.disks:
-        g = group_of[d.id]
-        if g in col:
-            m[col[g]] += d.inertia * factor[d.id] ** 2
-            cd[col[g]] += d.damping * factor[d.id] ** 2
-    k = np.array([sh.stiffness for sh in model.shafts], float)
-    c = np.array([sh.damping for sh in model.shafts], float)
-    basis = twist_basis(model, 0)
-    shape = rigid_body_shape(model)
-    V = np.zeros((len(model.shafts), n))
-    for j, sh in enumerate(model.shafts):
-        for disk_id, sign in ((sh.between[1], 1.0), (sh.between[0], -1.0)):
-            g = group_of[disk_id]
-            if g in col:
-                V[j, col[g]] += sign * factor[disk_id]
-    if basis is not None:
-        W = np.zeros((len(model.shafts), basis.L.shape[1]))
-        W[np.arange(len(model.shafts)), basis.shaft_slots] = 1.0
-        rigid = None
-        if basis.free_root:
-            rigid = np.zeros(basis.L.shape[1])
-            rigid[0] = 1.0
-        return LumpedPencil(m=m, cd=cd, L=basis.L, W=W, k=k, c=c, rigid=rigid, V=V)
-    rigid = None
-    if shape is not None:
-        rigid = np.zeros(n)
-        for d in model.disks:
-            rigid[col[group_of[d.id]]] = shape[d.id] / factor[d.id]
-    return LumpedPencil(m=m, cd=cd, L=np.eye(n), W=V, k=k, c=c, rigid=rigid, V=V)
 
 
 def residuals(P, s, X):
@@ -319,12 +140,6 @@ def _deflate_rigid(P, Mr, X):
     noise = 64.0 * _EPS * (np.abs(Mr) @ np.abs(X)) / abs(Mr @ P.rigid)
     alpha = np.where(np.abs(alpha) > noise, alpha, 0.0)
     return X - np.outer(P.rigid, alpha)
-
-
-def _batch_scaling(M, C, K, a):
-    """``_scaling`` for every |s| in a [p]: D [p, n]."""
-    g = (a * a)[:, None] * np.diag(M) + a[:, None] * np.diag(C) + np.diag(K)
-    return 1.0 / np.sqrt(np.where(g > 0, g, 1.0))
 
 
 def _batch_solve(A, b):
@@ -605,125 +420,3 @@ def solve(P: LumpedPencil, guess_sources, model_name=""):
     s = np.array(found["s"], complex)
     X = np.array(found["X"], complex).T.reshape(len(P.m), len(s))
     return s, X, np.array(found["eta"]), np.array(found["err"])
-
-
-def _twist_states(M, C, K, free_root, rigid_damped):
-    """(A, B, first): s B z = A z of the first-order form in twist coordinates, the state
-    z = (a', b, b') (rigid motion damped) or (b, b') (free root condensed: S the Schur
-    complement), and the row where b starts in z."""
-    off = 1 if free_root else 0
-    m = M.shape[0] - off
-    if free_root and rigid_damped:
-        from .eigen import _rigid_damped_pencil
-        A, B = _rigid_damped_pencil(M, C, K)
-        return A, B, 1
-    S = M[off:, off:]
-    if free_root:
-        S = S - np.outer(M[off:, 0], M[0, off:]) / M[0, 0]
-    A = np.block([[np.zeros((m, m)), np.eye(m)], [-K[off:, off:], -C[off:, off:]]])
-    B = np.block([[np.eye(m), np.zeros((m, m))], [np.zeros((m, m)), 0.5 * (S + S.T)]])
-    return A, B, 0
-
-
-def qz_guesses(M, C, K, free_root, rigid_damped):
-    """Guesses (s, t) from the QZ (LAPACK dggev) of the first-order pencil s B z = A z in t
-    (seed eq. 10; the free root angle condensed unless its motion is damped)."""
-    A, B, first = _twist_states(M, C, K, free_root, rigid_damped)
-    if not A.shape[0]:
-        return None
-    with np.errstate(all="ignore"):
-        w, Y = scipy.linalg.eig(A, B, check_finite=False)
-    keep = np.isfinite(w) & (w.imag >= 0) & (w != 0)
-    w, Y = w[keep], Y[:, keep]
-    return w, _state_to_t(M, Y, w, free_root, first)
-
-
-def balanced_guesses(M, C, K, free_root, rigid_damped, flexibility):
-    """Guesses (s, t) from the balanced standard form (LAPACK dgeev balances) of the
-    first-order pencil in t: B^-1 A (stiffness form) or A^-1 B (flexibility form,
-    mu = 1/s); None when the matrix to invert is singular."""
-    A, B, first = _twist_states(M, C, K, free_root, rigid_damped)
-    if not A.shape[0]:
-        return None
-    lhs, rhs = (A, B) if flexibility else (B, A)
-    with np.errstate(all="ignore"):
-        try:
-            X = np.linalg.solve(lhs, rhs)
-        except np.linalg.LinAlgError:                    # exactly singular
-            return None
-        if not np.all(np.isfinite(X)):
-            return None
-        try:
-            w, Y = np.linalg.eig(X)
-        except np.linalg.LinAlgError:
-            return None
-        if flexibility:
-            ok = w != 0
-            w, Y = 1.0 / w[ok], Y[:, ok]
-    keep = np.isfinite(w) & (w.imag >= 0) & (w != 0)
-    w, Y = w[keep], Y[:, keep]
-    return w, _state_to_t(M, Y, w, free_root, first)
-
-
-def _state_to_t(M, Y, s, free_root, first):
-    """t of first-order eigenvectors Y (state as in ``_twist_states``)."""
-    off = 1 if free_root else 0
-    m = M.shape[0] - off
-    b = Y[first:first + m, :]
-    T = np.zeros((M.shape[0], Y.shape[1]), complex)
-    T[off:] = b
-    if free_root:
-        T[0] = Y[0] / s if first else -(M[0, off:] @ b) / M[0, 0]
-    return T
-
-
-def shifted_guesses(P, s_hint=()):
-    """Guesses (s, t) from shift-and-invert sweeps of the mixed form: for each decade sigma = 10^j > 0 (no root
-    lies on the positive real axis, so Q(sigma) is definite and its scaled factorisation
-    accurate), theta = 1/(s - sigma) are the eigenvalues of
-    [[-Q(sigma)^-1 Q'(sigma), -Q(sigma)^-1 M], [I, 0]] (dgeev, balanced): every |theta| <=
-    1/sigma, so the roots of size ~ sigma come out to a few eps relative; each sweep keeps
-    those with sigma / sqrt(10) < |s| <= sigma sqrt(10). The decades span the diagonal
-    ratios k / c, c / J, sqrt(k / J) of every group (its own and its shafts') and the sizes
-    ``s_hint``, widened by a decade at each end."""
-    F = MixedPencil(P)                  # angles and twists: no cancellation in either
-    M, C, K = F.dense()
-    n = M.shape[0]
-    if not n:
-        return None
-    Va = np.abs(P.V)
-    dm, dc, dk = P.m, P.cd + Va.T @ P.c, Va.T @ P.k           # per group (q)
-    with np.errstate(all="ignore"):
-        sizes = np.concatenate([dk / dc, dc / dm, np.sqrt(dk / dm), np.abs(np.asarray(s_hint))])
-    sizes = sizes[np.isfinite(sizes) & (sizes > 0)]
-    if not sizes.size:
-        return None
-    lo, hi = int(np.floor(np.log10(sizes.min()))) - 1, int(np.ceil(np.log10(sizes.max()))) + 1
-    out_s, out_X = [], []
-    for j in range(max(lo, -300), min(hi, 300) + 1):
-        sigma = 10.0 ** j
-        Dr, Dc = (x[0] for x in F.scaling(np.array([sigma])))
-        Q0 = (sigma * sigma * M + sigma * C + K) * np.outer(Dr, Dc)
-        rhs = np.hstack([(2.0 * sigma * M + C) * Dr[:, None], M * Dr[:, None]])
-        try:
-            Z = np.linalg.solve(Q0, rhs) * Dc[:, None]
-        except np.linalg.LinAlgError:
-            continue
-        A = np.zeros((2 * n, 2 * n))
-        A[:n] = -Z
-        A[n:, :n] = np.eye(n)
-        with np.errstate(all="ignore"):
-            if not np.all(np.isfinite(A)):
-                continue
-            try:
-                theta, V = np.linalg.eig(A)
-            except np.linalg.LinAlgError:
-                continue
-            s = sigma + 1.0 / theta
-        keep = (np.isfinite(s) & (theta != 0) & (s.imag >= 0)
-                & (np.abs(s) > sigma / np.sqrt(10.0)) & (np.abs(s) <= sigma * np.sqrt(10.0)))
-        out_s += list(s[keep])
-        out_X += list(V[n:, keep].T)
-    if not out_s:
-        return None
-    return np.array(out_s), P.from_q(F.to_q(np.array(out_X).T))

@@ -424,3 +424,21 @@ def test_identical_damped_branches_keep_every_multiple_root(copies, c):
     assert err is not None and np.all(err <= RTOL)
     s = _nonzero(fem)
     assert max(int(np.sum(np.abs(s - z) <= 1e-9 * abs(z))) for z in s) == copies - 1
+
+
+def test_exactly_critical_damper_is_refused_naming_the_root():
+    """c = 2 sqrt(k J) exactly: a defective double root s = -sqrt(k/J), whose eigenvalue
+    moves by the square root of any perturbation, cannot be certified to 1e-9: refused with
+    the root named; 1e-8 off critical it is two certified real roots (FEM = TMM to 1e-9)."""
+    def model(c):
+        return from_dict({"schema": 1, "name": "crit", "gear": [],
+                          "disk": [{"id": "g", "inertia": 1.0, "grounded": True},
+                                   {"id": "d", "inertia": 1.0}],
+                          "shaft": [{"id": "s", "between": ["g", "d"], "stiffness": 1.0,
+                                     "damping": c}]})
+    with pytest.raises(RotortrainError, match=r"0 of 2 eigenvalues certified .* s = -1 "):
+        rotortrain.fem.modes(model(2.0))
+    near = model(2.0 * (1 + 1e-8))
+    fem = _nonzero(rotortrain.fem.modes(near))
+    assert len(fem) == 2 and np.all(fem.imag == 0.0)
+    assert np.all(matched_errors(fem, _nonzero(rotortrain.tmm.modes(near))) <= RTOL)

@@ -232,8 +232,8 @@ def test_random_trees_match_a_50_digit_reference():
     assert sum(x >= 1e5 for x in spread) >= 10
 
 
-# measured worst relative error over these 30 trees and 500 more (seeds 7 and 98, same
-# generator): TMM 1.3e-15, FEM 4.2e-9 (see the docstring below)
+# measured worst relative error over these 30 trees: TMM 3.4e-16, FEM 8.6e-16 (the FEM
+# refines every root on the quadratic pencil and certifies it to 1e-9, fem/pencil.py)
 RTOL_DAMPED = {"rotortrain.tmm": 1e-12, "rotortrain.fem": 1e-9}
 DAMPED_REFERENCE_CASES = 30
 
@@ -243,12 +243,10 @@ def test_random_damped_trees_match_a_50_digit_reference():
 
     Every eigenvalue within RTOL_DAMPED of the reference, relative to its own |s|; same count
     (conjugate pairs once, overdamped roots each); rigid modes exact; Im s >= 0.
-    The TMM is held to 1e-12 (worst measured 3.4e-16 here, 1.3e-15 over 500 more trees).
-    The FEM is held to 1e-8, not 1e-9 (issue #13): its first-order solve is backward stable,
-    so a root much smaller than the largest carries an absolute error of about eps max|s|.
-    On the damped rigid motion of a free tree (a disk damper; |s| ~ 1e-7 max|s|) that is
-    2.7e-10 relative at worst on these 30 trees, but 4.2e-9 on tree 96 of this same seed and
-    2.0e-9 over 400 trees of seed 98; 1e-8 is that worst x 2.4. The TMM is within 1e-15 there.
+    The TMM is held to 1e-12 (worst measured 3.4e-16 here, 1.3e-15 over 500 more trees),
+    the FEM to the 1e-9 it certifies (issue #13; measured 8.6e-16: before its roots were
+    refined on the quadratic pencil, its first-order QZ missed 1e-9 on the damped rigid
+    motion of some trees, an absolute error ~ eps max|s|).
     """
     rng = np.random.default_rng(7)
     for case in range(DAMPED_REFERENCE_CASES):
@@ -306,8 +304,8 @@ def test_random_damped_trees_match_fem():
     """80 damped trees of 2-20 disks (two or four decades): TMM = FEM, no missed root.
 
     Same count, count certificate ok, rigid modes exact, Im s >= 0, every eigenvalue within
-    the FEM's damped figure RTOL_DAMPED["rotortrain.fem"] relative to its |s| (measured worst
-    here 1.3e-9, case 51: the FEM's error on the damped rigid motion, the TMM being exact).
+    the FEM's damped figure RTOL_DAMPED["rotortrain.fem"] (1e-9) relative to its |s| (measured
+    worst here 2.0e-15).
     """
     rng = np.random.default_rng(7)
     for case in range(80):

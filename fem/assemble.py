@@ -18,7 +18,8 @@ def coordinate_names(model, representation="collective", blades="rigid",
                      elements=DEFAULT_ELEMENTS) -> list[str]:
     """Disk ids, then ROTOR.xi0 / ROTOR.xi1c / ROTOR.blade1 ... (rigid blades, common.blade)
     or the beam DOFs of flexible blades (station deflections ROTOR.V1 ..., internal DOFs
-    prefixed with '_')."""
+    ROTOR.#v2 ...: fem.beam.is_internal; ids cannot contain '#' or '.', so no coordinate
+    name equals a user's id)."""
     names = model.disk_ids
     for r in model.rotors:
         if blades == "flexible":

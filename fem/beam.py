@@ -129,6 +129,14 @@ def _station_nodes(rotor, elements):
     return [k + 1 for k, el in enumerate(mesh) if any(abs(el[1] - x) < 1e-12 for x in ends)]
 
 
+INTERNAL = "#"     # marks the beam DOFs no shape reports; ids are [A-Za-z0-9_-]+ (schema)
+
+
+def is_internal(name: str) -> bool:
+    """True for an internal beam DOF name (never a disk id or a reported coordinate)."""
+    return INTERNAL in name
+
+
 def flexible_rotor_matrices(rotor, representation, omega, elements=DEFAULT_ELEMENTS):
     """Local (M, C, K, names) of a flexible rotor over (hub angle, beam DOFs ...).
 
@@ -137,7 +145,7 @@ def flexible_rotor_matrices(rotor, representation, omega, elements=DEFAULT_ELEME
     spin-softening matrices (beam_matrices) act on V only. 'collective': one blade weighted by
     N_b; 'blades': each blade its own beam, with its own lag damper (hinged roots).
     names: the station deflections (see common.blade.flexible_station_names) and internal
-    DOFs prefixed with '_'.
+    DOFs, named ROTOR.#v3 / ROTOR.#s3 (``is_internal``: a '#', which no id may contain).
     """
     Mb, Kb, _ = beam_matrices(rotor, omega, elements)
     g = _coupling_vector(rotor, elements)
@@ -167,5 +175,5 @@ def flexible_rotor_matrices(rotor, representation, omega, elements=DEFAULT_ELEME
             if kind == 0 and dof in stations:
                 names.append(f"{prefix}V{stations[dof]}")
             else:
-                names.append(f"_{prefix}{'v' if kind == 0 else 's'}{node}")
+                names.append(f"{prefix}{INTERNAL}{'v' if kind == 0 else 's'}{node}")
     return M, C, K, names

@@ -163,7 +163,7 @@ class LumpedTree:
         if n <= SPARSE_MIN:
             self.F, self.G = self.F.toarray(), np.asfortranarray(self.G.toarray())
         self.knorm = None
-        self.shafts = None        # (coordinates, shaft arrays of the result), set by fem.modes
+        self.shafts = None        # (file model ref, coordinates, shaft arrays, rows), fem.modes
         rigid = rigid_body_shape(model)
         groups = [g for g in kinematic_groups(model) if not g.grounded]
         self.rigid_q = None if rigid is None else np.array([rigid[g.root] for g in groups])

@@ -1,6 +1,8 @@
 """FEM modes: assemble, constrain (MCS or RCS), solve, expand to every coordinate."""
 from __future__ import annotations
 
+import weakref
+
 import numpy as np
 
 from rotortrain.common import ModalResult, RotortrainError, kinematic_groups, rigid_body_shape
@@ -9,10 +11,12 @@ from rotortrain.common.blade import (check_blade_model, choose_representation,
 from rotortrain.common.results import check_rpm, check_selection
 
 from .assemble import coordinate_names, physical_matrices
-from .beam import DEFAULT_ELEMENTS
+from .canonical import canonical
+from .beam import DEFAULT_ELEMENTS, is_internal
 from .constraints import mcs_projection, rcs_jacobian, rcs_null_space
 from . import lumped
-from .eigen import damped, damped_flexibility, damped_twist, undamped_indefinite, undamped_svd
+from .eigen import EigenSolution, _residual as pencil_residual, damped, damped_flexibility, damped_twist, undamped_indefinite, undamped_svd
+from .refine import refine_pencil
 from .twist import physical_stiffness_factor, stiffness_factor, twist_basis, twist_stiffness
 
 METHODS = ("mcs", "rcs")
@@ -70,10 +74,11 @@ def modes(model, rpm=0.0, count=None, fmax=None, method="mcs", rotor=None, blade
     """
     check_rpm(rpm)
     check_selection(count, fmax)
+    file_model, model = model, canonical(model)   # assembled in the canonical order
     if method == "mcs" and not model.rotors and not model.damped:
         check_blade_model(model, blades, choose_representation(model, rotor))  # as below
         if np.all(lumped.compiled(model).m > 0.0):
-            return _lumped_modes(model, rpm, count, fmax)
+            return _lumped_modes(file_model, model, rpm, count, fmax)
     Mr, Cr, Kr, E, names = reduced_matrices(model, method, rpm, rotor, blades, elements)
     _check_positive_mass(model, Mr)
     first_order = bool(np.any(Cr != 0.0))  # dampers, or Coriolis terms in 'mbc'
@@ -116,6 +121,7 @@ def modes(model, rpm=0.0, count=None, fmax=None, method="mcs", rotor=None, blade
             sol = damped_flexibility(Mt, Ct, Kt, basis.free_root, rigid_damped)
         if sol is None:
             sol = damped_twist(Mt, Ct, Kt, basis.free_root, rigid_damped)
+        sol = _refined(sol, Mt, Ct, Kt)
         E = E @ L
     else:
         # damped RCS (or several grounded groups): rigid motion split off M-orthogonally
@@ -123,15 +129,18 @@ def modes(model, rpm=0.0, count=None, fmax=None, method="mcs", rotor=None, blade
         if rigid_phys is not None:
             x = np.array([rigid_phys.get(name, 0.0) for name in names])  # blades do not lag
             R = np.linalg.lstsq(E, x, rcond=None)[0].reshape(-1, 1)
-        sol = damped(Mr, Cr, Kr, R)
+        sol = _refined(damped(Mr, Cr, Kr, R), Mr, Cr, Kr)
     if not (np.all(np.isfinite(sol.s)) and np.all(np.isfinite(sol.q))):
         raise RotortrainError("numerical failure: the eigen-solution is not finite (are the "
                               "model's values within a sane range?)")
     X = E @ sol.q
     grounded = _grounded_disks(model)
     X[[i for i, name in enumerate(names) if name in grounded], :] = 0.0   # exact (RCS: 1e-16)
-    public = [i for i, name in enumerate(names) if name[0] != "_"]  # '_': internal beam DOFs
-    X = X[public] if first_order else X[public].real
+    row = {name: i for i, name in enumerate(names)}
+    reported = [name for name in coordinate_names(file_model, choose_representation(
+        model, rotor), blades, elements) if not is_internal(name)]   # the file's order
+    X = X[[row[name] for name in reported]]
+    X = X if first_order else X.real
     diagnostics = {
         "method": method,
         "rotor": choose_representation(model, rotor) if model.rotors else None,
@@ -145,8 +154,15 @@ def modes(model, rpm=0.0, count=None, fmax=None, method="mcs", rotor=None, blade
                          "symmetric pencil (flexibility form)"),
         "max_relative_residual": sol.residual,
     }
-    return _result(model, rpm, sol.s, X, [names[i] for i in public], sol.rigid, first_order,
-                   count, fmax, diagnostics)
+    return _result(file_model, rpm, sol.s, X, reported, sol.rigid, first_order, count, fmax,
+                   diagnostics)
+
+
+def _refined(sol, M, C, K):
+    """The first-order solution with every eigenpair refined on its quadratic pencil
+    (fem.refine; the residual is recomputed)."""
+    s, q = refine_pencil(M, C, K, sol.s, sol.q, sol.rigid)
+    return EigenSolution(s=s, q=q, rigid=sol.rigid, residual=pencil_residual(M, C, K, s, q))
 
 
 def shaft_arrays(model, coordinates):
@@ -171,15 +187,19 @@ def _result(model, rpm, s, X, coordinates, rigid, first_order, count, fmax, diag
     return result
 
 
-def _lumped_modes(model, rpm, count, fmax):
-    """Undamped lumped tree, MCS (fem/lumped.py: cached O(n) assembly, solver by size)."""
+def _lumped_modes(file_model, model, rpm, count, fmax):
+    """Undamped lumped tree, MCS (fem/lumped.py: cached O(n) assembly, solver by size), on
+    the canonical form ``model``, reported in the file's disk order."""
     s, Q, rigid, residual, solver = lumped.solve(model)
     diagnostics = {"method": "mcs", "rotor": None, "blades": None, "dof": int(Q.shape[0]),
                    "constraints": 0, "rigid_body_modes": int(rigid.sum()),
                    "first_order": False, "eigen_solver": solver,
                    "max_relative_residual": residual}
     c = lumped.compiled(model)
-    if c.shafts is None:
-        c.shafts = (tuple(model.disk_ids), shaft_arrays(model, model.disk_ids))
-    return _result(model, rpm, s, lumped.expand(model, Q), c.shafts[0], rigid, False,
-                   count, fmax, diagnostics, c.shafts[1])
+    if c.shafts is None or c.shafts[0]() is not file_model:
+        row = {name: i for i, name in enumerate(model.disk_ids)}
+        c.shafts = (weakref.ref(file_model), tuple(file_model.disk_ids),
+                    shaft_arrays(file_model, file_model.disk_ids),
+                    np.array([row[name] for name in file_model.disk_ids], int))
+    return _result(file_model, rpm, s, lumped.expand(model, Q)[c.shafts[3]], c.shafts[1],
+                   rigid, False, count, fmax, diagnostics, c.shafts[2])

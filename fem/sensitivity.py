@@ -38,6 +38,7 @@ from rotortrain.common.parameters import (SENSITIVITY_FIELDS, parameter_value,  
                                           sensitivity_keys, split_segment_key)
 
 from .assemble import disk_index
+from .canonical import canonical
 from .beam import DEFAULT_ELEMENTS, flexible_rotor_matrices
 from .constraints import mcs_projection
 from .modes import modes as fem_modes
@@ -275,11 +276,12 @@ def eigen_sensitivities(model, rpm=0.0, keys=None, rotor=None, count=None, fmax=
                        elements=elements)
     keys = sensitivity_keys(model, blades=blades) if keys is None else list(keys)
     _check_keys(model, keys)
+    file_model, model = model, canonical(model)   # the order fem.modes assembled in
     Mq, Cq, Kq, E, names = reduced_matrices(model, "mcs", rpm, representation, blades,
                                             elements)
     if blades == "flexible" and not np.any(Cq != 0.0):
-        return result, _symmetric(model, result, Mq, Kq, E, names, keys, rpm, representation,
-                                  elements)
+        return result, _file_ratios(file_model, model, result, keys, _symmetric(
+            model, result, Mq, Kq, E, names, keys, rpm, representation, elements))
     derivs = {key: reduced_derivatives(model, key, rpm, representation, blades, elements)
               for key in keys}
     A, Minv = _first_order(Mq, Cq, Kq)
@@ -321,7 +323,7 @@ def eigen_sensitivities(model, rpm=0.0, keys=None, rotor=None, count=None, fmax=
                 ds[key], dx[key] = complex(sol[n2]), sol[:n2]
             out.append(ModeSensitivity(ds=ds, dx=dx))
         else:
-            X, Y = right[:, cluster], left[:, cluster]
+            X, Y = _cluster_bases(A, s, near, right[:, cluster], left[:, cluster])
             members = [m for m in result.modes if near(m.eigenvalue, s)]
             position = members.index(mode)
             undamped = abs(s.real) <= 1e-12 * abs(s)
@@ -333,7 +335,58 @@ def eigen_sensitivities(model, rpm=0.0, keys=None, rotor=None, count=None, fmax=
                               else (lambda z: (z.real, z.imag)))
                 ds[key] = complex(branches[min(position, len(branches) - 1)])
             out.append(ModeSensitivity(ds=ds, dx={}, repeated=len(members)))
-    return result, out
+    return result, _file_ratios(file_model, model, result, keys, out)
+
+
+def _cluster_bases(A, s, near, X, Y):
+    """Orthonormal bases of the right and left invariant subspaces of A for its roots near
+    s (ordered complex Schur forms of A and A^H): eig's own vectors of an exactly repeated
+    root can be nearly parallel, and the projected dA of eq. 14c on them is then wrong (a
+    degenerate mbc pair of two rotors gave both branches 0 where one is the damper's).
+    X, Y (eig's vectors) are kept when the Schur forms find another number of roots."""
+    A = A.astype(complex)
+    k = X.shape[1]
+    try:
+        _, Zr, kr = scipy.linalg.schur(A, output="complex", sort=lambda z: near(z, s))
+        _, Zl, kl = scipy.linalg.schur(A.conj().T, output="complex",
+                                       sort=lambda z: near(np.conj(z), s))
+    except (np.linalg.LinAlgError, ValueError):
+        return X, Y
+    if kr != k or kl != k:
+        return X, Y
+    return Zr[:, :k], Zl[:, :k]
+
+
+def _file_ratios(file_model, model, result, keys, out):
+    """The sensitivities to the file's gear ratios: a gear the canonical form reverses has
+    ratio r' = 1 / r there, so ds/dr = -r'^2 ds/dr' (eigenvector derivatives dx dropped for
+    it); within a cluster of repeated roots the branch derivatives are re-sorted (the
+    factor is negative)."""
+    mine = {g.id: g for g in file_model.gears}
+    flipped = {f"{g.id}.ratio": -g.ratio ** 2 for g in model.gears
+               if g.between != mine[g.id].between}
+    flipped = {k: v for k, v in flipped.items() if k in keys}
+    if not flipped:
+        return out
+    for k, factor in flipped.items():
+        for se in out:
+            se.ds[k] = se.ds[k] * factor
+            se.dx.pop(k, None)
+    i = 0
+    while i < len(out):                                # clusters: consecutive, same size
+        size = max(out[i].repeated, 1)
+        if size > 1:
+            group = out[i:i + size]
+            s = complex(result.s[i])
+            undamped = abs(s.real) <= 1e-12 * abs(s)
+            for k in flipped:
+                values = sorted((se.ds[k] for se in group),
+                                key=(lambda z: (-2 * s * z).real) if undamped
+                                else (lambda z: (z.real, z.imag)))
+                for se, v in zip(group, values):
+                    se.ds[k] = v
+        i += size
+    return out
 
 
 def _low_modes(M, K, R, count):

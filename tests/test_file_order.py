@@ -36,13 +36,15 @@ RTOL = 1e-13
 SHAPE_RTOL = 1e-11     # / the relative gap to the nearest other root (see below)
 SHAPE_RTOL_FLEXIBLE = 1e-9   # the same, flexible blades (stiff pencils)
 SEEDS = (1, 2)
+SENS_RTOL = 1e-11   # of each (p/s) ds/dp (absolute below 1) x gap; measured 1.6e-12
 HOSTILE = ["_", "_d1", "__", "-", "-_", "_a", "xi0", "xi1c", "blade1", "V1", "V2", "speed",
            "stiffness", "inertia", "ratio", "damping", "k_xi", "J_xixi", "hub", "root",
            "segment1", "v3", "s2", "_E1", "-H1"]
 
 
-def variant(model, seed):
-    """(rewritten model, {old id: new id}): shuffled, reversed, renamed (see the docstring)."""
+def variant(model, seed, gears=True):
+    """(rewritten model, {old id: new id}): shuffled, reversed, renamed (see the docstring);
+    gears=False reverses no gear (its ``ratio`` parameter would become 1/ratio)."""
     rng = random.Random(seed)
     d = model_to_dict(model)
     kinds = ("disk", "shaft", "gear", "rotor")
@@ -56,7 +58,7 @@ def variant(model, seed):
             x["id"] = new[x["id"]]
             if "between" in x:
                 x["between"] = [new[b] for b in x["between"]]
-                if rng.random() < 0.5 and (k == "shaft" or "teeth" in x):
+                if rng.random() < 0.5 and (k == "shaft" or ("teeth" in x and gears)):
                     x["between"] = x["between"][::-1]
                     if k == "gear":
                         x["teeth"] = x["teeth"][::-1]
@@ -162,3 +164,68 @@ def test_campbell_does_not_depend_on_the_file(solver):
         assert ca == [(c.mode, c.harmonic) for c in got.crossings]
         assert np.allclose([c.rpm for c in base.crossings], [c.rpm for c in got.crossings],
                            rtol=RTOL, atol=0.0)
+
+
+def _dimensionless(result):
+    """[m, p]: (p/s) ds/dp, every entry O(1) at most in an undamped model, so rounding is an
+    absolute 1e-16; a parameter at p = 0 (a damper not fitted): ds/dp over the largest
+    |ds/dp| of all such parameters and modes."""
+    ds, p = result.ds, np.asarray(result.parameter_values, float)
+    s = np.where(result.s == 0, 1.0, result.s)[:, None]
+    out = ds * p[None, :] / s
+    zero = p == 0
+    if zero.any():
+        out[:, zero] = ds[:, zero] / max(np.abs(ds[:, zero]).max(), 1e-300)
+    return out
+
+
+def _gaps(s):
+    """Per root, the distance to the nearest root outside its 1e-6 cluster, relative to
+    |s| (at most 1; 1 for s = 0)."""
+    out = np.ones(len(s))
+    for k in range(len(s)):
+        others = s[np.abs(s - s[k]) > 1e-6 * abs(s[k])]
+        if others.size and s[k] != 0:
+            out[k] = min(1.0, np.min(np.abs(others - s[k])) / abs(s[k]))
+    return out
+
+
+def _groups(s):
+    """Index lists of the roots within 1e-6 of each other (the back-ends' sensitivity
+    cluster: such a cluster has no derivative per root, only the set of its derivatives)."""
+    out = []
+    for k in range(len(s)):
+        if out and abs(s[k] - s[out[-1][0]]) <= 1e-6 * max(abs(s[k]), 1e-300):
+            out[-1].append(k)
+        else:
+            out.append([k])
+    return out
+
+
+@pytest.mark.parametrize("name", rotortrain.bundled_models())
+@pytest.mark.parametrize("solver", ["fem", "tmm"])
+def test_sensitivity_does_not_depend_on_the_file(name, solver):
+    model = rotortrain.load(name)
+    solve = backends.get(solver)
+    rpm = 565.0 if model.rotors else 0.0
+    reps = ("collective", "mbc") if model.rotors and all(r.blades > 1 for r in model.rotors) \
+        else (None,)
+    for rep in reps:
+        base = solve.sensitivity(model, rpm=rpm, rotor=rep)
+        groups = _groups(base.s)
+        for seed in SEEDS:
+            other, new = variant(model, seed, gears=False)
+            got = solve.sensitivity(other, rpm=rpm, rotor=rep)
+            assert np.allclose(got.s, base.s, rtol=RTOL, atol=0.0)
+            col = {rename_key(key, {v: k for k, v in new.items()}): j
+                   for j, key in enumerate(got.sensitivity_parameters)}
+            assert sorted(col) == sorted(base.sensitivity_parameters)
+            A, B = _dimensionless(base), _dimensionless(got)
+            gap = _gaps(base.s)
+            for j, key in enumerate(base.sensitivity_parameters):
+                a, b = A[:, j], B[:, col[key]]
+                for g in groups:
+                    x = np.sort_complex(a[g])
+                    y = np.sort_complex(b[g])
+                    err = np.max(np.abs(y - x) / np.maximum(np.abs(x), 1.0)) * gap[g[0]]
+                    assert err <= SENS_RTOL, f"{name} {rep} {solver} {seed} {key} {g} {err:.2e}"

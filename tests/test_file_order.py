@@ -225,7 +225,14 @@ def test_sensitivity_does_not_depend_on_the_file(name, solver):
             for j, key in enumerate(base.sensitivity_parameters):
                 a, b = A[:, j], B[:, col[key]]
                 for g in groups:
-                    x = np.sort_complex(a[g])
-                    y = np.sort_complex(b[g])
+                    x = _as_set(a[g])
+                    y = _as_set(b[g])
                     err = np.max(np.abs(y - x) / np.maximum(np.abs(x), 1.0)) * gap[g[0]]
                     assert err <= SENS_RTOL, f"{name} {rep} {solver} {seed} {key} {g} {err:.2e}"
+
+
+def _as_set(values):
+    """The values of a cluster in a fixed order (by magnitude, then phase): a repeated root's
+    derivatives are a set, and their tiny real parts are rounding."""
+    v = np.asarray(values, complex)
+    return v[np.lexsort((np.angle(v), np.abs(v)))]

@@ -1,12 +1,16 @@
-"""Newton refinement of eigenpairs on the quadratic pencil Q(s) = s^2 M + s C + K.
+"""Refinement of first-order eigenpairs on the quadratic pencil Q(s) = s^2 M + s C + K.
 
 The first-order (QZ) solve of seed eq. 10 is backward stable for the linearisation
 [[0, I], [-K, -C]], whose scale is set by the stiffest coordinate: on the gyroscopic mbc
-representation (eq. 46-48) of the XV-15 drive trains it leaves relative errors of ~2e-10
-in the frequencies and spurious Re s ~ 1e-10 (and results that move by that much when the
-model file lists its elements in another order). One to three Newton steps on Q(s) x = 0
-itself (the bordered system of the nonlinear eigenproblem) bring each simple eigenpair to
-the rounding of Q, which is what the transfer-matrix method reaches independently.
+representation (eq. 46-48) of the XV-15 drive trains it left relative errors of up to 2.4e-10
+in the frequencies and spurious Re s ~ 1e-10 (so results moved by that much when the model
+file listed its elements in another order). Per cluster of roots, ITERATIONS steps of inverse
+iteration with Q(sigma) followed by a Rayleigh-Ritz step on Q itself bring every eigenpair
+to the rounding of Q: the bundled mbc models then equal the independent TMM to 2.2e-13
+(MCS twist coordinates, whose matrices carry that much rounding) and 1.3e-14 (RCS), with
+|Re s| <= 1e-13 |s| (tests/test_fem_refine.py). Cost: a complex LU per cluster; pencils of
+more than MAX_DOF coordinates are left as the QZ gave them (xv15_config2 mbc: 2.4 -> 9.5 ms
+CPU per solve).
 """
 from __future__ import annotations
 
@@ -14,6 +18,11 @@ import numpy as np
 
 EPS = np.finfo(float).eps
 MAX_MOVE = 1e-6        # a correction above this (relative to |s|) is not a refinement
+ITERATIONS = 2         # inverse-iteration + Rayleigh-Ritz steps from the QZ start (within
+                       # ~1e-9): the second still gains on close roots (xv15_config1_table7
+                       # mbc 458 rpm: 4.6e-13 -> 2.2e-13 from the TMM)
+MAX_DOF = 64           # larger pencils are left as the QZ gave them: one LU per cluster
+                       # costs O(n^4) in all (n = 150: 1.9 s CPU, 4x the QZ itself)
 
 
 def _backward_error(M, C, K, norms, s, x):
@@ -46,6 +55,18 @@ def _orth(V):
 
 def _ritz(M, C, K, W, sigma, k):
     """The k eigenpairs nearest sigma of the projected pencil W^H Q(s) W y = 0."""
+    if k == 1:                                   # a w^2 + b w + c = 0, the root nearest sigma
+        w = W[:, 0]
+        wh = w.conj()
+        a, b, c = wh @ (M @ w), wh @ (C @ w), wh @ (K @ w)
+        root = np.sqrt(b * b - 4.0 * a * c + 0j)
+        q = -0.5 * (b + root if (np.conj(b) * root).real >= 0 else b - root)
+        cand = [z for z in (q / a if a != 0 else np.inf, c / q if q != 0 else np.inf)
+                if np.isfinite(z)]
+        if not cand:
+            return np.array([np.nan]), W
+        z = min(cand, key=lambda z: abs(z - sigma))
+        return np.array([z]), W
     Mw, Cw, Kw = (W.conj().T @ A @ W for A in (M, C, K))
     n = Mw.shape[0]
     A = np.block([[np.zeros((n, n)), np.eye(n)], [-Kw, -Cw]])
@@ -67,10 +88,13 @@ def refine_pencil(M, C, K, s, X, rigid):
     A cluster's refinement is kept only when every one of its backward errors drops and no
     root moves by more than MAX_MOVE |s| or by a tenth of the distance to the nearest root
     outside the cluster (so separate roots never merge). Real roots of real data stay real.
+    Pencils of more than MAX_DOF coordinates are returned unrefined.
     """
     s = np.array(s, complex)
     X = np.array(X, complex)
     rigid = np.asarray(rigid, bool)
+    if M.shape[0] > MAX_DOF:
+        return s, X
     norms = (np.linalg.norm(M), np.linalg.norm(C), np.linalg.norm(K))
     for c in _clusters(s, rigid, 1e-8):
         s0, V = s[c], X[:, c]
@@ -83,7 +107,7 @@ def refine_pencil(M, C, K, s, X, rigid):
         real = bool(np.all(s0.imag == 0) and not np.any(V.imag))
         err0 = np.array([_backward_error(M, C, K, norms, a, v) for a, v in zip(s0, V.T)])
         lam, W = s0, V
-        for _ in range(2):
+        for _ in range(ITERATIONS):
             sigma = lam.mean()
             try:
                 Z = np.linalg.solve(sigma * sigma * M + sigma * C + K,
@@ -97,7 +121,7 @@ def refine_pencil(M, C, K, s, X, rigid):
             lam, W = _ritz(M, C, K, _orth(Z), sigma, len(c))
             if real:
                 lam, W = lam.real, W.real
-        if len(lam) != len(c):
+        if len(lam) != len(c) or not np.all(np.isfinite(lam)):
             continue
         # pair the refined roots with the cluster's in the order of their frequencies
         mine, theirs = np.lexsort((s0.real, s0.imag)), np.lexsort((lam.real, lam.imag))

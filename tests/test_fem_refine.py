@@ -7,6 +7,7 @@
   undamped roots have |Re s| <= 1e-13 |s| (the unrefined QZ left 2.4e-10 and Re s ~ 1e-10).
 * An exactly repeated root's sensitivities (the two rotors' cyclic pair of xv15_config1) are
   the TMM's set.
+* fem.refine leaves a pencil of more than MAX_DOF coordinates as it came (its cost).
 * Ids that begin with '_' are ordinary ids in the FEM (they used to be taken for internal
   beam DOFs: KeyError, or a gear-joined disk missing from every shape).
 * A gear that the canonical form reverses keeps the file's meaning of GEAR.ratio in the
@@ -21,7 +22,7 @@ from rotortrain.common import from_dict
 from rotortrain.common.serialize import model_to_dict
 from rotortrain.fem.canonical import canonical
 
-MCS_RTOL = 4e-13       # measured 2.8e-13 (xv15_config1_table7, 458 rpm)
+MCS_RTOL = 4e-13       # measured 2.2e-13 (xv15_config1_table7, 458 rpm)
 RCS_RTOL = 5e-14       # measured 1.3e-14
 MBC_MODELS = ["leadlag_validation", "xv15_config1", "xv15_config1_table7", "xv15_config2",
               "xv15_config2_table7"]
@@ -121,3 +122,17 @@ def _as_set(values):
     derivatives are a set, and their tiny real parts are rounding."""
     v = np.asarray(values, complex)
     return v[np.lexsort((np.angle(v), np.abs(v)))]
+
+
+def test_refinement_size_limit():
+    from rotortrain.fem import refine
+    from rotortrain.fem.eigen import damped
+
+    for n, refined in ((refine.MAX_DOF, True), (refine.MAX_DOF + 1, False)):
+        rng = np.random.default_rng(n)
+        M = np.diag(rng.uniform(1.0, 2.0, n))
+        K = np.diag(rng.uniform(1e3, 1e4, n))
+        C = np.diag(rng.uniform(0.0, 1.0, n))
+        sol = damped(M, C, K)
+        s, _ = refine.refine_pencil(M, C, K, sol.s, sol.q, sol.rigid)
+        assert np.any(s != sol.s) == refined, n

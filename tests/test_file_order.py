@@ -9,7 +9,9 @@ must give the same eigenvalues to RTOL = 1e-13 relative (each mode against its o
 rigid-body s = 0 exactly), the same shapes mapped through the renaming (up to one unit
 complex factor per mode: the sign convention of a mirror pair's tied entries follows the file
 order; a repeated root, within 1e-8, is compared as a subspace), the same
-Campbell frequencies and crossings, through ``modes`` and ``campbell``, rigid and flexible blades, every representation, at rest
+Campbell frequencies and crossings and the same sensitivities (a repeated root's as a set),
+through ``modes``, ``sensitivity`` and ``campbell``, rigid and flexible blades, undamped and
+with dampers everywhere (``damped_copy``), every representation, at rest
 and in rotation. The truth is the bundled file's own result; the independent check that it
 is right is tests/test_golden.py and the FEM-TMM comparisons.
 
@@ -236,3 +238,40 @@ def _as_set(values):
     derivatives are a set, and their tiny real parts are rounding."""
     v = np.asarray(values, complex)
     return v[np.lexsort((np.angle(v), np.abs(v)))]
+
+
+def damped_copy(model):
+    """The model with dampers everywhere (disks to ground, shafts, blade roots): a damper
+    of 1e-3 of each shaft's stiffness (N m s/rad), 1e-2 of each disk's inertia, and
+    1e-3 of the lag spring + 1 N m s/rad on every blade."""
+    d = model_to_dict(model)
+    for x in d["disk"]:
+        x["damping"] = 1e-2 * x["inertia"]
+    for x in d["shaft"]:
+        x["damping"] = 1e-3 * x["stiffness"]
+    for x in d["rotor"]:
+        x["lag_damper"] = 1e-3 * x["lag_spring"] + 1.0
+    return from_dict(d)
+
+
+DAMPED = [("wang_xia_2022", None, 0.0, "rigid"), ("xv15_config2", "collective", 565.0, "rigid"),
+          ("xv15_config2", "mbc", 565.0, "rigid"), ("xv15_config1", "blades", 458.0, "rigid"),
+          ("leadlag_validation", "mbc", 565.0, "rigid"),
+          ("table7_blade_hinged", "collective", 565.0, "flexible"),
+          ("xv15_config2_table7", "blades", 458.0, "flexible")]
+
+
+@pytest.mark.parametrize("case", DAMPED, ids=lambda c: "-".join(map(str, c)))
+@pytest.mark.parametrize("solver", ["fem", "tmm"])
+def test_damped_modes_do_not_depend_on_the_file(case, solver):
+    name, rep, rpm, blades = case
+    model = damped_copy(rotortrain.load(name))
+    solve = backends.get(solver)
+    opts = _options(solver, blades)
+    base = solve.modes(model, rpm=rpm, rotor=rep, blades=blades, **opts)
+    assert base.damped.all()
+    for seed in SEEDS:
+        other, new = variant(model, seed)
+        got = solve.modes(other, rpm=rpm, rotor=rep, blades=blades, **opts)
+        compare_results(base, got, new, (name, rep, rpm, blades, "damped", solver, seed),
+                        *((SHAPE_RTOL_FLEXIBLE, 12) if blades == "flexible" else (SHAPE_RTOL,)))

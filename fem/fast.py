@@ -33,6 +33,7 @@ import scipy.linalg
 from rotortrain.common import RotortrainError
 from rotortrain.common.results import check_rpm, check_selection
 
+from .canonical import canonical
 from .lumped import chain_order, golub_kahan_singular_values, minimal_factor
 from .modes import reduced_matrices
 from .twist import stiffness_factor
@@ -219,8 +220,9 @@ def frequencies(model, rpm=0.0, count=None, fmax=None) -> np.ndarray:
     ``path(model)`` names the LAPACK path the last solve took.
     """
     c = model.__dict__.get(_ATTR)
-    if c is None:
-        c = _compile(model)
+    if c is None:                         # assembled in the canonical order, as fem.modes
+        c = _compile(canonical(model))
+        object.__setattr__(model, _ATTR, c)
     if rpm != 0.0 or rpm.__class__ not in (float, int):
         check_rpm(rpm)
     if count is not None or fmax is not None:

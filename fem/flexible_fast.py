@@ -53,6 +53,7 @@ from rotortrain.common.blade import (check_blade_model, choose_representation,
                                      flexible_mechanisms, rpm_to_rad_s)
 from rotortrain.common.results import check_rpm
 
+from .canonical import canonical
 from .assemble import physical_matrices
 from .beam import DEFAULT_ELEMENTS
 from .constraints import mcs_projection
@@ -284,6 +285,7 @@ class FlexibleSweep:
     from a nearby grid point's basis (``at``, used to refine Campbell crossings)."""
 
     def __init__(self, model, count, elements=None, representation=None):
+        model = canonical(model)          # assembled in the canonical order, as fem.modes
         self.elements = DEFAULT_ELEMENTS if elements is None else int(elements)
         self.rep = choose_representation(model, representation)
         check_blade_model(model, "flexible", self.rep)

@@ -275,3 +275,28 @@ def test_damped_modes_do_not_depend_on_the_file(case, solver):
         got = solve.modes(other, rpm=rpm, rotor=rep, blades=blades, **opts)
         compare_results(base, got, new, (name, rep, rpm, blades, "damped", solver, seed),
                         *((SHAPE_RTOL_FLEXIBLE, 12) if blades == "flexible" else (SHAPE_RTOL,)))
+
+
+def test_frequency_paths_do_not_depend_on_the_file():
+    """fem.frequencies (lumped trees) and fem.flexible_frequencies assemble the canonical
+    form too: bit-identical; the TMM's to 1e-13."""
+    grid = np.array([0.0, 565.0])
+    for name in rotortrain.bundled_models():
+        model = rotortrain.load(name)
+        for solver in ("fem", "tmm"):
+            solve = backends.get(solver)
+            if not model.rotors:
+                a = solve.frequencies(model)
+                runs = [solve.frequencies(variant(model, seed)[0]) for seed in SEEDS]
+            elif all(r.segments for r in model.rotors):
+                a = solve.flexible_frequencies(model, grid, 8)
+                runs = [solve.flexible_frequencies(variant(model, seed)[0], grid, 8)
+                        for seed in SEEDS]
+            else:
+                continue
+            for b in runs:
+                if solver == "fem":
+                    assert np.array_equal(a, b), name
+                else:
+                    nz = a > 0
+                    assert np.max(np.abs(b[nz] - a[nz]) / a[nz]) <= RTOL, name

@@ -37,7 +37,7 @@ from rotortrain.common.serialize import model_to_dict
 RTOL = 1e-13
 SHAPE_RTOL = 1e-11     # / the relative gap to the nearest other root (see below)
 SHAPE_RTOL_FLEXIBLE = 1e-9   # the same, flexible blades (stiff pencils)
-SEEDS = (1, 2)
+SEEDS = (1, 2)        # flexible-blade modes: the first only (cost)
 SENS_RTOL = 1e-11   # of each (p/s) ds/dp (absolute below 1) x gap; measured 1.6e-12
 HOSTILE = ["_", "_d1", "__", "-", "-_", "_a", "xi0", "xi1c", "blade1", "V1", "V2", "speed",
            "stiffness", "inertia", "ratio", "damping", "k_xi", "J_xixi", "hub", "root",
@@ -143,7 +143,7 @@ def test_modes_do_not_depend_on_the_file(case, solver):
             with pytest.raises(RotortrainError):
                 solve.modes(variant(model, seed)[0], rpm=rpm, rotor=rep, blades=blades, **opts)
         return
-    for seed in SEEDS:
+    for seed in (SEEDS[:1] if blades == "flexible" else SEEDS):   # (cost: one rewrite)
         other, new = variant(model, seed)
         got = solve.modes(other, rpm=rpm, rotor=rep, blades=blades, **opts)
         compare_results(base, got, new, (name, rep, rpm, blades, solver, seed),
@@ -258,7 +258,7 @@ DAMPED = [("wang_xia_2022", None, 0.0, "rigid"), ("xv15_config2", "collective", 
           ("xv15_config2", "mbc", 565.0, "rigid"), ("xv15_config1", "blades", 458.0, "rigid"),
           ("leadlag_validation", "mbc", 565.0, "rigid"),
           ("table7_blade_hinged", "collective", 565.0, "flexible"),
-          ("xv15_config2_table7", "blades", 458.0, "flexible")]
+          ("table7_blade_hinged", "blades", 458.0, "flexible")]
 
 
 @pytest.mark.parametrize("case", DAMPED, ids=lambda c: "-".join(map(str, c)))

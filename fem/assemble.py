@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from rotortrain.common import RotortrainError
 from rotortrain.common.blade import rotor_coordinate_names
+from rotortrain.common.limits import MAX_FLEXIBLE_COORDINATES
 
 from .beam import DEFAULT_ELEMENTS, flexible_rotor_matrices
 from .rotor import rotor_matrices
@@ -28,6 +30,20 @@ def coordinate_names(model, representation="collective", blades="rigid",
     return names
 
 
+def check_flexible_size(model, n, representation, elements):
+    """RotortrainError before allocating when a flexible model's dense FEM matrices would
+    have more than MAX_FLEXIBLE_COORDINATES rows (``n``: its coordinates; the memory grows
+    as n^2, the eigen-solve as n^3), with the estimate and what to lower."""
+    if n > MAX_FLEXIBLE_COORDINATES:
+        raise RotortrainError(
+            f"elements (--elements) = {elements}: the flexible FEM model '{model.name}' "
+            f"({representation or 'default'} representation) would have {n} coordinates, "
+            f"above the limit of {MAX_FLEXIBLE_COORDINATES}: its dense matrices and eigen-solve "
+            f"take about 100 n^2 bytes ({100 * n * n / 1e9:.1f} GB estimated; measured "
+            "1.0 GB at 3211) and time growing as n^3; lower --elements, or use the TMM "
+            "(--solver tmm, --steps)")
+
+
 def _rotor_local(rotor, representation, omega, blades, elements):
     if blades == "flexible":
         return flexible_rotor_matrices(rotor, representation, omega, elements)[:3]
@@ -47,6 +63,8 @@ def physical_matrices(model, omega=0.0, representation="collective", blades="rig
     idx = disk_index(model)
     n_disks = len(model.disks)
     n = len(coordinate_names(model, representation, blades, elements))
+    if blades == "flexible":
+        check_flexible_size(model, n, representation, elements)
     M = np.zeros((n, n))
     C = np.zeros((n, n))
     K = np.zeros((n, n))

@@ -15,6 +15,7 @@ import numpy as np
 import scipy.linalg
 
 from rotortrain.common import RotortrainError
+from rotortrain.common.limits import MAX_ELEMENTS, check_size
 
 DEFAULT_ELEMENTS = 96      # per blade, by segment length (>= 1 each): <= 1e-6 on 5 lag modes
 _GAUSS = np.polynomial.legendre.leggauss(5)
@@ -25,8 +26,7 @@ def element_mesh(rotor, elements=DEFAULT_ELEMENTS):
     if not rotor.segments:
         raise RotortrainError(f"rotor '{rotor.id}': a flexible blade needs [[rotor.segment]] "
                               "section data (a [rotor.rigid_blade] alone is not enough)")
-    if isinstance(elements, bool) or not isinstance(elements, int) or elements < 1:
-        raise RotortrainError(f"elements must be a whole number >= 1 (got {elements!r})")
+    elements = check_size("elements", elements, MAX_ELEMENTS, "--elements")
     total = rotor.segments[-1].span[1] - rotor.segments[0].span[0]
     mesh = []
     for seg in rotor.segments:

@@ -51,6 +51,7 @@ import scipy.sparse.linalg
 from rotortrain.common import RotortrainError, rigid_body_shape
 from rotortrain.common.blade import (check_blade_model, choose_representation,
                                      flexible_mechanisms, rpm_to_rad_s)
+from rotortrain.common.limits import MAX_ELEMENTS, check_size
 from rotortrain.common.results import check_rpm
 
 from .assemble import physical_matrices
@@ -273,9 +274,8 @@ def _check_args(model, rpm_values, count, elements):
         check_rpm(float(r))
     if isinstance(count, bool) or not isinstance(count, (int, np.integer)) or count < 1:
         raise RotortrainError(f"count must be a whole number >= 1 (got {count!r})")
-    if elements is not None and (isinstance(elements, bool)
-                                 or not isinstance(elements, (int, np.integer)) or elements < 1):
-        raise RotortrainError(f"elements must be a whole number >= 1 (got {elements!r})")
+    if elements is not None:
+        check_size("elements", elements, MAX_ELEMENTS, "--elements")
     return rpm
 
 

@@ -44,7 +44,9 @@ Options (``OPTIONS``): besides the common ones above, each back-end takes
                                                            chunks in parallel
     ============  =======================================  ==========================
 
-``elements`` and ``steps`` apply to flexible blades only (``blades='flexible'``). An option
+``elements`` and ``steps`` apply to flexible blades only (``blades='flexible'``) and are
+bounded (``rotortrain.common.limits``: MAX_ELEMENTS, MAX_STEPS; checked here, before a
+model is built, and again in the back-ends' own functions). An option
 the chosen back-end does not use, or one that no back-end knows, is a RotortrainError that
 names the option and the back-end (the CLI: exit 2, one line, no traceback). An option
 given as None counts as not given.
@@ -120,6 +122,11 @@ class Backend:
                 raise RotortrainError(f"{flag} applies to flexible blades only (" +
                                       ("add --blades flexible)" if cli else
                                        "blades='flexible')"))
+            if name in _FLEXIBLE_ONLY:             # bounded before anything is built
+                from rotortrain.common import limits
+
+                bound = limits.MAX_ELEMENTS if name == "elements" else limits.MAX_STEPS
+                given[name] = limits.check_size(name, given[name], bound, f"--{name}")
         return given
 
     # -- the contract -----------------------------------------------------------------

@@ -29,10 +29,15 @@ def run(quick=False, repeats=7, json_out=None, only=None, blas_threads=1) -> int
     """Collect and print every section (see ``benchmarks/run_all.py``); exit status.
     ``only``: comma-separated section labels or module names; ``blas_threads``: BLAS threads
     during the run (0: as the environment sets them)."""
+    from rotortrain.common.limits import MAX_REPEATS, check_size, usable_cpus
+
     if repeats < 1:
         raise RotortrainError(f"--repeats must be >= 1 (got {repeats})")
+    check_size("repeats", repeats, MAX_REPEATS, "--repeats")
     if blas_threads < 0:
         raise RotortrainError(f"--blas-threads must be >= 0 (got {blas_threads})")
+    check_size("blas_threads", blas_threads, usable_cpus(), "--blas-threads", low=0,
+               why="the CPUs this process may use; more BLAS threads only share them")
     if json_out is not None:
         parent = os.path.dirname(os.path.abspath(json_out))
         if not json_out.strip() or not os.path.isdir(parent):

@@ -13,7 +13,9 @@ import scipy.optimize
 from rotortrain import backends
 from rotortrain.common import RotortrainError
 from rotortrain.common.blade import harmonic_hz
-from rotortrain.sweep import SweepResult, _columns, check_workers, mac, process_pool, sweep
+from rotortrain.common.limits import MAX_HARMONICS, check_size
+from rotortrain.sweep import (SweepResult, _columns, check_workers, mac, plan_workers, process_pool,
+                              sweep)
 
 
 @dataclass
@@ -86,7 +88,10 @@ def campbell(model, rpm_values, solver=backends.DEFAULT, harmonics=6, count=None
     is the same with or without them.
     fast: flexible blades only, the frequencies-only paths of
     :func:`rotortrain.campbell_fast.campbell_flexible` (no shapes: modes in sorted order,
-    near-crossings noted; same critical speeds; count defaults to 10)."""
+    near-crossings noted; same critical speeds; count defaults to 10).
+    Bounds (``rotortrain.common.limits``): harmonics 0..MAX_HARMONICS; the grid as for
+    ``sweep``; workers clamped to the usable CPUs and the grid points (``plan_workers``)."""
+    harmonics = check_size("harmonics", harmonics, MAX_HARMONICS, "--harmonics", low=0)
     if fast:
         if blades != "flexible":
             raise RotortrainError("fast=True (--fast) is the flexible-blade speed sweep: give "
@@ -105,7 +110,8 @@ def campbell(model, rpm_values, solver=backends.DEFAULT, harmonics=6, count=None
         raise RotortrainError("give workers or executor, not both")
     with contextlib.ExitStack() as stack:
         if workers > 1:
-            executor = stack.enter_context(process_pool(workers))
+            executor = stack.enter_context(process_pool(plan_workers(workers,
+                                                                     len(rpm_values))))
         sw = sweep(model, rpm_values, "rpm", solver, count=count, rotor=rotor, blades=blades,
                    progress=progress, executor=executor, **solver_options)
         result = CampbellResult(sweep=sw, harmonics=int(harmonics))

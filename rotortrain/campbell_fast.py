@@ -21,6 +21,7 @@ import scipy.optimize
 from rotortrain import backends
 from rotortrain.common import RotortrainError, rigid_body_shape
 from rotortrain.common.blade import harmonic_hz
+from rotortrain.common.limits import MAX_HARMONICS, check_size
 
 CLOSE = 0.02           # neighbouring sorted curves closer than this (relative): a note
 
@@ -79,16 +80,15 @@ def campbell_flexible(model, rpm_values, solver=backends.DEFAULT, harmonics=6, c
     is an error (``rotortrain.backends``). The same arguments as
     ``rotortrain.campbell.campbell(..., blades='flexible')`` where they exist."""
     from rotortrain.campbell import CampbellResult, Crossing
-    from rotortrain.sweep import SweepResult
+    from rotortrain.sweep import SweepResult, check_points
 
     backend = backends.get(solver)
     solver = backend.name
     options = backend.check("flexible", {"elements": elements, "steps": steps,
                                          "threads": threads})
-    if isinstance(harmonics, bool) or not isinstance(harmonics, (int, np.integer)) \
-            or harmonics < 0:
-        raise RotortrainError(f"harmonics must be a whole number >= 0 (got {harmonics!r})")
+    harmonics = check_size("harmonics", harmonics, MAX_HARMONICS, "--harmonics", low=0)
     rpm = np.asarray(rpm_values, dtype=float)
+    check_points(rpm.size, "a Campbell diagram")
     if rpm.ndim != 1 or rpm.size < 2 or np.any(np.diff(rpm) <= 0):
         raise RotortrainError("a Campbell diagram needs an increasing grid of >= 2 speeds")
     sw = backend.flexible_session(model, rpm, count, rotor, **options)

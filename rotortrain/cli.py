@@ -127,10 +127,30 @@ def _parser():
     return p
 
 
+EXIT_SIGINT = 130           # 128 + SIGINT: Ctrl-C
+EXIT_SIGTERM = 143          # 128 + SIGTERM
+
+
+class _Terminated(BaseException):
+    """Raised in the main thread by the CLI's SIGTERM handler (so that worker pools are
+    stopped on the way out, like on Ctrl-C)."""
+
+
+def _on_sigterm(signum, frame):
+    raise _Terminated()
+
+
 def main(argv=None) -> int:
+    """Run one verb. Bad input: one line on stderr, exit 2. Ctrl-C (SIGINT) and SIGTERM stop
+    the run (and its worker processes) with one line on stderr, exit 130 / 143."""
     args = _parser().parse_args(argv)
+    import signal
+    import threading
+
     from rotortrain.common import RotortrainError
 
+    main_thread = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, _on_sigterm) if main_thread else None
     try:
         return _run(args)
     except RotortrainError as exc:
@@ -138,6 +158,15 @@ def main(argv=None) -> int:
         return EXIT_USAGE
     except BrokenPipeError:
         return 0
+    except KeyboardInterrupt:
+        print("rotortrain: interrupted (SIGINT); stopped", file=sys.stderr)
+        return EXIT_SIGINT
+    except _Terminated:
+        print("rotortrain: terminated (SIGTERM); stopped", file=sys.stderr)
+        return EXIT_SIGTERM
+    finally:
+        if main_thread:
+            signal.signal(signal.SIGTERM, previous)
 
 
 def _run(args) -> int:
@@ -180,14 +209,24 @@ def _run(args) -> int:
         from rotortrain.common import RotortrainError
         from rotortrain.sweep import parse_grid
 
-        model = rotortrain.load(args.model)
+        from rotortrain.common.limits import MAX_HARMONICS, check_size
+        from rotortrain.sweep import plan_workers
+
         if args.harmonics < 1:
             raise RotortrainError(f"--harmonics must be >= 1 (got {args.harmonics})")
+        check_size("harmonics", args.harmonics, MAX_HARMONICS, "--harmonics")
         if args.count is not None and args.count < 1:
             raise RotortrainError(f"--count must be >= 1 (got {args.count})")
         if args.workers < 1:
             raise RotortrainError(f"--workers must be >= 1 (got {args.workers})")
         grid = parse_grid(args.rpm)
+        model = rotortrain.load(args.model)
+        if args.workers > 1 and not args.fast:
+            used = plan_workers(args.workers, len(grid))
+            if used < args.workers:
+                print(f"rotortrain: note: --workers {args.workers}: {used} process"
+                      f"{'es' if used > 1 else ''} (at most one per usable CPU and per grid "
+                      "point)", file=sys.stderr)
         result = campbell(model, grid, solver=args.solver, harmonics=args.harmonics,
                           count=args.count, blades=args.blades, rotor=args.rotor,
                           progress=(len(grid) >= 100 or args.blades == "flexible")
@@ -202,7 +241,10 @@ def _run(args) -> int:
             print(f"wrote {args.plot}", file=sys.stderr if args.json else sys.stdout)
         return 0
     if args.verb == "converge":
+        from rotortrain.common.limits import MAX_CONVERGE_COUNT, check_size
         from rotortrain.converge import run as converge_run
+
+        check_size("count", args.count, MAX_CONVERGE_COUNT, "--count")
 
         text, _ = converge_run(args.model, rpm=args.rpm, plot=args.plot, as_json=args.json,
                                count=args.count, rotor=args.rotor)

@@ -16,6 +16,7 @@ import numpy as np
 
 from rotortrain.backends import with_resolution
 from rotortrain.common import RotortrainError
+from rotortrain.common.limits import MAX_CONVERGE_COUNT, check_size
 
 MESH = with_resolution("elements")       # the back-end meshed in Hermite elements (FEM)
 MAGNUS = with_resolution("steps")        # the back-end integrated in Magnus steps (TMM)
@@ -98,8 +99,7 @@ def convergence(model, rpm=0.0, count=5, elements=ELEMENTS, steps=STEPS, rotor=N
     """The :class:`ConvergenceStudy` of ``model`` (flexible blades) at ``rpm``."""
     if not model.rotors or not all(r.segments for r in model.rotors):
         raise RotortrainError("converge needs a model whose rotors have [[rotor.segment]] data")
-    if isinstance(count, bool) or not isinstance(count, int) or count < 1:
-        raise RotortrainError(f"count must be a whole number >= 1 (got {count!r})")
+    count = check_size("count", count, MAX_CONVERGE_COUNT, "--count")
     elements, steps = sorted(int(e) for e in elements), sorted(int(s) for s in steps)
     if len(elements) < 2:
         raise RotortrainError("converge needs at least two FEM meshes")

@@ -10,7 +10,7 @@ import numpy as np
 import rotortrain
 from rotortrain import backends
 from rotortrain.common import replace_element, with_parameters
-from rotortrain.sweep import sweep
+from rotortrain.sweep import check_points, sweep
 from rotortrain.symmetry import classify
 
 TOLERANCE_NEAR = 0.05     # 'nearly' symmetric: 1 - |symmetry index| below this
@@ -42,6 +42,7 @@ def fan(root, rpm_values, stiffnesses=MAST_STIFFNESSES, solver=backends.DEFAULT,
     base = rotortrain.load("leadlag_validation")
     if root == "hinged":
         base = replace_element(with_parameters(base, {"r1.k_xi": 0.0}), "r1", root="hinged")
+    check_points(len(stiffnesses) * np.size(rpm_values), "a fan study (stiffnesses x speeds)")
     options = _flexible(solver, blades)
     out = {}
     for k in stiffnesses:
@@ -54,6 +55,7 @@ def damped_frequencies(model_name, rpm_values, dampers=DAMPERS, solver=backends.
                        blades="rigid", count=None):
     """{c: SweepResult} with every lag damper set to c (N m s/rad). Flexible blades are made
     hinged (pinned with the model's root spring) so that the root damper acts."""
+    check_points(len(dampers) * np.size(rpm_values), "a damper study (dampers x speeds)")
     base = rotortrain.load(model_name)
     options = _flexible(solver, blades)
     if blades == "flexible":

@@ -22,12 +22,10 @@ of flexible-blade modes by ~1e-7 relative and mixes their shapes). A script that
 """
 from __future__ import annotations
 
-import contextlib
 import csv
 import dataclasses
 import io
 import math
-import os
 import sys
 from dataclasses import dataclass, field
 
@@ -36,9 +34,8 @@ import scipy.optimize
 
 from rotortrain import backends
 from rotortrain.common import RotortrainError, get_parameter, with_parameters
-
-
-MAX_POINTS = 100_000
+from rotortrain.common.limits import MAX_POINTS, MAX_SWEEP_BYTES, usable_cpus
+from rotortrain.pool import process_pool  # noqa: F401  (re-exported: rotortrain.sweep.process_pool)
 
 
 def parse_grid(text: str) -> np.ndarray:
@@ -55,7 +52,8 @@ def parse_grid(text: str) -> np.ndarray:
     if n < 2 or stop <= start:
         raise RotortrainError(f"grid {text!r} has no room: need STOP > START and N >= 2")
     if n > MAX_POINTS:
-        raise RotortrainError(f"grid {text!r}: at most {MAX_POINTS} points")
+        raise RotortrainError(f"grid {text!r}: at most {MAX_POINTS} points (each point is a "
+                              "full eigen-solve and its shapes are kept for the tracking)")
     return np.linspace(start, stop, n)
 
 
@@ -148,54 +146,47 @@ def _solve_chunk(chunk):
     return out
 
 
-WORKER_ENV = {name: "1" for name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS",
-                                     "MKL_NUM_THREADS", "VECLIB_MAXIMUM_THREADS",
-                                     "BLIS_NUM_THREADS", "NUMBA_NUM_THREADS")}
-
-
-@contextlib.contextmanager
-def _worker_environment():
-    """WORKER_ENV in os.environ while worker processes are spawned (they inherit it before
-    their first import), then the parent's environment back."""
-    saved = {k: os.environ.get(k) for k in WORKER_ENV}
-    os.environ.update(WORKER_ENV)
-    try:
-        yield
-    finally:
-        for k, v in saved.items():
-            if v is None:
-                os.environ.pop(k, None)
-            else:
-                os.environ[k] = v
-
-
-def process_pool(workers: int):
-    """A ProcessPoolExecutor of ``workers`` spawned processes with one BLAS / Numba thread
-    each (WORKER_ENV; the processes start here, so the pool can be reused warm)."""
-    import concurrent.futures
-    import multiprocessing
-
-    workers = check_workers(workers)
-    pool = concurrent.futures.ProcessPoolExecutor(
-        max_workers=workers, mp_context=multiprocessing.get_context("spawn"))
-    with _worker_environment():       # spawn every process now, inside the environment
-        for f in [pool.submit(os.getpid) for _ in range(workers)]:
-            f.result()
-        # a submit spawns a process only while no task has finished; should one have
-        # finished within the loop above (the first process up in microseconds), the rest
-        # are spawned here rather than later, outside the environment
-        processes = getattr(pool, "_processes", None)
-        spawn = getattr(pool, "_spawn_process", None)
-        if processes is not None and spawn is not None:
-            for _ in range(workers - len(processes)):
-                spawn()
-    return pool
-
-
 def check_workers(workers) -> int:
     if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or workers < 1:
         raise RotortrainError(f"workers must be a whole number >= 1 (got {workers!r})")
     return int(workers)
+
+
+def plan_workers(workers, tasks=None) -> int:
+    """The processes ``workers=N`` starts: N clamped to :func:`usable_cpus` (more processes
+    than CPUs only share them, and each holds its own copy of numpy, the model and the
+    kernels) and to the ``tasks`` there are (grid chunks, points); the result is the same
+    for any number of processes."""
+    n = min(check_workers(workers), usable_cpus())
+    return max(1, min(n, tasks)) if tasks is not None else n
+
+
+def check_points(n_points, where="a sweep"):
+    """RotortrainError if a grid has more than MAX_POINTS points."""
+    if n_points > MAX_POINTS:
+        raise RotortrainError(f"{where} of {n_points} points is above the limit of "
+                              f"{MAX_POINTS} points: each point is a full eigen-solve and its "
+                              "shapes are kept for the tracking")
+
+
+def check_memory(first, n_points, count=None):
+    """RotortrainError when the shapes a sweep of ``n_points`` keeps (estimated from its
+    first solved point ``first``: the per-point results until the tracking is done, then the
+    tracked arrays) exceed MAX_SWEEP_BYTES; checked after the first point, before the rest
+    are held."""
+    s = np.asarray(first.s)
+    width = (np.shape(first.x)[1] if isinstance(first, _PointArrays) else
+             len(first.coordinates)) + len(first.t if isinstance(first, _PointArrays)
+                                           else first.shafts)
+    tracked = len(s) if count is None else min(int(count), len(s))
+    per_point = 16 * (len(s) * (width + 1) + tracked * (width + 1))
+    total = n_points * per_point
+    if total > MAX_SWEEP_BYTES:
+        raise RotortrainError(
+            f"a sweep of {n_points} points would keep about {total / 1e9:.1f} GB of mode "
+            f"shapes ({len(s)} modes x {width} coordinates and shafts per point, estimated from "
+            f"the first point), above the limit of {MAX_SWEEP_BYTES / 1024 ** 3:.0f} GiB: use "
+            "fewer points or track fewer modes (count, --count)")
 
 
 def _chunks(model, parameter, values, solver, opts, size):
@@ -218,9 +209,11 @@ def _chunk_size(n_points, workers, chunksize):
     return max(1, min(1000, math.ceil(n_points / tasks)))
 
 
-def _run_chunks(executor, chunks, n_points, parameter, progress):
+def _run_chunks(executor, chunks, n_points, parameter, progress, count=None):
     results, done = [], 0
     for part in executor.map(_solve_chunk, chunks):
+        if not results and part:
+            check_memory(part[0], n_points, count)
         results.extend(part)
         done += len(part)
         if progress:
@@ -250,6 +243,7 @@ def sweep(model, values, parameter="rpm", solver=backends.DEFAULT, count=None, r
     values = np.asarray(values, dtype=float)
     if values.ndim != 1 or len(values) < 1:
         raise RotortrainError("a sweep needs a 1-D grid of values")
+    check_points(len(values))
     backend = backends.get(solver)
     solver = backend.name
     backend.check("modes", options, blades)
@@ -276,17 +270,19 @@ def sweep(model, values, parameter="rpm", solver=backends.DEFAULT, count=None, r
         results = []
         for i, job in enumerate(jobs):
             results.append(_solve_point(job))
+            if i == 0:
+                check_memory(results[0], len(jobs), count)
             if progress and (i % max(1, len(jobs) // 20) == 0 or i == len(jobs) - 1):
                 print(f"\rsweep {parameter}: {i + 1}/{len(jobs)}", end="", file=sys.stderr)
         if progress:
             print(file=sys.stderr)
     elif executor is None:
         chunks = _chunks(model, parameter, values, solver, opts, size)
-        with process_pool(min(workers, len(chunks))) as pool:
-            results = _run_chunks(pool, chunks, len(values), parameter, progress)
+        with process_pool(plan_workers(workers, len(chunks))) as pool:
+            results = _run_chunks(pool, chunks, len(values), parameter, progress, count)
     else:
         chunks = _chunks(model, parameter, values, solver, opts, size)
-        results = _run_chunks(executor, chunks, len(values), parameter, progress)
+        results = _run_chunks(executor, chunks, len(values), parameter, progress, count)
     return track(model, parameter, values, solver, results, count)
 
 

@@ -33,6 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from rotortrain.common import RotortrainError
+from rotortrain.common.limits import MAX_STEPS, check_size
 
 from . import _coldstart
 
@@ -70,8 +71,7 @@ def _check(rotor, steps, order, root):
     if not rotor.segments:
         raise RotortrainError(f"rotor '{rotor.id}': a flexible blade needs [[rotor.segment]] "
                               "section data (a [rotor.rigid_blade] alone is not enough)")
-    if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 1:
-        raise RotortrainError(f"steps must be a whole number >= 1 (got {steps!r})")
+    check_size("steps", steps, MAX_STEPS, "--steps")
     if order not in (2, 4, 6):
         raise RotortrainError(f"order must be 2, 4 or 6 (got {order!r})")
     if root not in ("hingeless", "hinged"):

@@ -25,6 +25,7 @@ import numpy as np
 
 from rotortrain.common import RotortrainError
 from rotortrain.common.blade import check_blade_model, choose_representation, rpm_to_rad_s
+from rotortrain.common.limits import MAX_STEPS, check_size
 from rotortrain.common.results import check_rpm
 
 from . import _coldstart
@@ -52,9 +53,8 @@ def _check_args(model, rpm_values, count, steps):
         check_rpm(float(r))
     if isinstance(count, bool) or not isinstance(count, (int, np.integer)) or count < 1:
         raise RotortrainError(f"count must be a whole number >= 1 (got {count!r})")
-    if steps is not None and (isinstance(steps, bool) or not isinstance(steps, (int, np.integer))
-                              or steps < 1):
-        raise RotortrainError(f"steps must be a whole number >= 1 (got {steps!r})")
+    if steps is not None:
+        check_size("steps", steps, MAX_STEPS, "--steps")
     return rpm
 
 

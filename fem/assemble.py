@@ -8,7 +8,7 @@ from rotortrain.common import RotortrainError
 from rotortrain.common.blade import rotor_coordinate_names
 from rotortrain.common.limits import MAX_FLEXIBLE_COORDINATES
 
-from .beam import DEFAULT_ELEMENTS, flexible_rotor_matrices
+from .beam import DEFAULT_ELEMENTS, flexible_coordinate_count, flexible_rotor_matrices
 from .rotor import rotor_matrices
 
 
@@ -22,6 +22,10 @@ def coordinate_names(model, representation="collective", blades="rigid",
     or the beam DOFs of flexible blades (station deflections ROTOR.V1 ..., internal DOFs
     prefixed with '_')."""
     names = model.disk_ids
+    if blades == "flexible":              # bounded before any beam matrix is built
+        check_flexible_size(model, len(names) + sum(
+            flexible_coordinate_count(r, representation, elements) for r in model.rotors),
+            representation, elements)
     for r in model.rotors:
         if blades == "flexible":
             names += flexible_rotor_matrices(r, representation, 0.0, elements)[3]
@@ -62,9 +66,7 @@ def physical_matrices(model, omega=0.0, representation="collective", blades="rig
     """
     idx = disk_index(model)
     n_disks = len(model.disks)
-    n = len(coordinate_names(model, representation, blades, elements))
-    if blades == "flexible":
-        check_flexible_size(model, n, representation, elements)
+    n = len(coordinate_names(model, representation, blades, elements))   # checks the size
     M = np.zeros((n, n))
     C = np.zeros((n, n))
     K = np.zeros((n, n))

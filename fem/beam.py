@@ -129,6 +129,14 @@ def _station_nodes(rotor, elements):
     return [k + 1 for k, el in enumerate(mesh) if any(abs(el[1] - x) < 1e-12 for x in ends)]
 
 
+def flexible_coordinate_count(rotor, representation, elements=DEFAULT_ELEMENTS) -> int:
+    """The beam coordinates :func:`flexible_rotor_matrices` gives ``rotor`` (its names),
+    counted without building a matrix: per beam the nodal (V, V') less the root's
+    constraints; one beam ('collective') or one per blade."""
+    nb = 2 * (len(element_mesh(rotor, elements)) + 1) - (2 if rotor.root == "hingeless" else 1)
+    return (1 if representation == "collective" else rotor.blades) * nb
+
+
 def flexible_rotor_matrices(rotor, representation, omega, elements=DEFAULT_ELEMENTS):
     """Local (M, C, K, names) of a flexible rotor over (hub angle, beam DOFs ...).
 

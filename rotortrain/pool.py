@@ -12,7 +12,8 @@ usable CPU, that never outlive the process that started them.
   compiled kernel that holds the GIL, which the thread cannot). Only set when the pool is
   made on the main thread: the kernel signals on the death of the spawning *thread*.
 - *Ctrl-C (SIGINT) and SIGTERM*: the workers ignore SIGINT (a terminal sends it to the
-  whole process group; the parent alone decides), and leaving the pool's ``with`` block by
+  whole process group; the parent alone decides; it is ignored from their exec on, as they
+  are spawned with SIGINT ignored), and leaving the pool's ``with`` block by
   an exception (KeyboardInterrupt, the CLI's SIGTERM handler, any error) terminates the
   workers at once instead of waiting for their running tasks (``_Pool.__exit__``).
 
@@ -51,6 +52,20 @@ def _worker_environment():
                 os.environ[k] = v
 
 
+@contextlib.contextmanager
+def _sigint_ignored():
+    """SIGINT ignored in this process for the block (main thread only: elsewhere Python
+    cannot set handlers and the block runs as is)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
 def _worker_start(parent, deathsig):
     """Initializer of every worker: ignore SIGINT, and exit when ``parent`` (pid) is gone
     (kernel signal where available and ``deathsig``; a watch thread everywhere)."""
@@ -81,6 +96,12 @@ class _Pool(concurrent.futures.ProcessPoolExecutor):
     workers (SIGTERM, then SIGKILL after ``grace`` s) rather than waiting for their tasks."""
 
     grace = 2.0
+
+    def _spawn_process(self):
+        # SIGINT ignored across the fork + exec: the new interpreter then installs no
+        # KeyboardInterrupt handler, so a Ctrl-C while it is still importing prints nothing
+        with _sigint_ignored():
+            super()._spawn_process()
 
     def __exit__(self, exc_type, exc, tb):
         if exc_type is None:

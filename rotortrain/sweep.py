@@ -19,6 +19,10 @@ thread too: a multi-threaded BLAS rounds large matrices differently, which moves
 of flexible-blade modes by ~1e-7 relative and mixes their shapes). A script that uses
 ``workers`` needs the usual
 ``if __name__ == "__main__":`` guard (spawned processes import the main module).
+``workers`` is clamped to the usable CPUs and the tasks (:func:`plan_workers`); the pool
+(``rotortrain.pool``) never outlives this process and stops at once on Ctrl-C / SIGTERM /
+an exception. Bounds: at most MAX_POINTS grid values, and at most MAX_SWEEP_BYTES of shapes
+(:func:`sweep_bytes`, estimated after the first point; ``rotortrain.common.limits``).
 """
 from __future__ import annotations
 
@@ -169,23 +173,28 @@ def check_points(n_points, where="a sweep"):
                               "shapes are kept for the tracking")
 
 
-def check_memory(first, n_points, count=None):
-    """RotortrainError when the shapes a sweep of ``n_points`` keeps (estimated from its
-    first solved point ``first``: the per-point results until the tracking is done, then the
-    tracked arrays) exceed MAX_SWEEP_BYTES; checked after the first point, before the rest
-    are held."""
+def sweep_bytes(first, n_points, count=None):
+    """(bytes, modes, width): the memory a sweep of ``n_points`` keeps for its shapes and
+    torques (the per-point results until the tracking is done, then the tracked arrays),
+    estimated from its first solved point ``first`` (a ModalResult or worker arrays)."""
     s = np.asarray(first.s)
-    width = (np.shape(first.x)[1] if isinstance(first, _PointArrays) else
-             len(first.coordinates)) + len(first.t if isinstance(first, _PointArrays)
-                                           else first.shafts)
+    if isinstance(first, _PointArrays):
+        width = np.shape(first.x)[1] + np.shape(first.t)[1]
+    else:
+        width = len(first.coordinates) + len(first.shafts)
     tracked = len(s) if count is None else min(int(count), len(s))
-    per_point = 16 * (len(s) * (width + 1) + tracked * (width + 1))
-    total = n_points * per_point
+    return n_points * 16 * (len(s) + tracked) * (width + 1), len(s), width
+
+
+def check_memory(first, n_points, count=None):
+    """RotortrainError when :func:`sweep_bytes` exceeds MAX_SWEEP_BYTES; checked after the
+    first point, before the others are held."""
+    total, modes, width = sweep_bytes(first, n_points, count)
     if total > MAX_SWEEP_BYTES:
         raise RotortrainError(
-            f"a sweep of {n_points} points would keep about {total / 1e9:.1f} GB of mode "
-            f"shapes ({len(s)} modes x {width} coordinates and shafts per point, estimated from "
-            f"the first point), above the limit of {MAX_SWEEP_BYTES / 1024 ** 3:.0f} GiB: use "
+            f"a sweep of {n_points} points would keep about {total / 1e9:.3g} GB of mode "
+            f"shapes ({modes} modes x {width} coordinates and shafts per point, estimated from "
+            f"the first point), above the limit of {MAX_SWEEP_BYTES / 1024 ** 3:.3g} GiB: use "
             "fewer points or track fewer modes (count, --count)")
 
 

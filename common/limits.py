@@ -8,6 +8,9 @@ bound and why (the CLI: exit 2, one line). The bounds (README "Limits and bad in
   ``MAX_FLEXIBLE_COORDINATES`` coordinates of the whole flexible FEM model (the dense pencil
   grows as their square, its eigen-solve as the cube);
 - ``MAX_STEPS`` Magnus steps per flexible blade (TMM ``steps``, ``--steps``: cost linear);
+  ``MAX_REFINED_STEPS`` the steps after the TMM's own refinement to the highest frequency
+  asked for (``count`` / ``fmax``: J0 = 0 at every step), and ``MAX_FLEXIBLE_MODES`` the
+  flexible-blade modes one TMM solve searches (its cost grows as their square);
 - ``MAX_HARMONICS`` n/rev lines of a Campbell diagram (``harmonics``, ``--harmonics``);
 - ``MAX_POINTS`` grid points of a sweep / Campbell diagram (``rotortrain.sweep``; a study
   of ``rotortrain.studies``: cases x points) and
@@ -26,6 +29,8 @@ from .errors import RotortrainError
 MAX_ELEMENTS = 1000
 MAX_FLEXIBLE_COORDINATES = 3300
 MAX_STEPS = 10_000
+MAX_REFINED_STEPS = 100_000
+MAX_FLEXIBLE_MODES = 500
 MAX_HARMONICS = 1000
 MAX_POINTS = 100_000
 MAX_SWEEP_BYTES = 2 * 1024 ** 3
@@ -38,6 +43,9 @@ WHY = {
                 "discretisation error, limits the accuracy",
     "steps": "the Magnus order-6 sweep meets 1e-12 with a few hundred steps per blade "
              "(the converge reference uses 768) and its cost is linear in the steps",
+    "modes": "the TMM's flexible-blade search refines the blade steps to each root's frequency, "
+             "so its cost grows as the square of the modes asked for; ask for fewer (--count) "
+             "or a lower --fmax",
     "harmonics": "each n/rev line is a pass over every tracked mode and grid interval",
     "points": "each point is a full eigen-solve and its shapes are kept for the tracking",
     "count": "each FEM mesh of the study, the coarsest 6 elements per blade, must resolve "

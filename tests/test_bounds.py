@@ -17,9 +17,9 @@ from rotortrain import backends, fem, tmm
 from rotortrain.cli import main
 from rotortrain.common import RotortrainError
 from rotortrain.common import limits
-from rotortrain.common.limits import (MAX_CONVERGE_COUNT, MAX_ELEMENTS, MAX_HARMONICS,
-                                      MAX_POINTS, MAX_REPEATS, MAX_STEPS, check_size,
-                                      usable_cpus)
+from rotortrain.common.limits import (MAX_CONVERGE_COUNT, MAX_ELEMENTS, MAX_FLEXIBLE_MODES,
+                                      MAX_HARMONICS, MAX_POINTS, MAX_REFINED_STEPS,
+                                      MAX_REPEATS, MAX_STEPS, check_size, usable_cpus)
 
 PEAK_BYTES = 100e6          # a refusal allocates (far) less than this
 HUGE = 10 ** 9
@@ -50,6 +50,12 @@ def small_peak():
      "--harmonics", MAX_HARMONICS),
     (["campbell", "xv15_config1", "--rpm", f"0:600:{MAX_POINTS + 1}"], "points", MAX_POINTS),
     (["converge", FLEX, "--count", str(HUGE)], "--count", MAX_CONVERGE_COUNT),
+    (["campbell", FLEX, "--blades", "flexible", "--solver", "tmm", "--rpm", "0:600:3",
+      "--count", str(HUGE)], "modes asked for", MAX_FLEXIBLE_MODES),
+    (["campbell", FLEX, "--blades", "flexible", "--fast", "--solver", "tmm", "--rpm",
+      "0:600:3", "--count", str(HUGE)], "modes asked for", MAX_FLEXIBLE_MODES),
+    (["modes", FLEX, "--blades", "flexible", "--solver", "tmm", "--fmax", "1e300"],
+     "--fmax", MAX_REFINED_STEPS),
     (["bench", "--repeats", str(HUGE)], "--repeats", MAX_REPEATS),
     (["bench", "--blas-threads", "10000"], "--blas-threads", usable_cpus()),
 ])
@@ -87,6 +93,20 @@ def test_api_refuses_each_option_beyond_its_bound(call, name):
     with small_peak(), pytest.raises(RotortrainError, match=f"{name}.*limit of|limit of.*"
                                                            f"{name}"):
         call(model)
+
+
+def test_flexible_tmm_mode_count_is_refused_from_count_or_fmax():
+    """The TMM's flexible-blade search is asked for too many modes by count (refused before
+    any step) or by fmax (counted first: 724 modes below 10 MHz on table7_blade_hinged, one
+    blade)."""
+    model = rotortrain.load("table7_blade_hinged")
+    with small_peak(), pytest.raises(RotortrainError, match=f"501 modes asked for .*limit "
+                                                           f"of {MAX_FLEXIBLE_MODES}"):
+        tmm.modes(model, blades="flexible", count=MAX_FLEXIBLE_MODES + 1)
+    with small_peak(), pytest.raises(RotortrainError, match=r"\d+ modes asked for"):
+        tmm.modes(model, blades="flexible", fmax=1e7)
+    with small_peak(), pytest.raises(RotortrainError, match="Magnus steps per blade"):
+        tmm.modes(model, blades="flexible", fmax=1e100)
 
 
 def test_check_size_accepts_the_bound_and_refuses_one_above():

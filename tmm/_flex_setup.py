@@ -118,6 +118,25 @@ def blade_terms(st, packed, lam):
     return kernel(lam, st.hubs, *packed, zb), zb
 
 
+def squared(w):
+    """w ** 2 (the same rounding as before), inf where it overflows (a huge fmax: then the
+    blade-step bound of tmm.blade.discretize refuses it)."""
+    try:
+        return w ** 2
+    except OverflowError:
+        return float("inf")
+
+
+def check_mode_count(want):
+    """RotortrainError if one flexible-blade solve is asked for more than MAX_FLEXIBLE_MODES
+    modes (by count, or by fmax once counted)."""
+    from rotortrain.common.limits import MAX_FLEXIBLE_MODES, WHY
+
+    if want > MAX_FLEXIBLE_MODES:
+        raise RotortrainError(f"flexible blades (TMM): {want} modes asked for (count / fmax), "
+                              f"above the limit of {MAX_FLEXIBLE_MODES}: {WHY['modes']}")
+
+
 def upper_bound(model, st, want, grow=4.0, tries=80):
     """(lam_hi, arrays, packed) with N(lam_hi) >= want, lam_hi grown from the setup's scale."""
     lam_hi = max(st.scale, 1.0)

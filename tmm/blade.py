@@ -33,7 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from rotortrain.common import RotortrainError
-from rotortrain.common.limits import MAX_STEPS, check_size
+from rotortrain.common.limits import MAX_REFINED_STEPS, MAX_STEPS, check_size
 
 from . import _coldstart
 
@@ -99,16 +99,18 @@ def discretize(rotor, omega, steps=None, root=None, flap=False, order=DEFAULT_OR
         a, b = segs[i].span
         acc += segs[i].mass * (b * b - a * a) / 2.0
     xa, hh, mm, ee, pc, ends = [], [], [], [], [], []
-    refined = False
     shift = max(lam_max + sigma * om2, 0.0)
-    for i, seg in enumerate(segs):
+    counts = [_segment_steps(seg, steps, total, shift) for seg in segs]
+    refined = any(r for _, r in counts)
+    total_steps = sum(n for n, _ in counts)
+    if total_steps > MAX_REFINED_STEPS:                   # before any array is built
+        raise RotortrainError(
+            f"rotor '{rotor.id}': modes up to {math.sqrt(max(lam_max, 0.0)) / (2 * math.pi):.3g}"
+            f" Hz (count / fmax) need {total_steps:.3g} Magnus steps per blade "
+            f"(J0 = 0 at every step), above the limit of {MAX_REFINED_STEPS}: ask for fewer "
+            "modes (--count) or a lower --fmax")
+    for i, (seg, (n, _)) in enumerate(zip(segs, counts)):
         a, b = seg.span
-        n = max(1, int(round(steps * (b - a) / total)))
-        if shift > 0.0:
-            hmax = (KAPPA_MAX * seg.lag_stiffness / (seg.mass * shift)) ** 0.25
-            need = int(math.ceil((b - a) / hmax * (1.0 + 1e-12)))
-            if need > n:
-                n, refined = need, True
         edges = np.linspace(a, b, n + 1)
         for k in range(n):
             xa.append(edges[k])
@@ -124,6 +126,19 @@ def discretize(rotor, omega, steps=None, root=None, flap=False, order=DEFAULT_OR
                        0.0 if root == "hingeless" else float(rotor.lag_spring), int(order),
                        float(segs[-1].span[1]), float(j_axis), np.array(ends, np.int64),
                        refined)
+
+
+def _segment_steps(seg, steps, total, shift):
+    """(steps of segment ``seg``, refined?): its share of ``steps`` by length (>= 1), or more
+    so that h^4 m shift / EI <= KAPPA_MAX (shift = lam_max + sigma Omega^2, rad^2/s^2)."""
+    a, b = seg.span
+    n = max(1, int(round(steps * (b - a) / total)))
+    if shift > 0.0:
+        hmax = (KAPPA_MAX * seg.lag_stiffness / (seg.mass * shift)) ** 0.25
+        need = (b - a) / hmax * (1.0 + 1e-12) if hmax > 0.0 else math.inf
+        if need > n:
+            return (int(math.ceil(need)) if need < 2 ** 62 else 2 ** 62), True
+    return n, False
 
 
 def _kernels():

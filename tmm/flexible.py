@@ -50,13 +50,15 @@ def flexible_modes(model, rpm, count, fmax, representation, steps):
     om2 = st.omega0 ** 2
     lam_lo = -(om2 + 1e-9 * st.scale)
     if fmax is not None and math.isfinite(fmax):
-        lam_hi = (_TWO_PI * fmax) ** 2 * (1.0 + 1e-12)
+        lam_hi = fs.squared(_TWO_PI * fmax) * (1.0 + 1e-12)
         arrs, packed = fs.pack_blades(model, st, lam_hi)
         want = fs.count(st, packed, lam_hi)[0]
         if count is not None:
             want = min(want, int(count))
+        fs.check_mode_count(want)
     else:
         want = (n_tree + DEFAULT_LAG_MODES * sum(st.ncoord)) if count is None else int(count)
+        fs.check_mode_count(want)
         lam_hi, arrs, packed = fs.upper_bound(model, st, want)
     n_lo = fs.count(st, packed, lam_lo)[0]
     if n_lo != 0:

@@ -134,7 +134,7 @@ def _skeleton(model, rpm, representation, steps, want, fmax):
     lam_lo = -(om2 + 1e-9 * st.scale)
     atol = 1e-15 * st.scale
     if fmax is not None and math.isfinite(fmax):
-        lam_f = (_TWO_PI * fmax * 1.05) ** 2
+        lam_f = fs.squared(_TWO_PI * fmax * 1.05)
     else:
         lam_f = None
     lam_hi = max(st.scale, 1.0)
@@ -142,6 +142,7 @@ def _skeleton(model, rpm, representation, steps, want, fmax):
         arrs, packed = fs.pack_blades(und, st, lam_hi)
         n_hi = fs.count(st, packed, lam_hi)[0]
         need = want if lam_f is None else fs.count(st, packed, min(lam_f, lam_hi))[0]
+        fs.check_mode_count(need)
         if lam_f is not None and lam_f > lam_hi:
             need = n_hi + 1
         if n_hi >= need + EXTRA:
@@ -220,6 +221,7 @@ def damped_flexible_modes(model, rpm, count, fmax, representation, steps):
         want = int(count)
     else:
         want = n_tree + fs.DEFAULT_LAG_MODES * sum(st0.ncoord)
+    fs.check_mode_count(want)
     sk = _skeleton(model, rpm, representation, steps, want, fmax)
     st, arrs, radius = sk["st"], sk["arrs"], sk["radius"]
     bare = dataclasses.replace(model, rotors=(), symmetry=())

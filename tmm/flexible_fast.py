@@ -55,6 +55,7 @@ def _check_args(model, rpm_values, count, steps):
         raise RotortrainError(f"count must be a whole number >= 1 (got {count!r})")
     if steps is not None:
         check_size("steps", steps, MAX_STEPS, "--steps")
+    fs.check_mode_count(int(count))
     return rpm
 
 

@@ -3,9 +3,10 @@
 Every option that sets the work or memory of a call is refused beyond its bound with exit 2
 (CLI) / RotortrainError (API) naming the option and the bound, before anything large is
 allocated: each refusal here runs under tracemalloc (numpy's arrays are traced) and must
-peak below PEAK_BYTES, where the refused values would have needed 20+ GB. The sweep memory
+peak below PEAK_BYTES (issue 13 measured 21-24 GB for --steps and --elements 1e9). The sweep memory
 estimate is checked against the bytes a real sweep holds; the worker clamp against
-os.sched_getaffinity. Cost: ~6 s warm (one 2-process pool, two small sweeps)."""
+os.sched_getaffinity. Cost: ~12 s warm (measured under load; one 2-process pool, a short
+CLI campbell on it, two small sweeps, one converge refusal)."""
 import contextlib
 import tracemalloc
 
@@ -107,6 +108,15 @@ def test_flexible_tmm_mode_count_is_refused_from_count_or_fmax():
         tmm.modes(model, blades="flexible", fmax=1e7)
     with small_peak(), pytest.raises(RotortrainError, match="Magnus steps per blade"):
         tmm.modes(model, blades="flexible", fmax=1e100)
+
+
+def test_converge_beyond_the_coarsest_mesh_is_refused_by_name():
+    """Within MAX_CONVERGE_COUNT but beyond what table7_blade_hingeless's coarsest mesh (6
+    elements) resolves: refused with the count (README: at 19)."""
+    from rotortrain.converge import convergence
+
+    with pytest.raises(RotortrainError, match="fewer than 19 modes of nonzero frequency"):
+        convergence(rotortrain.load("table7_blade_hingeless"), count=19)
 
 
 def test_check_size_accepts_the_bound_and_refuses_one_above():

@@ -4,9 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from rotortrain.common import RotortrainError
 from rotortrain.common.blade import rotor_coordinate_names
+from rotortrain.common.limits import MAX_FLEXIBLE_COORDINATES
 
-from .beam import DEFAULT_ELEMENTS, flexible_rotor_matrices
+from .beam import DEFAULT_ELEMENTS, flexible_coordinate_count, flexible_rotor_matrices
 from .rotor import rotor_matrices
 
 
@@ -21,12 +23,30 @@ def coordinate_names(model, representation="collective", blades="rigid",
     ROTOR.#v2 ...: fem.beam.is_internal; ids cannot contain '#' or '.', so no coordinate
     name equals a user's id)."""
     names = model.disk_ids
+    if blades == "flexible":              # bounded before any beam matrix is built
+        check_flexible_size(model, len(names) + sum(
+            flexible_coordinate_count(r, representation, elements) for r in model.rotors),
+            representation, elements)
     for r in model.rotors:
         if blades == "flexible":
             names += flexible_rotor_matrices(r, representation, 0.0, elements)[3]
         else:
             names += rotor_coordinate_names(r, representation)
     return names
+
+
+def check_flexible_size(model, n, representation, elements):
+    """RotortrainError before allocating when a flexible model's dense FEM matrices would
+    have more than MAX_FLEXIBLE_COORDINATES rows (``n``: its coordinates; the memory grows
+    as n^2, the eigen-solve as n^3), with the estimate and what to lower."""
+    if n > MAX_FLEXIBLE_COORDINATES:
+        raise RotortrainError(
+            f"elements (--elements) = {elements}: the flexible FEM model '{model.name}' "
+            f"({representation or 'default'} representation) would have {n} coordinates, "
+            f"above the limit of {MAX_FLEXIBLE_COORDINATES}: its dense matrices and eigen-solve "
+            f"take about 100 n^2 bytes ({100 * n * n / 1e9:.1f} GB estimated; measured "
+            "1.0 GB at 3211) and time growing as n^3; lower --elements, or use the TMM "
+            "(--solver tmm, --steps)")
 
 
 def _rotor_local(rotor, representation, omega, blades, elements):
@@ -47,7 +67,7 @@ def physical_matrices(model, omega=0.0, representation="collective", blades="rig
     """
     idx = disk_index(model)
     n_disks = len(model.disks)
-    n = len(coordinate_names(model, representation, blades, elements))
+    n = len(coordinate_names(model, representation, blades, elements))   # checks the size
     M = np.zeros((n, n))
     C = np.zeros((n, n))
     K = np.zeros((n, n))

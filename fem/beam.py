@@ -15,6 +15,7 @@ import numpy as np
 import scipy.linalg
 
 from rotortrain.common import RotortrainError
+from rotortrain.common.limits import MAX_ELEMENTS, check_size
 
 DEFAULT_ELEMENTS = 96      # per blade, by segment length (>= 1 each): <= 1e-6 on 5 lag modes
 _GAUSS = np.polynomial.legendre.leggauss(5)
@@ -25,8 +26,7 @@ def element_mesh(rotor, elements=DEFAULT_ELEMENTS):
     if not rotor.segments:
         raise RotortrainError(f"rotor '{rotor.id}': a flexible blade needs [[rotor.segment]] "
                               "section data (a [rotor.rigid_blade] alone is not enough)")
-    if isinstance(elements, bool) or not isinstance(elements, int) or elements < 1:
-        raise RotortrainError(f"elements must be a whole number >= 1 (got {elements!r})")
+    elements = check_size("elements", elements, MAX_ELEMENTS, "--elements")
     total = rotor.segments[-1].span[1] - rotor.segments[0].span[0]
     mesh = []
     for seg in rotor.segments:
@@ -135,6 +135,12 @@ INTERNAL = "#"     # marks the beam DOFs no shape reports; ids are [A-Za-z0-9_-]
 def is_internal(name: str) -> bool:
     """True for an internal beam DOF name (never a disk id or a reported coordinate)."""
     return INTERNAL in name
+def flexible_coordinate_count(rotor, representation, elements=DEFAULT_ELEMENTS) -> int:
+    """The beam coordinates :func:`flexible_rotor_matrices` gives ``rotor`` (its names),
+    counted without building a matrix: per beam the nodal (V, V') less the root's
+    constraints; one beam ('collective') or one per blade."""
+    nb = 2 * (len(element_mesh(rotor, elements)) + 1) - (2 if rotor.root == "hingeless" else 1)
+    return (1 if representation == "collective" else rotor.blades) * nb
 
 
 def flexible_rotor_matrices(rotor, representation, omega, elements=DEFAULT_ELEMENTS):

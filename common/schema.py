@@ -6,12 +6,15 @@ from __future__ import annotations
 
 import math
 import re
+import reprlib
 import tomllib
-from pathlib import Path
+from dataclasses import replace
 
+from .blade import rigid_blade
 from .elements import BladeSegment, Disk, Gear, Model, RigidBlade, Rotor, Shaft
 from .errors import ModelError
-from .topology import check_topology
+from .source import check_text, read_model_text
+from .topology import check_topology, kinematic_groups
 
 SCHEMA_VERSION = 1
 _TOP_KEYS = {"schema", "name", "title", "provenance", "disk", "shaft", "gear", "rotor",
@@ -33,22 +36,27 @@ MAX_BLADES = 1000
 
 def load_file(path) -> Model:
     """Load and validate a model file (TOML, schema 1)."""
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8-sig")
-    except OSError as exc:
-        raise ModelError(f"cannot read model file: {exc.strerror}", source=str(path)) from None
-    except UnicodeDecodeError as exc:
-        raise ModelError(f"not UTF-8 text (byte {exc.start})", source=str(path)) from None
-    return loads(text, source=str(path))
+    return loads(read_model_text(path), source=str(path))
 
 
 def loads(text: str, source: str | None = None) -> Model:
     """Parse and validate a model from TOML text."""
+    if not isinstance(text, str):
+        raise ModelError(f"model text must be a str (got {type(text).__name__})", source=source)
+    check_text(text, source)
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ModelError(f"TOML syntax error: {exc}", source=source) from None
+    except RecursionError:      # check_text bounds the nesting; this is a last guard
+        raise ModelError("the TOML is nested too deeply to parse", source=source) from None
+    except ValueError as exc:   # an integer of more than 4300 digits (Python's str limit)
+        long = re.search(r"\d{4000,}", text)
+        if long is None:
+            raise ModelError(f"a value cannot be read: {exc}", source=source) from None
+        line = text.count("\n", 0, long.start()) + 1
+        raise ModelError(f"line {line}: an integer of more than 4000 digits is out of range "
+                         f"(|value| <= {MAX_VALUE:g})", source=source) from None
     return from_dict(data, source=source)
 
 
@@ -59,10 +67,10 @@ def from_dict(data: dict, source: str | None = None) -> Model:
     if "schema" not in data:
         raise ctx.error("is required (schema = 1)", None, "schema")
     if type(data["schema"]) is not int or data["schema"] != SCHEMA_VERSION:
-        raise ctx.error(f"must be {SCHEMA_VERSION} (got {data['schema']!r})", None, "schema")
+        raise ctx.error(f"must be {SCHEMA_VERSION} (got {_show(data['schema'])})", None, "schema")
     name = ctx.string(data, "name", None, required=True)
     if not _NAME.fullmatch(name):
-        raise ctx.error(f"must be letters, digits, '_' or '-' (got {name!r})", None, "name")
+        raise ctx.error(f"must be letters, digits, '_' or '-' (got {_show(name)})", None, "name")
     title = ctx.string(data, "title", None, default="")
     provenance = ctx.string(data, "provenance", None, default="")
 
@@ -89,7 +97,78 @@ def from_dict(data: dict, source: str | None = None) -> Model:
     model = Model(name=name, title=title, disks=disks, shafts=shafts, gears=gears,
                   rotors=rotors, provenance=provenance, symmetry=symmetry, source=source)
     check_topology(model)
+    _check_free_and_positive(ctx, model)
     return model
+
+
+PIVOT_TOLERANCE = 1e-12   # inertia pivots below this fraction of their scale: refused
+
+
+def _check_free_and_positive(ctx, model):
+    """Something must be free to move, and the inertia matrix must be positive definite.
+
+    The inertia matrix in minimal coordinates is block-diagonal over the free kinematic
+    groups, each bordered by its rotors' blade coordinates; eliminating the blades (pivots
+    N J_xixi > 0) leaves one pivot per free group, in units of its largest gear factor f:
+    sum_d f_d^2 J_d + sum_rotors f_hub^2 N (J_psipsi - J_xipsi^2 / J_xixi) (seed eq. 35, 47).
+    It must exceed PIVOT_TOLERANCE x its positive terms (below that its sign is rounding).
+    """
+    groups = kinematic_groups(model)
+    if not model.rotors and all(g.grounded for g in groups):
+        held = [d.id for d in model.disks if d.grounded]
+        raise ctx.error(f"nothing is free to move: every disk is grounded ({', '.join(held)}) or "
+                        "geared to a grounded disk, and there is no rotor; a modal analysis "
+                        "needs a free disk or a rotor", f"disk '{held[0]}'", "grounded")
+    inertia = {d.id: d.inertia for d in model.disks}
+    for g in groups:
+        rotors = [r for r in model.rotors if r.hub in g.factor]
+        if g.grounded or not rotors:
+            continue
+        top = max(abs(f) for f in g.factor.values())
+        if not math.isfinite(top) or top == 0.0:
+            continue                    # gear products out of range: refused elsewhere
+        scale = pivot = sum((f / top) ** 2 * inertia[d] for d, f in g.factor.items())
+        for r in rotors:
+            b, w = rigid_blade(r), (g.factor[r.hub] / top) ** 2 * r.blades
+            scale += w * b.J_psipsi
+            pivot += w * (b.J_psipsi - b.J_xipsi ** 2 / b.J_xixi)
+        if not pivot > PIVOT_TOLERANCE * scale:
+            raise _pivot_error(ctx, g, rotors, pivot, scale)
+
+
+def _pivot_error(ctx, group, rotors, pivot, scale):
+    """The message for a non-positive inertia pivot: indefinite rigid_blade data, or (always
+    for blades from segments, which are positive by Cauchy-Schwarz) a pivot lost in rounding."""
+    names = ", ".join(f"'{r.id}'" for r in rotors)
+    element = f"rotor{'s' if len(rotors) > 1 else ''} {names}"
+    hub = f"J_hub + N (J_psipsi - J_xipsi^2 / J_xixi) = {pivot:.3g} kg m^2"
+    given = [r for r in rotors if r.rigid_blade is not None]
+    if given and pivot < -PIVOT_TOLERANCE * scale:
+        return ctx.error(f"the inertia matrix is not positive definite (negative kinetic energy): "
+                         f"a rigid blade needs J_xipsi^2 < J_xixi (J_psipsi + J_hub / N); here "
+                         f"{hub}, J_hub the inertia of the hub's gear group "
+                         f"({', '.join(sorted(group.factor))})", element,
+                         "rigid_blade J_xixi, J_xipsi, J_psipsi")
+    fields = "rigid_blade J_xixi, J_xipsi, J_psipsi" if given else "segment span, mass"
+    return ctx.error(f"the hub's net inertia {hub} is lost in the rounding of the blade inertia "
+                     f"({scale:.3g} kg m^2; below {PIVOT_TOLERANCE:g} of it): the blades are too "
+                     "large for the hub's inertia in double precision", element, fields)
+
+
+def position(kind, number) -> str:
+    """'disk #3 (the 3rd [[disk]])': an element named by its place in the file."""
+    tail = "th" if 10 <= number % 100 <= 20 else {1: "st", 2: "nd", 3: "rd"}.get(number % 10, "th")
+    return f"{kind} #{number} (the {number}{tail} [[{kind}]])"
+
+
+_REPR = reprlib.Repr()
+_REPR.maxstring = _REPR.maxother = _REPR.maxlong = 40
+_REPR.maxlevel = 3
+
+
+def _show(value) -> str:
+    """repr(value), shortened (a hostile file's values can be huge or deeply nested)."""
+    return _REPR.repr(value)
 
 
 class _Context:
@@ -104,7 +183,8 @@ class _Context:
     def extra_keys(self, table, allowed, element):
         extra = sorted(set(table) - allowed)
         if extra:
-            raise self.error(f"unknown key(s) {', '.join(repr(k) for k in extra)}; "
+            raise self.error(f"unknown key(s) {', '.join(_show(k) for k in extra[:10])}"
+                             f"{' ...' if len(extra) > 10 else ''}; "
                              f"allowed: {', '.join(sorted(allowed))}", element, None)
 
     def table_list(self, data, key, element):
@@ -120,7 +200,7 @@ class _Context:
             return default
         value = table[key]
         if not isinstance(value, str) or (required and not value.strip()):
-            raise self.error(f"must be a non-empty string (got {value!r})", element, key)
+            raise self.error(f"must be a non-empty string (got {_show(value)})", element, key)
         return value
 
     def number(self, table, key, element, required=True, default=0.0, minimum="positive"):
@@ -133,32 +213,36 @@ class _Context:
 
     def check_number(self, value, key, element, minimum):
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise self.error(f"must be a number (got {value!r})", element, key)
+            raise self.error(f"must be a number (got {_show(value)})", element, key)
         try:
             value = float(value)
         except OverflowError:
             raise self.error(f"is out of range (|value| <= {MAX_VALUE:g})", element, key) from None
         if not math.isfinite(value):
-            raise self.error(f"must be finite (got {value!r})", element, key)
+            raise self.error(f"must be finite (got {_show(value)})", element, key)
         if abs(value) > MAX_VALUE or (value != 0 and abs(value) < MIN_POSITIVE):
-            raise self.error(f"is out of range: {value!r} (allowed {MIN_POSITIVE:g} <= |value| <= "
-                             f"{MAX_VALUE:g} in SI units, or 0 where zero is allowed)", element, key)
+            raise self.error(f"is out of range: {_show(value)} (allowed {MIN_POSITIVE:g} <= "
+                             f"|value| <= {MAX_VALUE:g} in SI units, or 0 where zero is allowed)",
+                             element, key)
         if minimum == "positive" and not value > 0:
-            raise self.error(f"must be > 0 (got {value!r})", element, key)
+            raise self.error(f"must be > 0 (got {_show(value)})", element, key)
         if minimum == "nonnegative" and value < 0:
-            raise self.error(f"must be >= 0 (got {value!r})", element, key)
+            raise self.error(f"must be >= 0 (got {_show(value)})", element, key)
         return value
 
     def element_id(self, table, kind, seen, number):
+        where = position(kind, number)
         if "id" not in table:
-            raise self.error("is required", f"{kind} #{number}", "id")
+            raise self.error("is required", where, "id")
         eid = table["id"]
         if not isinstance(eid, str) or not eid.strip():
-            raise self.error(f"must be a non-empty string (got {eid!r})", kind, "id")
+            raise self.error(f"must be a non-empty string (got {_show(eid)})", where, "id")
         if not _NAME.fullmatch(eid):
-            raise self.error("must be letters, digits, '_' or '-'", f"{kind} '{eid}'", "id")
+            raise self.error(f"must be letters, digits, '_' or '-' (got {_show(eid)})", where,
+                             "id")
         if eid in seen:
-            raise self.error(f"duplicate id (already used by a {seen[eid]})", f"{kind} '{eid}'", "id")
+            raise self.error(f"duplicate id: {where} reuses the id of a {seen[eid]}",
+                             f"{kind} '{eid}'", "id")
         seen[eid] = kind
         return eid
 
@@ -168,11 +252,11 @@ class _Context:
         pair = table["between"]
         if (not isinstance(pair, list) or len(pair) != 2
                 or not all(isinstance(p, str) for p in pair)):
-            raise self.error(f"must be two disk ids, e.g. [\"d1\", \"d2\"] (got {pair!r})",
+            raise self.error(f"must be two disk ids, e.g. [\"d1\", \"d2\"] (got {_show(pair)})",
                              element, "between")
         for p in pair:
             if p not in disk_ids:
-                raise self.error(f"unknown disk '{p}'", element, "between")
+                raise self.error(f"unknown disk {_show(p)}", element, "between")
         if pair[0] == pair[1]:
             raise self.error(f"connects disk '{pair[0]}' to itself", element, "between")
         return (pair[0], pair[1])
@@ -192,7 +276,7 @@ def _symmetry(ctx, table, disk_ids, rotor_ids):
     for pair in pairs:
         if (not isinstance(pair, list) or len(pair) != 2
                 or not all(isinstance(p, str) for p in pair) or pair[0] == pair[1]):
-            raise ctx.error(f"each pair must be two different ids (got {pair!r})", "symmetry",
+            raise ctx.error(f"each pair must be two different ids (got {_show(pair)})", "symmetry",
                             "pairs")
         for p in pair:
             if p not in disk_ids and p not in rotor_ids:
@@ -201,7 +285,7 @@ def _symmetry(ctx, table, disk_ids, rotor_ids):
                 raise ctx.error(f"'{p}' appears in two pairs", "symmetry", "pairs")
             used.add(p)
         if (pair[0] in disk_ids) != (pair[1] in disk_ids):
-            raise ctx.error(f"pair {pair!r} mixes a disk and a rotor", "symmetry", "pairs")
+            raise ctx.error(f"pair {_show(pair)} mixes a disk and a rotor", "symmetry", "pairs")
         out.append((pair[0], pair[1]))
     return tuple(out)
 
@@ -212,7 +296,7 @@ def _disk(ctx, t, seen, number):
     ctx.extra_keys(t, _DISK_KEYS, el)
     grounded = t.get("grounded", False)
     if not isinstance(grounded, bool):
-        raise ctx.error(f"must be true or false (got {grounded!r})", el, "grounded")
+        raise ctx.error(f"must be true or false (got {_show(grounded)})", el, "grounded")
     return Disk(id=eid,
                 inertia=ctx.number(t, "inertia", el),
                 damping=ctx.number(t, "damping", el, required=False, minimum="nonnegative"),
@@ -242,9 +326,9 @@ def _gear(ctx, t, seen, disk_ids, number):
     teeth = t["teeth"]
     if (not isinstance(teeth, list) or len(teeth) != 2
             or not all(isinstance(n, int) and not isinstance(n, bool) for n in teeth)):
-        raise ctx.error(f"must be two whole numbers [N1, N2] (got {teeth!r})", el, "teeth")
+        raise ctx.error(f"must be two whole numbers [N1, N2] (got {_show(teeth)})", el, "teeth")
     if not all(0 < n <= MAX_TEETH for n in teeth):
-        raise ctx.error(f"tooth counts must be > 0 and <= {MAX_TEETH} (got {teeth!r})", el,
+        raise ctx.error(f"tooth counts must be > 0 and <= {MAX_TEETH} (got {_show(teeth)})", el,
                         "teeth")
     return Gear(id=eid, between=between, ratio=teeth[0] / teeth[1], teeth=(teeth[0], teeth[1]))
 
@@ -258,17 +342,17 @@ def _rotor(ctx, t, seen, disk_ids, number):
         raise ctx.error("is required", el, "hub")
     if not isinstance(hub, str) or hub not in disk_ids:
         what = seen.get(hub) if isinstance(hub, str) else None
-        detail = f"'{hub}' is a {what}, not a disk" if what else f"unknown disk {hub!r}"
+        detail = f"'{hub}' is a {what}, not a disk" if what else f"unknown disk {_show(hub)}"
         raise ctx.error(f"must name a disk: {detail}", el, "hub")
     blades = t.get("blades")
     if blades is None:
         raise ctx.error("is required", el, "blades")
     if isinstance(blades, bool) or not isinstance(blades, int) or not 1 <= blades <= MAX_BLADES:
-        raise ctx.error(f"must be a whole number >= 1 and <= {MAX_BLADES} (got {blades!r})", el,
-                        "blades")
+        raise ctx.error(f"must be a whole number >= 1 and <= {MAX_BLADES} (got {_show(blades)})",
+                        el, "blades")
     root = t.get("root", "hinged")
     if root not in _ROOTS:
-        raise ctx.error(f"must be one of {', '.join(_ROOTS)} (got {root!r})", el, "root")
+        raise ctx.error(f"must be one of {', '.join(_ROOTS)} (got {_show(root)})", el, "root")
     root_radius = ctx.number(t, "root_radius", el, minimum="nonnegative")
     lag_spring = ctx.number(t, "lag_spring", el, required=False, minimum="nonnegative")
     damper = t.get("lag_damper", 0.0)
@@ -292,6 +376,7 @@ def _rotor(ctx, t, seen, disk_ids, number):
                            J_xipsi=ctx.number(rb, "J_xipsi", rel),
                            J_psipsi=ctx.number(rb, "J_psipsi", rel),
                            S_xi=ctx.number(rb, "S_xi", rel))
+    _check_blade_range(ctx, segments, root_radius, el)
     if not segments and rigid is None:
         raise ctx.error("has no blade data: give [[rotor.segment]] sections or "
                         "[rotor.rigid_blade]", el, "segment")
@@ -305,12 +390,34 @@ def _segment(ctx, t, rotor_el, i):
     span = t.get("span")
     if (not isinstance(span, list) or len(span) != 2
             or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in span)):
-        raise ctx.error(f"must be two radii [r_start, r_end] in m (got {span!r})", el, "span")
+        raise ctx.error(f"must be two radii [r_start, r_end] in m (got {_show(span)})", el, "span")
     r0, r1 = (ctx.check_number(v, "span", el, "nonnegative") for v in span)
     if not r1 > r0 >= 0:
-        raise ctx.error(f"must satisfy 0 <= r_start < r_end (got {span!r})", el, "span")
+        raise ctx.error(f"must satisfy 0 <= r_start < r_end (got {_show(span)})", el, "span")
     return BladeSegment(span=(r0, r1), mass=ctx.number(t, "mass", el),
                         lag_stiffness=ctx.number(t, "lag_stiffness", el))
+
+
+def _check_blade_range(ctx, segments, root_radius, rotor_el):
+    """The rigid-blade properties integrated from the segments (eq. 31-34) must be in the
+    range of a given value (MIN_POSITIVE ... MAX_VALUE); the message names the segment that
+    contributes most."""
+    if not segments:
+        return
+    rotor = Rotor(id="", hub="", blades=1, root="hinged", root_radius=root_radius,
+                  lag_spring=0.0, lag_damper=(0.0,), segments=segments)
+    props = rigid_blade(rotor)
+    for name, unit in (("J_xixi", "kg m^2"), ("J_xipsi", "kg m^2"), ("J_psipsi", "kg m^2"),
+                       ("S_xi", "kg m")):
+        value = getattr(props, name)
+        if MIN_POSITIVE <= abs(value) <= MAX_VALUE:
+            continue
+        parts = [abs(getattr(rigid_blade(replace(rotor, segments=(seg,))), name))
+                 for seg in segments]
+        i = max(range(len(parts)), key=lambda k: parts[k] if math.isfinite(parts[k]) else 1e308)
+        raise ctx.error(f"the blade's {name} integrated from the segments (eq. 31-34) is "
+                        f"{value:.3g} {unit}, out of range ({MIN_POSITIVE:g} ... {MAX_VALUE:g}); "
+                        "check span and mass", f"{rotor_el} segment #{i + 1}", "span")
 
 
 def _check_segments(ctx, segments, root_radius, rotor_el):

@@ -205,7 +205,7 @@ def campbell_plot(result: CampbellResult, path, overlay: CampbellResult | None =
     ax.legend(fontsize=7, loc="upper left")
     fig.tight_layout()
     try:
-        save_figure(fig, path)
+        path = save_figure(fig, path)
     finally:
         plt.close(fig)
     return path

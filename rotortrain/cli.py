@@ -143,6 +143,11 @@ def main(argv=None) -> int:
 def _run(args) -> int:
     import rotortrain
 
+    if getattr(args, "plot", None) is not None:
+        from rotortrain.plots import plot_target
+
+        args.plot = str(plot_target(args.plot))    # before any analysis: the path written
+
     if args.verb == "models":
         from rotortrain.models import bundled_names, load_bundled
 

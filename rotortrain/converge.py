@@ -150,7 +150,7 @@ def convergence_plot(study: ConvergenceStudy, path):
     ax.set_title(f"{study.model} at {study.rpm:g} rpm")
     ax.grid(True, which="both", lw=0.3)
     ax.legend(fontsize=8)
-    save_figure(fig, path)
+    path = save_figure(fig, path)
     plt.close(fig)
     return path
 

@@ -19,7 +19,7 @@ def _save(fig, path):
     plt = _plt()
     try:
         fig.tight_layout()
-        save_figure(fig, path)
+        path = save_figure(fig, path)
     finally:
         plt.close(fig)
     return path

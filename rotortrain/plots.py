@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 
@@ -61,19 +62,50 @@ def plot_frequency_function(model, report, path):
     ax.legend(h1 + h2, l1 + l2, loc="lower right", fontsize=8)
     fig.tight_layout()
     try:
-        save_figure(fig, path)
+        path = save_figure(fig, path)
     finally:
         plt.close(fig)
+    return path
 
 
-def save_figure(fig, path):
-    """Write a figure as PNG, creating the directory; a path that cannot be written is the
-    user's error (exit 2), not a traceback."""
-    from pathlib import Path
+PLOT_FORMATS = ("png", "pdf", "svg", "eps", "ps")
 
-    target = Path(path)
+
+def plot_target(path) -> Path:
+    """The file a figure for ``path`` is written to: ``path`` itself when it ends in one of
+    PLOT_FORMATS (any case), ``path`` + '.png' when it has no suffix. A directory, an
+    unsupported suffix or an empty name is the user's error (exit 2), checked before any
+    analysis runs, so that the path the CLI reports is the one written."""
+    name = str(path)
+    if not name.strip():
+        raise RotortrainError("--plot needs a file name, e.g. out.png")
+    supported = ", ".join("." + f for f in PLOT_FORMATS)
+    target = Path(name)
+    if name.endswith(("/", "\\")) or target.is_dir():
+        raise RotortrainError(f"cannot write the plot {name}: it is a directory; give a file "
+                              f"name ending in {supported}")
+    suffix = target.suffix.lower()[1:]
+    if not suffix:
+        target = target.with_name(target.name + ".png")
+        if target.is_dir():
+            raise RotortrainError(f"cannot write the plot {target}: it is a directory")
+    elif suffix not in PLOT_FORMATS:
+        raise RotortrainError(f"cannot write the plot {name}: unsupported file type "
+                              f"'.{suffix}' (supported: {supported}; no suffix: .png)")
+    for parent in target.parents:
+        if parent.exists() and not parent.is_dir():
+            raise RotortrainError(f"cannot write the plot {target}: {parent} is not a directory")
+    return target
+
+
+def save_figure(fig, path) -> Path:
+    """Write a figure (format from the suffix, see plot_target), creating the directory; a
+    path that cannot be written is the user's error (exit 2), not a traceback. Returns the
+    path written."""
+    target = plot_target(path)
     try:
         target.parent.mkdir(parents=True, exist_ok=True)
-        fig.savefig(target, dpi=120)
+        fig.savefig(target, dpi=120, format=target.suffix.lower()[1:])
     except OSError as exc:
-        raise RotortrainError(f"cannot write the plot {path}: {exc.strerror or exc}") from None
+        raise RotortrainError(f"cannot write the plot {target}: {exc.strerror or exc}") from None
+    return target

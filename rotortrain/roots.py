@@ -116,6 +116,10 @@ def roots_table(report) -> str:
 
 def run(name_or_path, fmax=None, plot=None, as_json=False) -> str:
     """The verb: load, search, optionally plot; returns the text to print."""
+    if plot:
+        from rotortrain.plots import plot_target
+
+        plot = plot_target(plot)        # refused before the search; the name written
     model = rotortrain.load(name_or_path)
     if fmax is not None and not (math.isfinite(fmax) and fmax > 0):
         raise RotortrainError(f"--fmax must be a positive frequency in Hz (got {fmax!r})")
@@ -123,7 +127,7 @@ def run(name_or_path, fmax=None, plot=None, as_json=False) -> str:
     if plot:
         from rotortrain.plots import plot_frequency_function
 
-        plot_frequency_function(model, report, plot)
+        plot = plot_frequency_function(model, report, plot)
         report["plot"] = str(plot)
     if as_json:
         return json.dumps(report, indent=1)

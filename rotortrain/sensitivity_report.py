@@ -263,6 +263,6 @@ def bar_chart(result, path, normalised=False, chains=None):
     handles, labels = axes[0, 0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="lower center", fontsize=7, ncol=min(len(modes), 5))
     fig.tight_layout(rect=(0, 0.03 + 0.012 * ((len(modes) + 4) // 5), 1, 1))
-    save_figure(fig, path)
+    path = save_figure(fig, path)
     plt.close(fig)
     return path

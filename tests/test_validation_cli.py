@@ -198,12 +198,28 @@ def test_rotor_model_validates_and_refuses_collective_when_anisotropic(model_fil
 
 
 def test_indefinite_rigid_blade_is_refused(model_file, capsys):
+    """Validation refuses what both solvers would refuse, naming rotor and fields; the hub
+    pivot it prints is the closed form J_hub + N (J_psipsi - J_xipsi^2 / J_xixi) =
+    5 + 3 (1 - 100) = -292 kg m^2. A Model built in code (no validation) is still refused by
+    both solvers."""
+    import dataclasses
+
+    import rotortrain
+    from rotortrain.common import RigidBlade, RotortrainError
+
     body = D12 + S12 + ROTOR.split("[[rotor.segment]]")[0] + (
         "[rotor.rigid_blade]\nJ_xixi = 1.0\nJ_xipsi = 10.0\nJ_psipsi = 1.0\nS_xi = 1.0\n")
-    assert main(["validate", model_file(toml_model(body))]) == 0
-    capsys.readouterr()
-    assert main(["modes", model_file(toml_model(body))]) == 2
-    assert "not positive definite" in capsys.readouterr().err
+    assert main(["validate", model_file(toml_model(body))]) == 2
+    err = capsys.readouterr().err
+    assert "rotor 'r1'" in err and "J_xipsi" in err and "not positive definite" in err
+    assert "= -292 kg m^2" in err
+    valid = rotortrain.load(model_file(toml_model(D12 + S12 + ROTOR), "ok.toml"))
+    bad_rotor = dataclasses.replace(valid.rotors[0], segments=(),
+                                    rigid_blade=RigidBlade(1.0, 10.0, 1.0, 1.0))
+    bad = dataclasses.replace(valid, rotors=(bad_rotor,))
+    for solver in ("fem", "tmm"):
+        with pytest.raises(RotortrainError, match="not positive definite"):
+            getattr(rotortrain, solver).modes(bad)
 
 
 def test_real_process_exit_code_and_no_traceback(model_file):

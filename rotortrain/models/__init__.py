@@ -5,6 +5,7 @@ from importlib import resources
 from pathlib import Path
 
 from rotortrain.common import ModelError, load_file, loads
+from rotortrain.common.source import path_kind
 
 
 def bundled_names() -> list[str]:
@@ -20,14 +21,17 @@ def load_bundled(name: str):
 
 
 def load_model(name_or_path):
-    """A path to an existing file is read; anything else must be a bundled name."""
+    """A path to an existing file is read; anything else must be a bundled name. A path
+    that exists but is not a regular file (a directory, /dev/null, a FIFO) is refused by
+    what it is (``common.source``), unless its name is a bundled model's."""
     path = Path(name_or_path)
     if path.is_file():
         return load_file(path)
     name = str(name_or_path)
-    if name.endswith(".toml") or "/" in name:
-        raise ModelError(f"no such model file: {name}")
-    if name not in bundled_names():
-        raise ModelError(f"{name!r} is neither a model file nor a bundled model "
-                         f"(bundled: {', '.join(bundled_names())})")
-    return load_bundled(name)
+    looks_like_path = name.endswith(".toml") or "/" in name
+    if not looks_like_path and name in bundled_names():
+        return load_bundled(name)
+    if looks_like_path or path_kind(path) is not None:
+        return load_file(path)          # names what the path is, or "no such model file"
+    raise ModelError(f"{name!r} is neither a model file nor a bundled model "
+                     f"(bundled: {', '.join(bundled_names())})")

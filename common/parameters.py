@@ -203,7 +203,8 @@ def sensitivity_keys(model, fields=None, blades="rigid") -> list[str]:
     if fields is not None:
         unknown = sorted(set(fields) - set(SENSITIVITY_FIELDS))
         if unknown:
-            raise RotortrainError(f"unknown parameter field(s) {', '.join(unknown)}; choose "
+            shown = ", ".join(u if len(u) <= 40 else u[:37] + "..." for u in unknown[:10])
+            raise RotortrainError(f"unknown parameter field(s) {shown}; choose "
                                   f"from {', '.join(SENSITIVITY_FIELDS)}")
         keys = [k for k in keys if _field(k) in fields]
     return keys

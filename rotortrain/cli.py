@@ -192,7 +192,10 @@ def _run(args) -> int:
             raise RotortrainError(f"--count must be >= 1 (got {args.count})")
         if args.workers < 1:
             raise RotortrainError(f"--workers must be >= 1 (got {args.workers})")
-        grid = parse_grid(args.rpm)
+        try:
+            grid = parse_grid(args.rpm)
+        except RotortrainError as exc:
+            raise RotortrainError(f"--rpm {args.rpm!r}: {exc}") from None
         result = campbell(model, grid, solver=args.solver, harmonics=args.harmonics,
                           count=args.count, blades=args.blades, rotor=args.rotor,
                           progress=(len(grid) >= 100 or args.blades == "flexible")
@@ -235,14 +238,19 @@ def _sensitivity(args) -> int:
     import rotortrain
     from rotortrain import sensitivity_report
 
+    from rotortrain.common import RotortrainError
+    from rotortrain.common.parameters import resolve_params
+
     model = rotortrain.load(args.model)
     params = None
     if args.params is not None:
         params = [p.strip() for p in args.params.split(",")]
         if not all(params):
-            from rotortrain.common import RotortrainError
-
-            raise RotortrainError(f"--params {args.params!r}: empty name in the list")
+            raise RotortrainError(f"--params {args.params!r:.80}: empty name in the list")
+        try:                    # before the solve: the error names the option
+            resolve_params(model, params, blades=args.blades)
+        except RotortrainError as exc:
+            raise RotortrainError(f"--params: {exc}") from None
     options = sensitivity_report.solver_options(model, args.blades, args.rotor, args.count,
                                                 args.fmax, args.elements, args.steps)
     # --compare runs every back-end: each takes its own of --elements / --steps

@@ -72,6 +72,17 @@ PLOT_FORMATS = ("png", "pdf", "svg", "eps", "ps")
 
 
 def plot_target(path) -> Path:
+    """The file a figure for ``path`` is written to (see _plot_target); a path the system
+    cannot even look at (a name too long) is the user's error too."""
+    try:
+        return _plot_target(path)
+    except (OSError, ValueError) as exc:
+        name = str(path)
+        raise RotortrainError(f"cannot write the plot {name[:60]}{'...' if len(name) > 60 else ''}"
+                              f": {getattr(exc, 'strerror', None) or exc}") from None
+
+
+def _plot_target(path) -> Path:
     """The file a figure for ``path`` is written to: ``path`` itself when it ends in one of
     PLOT_FORMATS (any case), ``path`` + '.png' when it has no suffix. A directory, an
     unsupported suffix or an empty name is the user's error (exit 2), checked before any

@@ -4,6 +4,7 @@ Truth: the FEM of the same description (fem.rotor matrices, eq. 41 / 46 / 47), t
 forms of a clamped rotor (rotating-frame lag frequency, mbc cyclic shift by +- k Omega0) and
 the count / argument-principle certificates.
 """
+import dataclasses
 import json
 import math
 
@@ -222,7 +223,12 @@ def test_bad_representation_and_indefinite_inertia():
     model = rotortrain.load("leadlag_validation")
     with pytest.raises(RotortrainError, match="representation"):
         rotortrain.tmm.modes(model, rotor="cyclic")
-    bad = with_parameters(model, {"r1.J_xipsi": 1.0e4})
+    with pytest.raises(RotortrainError, match="rotor 'r1'.*not positive definite"):
+        with_parameters(model, {"r1.J_xipsi": 1.0e4})      # refused by validation
+    rotor = model.rotors[0]     # built in code, unvalidated: the solvers refuse it too
+    bad = dataclasses.replace(model, rotors=(dataclasses.replace(
+        rotor, rigid_blade=dataclasses.replace(rotortrain.common.blade.rigid_blade(rotor),
+                                               J_xipsi=1.0e4)),))
     with pytest.raises(RotortrainError, match="not positive definite"):
         rotortrain.tmm.modes(bad)
     with pytest.raises(RotortrainError, match="not positive definite"):

@@ -24,14 +24,22 @@ def load_model(name_or_path):
     """A path to an existing file is read; anything else must be a bundled name. A path
     that exists but is not a regular file (a directory, /dev/null, a FIFO) is refused by
     what it is (``common.source``), unless its name is a bundled model's."""
-    path = Path(name_or_path)
-    if path.is_file():
+    if not str(name_or_path).strip():
+        raise ModelError("no model given: the model name is empty (give a .toml file or a "
+                         f"bundled name: {', '.join(bundled_names())})")
+    path, name = Path(name_or_path), str(name_or_path)
+    try:
+        regular = path.is_file()
+    except (OSError, ValueError) as exc:   # e.g. a name longer than the system allows
+        raise ModelError(f"cannot use {name[:60]!r}{'...' if len(name) > 60 else ''} as a "
+                         f"model file: {getattr(exc, 'strerror', None) or exc}") from None
+    if regular:
         return load_file(path)
-    name = str(name_or_path)
     looks_like_path = name.endswith(".toml") or "/" in name
     if not looks_like_path and name in bundled_names():
         return load_bundled(name)
     if looks_like_path or path_kind(path) is not None:
         return load_file(path)          # names what the path is, or "no such model file"
-    raise ModelError(f"{name!r} is neither a model file nor a bundled model "
+    raise ModelError(f"{name[:60]!r}{'...' if len(name) > 60 else ''} is neither a model file "
+                     "nor a bundled model "
                      f"(bundled: {', '.join(bundled_names())})")

@@ -7,16 +7,17 @@ from .errors import ModelError
 from .serialize import model_to_dict
 
 
-def replace_element(model, element_id: str, **fields):
+def replace_element(model, element_id: str, validate: bool = True, **fields):
     """A copy of ``model`` with the element ``element_id`` given new field values.
 
     Field names are those of the element classes (``inertia``, ``stiffness``, ``ratio``,
     ``teeth``, ``lag_spring``, ``rigid_blade`` ...). For a gear, ``teeth=(N1, N2)`` also sets
     ``ratio = N1 / N2`` and ``ratio=...`` alone drops the teeth. Every check of the file
-    format runs again (ModelError naming the element and field).
+    format runs again (ModelError naming the element and field); ``validate=False`` skips
+    them, for a caller that changes several elements and validates the result once
+    (``validated``): an intermediate state (one rigid-blade field changed, not yet the
+    others) need not be a valid model.
     """
-    from .schema import from_dict
-
     if "teeth" in fields and fields["teeth"] is not None and "ratio" not in fields:
         n1, n2 = fields["teeth"]
         fields["ratio"] = n1 / n2
@@ -33,5 +34,12 @@ def replace_element(model, element_id: str, **fields):
                                      element=f"{kind[:-1]} '{element_id}'") from None
                 items = elements[:i] + (new,) + elements[i + 1:]
                 changed = dataclasses.replace(model, **{kind: items})
-                return from_dict(model_to_dict(changed), source=model.source)
+                return validated(changed) if validate else changed
     raise ModelError(f"no element with id '{element_id}' in model '{model.name}'")
+
+
+def validated(model):
+    """The model after every check of the file format (a new, validated Model)."""
+    from .schema import from_dict
+
+    return from_dict(model_to_dict(model), source=model.source)

@@ -15,7 +15,7 @@ import math
 import re
 
 from .blade import rigid_blade, rpm_to_rad_s
-from .edit import replace_element
+from .edit import replace_element, validated
 from .errors import RotortrainError
 
 _DISK = ("inertia", "damping")
@@ -130,7 +130,8 @@ def get_parameter(model, key: str) -> float:
 
 
 def with_parameters(model, values: dict):
-    """A copy of the model with the given parameters set (values must stay valid)."""
+    """A copy of the model with the given parameters set, validated once with all of them
+    applied (the result must be valid; the intermediate states need not be)."""
     ordered = sorted(values.items(), key=lambda kv: kv[0].endswith(".coupling"))
     for key, value in ordered:
         kind, el, field = _split(model, key)
@@ -142,7 +143,7 @@ def with_parameters(model, values: dict):
             el = next(r for r in model.rotors if r.id == el.id)     # earlier keys applied
             segments = list(el.segments)
             segments[index] = dataclasses.replace(segments[index], **{name: value})
-            model = replace_element(model, el.id, segments=tuple(segments))
+            model = replace_element(model, el.id, validate=False, segments=tuple(segments))
             continue
         allow_zero = field in ("damping", "c_xi", "k_xi", "root_radius")
         if not (value >= 0 if allow_zero else value > 0):
@@ -165,8 +166,8 @@ def with_parameters(model, values: dict):
             changes = {"ratio": value, "teeth": None}
         else:
             changes = {field: value}
-        model = replace_element(model, el.id, **changes)
-    return model
+        model = replace_element(model, el.id, validate=False, **changes)
+    return validated(model) if ordered else model
 
 
 # --- eigen-sensitivity parameters (shared by fem.sensitivity and tmm.sensitivity) ----------

@@ -191,3 +191,21 @@ def test_real_process_fifo_does_not_block(tmp_path):
     proc = subprocess.run([sys.executable, "-m", "rotortrain.cli", "validate", path],
                           capture_output=True, text=True, timeout=60)
     assert proc.returncode == 2 and "FIFO" in proc.stderr and "Traceback" not in proc.stderr
+
+
+@pytest.mark.parametrize("j_hub, accepted", [(1e-11, True), (1e-13, False)])
+def test_pivot_tolerance(j_hub, accepted):
+    """One blade with J_xixi = J_xipsi = J_psipsi = 1 adds nothing to the hub's net inertia
+    (1 - 1^2 / 1 = 0), so the pivot is J_hub exactly and its scale J_hub + 1: accepted above
+    PIVOT_TOLERANCE = 1e-12 of the scale, refused below."""
+    from rotortrain.common.schema import PIVOT_TOLERANCE
+
+    assert PIVOT_TOLERANCE == 1e-12
+    body = (f'[[disk]]\nid = "hub"\ninertia = {j_hub}\n[[rotor]]\nid = "r1"\nhub = "hub"\n'
+            'blades = 1\nroot_radius = 0.0\nlag_spring = 1.0\n[rotor.rigid_blade]\n'
+            'J_xixi = 1.0\nJ_xipsi = 1.0\nJ_psipsi = 1.0\nS_xi = 1.0\n')
+    if accepted:
+        assert loads(toml_model(body)).rotors[0].id == "r1"
+    else:
+        with pytest.raises(ModelError, match="rotor 'r1'.*rigid_blade.*rounding"):
+            loads(toml_model(body))

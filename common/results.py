@@ -376,11 +376,15 @@ class ModalResult:
         return out
 
 
+MAX_RPM = 1e6     # rev/min: beyond it e.g. the speed sensitivity of 1e308 rpm is inf
+
+
 def check_rpm(rpm):
-    """rpm (rev/min, every rotor of the model) must be a finite speed >= 0."""
+    """rpm (rev/min, every rotor of the model) must be a finite speed, 0 <= rpm <= MAX_RPM."""
     if isinstance(rpm, bool) or not isinstance(rpm, (int, float)) or not math.isfinite(rpm) \
-            or rpm < 0:
-        raise RotortrainError(f"rpm must be a finite speed >= 0 (got {rpm!r})")
+            or not 0 <= rpm <= MAX_RPM:
+        raise RotortrainError(f"rpm must be a finite speed, 0 <= rpm <= {MAX_RPM:g} rev/min "
+                              f"(got {rpm!r})")
 
 
 def check_selection(count, fmax):

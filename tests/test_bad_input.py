@@ -209,3 +209,15 @@ def test_pivot_tolerance(j_hub, accepted):
     else:
         with pytest.raises(ModelError, match="rotor 'r1'.*rigid_blade.*rounding"):
             loads(toml_model(body))
+
+
+@pytest.mark.parametrize("verb", [["modes", "--solver", "fem"], ["modes", "--solver", "tmm"],
+                                  ["sensitivity", "--solver", "tmm"]])
+def test_rpm_upper_bound(verb, capsys):
+    """0 <= rpm <= 1e6 rev/min (the Campbell grid's bound): 1e308 rpm gave an infinite speed
+    sensitivity and a JSON traceback in `sensitivity` (found by tests/test_fuzz_cli.py)."""
+    assert main([verb[0], "leadlag_validation", "--rpm", "1e6", "--json", *verb[1:]]) == 0
+    capsys.readouterr()
+    for rpm in ("1.000001e6", "1e308", "-1"):
+        code, err = _err(capsys, [verb[0], "leadlag_validation", "--rpm", rpm, *verb[1:]])
+        assert code == 2 and "rpm must be a finite speed, 0 <= rpm <= 1e+06 rev/min" in err

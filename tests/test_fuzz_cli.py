@@ -427,6 +427,7 @@ def _model_cases():
         text, what, expect, meta = mutate(rng, name)
         meta["extra"] = rng.choice(["roots", "sensitivity", "campbell", "mbc", "flexible",
                                     "none", "none"])
+        meta["rpm"] = rng.choice([0.0, 0.0, 0.0, 300.0, 565.0])
         cases.append(pytest.param(text, expect, meta, id=f"{k:03d}-{name}-{what}"[:90]))
     return cases
 
@@ -476,7 +477,7 @@ def test_mutated_model(text, expect, meta, tmp_path, warm):
         return
     assert out.startswith("ok: ")
     damped = meta.get("damper") is not None and meta["damper"] > 0
-    problem, solver = cross_check(path, damped)
+    problem, solver = cross_check(path, damped, ("--rpm", str(meta["rpm"])))
     if problem is None:
         argv = _extra_argv(meta, path, text)
         if argv is not None:
@@ -501,6 +502,9 @@ VERBS = {      # verb: (base argv after the model, {option: values})
     "modes": (["--json"], {"--rpm": FLOATS, "--count": INTS + ["1000000000"], "--fmax": FLOATS,
                            "--solver": ["fem", "tmm", "x"], "--rotor": ["mbc", "blades", "x"],
                            "--method": ["rcs", "mcs", "x"], "--blades": ["rigid", "x"]}),
+    "flexible": (["--json", "--blades", "flexible", "--count", "4"],
+                 {"--elements": INTS[:5], "--steps": INTS[:5], "--rpm": FLOATS[:9],
+                  "--solver": ["fem", "tmm"]}),
     "roots": (["--json"], {"--fmax": FLOATS, "--plot": PLOTS}),
     "sensitivity": (["--json", "--solver", "tmm", "--count", "3"],
                     {"--rpm": FLOATS, "--params": ["", ",", "inertia", "nope", "d1.nope",
@@ -508,7 +512,7 @@ VERBS = {      # verb: (base argv after the model, {option: values})
                      "--fmax": FLOATS, "--rotor": ["mbc", "x"], "--plot": PLOTS}),
     "campbell": (["--json", "--solver", "tmm", "--count", "3"],
                  {"--rpm": GRIDS, "--harmonics": INTS, "--workers": ["0", "-1", "1", "x"],
-                  "--count": INTS, "--plot": PLOTS}),
+                  "--count": INTS + ["1000000000"], "--plot": PLOTS}),
 }
 FEM_CAMPBELL = ["--solver", "fem", "--harmonics", "1"]
 
@@ -518,11 +522,15 @@ def _option_cases():
     names = sorted(MODELS)
     cases = []
     for k in range(N_OPTION_CASES):
-        verb = rng.choice(["modes", "modes", "roots", "sensitivity", "campbell", "campbell"])
+        verb = rng.choice(["modes", "modes", "flexible", "roots", "sensitivity", "campbell",
+                           "campbell"])
         base, options = VERBS[verb]
         opt = rng.choice(sorted(options))
         value = rng.choice(options[opt])
-        argv = [verb, rng.choice(names), *base]
+        model = rng.choice(names)
+        if verb == "flexible":
+            verb, model = "modes", rng.choice(["table7_blade_hinged", "table7_blade_hingeless"])
+        argv = [verb, model, *base]
         if verb == "campbell" and opt != "--rpm":
             argv += ["--rpm", "0:300:3"]
         if verb == "campbell" and rng.random() < 0.15 and opt not in ("--harmonics",):

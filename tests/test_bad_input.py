@@ -11,19 +11,9 @@ from rotortrain.common import ModelError, loads
 from rotortrain.common.source import MAX_FILE_BYTES, MAX_NESTING
 
 from conftest import toml_model
+from test_validation_cli import D12, S12
 
-CHAIN = """
-[[disk]]
-id = "d1"
-inertia = 1.0
-[[disk]]
-id = "d2"
-inertia = 2.0
-[[shaft]]
-id = "s1"
-between = ["d1", "d2"]
-stiffness = 100.0
-"""
+CHAIN = D12 + S12      # d1 (1 kg m^2) -- s1 (10 N m/rad) -- d2 (2 kg m^2)
 ROTOR = """
 [[rotor]]
 id = "r1"
@@ -101,7 +91,7 @@ def test_deep_nesting_is_refused_before_parsing(capsys, model_file, opener, clos
     and fail on the unknown key, one more is refused by depth with the line."""
     deep = model_file(toml_model(CHAIN + "x = " + opener * 100_000 + "1" + closer * 100_000 + "\n"))
     code, err = _err(capsys, ["validate", deep])
-    assert code == 2 and f"nested deeper than {MAX_NESTING} levels" in err and "line 15" in err
+    assert code == 2 and f"nested deeper than {MAX_NESTING} levels" in err and "line 16" in err
     body = CHAIN + 'x = ' + opener * MAX_NESTING + "1" + closer * MAX_NESTING + "\n"
     with pytest.raises(ModelError, match="unknown key.*'x'"):
         loads(toml_model(body))
@@ -157,7 +147,7 @@ def test_nothing_free_to_move(capsys, model_file):
     """Every disk grounded or geared to a grounded one, no rotor: refused (exit 2) by
     validation, so by every verb; a rotor on a grounded hub still moves and is accepted."""
     body = CHAIN.replace('id = "d1"', 'id = "d1"\ngrounded = true').replace(
-        "[[shaft]]\nid = \"s1\"\nbetween = [\"d1\", \"d2\"]\nstiffness = 100.0",
+        "[[shaft]]\nid = \"s1\"\nbetween = [\"d1\", \"d2\"]\nstiffness = 10.0",
         "[[gear]]\nid = \"g1\"\nbetween = [\"d1\", \"d2\"]\nratio = 3.0")
     path = model_file(toml_model(body))
     for verb in (["validate"], ["modes"], ["modes", "--solver", "tmm"]):

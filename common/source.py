@@ -24,9 +24,13 @@ _KINDS = ((stat.S_ISDIR, "a directory"), (stat.S_ISFIFO, "a named pipe (FIFO)"),
           (stat.S_ISSOCK, "a socket"))
 _BOMS = ((b"\x00\x00\xfe\xff", "UTF-32"), (b"\xff\xfe\x00\x00", "UTF-32"),
          (b"\xfe\xff", "UTF-16"), (b"\xff\xfe", "UTF-16"))
-# the tokens that matter for nesting: strings and comments (skipped whole) and brackets
-_TOKENS = re.compile(r'"""(?:[^\\]|\\.)*?"""|\'\'\'.*?\'\'\'|"(?:[^"\\\n]|\\.)*"|\'[^\'\n]*\''
-                     r"|#[^\n]*|[\[\]{}]", re.S)
+# the tokens that matter for nesting: strings and comments (skipped whole, an unterminated
+# one to the end of its line or of the text: the parser reports it) and brackets; possessive
+# repeats (Python >= 3.11) keep every string linear, never quadratic
+_TOKENS = re.compile(r'"""(?:[^"\\]++|\\.|"(?!""))*+(?:"""|\Z)'
+                     r"|'''(?:[^']++|'(?!''))*+(?:'''|\Z)"
+                     r'|"(?:[^"\\\n]++|\\.)*+"?'
+                     r"|'[^'\n]*+'?|#[^\n]*+|[\[\]{}]", re.S)
 
 
 def file_kind(mode: int) -> str | None:
@@ -99,6 +103,8 @@ def check_text(text: str, source: str | None = None) -> None:
     recursive TOML parser could exhaust the stack)."""
     if len(text) > MAX_FILE_BYTES:
         raise _too_big(len(text), source, unit="characters")
+    if text.count("[") + text.count("{") <= MAX_NESTING:
+        return                  # cannot be deeper (C-speed; skips the scan of most files)
     depth = 0
     for tok in _TOKENS.finditer(text):
         c = tok.group()

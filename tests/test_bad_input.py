@@ -98,9 +98,22 @@ def test_deep_nesting_is_refused_before_parsing(capsys, model_file, opener, clos
     with pytest.raises(ModelError, match="nested deeper"):
         loads(toml_model(CHAIN + "x = " + opener * (MAX_NESTING + 1) + "1"
                          + closer * (MAX_NESTING + 1) + "\n"))
-    # brackets inside strings and comments do not count
-    quoted = '# ' + "[" * 99 + '\ntitle = "' + "[" * 99 + '"\n'
-    assert loads('schema = 1\nname = "q"\n' + quoted + CHAIN).title == "[" * 99
+    # brackets inside strings (with escaped quotes) and comments do not count
+    quoted = ('# ' + "[" * 99 + '\ntitle = "\\"' + "[" * 99 + '"\nprovenance = """\n'
+              + "{" * 99 + '"\n"""\n')
+    model = loads('schema = 1\nname = "q"\n' + quoted + CHAIN)
+    assert model.title == '"' + "[" * 99 and model.provenance == "{" * 99 + '"\n'
+
+
+def test_nesting_scan_is_linear_on_unterminated_strings():
+    """An unterminated string of 60 MB must not make the scan quadratic (possessive
+    repeats): it ends with TOML's own syntax error, not a hang (60 s guard)."""
+    import time
+
+    t0 = time.process_time()
+    with pytest.raises(ModelError, match="TOML syntax error"):
+        loads('schema = 1\nx = ' + "[" * 20 + '"""' + "y" * 60_000_000 + "[" * 20)
+    assert time.process_time() - t0 < 60
 
 
 def test_integer_beyond_python_str_limit(capsys, model_file):

@@ -15,7 +15,7 @@ import pytest
 from scipy.optimize import linear_sum_assignment
 
 import rotortrain
-from rotortrain.common import from_dict
+from rotortrain.common import ModelError, from_dict
 from rotortrain.fem import reduced_matrices
 
 CASES = 300
@@ -69,8 +69,15 @@ def random_tree(rng, n_max=40, damped=False, decades=6.0):
             disks[int(i)]["grounded"] = True
     if damped:
         disks[int(rng.integers(len(disks)))]["damping"] = float(10 ** rng.uniform(-2, 1))
-    return from_dict({"schema": 1, "name": "random", "disk": disks, "shaft": shafts,
-                      "gear": gears})
+    data = {"schema": 1, "name": "random", "disk": disks, "shaft": shafts, "gear": gears}
+    try:
+        return from_dict(data)
+    except ModelError as exc:       # every disk held: refused (nothing is free to move)
+        if "nothing is free to move" not in str(exc):
+            raise
+        for d in disks:             # the same tree, free (no draw of rng changes)
+            d.pop("grounded", None)
+        return from_dict(data)
 
 
 DPS = 50   # reference digits (a 70-digit run gives the same float64 values: 55 trees checked)

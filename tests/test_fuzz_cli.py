@@ -65,7 +65,9 @@ def _val(v):
     if isinstance(v, int):
         return str(v)
     if isinstance(v, float):
-        return "nan" if math.isnan(v) else ("inf" if v > 0 else "-inf") if math.isinf(v) else repr(v)
+        if math.isnan(v):
+            return "nan"
+        return ("inf" if v > 0 else "-inf") if math.isinf(v) else repr(v)
     if isinstance(v, str):
         return json.dumps(v, ensure_ascii=False)
     if isinstance(v, list):
@@ -167,7 +169,8 @@ def mutate(rng: random.Random, name: str):
                 target[field] = [target[field]]
             if depth > 32:
                 return dumps(data), f"{kind} {sec}[{i}].{field} x{depth}", ["nested deeper"], meta
-        return dumps(data), f"{kind} {sec}[{i}].{field}", [where, (f"'{field}'", f"({field})")], meta
+        expect = [where, (f"'{field}'", f"({field})")]
+        return dumps(data), f"{kind} {sec}[{i}].{field}", expect, meta
     if kind == "add_key":
         el["colour"] = "red"
         return dumps(data), f"add key {sec}[{i}].colour", [label, ("'colour'",)], meta
@@ -191,7 +194,8 @@ def mutate(rng: random.Random, name: str):
         meta["underscore"] = isinstance(new, str) and new.startswith("_")
         valid_name = isinstance(new, str) and re.fullmatch(r"[A-Za-z0-9_-]+", new)
         expect = LOOSE if valid_name else [(f"{sec} #{i + 1}",), ("'id'",)]
-        return dumps(data), f"id {sec}[{i}] -> {new!r:.20} ({'all refs' if consistent else 'alone'})", expect, meta
+        how = "all refs" if consistent else "alone"
+        return dumps(data), f"id {sec}[{i}] -> {new!r:.20} ({how})", expect, meta
     if kind == "remove_section":
         victim = rng.choice([s for s in SECTIONS if s in data] + ["symmetry", "schema", "name"])
         data.pop(victim, None)
@@ -397,7 +401,7 @@ def cross_check(path, damped, extra=()):
         bad = np.flatnonzero(np.abs(f - t) > tol)
         if bad.size:
             k = bad[0]
-            return (f"FEM {f[k]!r} Hz vs TMM {t[k]!r} Hz (mode {k + 1}, relative "
+            return (f"FEM {float(f[k])!r} Hz vs TMM {float(t[k])!r} Hz (mode {k + 1}, relative "
                     f"{abs(f[k] - t[k]) / max(abs(t[k]), 1e-300):.2g})", "both")
     return None, None
 
@@ -536,7 +540,8 @@ def _option_cases():
         if verb == "campbell" and rng.random() < 0.15 and opt not in ("--harmonics",):
             argv = [a for a in argv if a not in ("tmm",) and a != "--solver"] + FEM_CAMPBELL
         argv += [opt, value]
-        cases.append(pytest.param(argv, opt, id=f"{k:03d}-{' '.join(argv[:2])} {opt} {value!r:.12}"))
+        name = f"{k:03d}-{' '.join(argv[:2])} {opt} {value!r:.12}"
+        cases.append(pytest.param(argv, opt, id=name))
     return cases
 
 

@@ -172,6 +172,11 @@ def main(argv=None) -> int:
 def _run(args) -> int:
     import rotortrain
 
+    if getattr(args, "plot", None) is not None:
+        from rotortrain.plots import plot_target
+
+        args.plot = str(plot_target(args.plot))    # before any analysis: the path written
+
     if args.verb == "models":
         from rotortrain.models import bundled_names, load_bundled
 
@@ -219,7 +224,10 @@ def _run(args) -> int:
             raise RotortrainError(f"--count must be >= 1 (got {args.count})")
         if args.workers < 1:
             raise RotortrainError(f"--workers must be >= 1 (got {args.workers})")
-        grid = parse_grid(args.rpm)
+        try:
+            grid = parse_grid(args.rpm)
+        except RotortrainError as exc:
+            raise RotortrainError(f"--rpm {args.rpm!r}: {exc}") from None
         model = rotortrain.load(args.model)
         if args.workers > 1 and not args.fast:
             used = plan_workers(args.workers, len(grid))
@@ -272,14 +280,19 @@ def _sensitivity(args) -> int:
     import rotortrain
     from rotortrain import sensitivity_report
 
+    from rotortrain.common import RotortrainError
+    from rotortrain.common.parameters import resolve_params
+
     model = rotortrain.load(args.model)
     params = None
     if args.params is not None:
         params = [p.strip() for p in args.params.split(",")]
         if not all(params):
-            from rotortrain.common import RotortrainError
-
-            raise RotortrainError(f"--params {args.params!r}: empty name in the list")
+            raise RotortrainError(f"--params {args.params!r:.80}: empty name in the list")
+        try:                    # before the solve: the error names the option
+            resolve_params(model, params, blades=args.blades)
+        except RotortrainError as exc:
+            raise RotortrainError(f"--params: {exc}") from None
     options = sensitivity_report.solver_options(model, args.blades, args.rotor, args.count,
                                                 args.fmax, args.elements, args.steps)
     # --compare runs every back-end: each takes its own of --elements / --steps

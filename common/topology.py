@@ -7,10 +7,22 @@ rigid-body motion of the free system.
 """
 from __future__ import annotations
 
+import math
 from collections import deque
 from dataclasses import dataclass
 
 from .errors import ModelError
+
+
+# Largest product of gear ratios along any path of the tree (and smallest, its inverse).
+# Measured on geared chains against a 50-digit reference (tests/test_gear_ratio_limits.py;
+# inertias and stiffnesses at the ends of their ranges, heavy end first or last in the file):
+# undamped, both back-ends are within 3.1e-14 up to 1e120; at 1e125 the TMM drifts to
+# 4.5e-13, at 1e130 it loses modes and at 1e150 the FEM's T^T M T overflows (J f^2 > 1.8e308).
+# Damped, the TMM is within 1e-13 up to 1e80 and 1e-6 off at 1e100 (|s|^2 J n^2 squared in the
+# log-derivative overflows). The limit keeps a factor >= 1e20 below the last clean figure:
+# the product of two gears at the ends of the ratio range.
+GEAR_PRODUCT_LIMIT = 1e60
 
 
 @dataclass(frozen=True)
@@ -72,6 +84,46 @@ def check_topology(model) -> None:
         raise ModelError(f"the model is disconnected: disk(s) {', '.join(missing)} are not "
                          f"joined to '{first}' by any shaft or gear",
                          element=f"disk '{missing[0]}'", field=None, source=model.source)
+    check_gear_products(model, tree_adj)
+
+
+def check_gear_products(model, tree_adj) -> None:
+    """Raise ModelError when the gear ratios multiply beyond GEAR_PRODUCT_LIMIT (or below its
+    inverse) along a path of the tree (tree_adj: disk -> [(disk, element id)]).
+
+    The rigid-rotation factor of every disk (gears scale the angle, shafts do not) is
+    carried as log10 so that the check itself cannot overflow; the message names the gears
+    on the path between the disks with the smallest and the largest factor and their product.
+    """
+    if not model.gears:
+        return
+    ratio = {g.id: abs(g.ratio) for g in model.gears}
+    first = model.disks[0].id
+    logf = {first: 0.0}
+    todo = [first]
+    sides = {g.id: g.between for g in model.gears}
+    while todo:
+        x = todo.pop()
+        for y, eid in tree_adj[x]:
+            if y in logf:
+                continue
+            step = 0.0
+            if eid in ratio:
+                step = math.log10(ratio[eid]) * (1.0 if sides[eid][0] == x else -1.0)
+            logf[y] = logf[x] + step
+            todo.append(y)
+    lo = min(logf, key=logf.get)
+    hi = max(logf, key=logf.get)
+    spread = logf[hi] - logf[lo]
+    limit = math.log10(GEAR_PRODUCT_LIMIT)
+    if spread <= limit * (1.0 + 1e-12):
+        return
+    gears = [e for e in _path(tree_adj, lo, hi) if e in ratio]
+    raise ModelError(f"the gear ratios multiply to 1e{spread:+.1f} between disk '{lo}' and disk "
+                     f"'{hi}' (gears {', '.join(gears)}); the product of the ratios along any "
+                     f"path must lie within 1e-{limit:.0f} ... 1e{limit:.0f}: beyond it the "
+                     "referred inertias J n^2 overflow in both back-ends",
+                     element=f"gear '{gears[-1]}'", field="ratio", source=model.source)
 
 
 def _reach(adj, start):

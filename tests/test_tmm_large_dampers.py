@@ -1,0 +1,293 @@
+"""Lumped damped TMM with huge dampers (issue 13 item 2): shaft dampers 1e4 ... 1e30 N m s/rad
+on a 3-disk chain and a lag damper of 1e12 on a rigid-blade rotor.
+
+A huge damper locks its shaft: the roots tend to those of the model with that shaft rigid,
+plus a slow real root ~ -k/c and a fast one ~ -c (1/J1 + 1/J2); they span up to 54 decades.
+Truth: the exact characteristic polynomial det(s^2 M + s C + K) (rational coefficients from
+the float inputs, Laplace expansion in fractions), its roots by mpmath.polyroots at 50 digits,
+Newton-polished on the exact polynomial (no back-end code). Before the fix the modal-damping
+predictor's (-c + sqrt(c^2 - 4 m k)) / 2m cancelled to exactly 0 for c >= 1e16 and the
+corrector divided by it (ZeroDivisionError in solve_damped).
+"""
+from fractions import Fraction
+
+import mpmath
+import numpy as np
+import pytest
+from scipy.optimize import linear_sum_assignment
+
+import rotortrain
+from rotortrain.cli import main
+from rotortrain.common import loads
+from rotortrain.common.blade import rigid_blade
+
+from conftest import toml_model
+from test_fem_rotor import rotor_model
+
+DAMPERS = [1e4, 1e10, 1e16, 1e20, 1e30]
+REL = 1e-9                      # every eigenvalue, relative to its own |s|
+
+
+def _mul(a, b):
+    out = [Fraction(0)] * (len(a) + len(b) - 1)
+    for i, x in enumerate(a):
+        for j, y in enumerate(b):
+            out[i + j] += x * y
+    return out
+
+
+def _det(P):
+    """det of a square matrix of polynomials (ascending coefficient lists), exactly."""
+    if len(P) == 1:
+        return P[0][0]
+    out = [Fraction(0)]
+    for j in range(len(P)):
+        term = _mul(P[0][j], _det([row[:j] + row[j + 1:] for row in P[1:]]))
+        sign = -1 if j % 2 else 1
+        out = [(out[i] if i < len(out) else 0) + sign * (term[i] if i < len(term) else 0)
+               for i in range(max(len(out), len(term)))]
+    return out
+
+
+def _trim(a):
+    while len(a) > 1 and a[-1] == 0:
+        a = a[:-1]
+    return a
+
+
+def _divmod(a, b):
+    """Quotient and remainder of polynomials (ascending coefficients, Fractions)."""
+    a, q = list(a), [Fraction(0)] * max(len(a) - len(b) + 1, 1)
+    while len(a) >= len(b) and any(a):
+        f = a[-1] / b[-1]
+        q[len(a) - len(b)] = f
+        for i, y in enumerate(b):
+            a[len(a) - len(b) + i] -= f * y
+        a = _trim(a[:-1]) if len(a) > 1 else a
+    return _trim(q), _trim(a)
+
+
+def _gcd(a, b):
+    while any(b):
+        a, b = b, _divmod(a, b)[1]
+    return [c / a[-1] for c in a]
+
+
+def _square_free(p):
+    """Yun: [(q_m, m)] with p = const x prod q_m^m, every q_m square-free (exactly)."""
+    dp = _trim([i * c for i, c in enumerate(p)][1:])
+    g = _gcd(p, dp)
+    w, y = _divmod(p, g)[0], _divmod(dp, g)[0]
+    out, m = [], 1
+    while len(w) > 1:
+        dw = _trim([i * c for i, c in enumerate(w)][1:])
+        z = [a - b for a, b in zip(y + [0] * len(dw), dw + [0] * len(y))]
+        z = _trim(z)
+        h = _gcd(w, z) if any(z) else w
+        out.append((h, m))
+        w, y = _divmod(w, h)[0], _divmod(z, h)[0] if any(z) else [Fraction(0)]
+        m += 1
+    return out
+
+
+def _simple_roots(coeffs):
+    """Roots of a square-free polynomial (ascending mpf coefficients), Newton-polished."""
+    if len(coeffs) < 2:
+        return []
+    out = []
+    for x in mpmath.polyroots(coeffs, maxsteps=500, extraprec=400, asc=True):
+        for _ in range(6):
+            v, dv = mpmath.polyval(coeffs, x, derivative=True, asc=True)
+            x -= v / dv
+        assert abs(mpmath.polyval(coeffs, x, asc=True)) <= mpmath.mpf(10) ** (
+            -mpmath.mp.dps + 15) * mpmath.polyval([abs(c) for c in coeffs], abs(x), asc=True)
+        out.append(x)
+    return out
+
+
+def reference_roots(M, C, K, dps=50):
+    """Roots s (Im s >= 0) of det(s^2 M + s C + K), each as often as its multiplicity
+    (square-free factors of the exact polynomial); the s = 0 roots of the free model's
+    rigid rotation (a double root when undamped) are its one rigid-body mode."""
+    n = len(M)
+    p = _trim(_det([[[Fraction(K[i][j]), Fraction(C[i][j]), Fraction(M[i][j])]
+                     for j in range(n)] for i in range(n)]))
+    assert len(p) - 1 == 2 * n              # M regular: degree 2n
+    zeros = next(i for i, c in enumerate(p) if c != 0)
+    out = [0j] * min(zeros, 1)
+    with mpmath.workdps(dps + 20):
+        for q, mult in _square_free(p[zeros:]):
+            for x in _simple_roots([mpmath.mpf(c.numerator) / c.denominator for c in q]):
+                im = 0.0 if abs(x.imag) <= 10 ** (5 - dps) * abs(x) else x.imag
+                out += [complex(x.real, im)] * mult
+    return np.array([z for z in out if z.imag >= 0])
+
+
+def assert_matches(got, ref, rel=REL):
+    """Same number of roots; every one within rel of its reference (by |s|), zeros exact."""
+    assert len(got) == len(ref)
+    d = np.abs(got[:, None] - ref[None, :]) / np.where(ref == 0, 1.0, np.abs(ref))[None, :]
+    i, j = linear_sum_assignment(np.minimum(d, 1e6))
+    err = d[i, j]
+    assert np.all(got[i][ref[j] == 0] == 0)
+    assert np.max(err[ref[j] != 0]) <= rel, (err, got[i], ref[j])
+    # a real root stays real, and no root crosses the imaginary axis (Re s of the other sign;
+    # an exact 0 only where |Re s| is below rel |s|)
+    assert np.all((got[i].imag == 0) == (ref[j].imag == 0))
+    a, b = got[i].real, ref[j].real
+    assert np.all((a * b > 0) | ((a == 0) & (np.abs(b) <= rel * np.abs(ref[j]))) | (b == 0))
+
+
+CHAIN = """
+    [[disk]]
+    id = "d1"
+    inertia = 1.0
+    [[disk]]
+    id = "d2"
+    inertia = 2.0
+    [[disk]]
+    id = "d3"
+    inertia = 3.0
+    [[shaft]]
+    id = "s1"
+    between = ["d1", "d2"]
+    stiffness = 1.0e6
+    damping = {c}
+    [[shaft]]
+    id = "s2"
+    between = ["d2", "d3"]
+    stiffness = 4.0e6
+    """
+
+
+def chain_matrices(c):
+    k1, k2 = 1.0e6, 4.0e6
+    return ([[1.0, 0, 0], [0, 2.0, 0], [0, 0, 3.0]], [[c, -c, 0], [-c, c, 0], [0, 0, 0]],
+            [[k1, -k1, 0], [-k1, k1 + k2, -k2], [0, -k2, k2]])
+
+
+@pytest.mark.parametrize("c", DAMPERS)
+def test_chain_with_huge_shaft_damper_matches_mpmath(c):
+    """Every eigenvalue to 1e-9 of its |s|, the locked pair's tiny Re s < 0 included by
+    sign; the certificate holds."""
+    model = loads(toml_model(CHAIN.format(c=repr(c))))
+    res = rotortrain.tmm.modes(model)
+    assert res.diagnostics["certificate_ok"]
+    assert_matches(res.s, reference_roots(*chain_matrices(c)))
+
+
+def rotor_matrices(model, representation):
+    """Rigid-blade rotor at rest (eq. 41 / 47): (blades..., hub, engine) coordinates."""
+    rot = model.rotors[0]
+    b, n, c, k = rigid_blade(rot), rot.blades, rot.lag_damper[0], rot.lag_spring
+    J_E, J_H = model.disk("engine").inertia, model.disk("hub").inertia
+    km = model.shafts[0].stiffness
+    nb = 1 if representation == "collective" else n
+    w = Fraction(n) if representation == "collective" else Fraction(1)
+    size = nb + 2
+    M = [[Fraction(0)] * size for _ in range(size)]
+    C = [[Fraction(0)] * size for _ in range(size)]
+    K = [[Fraction(0)] * size for _ in range(size)]
+    h, e = nb, nb + 1
+    for i in range(nb):
+        M[i][i] = w * Fraction(b.J_xixi)
+        M[i][h] = M[h][i] = -w * Fraction(b.J_xipsi)
+        C[i][i] = w * Fraction(c)
+        K[i][i] = w * Fraction(k)
+    M[h][h] = n * Fraction(b.J_psipsi) + Fraction(J_H)
+    M[e][e] = Fraction(J_E)
+    K[h][h] = K[e][e] = Fraction(km)
+    K[h][e] = K[e][h] = -Fraction(km)
+    return M, C, K
+
+
+@pytest.mark.parametrize("representation", ["collective", "blades"])
+def test_rigid_blade_rotor_with_huge_lag_damper_matches_mpmath(representation):
+    """Lag damper 1e12 N m s/rad per blade (hinged, spring 2e5): the blades lock to the hub
+    (the engine-mast-hub pair of the locked rotor), slow roots ~ -k/c, fast ~ -c/J."""
+    model = rotor_model(dampers=1.0e12)
+    res = rotortrain.tmm.modes(model, rotor=representation)
+    assert res.diagnostics["certificate_ok"]
+    assert_matches(res.s, reference_roots(*rotor_matrices(model, representation)))
+
+
+@pytest.mark.parametrize("c", [1e16, 1e30])
+def test_sensitivities_of_huge_damper_roots_match_mpmath(c):
+    """ds/dk and ds/dc of shaft s1 (where the huge damper sits) against central differences
+    of the mpmath roots (relative step 1e-20 at 50 digits), every mode, to 1e-8 of the
+    normalised sensitivity (p/|s|) ds/dp."""
+    model = loads(toml_model(CHAIN.format(c=repr(c))))
+    res = rotortrain.tmm.sensitivity(model, params=["s1.stiffness", "s1.damping"])
+    keys = list(res.sensitivity_parameters)
+    k1 = 1.0e6
+    for key, p in (("s1.stiffness", k1), ("s1.damping", c)):
+        col = keys.index(key)
+        with mpmath.workdps(60):
+            h = mpmath.mpf(p) * mpmath.mpf(10) ** -20
+
+            def roots(delta, key=key):
+                M, C, K = chain_matrices(c)
+                C = [[Fraction(x) for x in r] for r in C]
+                K = [[Fraction(x) for x in r] for r in K]
+                d = Fraction(mpmath.nstr(delta, 60, strip_zeros=False))
+                if key == "s1.damping":
+                    for i, j, sg in ((0, 0, 1), (1, 1, 1), (0, 1, -1), (1, 0, -1)):
+                        C[i][j] += sg * d
+                else:
+                    for i, j, sg in ((0, 0, 1), (1, 1, 1), (0, 1, -1), (1, 0, -1)):
+                        K[i][j] += sg * d
+                return _roots_mp(M, C, K)
+
+            up, dn = roots(h), roots(-h)
+        for z, ds in zip(res.s, res.ds[:, col]):
+            if z == 0:
+                continue
+            a = up[np.argmin([abs(complex(u) - z) for u in up])]
+            b = dn[np.argmin([abs(complex(v) - z) for v in dn])]
+            fd = complex((a - b) / (2 * h))
+            assert abs(ds - fd) * p / abs(z) <= 1e-8, (key, z, ds, fd)
+
+
+def _roots_mp(M, C, K):
+    """All nonzero roots of det(s^2 M + s C + K) (simple here) at the caller's precision."""
+    n = len(M)
+    p = _trim(_det([[[Fraction(K[i][j]), Fraction(C[i][j]), Fraction(M[i][j])]
+                     for j in range(n)] for i in range(n)]))
+    zeros = next(i for i, c in enumerate(p) if c != 0)
+    return _simple_roots([mpmath.mpf(c.numerator) / c.denominator for c in p[zeros:]])
+
+
+@pytest.mark.parametrize("c", DAMPERS)
+def test_cli_modes_roots_sensitivity_exit_0(c, model_file, capsys):
+    path = model_file(toml_model(CHAIN.format(c=repr(c))))
+    for argv in (["modes", path, "--solver", "tmm", "--json"], ["roots", path],
+                 ["sensitivity", path, "--solver", "tmm"]):
+        assert main(argv) == 0, argv
+        out = capsys.readouterr()
+        assert "Traceback" not in out.err and "nan" not in out.out.lower()
+
+
+def test_cli_rotor_with_huge_lag_damper_exit_0(model_file, capsys):
+    text = toml_model(CHAIN.format(c="0.0")).replace('id = "d3"', 'id = "hub"').replace(
+        '"d2", "d3"', '"d2", "hub"') + """
+[[rotor]]
+id = "r1"
+hub = "hub"
+blades = 3
+root = "hinged"
+root_radius = 0.3
+lag_spring = 2.0e5
+lag_damper = 1.0e12
+[rotor.rigid_blade]
+J_xixi = 256.0
+J_xipsi = 284.8
+J_psipsi = 317.0
+S_xi = 96.0
+"""
+    path = model_file(text)
+    for argv in (["modes", path, "--solver", "tmm"], ["modes", path, "--solver", "tmm",
+                                                      "--rotor", "mbc"],
+                 ["roots", path], ["sensitivity", path, "--solver", "tmm"]):
+        assert main(argv) == 0, argv
+        out = capsys.readouterr()
+        assert "Traceback" not in out.err and "nan" not in out.out.lower()

@@ -16,7 +16,7 @@ from rotortrain.cli import main
 from rotortrain.common import ModelError, from_dict
 from rotortrain.common.topology import GEAR_PRODUCT_LIMIT
 
-from test_tmm_large_dampers import assert_matches, reference_roots
+from test_tmm_large_dampers import assert_matches, reference_roots, toml_text
 
 
 def geared_chain(gears, ratio, J_heavy=1.0, J_light=1.0, k=1.0e6, c=0.0, heavy_first=True,
@@ -63,18 +63,8 @@ def test_six_gears_of_1e30_are_refused_naming_the_gears_and_the_product(model_fi
     assert "gears g1, g2, g3, g4, g5, g6" in msg and "1e+180" in msg and "field 'ratio'" in msg
 
 
-def _toml(data):
-    lines = ['schema = 1', f'name = "{data["name"]}"', 'title = "t"']
-    for table in ("disk", "gear", "shaft"):
-        for row in data[table]:
-            lines.append(f"[[{table}]]")
-            for key, v in row.items():
-                lines.append(f"{key} = {v!r}".replace("'", '"'))
-    return "\n".join(lines) + "\n"
-
-
 def test_six_gears_cli_exit_2_on_every_verb(model_file, capsys):
-    path = model_file(_toml(geared_chain(6, 1e30)[0]))
+    path = model_file(toml_text(geared_chain(6, 1e30)[0]))
     for argv in (["validate", path], ["modes", path], ["modes", path, "--solver", "tmm"],
                  ["sensitivity", path, "--solver", "tmm"], ["roots", path]):
         assert main(argv) == 2, argv

@@ -18,10 +18,9 @@ from scipy.optimize import linear_sum_assignment
 
 import rotortrain
 from rotortrain.cli import main
-from rotortrain.common import loads
+from rotortrain.common import RotortrainError, from_dict, with_parameters
 from rotortrain.common.blade import rigid_blade
 
-from conftest import toml_model
 from test_fem_rotor import rotor_model
 
 DAMPERS = [1e4, 1e10, 1e16, 1e20, 1e30]
@@ -138,26 +137,23 @@ def assert_matches(got, ref, rel=REL):
     assert np.all((a * b > 0) | ((a == 0) & (np.abs(b) <= rel * np.abs(ref[j]))) | (b == 0))
 
 
-CHAIN = """
-    [[disk]]
-    id = "d1"
-    inertia = 1.0
-    [[disk]]
-    id = "d2"
-    inertia = 2.0
-    [[disk]]
-    id = "d3"
-    inertia = 3.0
-    [[shaft]]
-    id = "s1"
-    between = ["d1", "d2"]
-    stiffness = 1.0e6
-    damping = {c}
-    [[shaft]]
-    id = "s2"
-    between = ["d2", "d3"]
-    stiffness = 4.0e6
-    """
+def chain(c, last="d3"):
+    """3-disk chain d1 -s1(1e6, c)- d2 -s2(4e6)- d3 (the last disk's id `last`), as a dict."""
+    return {"schema": 1, "name": "chain", "title": "t",
+            "disk": [{"id": "d1", "inertia": 1.0}, {"id": "d2", "inertia": 2.0},
+                     {"id": last, "inertia": 3.0}],
+            "shaft": [{"id": "s1", "between": ["d1", "d2"], "stiffness": 1.0e6, "damping": c},
+                      {"id": "s2", "between": ["d2", last], "stiffness": 4.0e6}]}
+
+
+def toml_text(data):
+    """TOML text of a model dict of [[disk]], [[gear]] and [[shaft]] tables."""
+    lines = ["schema = 1", f'name = "{data["name"]}"', 'title = "t"']
+    for table in ("disk", "gear", "shaft"):
+        for row in data.get(table, []):
+            lines.append(f"[[{table}]]")
+            lines += [f"{key} = {v!r}".replace("'", '"') for key, v in row.items()]
+    return "\n".join(lines) + "\n"
 
 
 def chain_matrices(c):
@@ -170,7 +166,7 @@ def chain_matrices(c):
 def test_chain_with_huge_shaft_damper_matches_mpmath(c):
     """Every eigenvalue to 1e-9 of its |s|, the locked pair's tiny Re s < 0 included by
     sign; the certificate holds."""
-    model = loads(toml_model(CHAIN.format(c=repr(c))))
+    model = from_dict(chain(c))
     res = rotortrain.tmm.modes(model)
     assert res.diagnostics["certificate_ok"]
     assert_matches(res.s, reference_roots(*chain_matrices(c)))
@@ -216,7 +212,7 @@ def test_sensitivities_of_huge_damper_roots_match_mpmath(c):
     """ds/dk and ds/dc of shaft s1 (where the huge damper sits) against central differences
     of the mpmath roots (relative step 1e-20 at 50 digits), every mode, to 1e-8 of the
     normalised sensitivity (p/|s|) ds/dp."""
-    model = loads(toml_model(CHAIN.format(c=repr(c))))
+    model = from_dict(chain(c))
     res = rotortrain.tmm.sensitivity(model, params=["s1.stiffness", "s1.damping"])
     keys = list(res.sensitivity_parameters)
     k1 = 1.0e6
@@ -259,7 +255,7 @@ def _roots_mp(M, C, K):
 
 @pytest.mark.parametrize("c", DAMPERS)
 def test_cli_modes_roots_sensitivity_exit_0(c, model_file, capsys):
-    path = model_file(toml_model(CHAIN.format(c=repr(c))))
+    path = model_file(toml_text(chain(c)))
     for argv in (["modes", path, "--solver", "tmm", "--json"], ["roots", path],
                  ["sensitivity", path, "--solver", "tmm"]):
         assert main(argv) == 0, argv
@@ -267,9 +263,7 @@ def test_cli_modes_roots_sensitivity_exit_0(c, model_file, capsys):
         assert "Traceback" not in out.err and "nan" not in out.out.lower()
 
 
-def test_cli_rotor_with_huge_lag_damper_exit_0(model_file, capsys):
-    text = toml_model(CHAIN.format(c="0.0")).replace('id = "d3"', 'id = "hub"').replace(
-        '"d2", "d3"', '"d2", "hub"') + """
+ROTOR = """
 [[rotor]]
 id = "r1"
 hub = "hub"
@@ -284,6 +278,10 @@ J_xipsi = 284.8
 J_psipsi = 317.0
 S_xi = 96.0
 """
+
+
+def test_cli_rotor_with_huge_lag_damper_exit_0(model_file, capsys):
+    text = toml_text(chain(0.0, last="hub")) + ROTOR
     path = model_file(text)
     for argv in (["modes", path, "--solver", "tmm"], ["modes", path, "--solver", "tmm",
                                                       "--rotor", "mbc"],
@@ -291,3 +289,37 @@ S_xi = 96.0
         assert main(argv) == 0, argv
         out = capsys.readouterr()
         assert "Traceback" not in out.err and "nan" not in out.out.lower()
+
+
+def test_flexible_blades_huge_lag_damper_refused_naming_the_rotor(model_file, capsys):
+    """Damped flexible TMM: a lag damper of 1e12 (slow root -k/c = -2e-7 1/s) is below the
+    resolution next to s = 0 (it returned a spurious root +3.7e-8 1/s with a failed
+    certificate and exit 0): refused, exit 2; 1e8 (-k/c = -2e-3 1/s) is solved, its slow
+    root within 1e-6 of -k/c (the inertia correction is ~ J k / c^2 ~ 1e-7) and certified."""
+    from rotortrain.tmm.flexible_damped import SLOW_ROOT_FLOOR
+    assert SLOW_ROOT_FLOOR == 1e-6                           # the README's figure
+    with pytest.raises(RotortrainError, match=r"rotor 'r1': field 'lag_damper': 1e\+12 .*"
+                                              r"below 1e-06 x"):
+        rotortrain.tmm.modes(rotor_model(dampers=1.0e12), blades="flexible", count=4)
+    res = rotortrain.tmm.modes(rotor_model(dampers=1.0e8), blades="flexible", count=4)
+    assert res.diagnostics["certificate_ok"]
+    real = res.s[(res.s.imag == 0) & (res.s != 0)]
+    assert np.min(np.abs(real / (-2.0e5 / 1.0e8) - 1.0)) <= 1e-6
+    text = toml_text(chain(0.0, last="hub")) + ROTOR.replace("rigid_blade]", "x]").split("[rotor.x]")[0]
+    path = model_file(text + "[[rotor.segment]]\nspan = [0.3, 4.3]\nmass = 12.0\n"
+                             "lag_stiffness = 1.0e6\n")
+    assert main(["modes", path, "--solver", "tmm", "--blades", "flexible"]) == 2
+    err = capsys.readouterr().err
+    assert "Traceback" not in err and "lag_damper" in err
+
+
+def test_flexible_blades_failed_certificate_is_refused():
+    """A mast damper of 1e10 with flexible blades: its fast root (~ -c / J) lies beyond the
+    blade steps' range on the real axis, so the certificate fails; that used to print the
+    other roots with exit 0, now it is refused naming the check and the damper (the rigid-
+    blade TMM solves it, certified)."""
+    model = with_parameters(rotor_model(), {"mast.damping": 1.0e10})
+    with pytest.raises(RotortrainError, match=r"certificate failed \(real axis: 1 real root.*"
+                                              r"shaft 'mast' damping 1e\+10"):
+        rotortrain.tmm.modes(model, blades="flexible", count=5)
+    assert rotortrain.tmm.modes(model).diagnostics["certificate_ok"]

@@ -57,6 +57,14 @@ from ._flex_damped_roots import real_roots, solve_function, starts_of
 from ._flex_setup import effectively_damped, undamped  # noqa: F401 (public names)
 
 EXTRA = 9               # skeleton roots searched beyond the wanted ones (contour in a gap)
+# A hinged root damper c with spring k adds a slow real root s ~ -k / c next to s = 0, where
+# the blade functions carry an absolute rounding error (Z_g(0) ~ eps x the blade's step
+# stiffnesses): measured on leadlag_validation with hinged roots (sqrt(scale) = 100 rad/s),
+# k / c = 2.4e-7 sqrt(scale) is within 4e-11 of -k / c, 8e-8 sqrt(scale) is 1.7e-9 off and
+# 2.4e-8 sqrt(scale) fails the certificate (a spurious root +3.7e-8 1/s). Below the floor (a
+# factor 12 above the first inaccurate figure) the model is refused (the rigid-blade damped
+# TMM solves such dampers).
+SLOW_ROOT_FLOOR = 1e-6
 GAP = 1.15              # wanted ratio of the skeleton |s| on both sides of the contour
 _TWO_PI = 2.0 * math.pi
 
@@ -222,6 +230,7 @@ def damped_flexible_modes(model, rpm, count, fmax, representation, steps):
         want = n_tree + fs.DEFAULT_LAG_MODES * sum(st0.ncoord)
     sk = _skeleton(model, rpm, representation, steps, want, fmax)
     st, arrs, radius = sk["st"], sk["arrs"], sk["radius"]
+    _check_slow_roots(model, math.sqrt(sk["scale"]))
     bare = dataclasses.replace(model, rotors=(), symmetry=())
     cm = _compile(bare, 0.0, None)          # the drive train WITH its dampers
     groups = _groups(model, st, representation)
@@ -335,6 +344,55 @@ def damped_flexible_modes(model, rpm, count, fmax, representation, steps):
     return np.array(s_all, complex), shapes, np.array(rigid_all, bool), names, diag
 
 
+def _certificate_failure(model, diag):
+    """The refusal message of a failed certificate: the checks that failed, the dampers."""
+    failed = []
+    for rec in diag["functions"]:
+        bad = [text for k, text in (("aberth_converged", "Aberth not converged"),
+                                    ("contour_sampling_ok", "contour phase unresolved"),
+                                    ("roots_inside", "an approximation left the contour"),
+                                    ("conjugate_pairs_ok", "conjugate pairs unbalanced"))
+               if not rec.get(k, True)]
+        if rec["winding_total"] != rec["contour_winding"]:
+            bad.append(f"{rec['winding_total']} of the {rec['contour_winding']} roots inside "
+                       "the contour found")
+        z = rec["roots_at_zero"]
+        if z["winding"] != z["expected"]:
+            bad.append(f"{z['winding']} roots at s = 0, expected {z['expected']}")
+        if bad:
+            failed.append(f"{rec['function']} function: {', '.join(bad)}")
+    ra = diag["real_axis"]
+    if ra["count_at_end"] != ra["expected_count_at_end"]:
+        limit = " (the blade steps' limit)" if ra.get("truncated_at_step_limit") else ""
+        failed.append(f"real axis: {ra['count_at_end'] - ra['expected_count_at_end']} real "
+                      f"root(s) beyond s = {ra['searched'][0]:.3g} 1/s{limit}")
+    dampers = ([f"shaft '{x.id}' damping {x.damping:g}" for x in model.shafts if x.damping]
+               + [f"disk '{d.id}' damping {d.damping:g}" for d in model.disks if d.damping]
+               + [f"rotor '{r.id}' lag_damper {max(r.lag_damper):g}" for r in model.rotors
+                  if r.root == "hinged" and max(r.lag_damper) > 0])
+    return ("damped flexible-blade TMM: the certificate failed (" + "; ".join(failed or
+            ["see diagnostics"]) + "), so the roots are not all resolved; dampers: "
+            + (", ".join(dampers) or "none") + ". Use --blades rigid (the lumped damped TMM "
+            "solves dampers up to 1e30) or smaller dampers")
+
+
+def _check_slow_roots(model, scale):
+    """Refuse a hinged root damper whose slow root k / c (1/s) is below SLOW_ROOT_FLOOR x
+    scale (rad/s, the blades' frequency scale): the root is not resolved next to s = 0."""
+    for r in model.rotors:
+        if r.root != "hinged":
+            continue
+        for i, c in enumerate(r.lag_damper):
+            if c > 0.0 and r.lag_spring / c < SLOW_ROOT_FLOOR * scale:
+                which = f" (blade {i + 1})" if len(set(r.lag_damper)) > 1 else ""
+                raise RotortrainError(
+                    f"rotor '{r.id}': field 'lag_damper'{which}: {c:g} N m s/rad locks the hinge "
+                    f"(slow root -k/c = {-r.lag_spring / c:.3g} 1/s, below "
+                    f"{SLOW_ROOT_FLOOR:g} x the blades' frequency scale {scale:.3g} rad/s, "
+                    "which the damped flexible-blade TMM does not resolve next to s = 0); use "
+                    "--blades rigid (solved for any damper) or a smaller lag_damper")
+
+
 def _coupled_shapes(k, model, cm, groups, data, arrs, s, mult, names, offsets, representation):
     """mult independent shapes of a root s of F_c, and the relative residual of D(s) q."""
     zs, forced = [], []
@@ -395,9 +453,12 @@ def _group_shapes(k, model, groups, g, data, arrs, s, names, offsets, ncoord):
 
 
 def result(model, rpm, count, fmax, representation, steps):
-    """ModalResult of a damped model with flexible blades."""
+    """ModalResult of a damped model with flexible blades; refused (RotortrainError naming
+    the failed checks and the model's dampers) when the certificate fails."""
     s, shapes, rigid, names, diag = damped_flexible_modes(model, rpm, count, fmax,
                                                           representation, steps)
+    if not diag["certificate_ok"]:
+        raise RotortrainError(_certificate_failure(model, diag))
     diag["modes_total"] = len(s)
     diag["rotor"] = representation
     return fs.build_result(model, rpm, s, shapes, rigid, names, count, fmax, diag, damped=True)

@@ -12,7 +12,7 @@ import numpy as np
 from numba import njit
 
 from ._compile import BLADE, GEAR, SHAFT, TOP
-from ._cyclic_kernels import cyclic_modes
+from ._cyclic_kernels import blade_roots, cyclic_modes
 from ._shape_kernels import eigenvectors
 from ._tree_kernels import EPS, log_derivative, winding
 from ._undamped_kernels import undamped_modes
@@ -36,24 +36,6 @@ def _rigid_vector(tree):
         elif tree.kind[i] == GEAR:
             x[i] = tree.n_par[i] * x[tree.parent[i]]
     return x
-
-
-@kernel
-def _quadratic_roots(m, c, k):
-    """Both roots of m s^2 + c s + k = 0 (m > 0, c >= 0, k >= 0), each to full relative
-    accuracy: an overdamped pair is k / q and q / m with q = -(c + sqrt(c^2 - 4 m k)) / 2
-    (the textbook (-c + sqrt(...)) / 2m cancels to 0 once c^2 >> 4 m k, e.g. the slow
-    root -k / c of a shaft damper of 1e16 N m s/rad; an exact 0 made the corrector divide
-    by zero); the discriminant is formed as c^2 (1 - 4 m k / c^2), which does not overflow."""
-    if c > 0.0:
-        r = 4.0 * m * (k / c) / c
-        if r <= 1.0:
-            q = -0.5 * c * (1.0 + math.sqrt(1.0 - r))
-            return complex(k / q, 0.0), complex(q / m, 0.0)
-        im = 0.5 * c * math.sqrt(r - 1.0) / m
-        return complex(-0.5 * c / m, im), complex(-0.5 * c / m, -im)
-    im = math.sqrt(k / m)
-    return complex(0.0, im), complex(0.0, -im)
 
 
 @kernel
@@ -107,7 +89,12 @@ def damped_modes(tree, damp, skel, n_dof, n_rigid, n_zero, omega_lo, omega_hi, r
             x = vec0[:, col].real.copy()
             col += 1
             mm, cc = _modal_coefficients(tree, damp, x)
-            app[k], app[k + 1] = _quadratic_roots(mm, cc, roots[j] ** 2 * mm)
+            # both roots of mm s^2 + cc s + kk to full relative accuracy (the textbook
+            # (-cc + sqrt(cc^2 - 4 mm kk)) / 2mm cancels to exactly 0 once cc^2 >> 4 mm kk,
+            # e.g. the slow root -k/c of a shaft damper of 1e16 N m s/rad, and the corrector
+            # then divided by it); the slow / upper root first
+            big, small = blade_roots(mm, cc, roots[j] ** 2 * mm)
+            app[k], app[k + 1] = small, big
             k += 2
     if n_zero == 1:
         mm, cc = _modal_coefficients(tree, damp, _rigid_vector(tree))

@@ -20,8 +20,9 @@ from .errors import ModelError
 # undamped, both back-ends are within 3.1e-14 up to 1e120; at 1e125 the TMM drifts to
 # 4.5e-13, at 1e130 it loses modes and at 1e150 the FEM's T^T M T overflows (J f^2 > 1.8e308).
 # Damped, the TMM is within 4e-16 at 1e80 (43 configurations), 1e-6 off at 1e100 and gives
-# non-finite shapes at 1e120 (|s|^2 J n^2, squared in the log-derivative, overflows). The limit keeps a factor >= 1e20 below the last clean figure:
-# the product of two gears at the ends of the ratio range.
+# non-finite shapes at 1e120 (|s|^2 J n^2, squared in the log-derivative, overflows). The
+# limit keeps a factor >= 1e20 below the last clean figure: the product of two gears at the
+# ends of the ratio range.
 GEAR_PRODUCT_LIMIT = 1e60
 
 

@@ -22,7 +22,8 @@ from test_tmm_large_dampers import assert_matches, reference_roots, toml_text
 def geared_chain(gears, ratio, J_heavy=1.0, J_light=1.0, k=1.0e6, c=0.0, heavy_first=True,
                  at_heavy=True):
     """d1 -g- d2 -g- ... -g- d(gears+1) (every gear `ratio`: angle(d_i+1) = ratio x angle(d_i)),
-    a shaft s1 (k, c) from the heavy or the light end to disk x, a shaft s2 (1e6) from d3 (or the last disk) to y.
+    a shaft s1 (k, c) from the heavy or the light end to disk x, a shaft s2 (1e6) from d3
+    (or the last disk) to y.
     Returns (model dict, reduced (M, C, K) in fractions over (group, x, y))."""
     n = gears + 1
     mid = min(2, n - 1)

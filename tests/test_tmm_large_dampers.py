@@ -305,7 +305,7 @@ def test_flexible_blades_huge_lag_damper_refused_naming_the_rotor(model_file, ca
     assert res.diagnostics["certificate_ok"]
     real = res.s[(res.s.imag == 0) & (res.s != 0)]
     assert np.min(np.abs(real / (-2.0e5 / 1.0e8) - 1.0)) <= 1e-6
-    text = toml_text(chain(0.0, last="hub")) + ROTOR.replace("rigid_blade]", "x]").split("[rotor.x]")[0]
+    text = toml_text(chain(0.0, last="hub")) + ROTOR.split("[rotor.rigid_blade]")[0]
     path = model_file(text + "[[rotor.segment]]\nspan = [0.3, 4.3]\nmass = 12.0\n"
                              "lag_stiffness = 1.0e6\n")
     assert main(["modes", path, "--solver", "tmm", "--blades", "flexible"]) == 2

@@ -6,14 +6,13 @@ by inverse iteration; ``solve_damped`` adds the 'mbc' cyclic pairs.
 """
 from __future__ import annotations
 
-import cmath
 import math
 
 import numpy as np
 from numba import njit
 
 from ._compile import BLADE, GEAR, SHAFT, TOP
-from ._cyclic_kernels import cyclic_modes
+from ._cyclic_kernels import blade_roots, cyclic_modes
 from ._shape_kernels import eigenvectors
 from ._tree_kernels import EPS, log_derivative, winding
 from ._undamped_kernels import undamped_modes
@@ -90,10 +89,12 @@ def damped_modes(tree, damp, skel, n_dof, n_rigid, n_zero, omega_lo, omega_hi, r
             x = vec0[:, col].real.copy()
             col += 1
             mm, cc = _modal_coefficients(tree, damp, x)
-            kk = roots[j] ** 2 * mm
-            disc = cmath.sqrt(complex(cc * cc - 4.0 * mm * kk, 0.0))
-            app[k] = (-cc + disc) / (2.0 * mm)
-            app[k + 1] = (-cc - disc) / (2.0 * mm)
+            # both roots of mm s^2 + cc s + kk to full relative accuracy (the textbook
+            # (-cc + sqrt(cc^2 - 4 mm kk)) / 2mm cancels to exactly 0 once cc^2 >> 4 mm kk,
+            # e.g. the slow root -k/c of a shaft damper of 1e16 N m s/rad, and the corrector
+            # then divided by it); the slow / upper root first
+            big, small = blade_roots(mm, cc, roots[j] ** 2 * mm)
+            app[k], app[k + 1] = small, big
             k += 2
     if n_zero == 1:
         mm, cc = _modal_coefficients(tree, damp, _rigid_vector(tree))

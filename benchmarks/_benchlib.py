@@ -78,11 +78,23 @@ def tree(n, seed=0):
     return from_dict(spec)
 
 
+def hub(branches):
+    """A hub (J = 50 kg m^2) carrying ``branches`` identical one-disk branches (J = 2 kg m^2,
+    k = 3e6 N m/rad): sqrt(k/J) with multiplicity branches - 1."""
+    from rotortrain.common import from_dict
+
+    disks = [{"id": "h", "inertia": 50.0}] + [{"id": f"b{i}", "inertia": 2.0}
+                                              for i in range(branches)]
+    shafts = [{"id": f"s{i}", "between": ["h", f"b{i}"], "stiffness": 3e6}
+              for i in range(branches)]
+    return from_dict({"schema": 1, "name": f"hub_{branches}", "disk": disks, "shaft": shafts})
+
+
 def build_case(name):
-    """A bench case by name: 'chain_N', 'tree_N' or a bundled model name."""
-    m = re.fullmatch(r"(chain|tree)_(\d+)", name)
+    """A bench case by name: 'chain_N', 'tree_N', 'hub_N' or a bundled model name."""
+    m = re.fullmatch(r"(chain|tree|hub)_(\d+)", name)
     if m:
-        return (chain if m.group(1) == "chain" else tree)(int(m.group(2)))
+        return {"chain": chain, "tree": tree, "hub": hub}[m.group(1)](int(m.group(2)))
     import rotortrain
 
     return rotortrain.load(name)
@@ -140,11 +152,14 @@ def limit_blas(threads):
 
 # ------------------------------------------------------------------ table
 def met(r) -> str:
-    """'yes' / 'NO' for a target '>= Nx' (on ratio) or '< X s' / '<= X s' (on median_s), else ''."""
+    """'yes' / 'NO' for a target '>= Nx' / '<= Nx' (on ratio) or '< X s' / '<= X s' (on
+    median_s), else ''."""
     target = r.get("target") or ""
-    m = re.match(r"\s*>=\s*([\d.]+)\s*x", target)
+    m = re.match(r"\s*(>=|<=)\s*([\d.]+)\s*x", target)
     if m and r.get("ratio") is not None:
-        return "yes" if r["ratio"] >= float(m.group(1)) else "NO"
+        ok = r["ratio"] >= float(m.group(2)) if m.group(1) == ">=" else \
+            r["ratio"] <= float(m.group(2))
+        return "yes" if ok else "NO"
     m = re.match(r"\s*(<=?)\s*([\d.]+)\s*s", target)
     if m and r.get("median_s") is not None:
         limit = float(m.group(2))

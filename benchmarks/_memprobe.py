@@ -2,7 +2,7 @@
 
     python benchmarks/_memprobe.py CASE SOLVER COUNT
 
-CASE: 'chain_N', 'tree_N' or a bundled model; SOLVER: tmm | fem | eigh | tmm.modes |
+CASE: 'chain_N', 'tree_N', 'hub_N' or a bundled model; SOLVER: tmm | fem | eigh | tmm.modes |
 fem.modes; COUNT: number of modes or 'all'. The solver is first run on a second, identical
 instance of the case (Numba kernels loaded, caches of that instance only), then the
 measured instance is solved once from cold arrays (array / matrix build included; for eigh

@@ -396,6 +396,38 @@ def check_selection(count, fmax):
                               "the range 0..fmax has no room")
 
 
+# The largest listing of shapes a solve may build: modes x coordinates entries (200 MB of
+# float64): every mode of a model of up to 5 000 coordinates, or 500 modes of a 50 000-disk
+# chain. Shapes are O(n^2) memory for every mode of n coordinates (20 GB at 50 000 disks).
+MAX_SHAPE_ENTRIES = 25_000_000
+
+
+def check_listing(modes, coordinates, solver, every_root=False):
+    """Refuse (RotortrainError, before allocating) a listing of ``modes`` shapes over
+    ``coordinates`` entries above MAX_SHAPE_ENTRIES, suggesting count / fmax; every_root: the
+    path computes every root whatever the selection (damped, dense FEM), so count and fmax
+    do not help and the message says so."""
+    modes, coordinates = int(modes), int(coordinates)
+    entries = modes * coordinates
+    if entries <= MAX_SHAPE_ENTRIES:
+        return
+
+    def num(x):
+        return f"{x:,}".replace(",", " ")
+
+    size = f"{num(modes)} modes x {num(coordinates)} " \
+           f"coordinates = {num(entries)} shape entries ({entries * 8 / 1e9:.1f} GB)"
+    limit = f"the limit is {num(MAX_SHAPE_ENTRIES)} entries"
+    if every_root:
+        raise RotortrainError(
+            f"{solver}: this model is too large for a path that computes every mode: {size}; "
+            f"{limit}; count and fmax select only among the computed modes here (--count / "
+            "--fmax with few modes run in O(n) memory on undamped lumped trees without rotors)")
+    raise RotortrainError(
+        f"{solver}: listing {size} is refused; {limit}: give --count N or a lower --fmax F "
+        "(count= / fmax= in the API) to list fewer modes")
+
+
 def sort_and_select(modes: list[Mode], count=None, fmax=None) -> list[Mode]:
     """Sort by (frequency, |s|), keep the first ``count`` or those with f <= fmax, index them."""
     modes = sorted(modes, key=lambda m: (m.frequency_hz, m.omega_rad_s))

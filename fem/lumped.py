@@ -325,7 +325,7 @@ def solve(model):
             Q[c.chain, n_rigid:] = Qc
             if n_rigid:
                 Q[:, 0] = c.rigid_q
-            res = _residual_max(c, s[n_rigid:], R, Qc)
+            res = residual_max(c, s[n_rigid:], R, Qc)
             name = ("tridiagonal divide and conquer (dstevd)" if driver == "dstevd" else
                     "tridiagonal MRRR (dstemr)") + ", Rayleigh quotients certified by dqds"
             return s, Q, _rigid_mask(len(s), n_rigid), res, name
@@ -343,7 +343,7 @@ def solve(model):
     if n_rigid:
         Q = np.concatenate([c.rigid_q[:, None], Q], axis=1)
     R = (s * s).real[None, :] * (c.m[:, None] * Q) + c.F.T @ (c.F @ Q)
-    return s, Q, _rigid_mask(len(s), n_rigid), _residual_max(c, s, R, Q), name
+    return s, Q, _rigid_mask(len(s), n_rigid), residual_max(c, s, R, Q), name
 
 
 def _with_rigid(s_el, n_rigid):
@@ -379,7 +379,7 @@ def _knorm(c):
     return c.knorm
 
 
-def _residual_max(c, s, R, Q):
+def residual_max(c, s, R, Q):
     """max over columns of |R| / ((|s|^2 |M| + |K|) |q|) (2-norms), R = (s^2 M + K) q."""
     if Q.shape[1] == 0:
         return 0.0

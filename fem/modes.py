@@ -6,12 +6,12 @@ import numpy as np
 from rotortrain.common import ModalResult, RotortrainError, kinematic_groups, rigid_body_shape
 from rotortrain.common.blade import (check_blade_model, choose_representation,
                                      flexible_mechanisms, rpm_to_rad_s)
-from rotortrain.common.results import check_rpm, check_selection
+from rotortrain.common.results import check_listing, check_rpm, check_selection
 
 from .assemble import coordinate_names, physical_matrices
 from .beam import DEFAULT_ELEMENTS
 from .constraints import mcs_projection, rcs_jacobian, rcs_null_space
-from . import lumped
+from . import large, lumped
 from .eigen import damped, damped_flexibility, damped_twist, undamped_indefinite, undamped_svd
 from .twist import physical_stiffness_factor, stiffness_factor, twist_basis, twist_stiffness
 
@@ -74,6 +74,9 @@ def modes(model, rpm=0.0, count=None, fmax=None, method="mcs", rotor=None, blade
         check_blade_model(model, blades, choose_representation(model, rotor))  # as below
         if np.all(lumped.compiled(model).m > 0.0):
             return _lumped_modes(model, rpm, count, fmax)
+    n_coords = len(coordinate_names(model, choose_representation(model, rotor),
+                                    check_blade_model(model, blades, None), elements))
+    check_listing(n_coords, n_coords, "fem.modes", every_root=True)   # the dense matrices
     Mr, Cr, Kr, E, names = reduced_matrices(model, method, rpm, rotor, blades, elements)
     _check_positive_mass(model, Mr)
     first_order = bool(np.any(Cr != 0.0))  # dampers, or Coriolis terms in 'mbc'
@@ -172,13 +175,25 @@ def _result(model, rpm, s, X, coordinates, rigid, first_order, count, fmax, diag
 
 
 def _lumped_modes(model, rpm, count, fmax):
-    """Undamped lumped tree, MCS (fem/lumped.py: cached O(n) assembly, solver by size)."""
-    s, Q, rigid, residual, solver = lumped.solve(model)
+    """Undamped lumped tree, MCS (fem/lumped.py: cached O(n) assembly, solver by size; with
+    count or fmax on more than large.SELECT_MIN coordinates, fem/large.py: O(n) memory)."""
+    c = lumped.compiled(model)
+    extras = {}
+    got = None
+    if (count is not None or fmax is not None) and c.n > large.SELECT_MIN:
+        got = large.solve(model, c, count, fmax)
+    if got is not None:
+        s, Q, n_rigid, R, solver, extras = got
+        rigid = np.arange(len(s)) < n_rigid
+        residual = lumped.residual_max(c, s, R, Q)
+    else:
+        selected = count is not None or fmax is not None     # here: every mode is computed
+        check_listing(c.n, len(model.disks), "fem.modes", every_root=selected)
+        s, Q, rigid, residual, solver = lumped.solve(model)
     diagnostics = {"method": "mcs", "rotor": None, "blades": None, "dof": int(Q.shape[0]),
                    "constraints": 0, "rigid_body_modes": int(rigid.sum()),
                    "first_order": False, "eigen_solver": solver,
-                   "max_relative_residual": residual}
-    c = lumped.compiled(model)
+                   "max_relative_residual": residual, **extras}
     if c.shafts is None:
         c.shafts = (tuple(model.disk_ids), shaft_arrays(model, model.disk_ids))
     return _result(model, rpm, s, lumped.expand(model, Q), c.shafts[0], rigid, False,

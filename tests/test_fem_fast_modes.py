@@ -110,12 +110,14 @@ def test_uniform_chain_closed_form_and_count():
     n, J, k = 500, 2.0, 3.0e5
     m = chain(np.full(n, J), np.full(n - 1, k))
     res = rotortrain.fem.modes(m, count=20)
-    assert len(res) == 20 and res.diagnostics["eigen_solver"] == TRIDIAGONAL
+    # count on more than fem.large.SELECT_MIN coordinates: the O(n) selected path
+    assert len(res) == 20 and res.diagnostics["eigen_solver"].startswith(
+        "Golub-Kahan bisection (dstebz)")
     j = np.arange(20)
     exact = 2 * math.sqrt(k / J) * np.sin(j * math.pi / (2 * n)) / (2 * math.pi)
     np.testing.assert_allclose(res.frequencies_hz[1:], exact[1:], rtol=1e-12)
     # the fundamental: cos(pi (i + 1/2) / n), ends at +-1
-    assert abs(abs(res.shapes[1, 0]) - 1.0) < 1e-12 and abs(res.shapes[1, -1]) == 1.0
+    assert abs(abs(res.shapes[1, 0]) - 1.0) < 1e-12 and abs(abs(res.shapes[1, -1]) - 1.0) < 1e-12
 
 
 def test_graded_chain_falls_back_to_jacobi():

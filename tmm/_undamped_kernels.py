@@ -176,26 +176,41 @@ def solve_undamped(tree, skel, n_dof, n_rigid, omega_lo, omega_hi, omega_cap, wa
 
 @kernel
 def undamped_result(ints, flts, n_dof, n_zero, omega_lo, omega_hi, omega_cap, want,
-                    rtol_bisect, lead, n_rigid, disk_of, n_names, ends, k, keep_max, fmax):
+                    rtol_bisect, lead, n_rigid, disk_of, n_names, ends, k, keep_max, fmax,
+                    max_entries):
     """One undamped solve mapped to the listing: (x[keep, n_names], torque[keep, h],
-    omega[keep - len(lead)] rad/s, table[roots, 9], stats, residual[entries], total).
+    omega[keep - len(lead)] rad/s, table[roots, 9], stats, residual[shaped entries], total,
+    refused).
 
     The rows are the zero-frequency ``lead`` rows (exact shapes: the first ``n_rigid``
     rigid), then every root entry in ascending order, its station vector on the
     coordinates ``disk_of`` (0 elsewhere), L-inf normalised (``real_rows``); kept: the first
-    ``keep_max`` rows and, fmax >= 0, those with omega / 2 pi <= fmax Hz. table columns:
-    omega, multiplicity, method, evaluations, bracket lo, hi, certificate lo, hi, count
-    jump (rad/s, as ``tree_roots`` returns them)."""
+    ``keep_max`` rows and, fmax >= 0, those with omega / 2 pi <= fmax Hz. Shapes are made
+    for the kept entries only: a root of multiplicity m cut by keep_max gets as many
+    inverse-iteration columns as it has kept entries (not m: the cost is O(n kept^2), not
+    O(n m^2)). refused > 0: keep x n_names would exceed ``max_entries`` (with fmax, known
+    from one count at the cap before the search); then no shape is made (x, torque empty)
+    and refused = keep. table columns: omega, multiplicity, method,
+    evaluations, bracket lo, hi, certificate lo, hi, count jump (rad/s, as ``tree_roots``
+    returns them)."""
     tree, damp = unpack(ints, flts)
     nf = tree.kind.shape[0]
+    n_lead = lead.shape[0]
+    if omega_cap > 0.0:                   # fmax: the listing's size by one count, first
+        below = count_real(tree, omega_cap * omega_cap, np.zeros(nf),
+                           np.zeros(tree.tops.shape[0]))[0]
+        below = min(max(below, n_lead), keep_max)
+        if below * n_names > max_entries:
+            return (np.zeros((0, n_names)), np.zeros((0, ends.shape[0])), np.zeros(0),
+                    np.zeros((0, 9)), np.zeros(9), np.zeros(0), below, below)
     zero = np.zeros(nf)
     skel = FlatDamping(zero, zero, zero)
     out = undamped_modes(tree, skel, n_dof, n_zero, omega_lo, omega_hi, omega_cap, want,
-                         rtol_bisect, True)
+                         rtol_bisect, False)
     roots, mult = out[0], out[1]
-    vec, res = out[10], out[11]
-    n_lead = lead.shape[0]
-    entries = vec.shape[1]
+    entries = 0
+    for j in range(mult.shape[0]):
+        entries += mult[j]
     total = n_lead + entries
     keep = min(total, keep_max)
     om = np.zeros(entries)
@@ -209,6 +224,25 @@ def undamped_result(ints, flts, n_dof, n_zero, omega_lo, omega_hi, omega_cap, wa
             if n_lead + e < keep and om[e] / (2.0 * math.pi) > fmax:
                 keep = n_lead + e
                 break
+    table = np.zeros((roots.shape[0], 9))
+    for j in range(roots.shape[0]):
+        table[j, 0], table[j, 1], table[j, 2], table[j, 3] = roots[j], mult[j], out[2][j], out[3][j]
+        table[j, 4], table[j, 5], table[j, 6], table[j, 7] = out[4][j], out[5][j], out[6][j], out[7][j]
+        table[j, 8] = out[8][j]
+    if keep * n_names > max_entries:
+        return (np.zeros((0, n_names)), np.zeros((0, ends.shape[0])), np.zeros(0), table,
+                out[9], np.zeros(0), total, keep)
+    shaped = max(keep - n_lead, 0)
+    vec = np.zeros((nf, shaped), np.complex128)
+    res = np.zeros(shaped)
+    col = 0
+    for j in range(roots.shape[0]):
+        if col >= shaped:
+            break
+        m = min(mult[j], shaped - col)
+        worst = eigenvectors(tree, skel, complex(0.0, roots[j]), m, vec, col)
+        res[col:col + m] = worst
+        col += m
     x = np.zeros((keep, n_names))
     for r in range(min(n_lead, keep)):
         for i in range(n_names):
@@ -218,12 +252,7 @@ def undamped_result(ints, flts, n_dof, n_zero, omega_lo, omega_hi, omega_cap, wa
             x[r, disk_of[i]] = vec[i, r - n_lead].real
     torque = np.empty((keep, ends.shape[0]))
     real_rows(x, n_rigid, ends, k, torque)
-    table = np.zeros((roots.shape[0], 9))
-    for j in range(roots.shape[0]):
-        table[j, 0], table[j, 1], table[j, 2], table[j, 3] = roots[j], mult[j], out[2][j], out[3][j]
-        table[j, 4], table[j, 5], table[j, 6], table[j, 7] = out[4][j], out[5][j], out[6][j], out[7][j]
-        table[j, 8] = out[8][j]
-    return x, torque, om[:max(keep - n_lead, 0)], table, out[9], res, total
+    return x, torque, om[:max(keep - n_lead, 0)], table, out[9], res, total, 0
 
 
 @kernel

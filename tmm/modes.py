@@ -22,7 +22,8 @@ import math
 import numpy as np
 
 from rotortrain.common import ModalResult, RotortrainError, rigid_body_shape
-from rotortrain.common.results import check_rpm, check_selection, linf_normalise
+from rotortrain.common.results import (MAX_SHAPE_ENTRIES, check_listing, check_rpm,
+                                       check_selection, linf_normalise)
 
 from . import _coldstart
 from ._compile import compile_model
@@ -84,8 +85,12 @@ def modes(model, rpm=0.0, count=None, fmax=None, rotor=None, blades="rigid",
         raise RotortrainError("a blade without lag stiffness (lag_spring 0 at rest) in a damped "
                               "or gyroscopic analysis is not available in the TMM back-end")
     if cm.damped:
+        # every root is computed and shaped (continuation from all undamped roots)
+        check_listing(cm.n_dof, len(cm.names), "tmm.modes", every_root=True)
         return _damped(model, cm, rpm, count, fmax)
     want = cm.n_dof if count is None else min(int(count), cm.n_dof)
+    if fmax is None:                     # refused before the search (fmax: by the kernel)
+        check_listing(want, len(cm.names), "tmm.modes")
     return _undamped(model, cm, rpm, want, _cap(fmax), count, fmax)
 
 
@@ -239,10 +244,13 @@ def _undamped(model, cm, rpm, want, cap, count, fmax):
 
     plan = _plan(model, cm)
     ids, k, c, ends = plan.shafts
-    x, torque, omega, table, stats, res, total = _kernels.undamped_result(
+    x, torque, omega, table, stats, res, total, refused = _kernels.undamped_result(
         cm.ints, cm.flts, cm.n_dof, _n_zero_modes(cm), cm.omega_lo, cm.omega_hi, cap, want,
         RTOL_BISECT, plan.lead, cm.n_rigid, cm.disk_of, len(cm.names), ends, k,
-        _BIG if count is None else int(count), -1.0 if fmax is None else float(fmax))
+        _BIG if count is None else int(count), -1.0 if fmax is None else float(fmax),
+        MAX_SHAPE_ENTRIES)
+    if refused:
+        check_listing(refused, len(cm.names), "tmm.modes")
     keep = x.shape[0]
     s = np.zeros(keep, complex)
     s.imag[plan.n_lead:] = omega

@@ -10,7 +10,7 @@ chain_5000, hub_300 and hub_600 (and chain_5001 for the refusal). Rows, per back
 * ``modes(model, count=5)`` on a fresh model object each call (the O(n) assembly included,
   model parsing not), with the peak memory of the same call in a fresh interpreter
   (benchmarks/_memprobe.py: rss_delta_mb = what the call added to the resident set; the
-  chain and the larger hub; --quick: the chain only).
+  chain and the larger hub; not with --quick).
   Target on the 50 000-disk chain: <= 10 s and <= 2 GB (issue 13: "in seconds within 2 GB";
   before it the FEM allocated 18.6 GiB). The back-ends must agree (frequencies to 1e-10)
   before anything is timed;
@@ -98,7 +98,8 @@ def rows(repeats: int = 3, quick: bool = False) -> list[dict]:
     repeats = max(1, min(repeats, 3))
     chain, hubs = ("chain_5000", ("hub_300", "hub_600")) if quick else \
         ("chain_50000", ("hub_1000", "hub_2000"))
-    out = case_rows(chain, repeats, None if quick else "<= 10 s, <= 2 GB")[0]
+    out = case_rows(chain, repeats, None if quick else "<= 10 s, <= 2 GB",
+                    with_memory=not quick)[0]
     small, t_small = case_rows(hubs[0], repeats, with_memory=False)
     big, t_big = case_rows(hubs[1], repeats, with_memory=not quick)
     out += small + big

@@ -146,6 +146,7 @@ def test_graded_chain_against_tmm():
 
 @pytest.mark.parametrize("backend", BACKENDS, ids=lambda b: b.__name__)
 def test_every_mode_of_a_huge_model_is_refused(backend):
+    assert MAX_SHAPE_ENTRIES == 25_000_000 == 5000 ** 2 == 500 * 50_000     # the README's
     n = math.isqrt(MAX_SHAPE_ENTRIES) + 1
     model = chain(n)
     with pytest.raises(RotortrainError, match="--count"):

@@ -16,6 +16,8 @@ chain_5000, hub_300 and hub_600 (and chain_5001 for the refusal). Rows, per back
   before anything is timed;
 * the hubs: time(hub_2000) / time(hub_1000), target <= 3x (linear in the branches: 2x; the
   old cost, cubic in the multiplicity, 8x; the TMM took 21.7 s on hub_1000 before);
+* every mode of the larger hub (2 001 modes, one root of multiplicity 1 999: an
+  M-orthonormal basis of its eigenspace by one QR of the block, O(n m^2) at BLAS speed);
 * every mode of the 50 000-disk chain: the refusal (RotortrainError before any shape is
   allocated), its time.
 """
@@ -76,6 +78,24 @@ def case_rows(name, repeats, target=None, with_memory=True):
     return out, timing
 
 
+def every_mode_rows(name):
+    """Every mode of a hub (allowed: (B + 1)^2 shape entries): one timed call per back-end,
+    the repeated root listed with its full multiplicity."""
+    from rotortrain import fem, tmm
+
+    out = []
+    for backend in (fem, tmm):
+        model = build_case(name)
+        t = time.perf_counter()
+        res = backend.modes(model)
+        dt = time.perf_counter() - t
+        f = np.abs(res.s)
+        rep = int(np.sum(np.abs(f / f[1] - 1.0) < 1e-12)) if len(f) > 1 else 0
+        out.append(row(SECTION, name, f"{backend.__name__.split('.')[1]}.modes(), every mode",
+                       dt, note=f"{len(f)} modes; the repeated root listed {rep} times (one call)"))
+    return out
+
+
 def refusal_rows(name):
     from rotortrain import fem, tmm
     from rotortrain.common import RotortrainError
@@ -108,6 +128,7 @@ def rows(repeats: int = 3, quick: bool = False) -> list[dict]:
         out.append(row(SECTION, f"{hubs[1]} / {hubs[0]}", f"{key.split('.')[1]}.modes(count=5)"
                        " time ratio", ratio=ratio, target="<= 3x",
                        note="linear in the branches: 2x; cubic in the multiplicity: 8x"))
+    out += every_mode_rows(hubs[1])
     out += refusal_rows("chain_5001" if quick else chain)   # 5 001^2 > MAX_SHAPE_ENTRIES
     return out
 

@@ -1,7 +1,8 @@
 """Selected modes of large undamped lumped trees (``fem.modes`` with count or fmax), O(n) memory.
 
 Used by ``fem.modes`` for a lumped tree of more than SELECT_MIN minimal coordinates when
-count or fmax is given; no dense matrix is formed (a 50 000-disk chain takes a few MB besides
+count or fmax is given, and for every mode of a tree (not a chain) of more than ALL_MIN
+coordinates; no dense matrix is formed (a 50 000-disk chain takes a few MB besides
 the listing). On the minimal coordinates q (``fem.lumped``: M = diag m, K = F^T F, one row of F
 per shaft) the coordinates form a tree (one edge per shaft row, springs to ground on the
 diagonal):
@@ -40,6 +41,8 @@ from rotortrain.common import RotortrainError
 from rotortrain.common.results import check_listing
 
 SELECT_MIN = 200      # more minimal coordinates + count or fmax: this module
+ALL_MIN = 1000        # more coordinates, no chain: every mode by this module too (dense
+                      # eigh / Jacobi SVD are O(n^3): 33 s on a 1 000-branch hub, this 1 s)
 RQ_CHECK = 1e-9       # Rayleigh quotient of a shape vs its certified root (relative)
 BISECT_RTOL = 1e-15   # bisection on the count stops at this relative width (lam)
 _TINY_TOL = 4.0 * np.finfo(float).tiny
@@ -169,26 +172,30 @@ def chain_eigenvalues(c, n_rigid, want):
 
 def _vectors(c, tc, lam, p):
     """p M-orthonormal vectors q [n, p] of the root lam by block inverse iteration with the
-    tree solve (3 steps at sigma = lam (1 - 1e-9)), M-orthogonal to the rigid motion."""
+    tree solve (3 steps at sigma = lam (1 - 1e-9)), M-orthogonal to the rigid motion; the
+    block is M-orthonormalised after every step, or (p > 32) after the last only."""
     n = c.n
     sigma = lam * (1.0 - 1e-9)
     i = np.arange(1, n + 1, dtype=float)[:, None]
     X = 1.0 + 0.5 * np.sin(1.7 * i * np.arange(1, p + 1) + 0.3 * np.arange(p))
     sqrt_m = np.sqrt(c.m)[:, None]
     rigid = c.rigid_q
-    for _ in range(3):
+    for step in range(3):
         X = tc.solve(sigma, c.m[:, None] * X)
         if rigid is not None:
             X -= np.outer(rigid, (c.m * rigid) @ X) / float(c.m @ rigid ** 2)
-        X = np.linalg.qr(sqrt_m * X)[0] / sqrt_m
+        if p <= 32 or step == 2:           # a wide block: one QR at the end (O(n p^2))
+            X = np.linalg.qr(sqrt_m * X)[0] / sqrt_m
+        else:                              # columns of one root stay independent
+            X /= np.max(np.abs(X), axis=0)
     return X
 
 
 def selected_eigenvalues(c, tc, n_rigid, count, fmax, solver="fem.modes"):
     """[(lam, listed, multiplicity)] of the elastic entries wanted by count or fmax (the
     listing size checked before any shape is made)."""
-    if count is not None:
-        want = min(int(count), c.n)
+    if count is not None or fmax is None:
+        want = c.n if count is None else min(int(count), c.n)
     else:
         cap = (2.0 * math.pi * fmax * (1.0 + 1e-12)) ** 2 if math.isfinite(fmax) else math.inf
         want = c.n if not math.isfinite(cap) else min(tc.count(cap), c.n)

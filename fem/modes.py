@@ -180,14 +180,16 @@ def _lumped_modes(model, rpm, count, fmax):
     c = lumped.compiled(model)
     extras = {}
     got = None
-    if (count is not None or fmax is not None) and c.n > large.SELECT_MIN:
+    selected = count is not None or fmax is not None
+    if (selected and c.n > large.SELECT_MIN) or (c.n > large.ALL_MIN and c.chain is None):
+        if not selected:
+            check_listing(c.n, len(model.disks), "fem.modes")
         got = large.solve(model, c, count, fmax)
     if got is not None:
         s, Q, n_rigid, R, solver, extras = got
         rigid = np.arange(len(s)) < n_rigid
         residual = lumped.residual_max(c, s, R, Q)
     else:
-        selected = count is not None or fmax is not None     # here: every mode is computed
         check_listing(c.n, len(model.disks), "fem.modes", every_root=selected)
         s, Q, rigid, residual, solver = lumped.solve(model)
     diagnostics = {"method": "mcs", "rotor": None, "blades": None, "dof": int(Q.shape[0]),

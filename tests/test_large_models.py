@@ -102,6 +102,21 @@ def test_hub_of_300_identical_branches(backend):
     np.testing.assert_allclose(np.abs(top.s[-1]), w_top, rtol=1e-12)
 
 
+@pytest.mark.parametrize("backend", BACKENDS, ids=lambda b: b.__name__)
+def test_every_mode_of_a_1000_branch_hub(backend):
+    """Every mode (fem: the O(n) path above fem.large.ALL_MIN coordinates; tmm: the wide
+    block's QR): 999 entries of k/J, M-orthogonal, and the closed-form top mode."""
+    B, j_hub = 1000, 50.0                   # 1 001 coordinates > fem.large.ALL_MIN
+    res = backend.modes(hub(B, j_hub))
+    assert len(res.s) == B + 1 and res.rigid_body[0]
+    np.testing.assert_allclose(np.abs(res.s[1:B]), math.sqrt(K / J), rtol=1e-12)
+    np.testing.assert_allclose(np.abs(res.s[B]), math.sqrt(K * (1.0 / J + B / j_hub)),
+                               rtol=1e-12)
+    inertia = np.array([j_hub] + [J] * B)
+    gram = _mass_gram(res.shapes, inertia)
+    assert np.max(np.abs(gram - np.eye(B + 1))) < 1e-10
+
+
 def test_graded_random_trees_keep_relative_accuracy():
     """The O(n) path (count certificate, tree solve) on trees over 12 decades against the
     TMM (frequencies, shapes) and the dense FEM path (frequencies); measured worst: 3.4e-14

@@ -17,6 +17,7 @@ from ._tree_kernels import GUARD, _local
 
 
 kernel = njit(cache=True, error_model="numpy")   # x/0 gives inf/nan, guarded where it matters
+WIDE = 32       # a root of higher multiplicity: one LAPACK QR after the block iteration
 
 
 @kernel
@@ -97,9 +98,11 @@ def inverse_iteration(tree, damp, s, m, iters, out, col):
     """m independent eigenvectors at the (possibly multiple) root s into out[:, col:col+m].
 
     Block inverse iteration x <- D(s)^-1 M x with the tree solve, columns orthonormalised
-    in the kinetic-energy inner product sum J conj(x) y after every step. For a root of
-    multiplicity m every direction of its eigenspace is amplified alike, so the m columns
-    span it; for a simple root one column converges to the mode.
+    in the kinetic-energy inner product sum J conj(x) y after every step (m > WIDE: once,
+    after the last step, by ``_orthonormalise_wide``; the columns of one root stay
+    independent). For a root of multiplicity m every direction of its eigenspace is
+    amplified alike, so the m columns span it; for a simple root one column converges to
+    the mode.
     """
     nf = tree.kind.shape[0]
     z = np.zeros(nf, np.complex128)
@@ -123,6 +126,8 @@ def inverse_iteration(tree, damp, s, m, iters, out, col):
                 big = 1.0
             for i in range(nf):
                 blk[i, j] = x[i] / big
+        if m > WIDE:
+            continue
         for j in range(m):
             for q in range(j):
                 dot = 0j
@@ -137,9 +142,26 @@ def inverse_iteration(tree, damp, s, m, iters, out, col):
             if nrm > 0.0:
                 for i in range(nf):
                     blk[i, j] /= nrm
+    if m > WIDE:
+        _orthonormalise_wide(tree, blk)
     for j in range(m):
         for i in range(nf):
             out[i, col + j] = blk[i, j]
+
+
+@kernel
+def _orthonormalise_wide(tree, blk):
+    """blk <- blk R^-1 with sqrt(J) blk = Q R (LAPACK QR): the columns orthonormal in the
+    kinetic-energy inner product, as the Gram-Schmidt of ``inverse_iteration``, in O(n m^2)
+    BLAS-level work instead of its O(n m^2) scalar loop at every step."""
+    nf, m = blk.shape
+    w = np.empty((nf, m), np.complex128)
+    for i in range(nf):
+        r = math.sqrt(tree.inertia[i])
+        for j in range(m):
+            w[i, j] = r * blk[i, j]
+    R = np.linalg.qr(w)[1]
+    blk[:, :] = blk @ np.linalg.inv(R)
 
 
 @kernel

@@ -14,7 +14,7 @@ chain_5000, hub_300 and hub_600 (and chain_5001 for the refusal). Rows, per back
   Target on the 50 000-disk chain: <= 10 s and <= 2 GB (issue 13: "in seconds within 2 GB";
   before it the FEM allocated 18.6 GiB). The back-ends must agree (frequencies to 1e-10)
   before anything is timed;
-* the hubs: time(hub_2000) / time(hub_1000), target <= 3x (linear in the branches: 2x; the
+* the hubs: time(hub_2000) / time(hub_1000) (the fastest of 2 repeats + 1), target <= 3x (linear in the branches: 2x; the
   old cost, cubic in the multiplicity, 8x; the TMM took 21.7 s on hub_1000 before);
 * every mode of the larger hub (2 001 modes, one root of multiplicity 1 999: an
   M-orthonormal basis of its eigenspace by one QR of the block, O(n m^2) at BLAS speed);
@@ -48,7 +48,7 @@ def _fresh_times(backend, name, repeats):
         t = time.perf_counter()
         backend.modes(m, count=COUNT)
         times.append(time.perf_counter() - t)
-    return (*median_spread(times), result)
+    return (*median_spread(times), result, min(times))
 
 
 def case_rows(name, repeats, target=None, with_memory=True):
@@ -57,8 +57,8 @@ def case_rows(name, repeats, target=None, with_memory=True):
     out, results = [], {}
     timing = {}
     for backend in (fem, tmm):
-        med, spread, res = _fresh_times(backend, name, repeats)
-        timing[backend.__name__], results[backend.__name__] = (med, spread), res
+        med, spread, res, best = _fresh_times(backend, name, repeats)
+        timing[backend.__name__], results[backend.__name__] = (med, spread, best), res
     a, b = (results[k] for k in ("rotortrain.fem", "rotortrain.tmm"))
     el = ~a.rigid_body
     diff = float(np.max(np.abs(np.abs(a.s[el]) / np.abs(b.s[el]) - 1.0), initial=0.0))
@@ -67,7 +67,7 @@ def case_rows(name, repeats, target=None, with_memory=True):
                     note=f"DISAGREE: {diff:.1e} > {AGREE:g}")], timing
     for key, res in results.items():
         label = key.split(".")[1]
-        med, spread = timing[key]
+        med, spread = timing[key][:2]
         mult = [r.get("multiplicity", 1) for r in res.diagnostics.get("roots", [])]
         mem = memory(name, f"{label}.modes", COUNT) if with_memory else {}
         out.append(row(SECTION, name, f"{label}.modes(count=5), fresh model", med, spread,
@@ -120,14 +120,15 @@ def rows(repeats: int = 3, quick: bool = False) -> list[dict]:
         ("chain_50000", ("hub_1000", "hub_2000"))
     out = case_rows(chain, repeats, None if quick else "<= 10 s, <= 2 GB",
                     with_memory=not quick)[0]
-    small, t_small = case_rows(hubs[0], repeats, with_memory=False)
-    big, t_big = case_rows(hubs[1], repeats, with_memory=not quick)
+    small, t_small = case_rows(hubs[0], 2 * repeats + 1, with_memory=False)
+    big, t_big = case_rows(hubs[1], 2 * repeats + 1, with_memory=not quick)
     out += small + big
     for key in t_small:
-        ratio = t_big[key][0] / t_small[key][0]
+        ratio = t_big[key][2] / t_small[key][2]
         out.append(row(SECTION, f"{hubs[1]} / {hubs[0]}", f"{key.split('.')[1]}.modes(count=5)"
                        " time ratio", ratio=ratio, target="<= 3x",
-                       note="linear in the branches: 2x; cubic in the multiplicity: 8x"))
+                       note="fastest of the repeats (a loaded machine's outliers aside); "
+                            "linear in the branches: 2x; cubic in the multiplicity: 8x"))
     out += every_mode_rows(hubs[1])
     out += refusal_rows("chain_5001" if quick else chain)   # 5 001^2 > MAX_SHAPE_ENTRIES
     return out

@@ -22,7 +22,8 @@ diagonal):
   every root, so no mode is missed: the count jumps by exactly the listed entries);
 * shapes: block inverse iteration (the same elimination solves K - sigma M, sigma =
   lam (1 - 1e-9); graded trees keep accurate vectors, where a general sparse LU did not) with as
-  many columns as entries of that root are listed, M-orthonormalised (QR of M^1/2 X): a
+  many columns as entries of that root are listed (roots within GROUP_RTOL of each other:
+  one block, split by Rayleigh-Ritz), M-orthonormalised (QR of M^1/2 X): a
   repeated root gets an orthonormal basis of its eigenspace in O(n m^2), m the entries
   listed (not the multiplicity). omega^2 of each shape's Rayleigh quotient |G y|^2 / |y|^2
   must agree with the certified root to RQ_CHECK, else RotortrainError names the mode.
@@ -44,6 +45,7 @@ SELECT_MIN = 200      # more minimal coordinates + count or fmax: this module
 ALL_MIN = 1000        # more coordinates, no chain: every mode by this module too (dense
                       # eigh / Jacobi SVD are O(n^3): 33 s on a 1 000-branch hub, this 1 s)
 RQ_CHECK = 1e-9       # Rayleigh quotient of a shape vs its certified root (relative)
+GROUP_RTOL = 1e-6     # roots closer than this (relative, lam) share one inverse-iteration block
 BISECT_RTOL = 1e-15   # bisection on the count stops at this relative width (lam)
 _TINY_TOL = 4.0 * np.finfo(float).tiny
 _ATTR = "_rotortrain_fem_large"
@@ -191,6 +193,17 @@ def _vectors(c, tc, lam, p):
     return X
 
 
+def _groups(roots):
+    """[(first, end)] runs of roots closer than GROUP_RTOL (relative in lam): one block each,
+    so that the shapes of nearly equal roots come out M-orthogonal."""
+    out, first = [], 0
+    for j in range(1, len(roots) + 1):
+        if j == len(roots) or roots[j][0] > roots[j - 1][0] * (1.0 + GROUP_RTOL):
+            out.append((first, j))
+            first = j
+    return out
+
+
 def selected_eigenvalues(c, tc, n_rigid, count, fmax, solver="fem.modes"):
     """[(lam, listed, multiplicity)] of the elastic entries wanted by count or fmax (the
     listing size checked before any shape is made)."""
@@ -223,8 +236,12 @@ def solve(model, c, count, fmax):
     F = c.F if scipy.sparse.issparse(c.F) else scipy.sparse.csr_matrix(c.F)
     K = (F.T @ F).tocsc()
     cols = [c.rigid_q[:, None]] if n_rigid else []
-    for r_lam, listed, _ in roots:
-        cols.append(_vectors(c, tc, r_lam, listed))
+    for lo, hi in _groups(roots):
+        listed = sum(r[1] for r in roots[lo:hi])
+        X = _vectors(c, tc, roots[lo][0], listed)
+        if hi - lo > 1:                 # close roots: one block, split by Rayleigh-Ritz
+            X = X @ np.linalg.eigh(X.T @ (K @ X))[1]
+        cols.append(X)
     Q = np.concatenate(cols, axis=1) if cols else np.zeros((c.n, 0))
     Qe = Q[:, n_rigid:]
     FQ = F @ Qe

@@ -411,10 +411,7 @@ def check_listing(modes, coordinates, solver, every_root=False):
     entries = modes * coordinates
     if entries <= MAX_SHAPE_ENTRIES:
         return
-
-    def num(x):
-        return f"{x:,}".replace(",", " ")
-
+    num = _num
     size = f"{num(modes)} modes x {num(coordinates)} " \
            f"coordinates = {num(entries)} shape entries ({entries * 8 / 1e9:.1f} GB)"
     limit = f"the limit is {num(MAX_SHAPE_ENTRIES)} entries"
@@ -426,6 +423,20 @@ def check_listing(modes, coordinates, solver, every_root=False):
     raise RotortrainError(
         f"{solver}: listing {size} is refused; {limit}: give --count N or a lower --fmax F "
         "(count= / fmax= in the API) to list fewer modes")
+
+
+def check_work(entries, solver, what, hint):
+    """Refuse (RotortrainError, before allocating) an intermediate array of more than
+    MAX_SHAPE_ENTRIES entries: ``what`` it is, ``hint`` what to do instead."""
+    if int(entries) > MAX_SHAPE_ENTRIES:
+        raise RotortrainError(
+            f"{solver}: {what} needs {_num(entries)} entries ({int(entries) * 8 / 1e9:.1f} GB), "
+            f"above the limit of {_num(MAX_SHAPE_ENTRIES)}: {hint}")
+
+
+def _num(x):
+    """An integer with spaces between thousands (25 000 000)."""
+    return f"{int(x):,}".replace(",", " ")
 
 
 def sort_and_select(modes: list[Mode], count=None, fmax=None) -> list[Mode]:

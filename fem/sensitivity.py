@@ -32,6 +32,7 @@ import scipy.linalg
 
 from rotortrain.common import RotortrainError, RigidBlade, get_parameter, kinematic_groups
 from rotortrain.common.blade import choose_representation, rpm_to_rad_s
+from rotortrain.common.results import check_work
 from rotortrain.common.parameters import (SENSITIVITY_FIELDS, parameter_value,  # noqa: F401
                                           resolve_params, segment_mass_chain,
                                           extended_selection, trim_selection,
@@ -465,6 +466,9 @@ def sensitivity(model, rpm=0.0, params=None, rotor=None, count=None, fmax=None,
     blades = blades or "rigid"
     elements = DEFAULT_ELEMENTS if elements is None else elements
     keys = resolve_params(model, params, blades)
+    n = len(model.disks)
+    check_work(n * n, "fem.sensitivity", f"the dense matrices of {n} disks",
+               "the bordered system of eq. 14c is dense; use --solver tmm with few parameters")
     if blades == "flexible":
         # one mode beyond the selection, so that a repeated root cut by it is seen whole
         # (tmm.flexible_sensitivity does the same)

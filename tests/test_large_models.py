@@ -175,6 +175,19 @@ def test_every_mode_of_a_huge_model_is_refused(backend):
         backend.modes(chain(n, damping=10.0), count=3)
 
 
+def test_sensitivity_of_a_huge_model_is_refused_before_allocating():
+    """fem: its dense matrices (n^2 > the limit); tmm: the tangent stack (8 x parameters x
+    stations > the limit), so that fewer parameters pass."""
+    n = math.isqrt(MAX_SHAPE_ENTRIES) + 1
+    model = chain(n)
+    with pytest.raises(RotortrainError, match="dense"):
+        rotortrain.fem.sensitivity(model, count=2)
+    with pytest.raises(RotortrainError, match="fewer parameters"):
+        rotortrain.tmm.sensitivity(model, count=2)
+    res = rotortrain.tmm.sensitivity(model, count=2, params=["c5.inertia"])
+    assert res.ds.shape == (2, 1)
+
+
 def test_cli_refuses_every_mode_with_exit_2(tmp_path):
     n = math.isqrt(MAX_SHAPE_ENTRIES) + 1
     lines = ['schema = 1', 'name = "big"']

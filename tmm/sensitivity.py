@@ -25,6 +25,7 @@ from __future__ import annotations
 import numpy as np
 
 from rotortrain.common import RotortrainError
+from rotortrain.common.results import check_work
 from rotortrain.common.parameters import (parameter_value, resolve_params, segment_mass_chain,
                                           split_segment_key)
 
@@ -117,8 +118,11 @@ def sensitivity(model, rpm=0.0, params=None, rotor=None, count=None, fmax=None,
             return flexible_sensitivity(model, rpm=rpm, params=params, rotor=rotor,
                                         count=count, fmax=fmax, steps=steps)
     keys = resolve_params(model, params)
-    result = tmm_modes(model, rpm=rpm, count=count, fmax=fmax, rotor=rotor)
     cm = compile_model(model, rpm, rotor)
+    check_work(len(_FIELDS) * len(keys) * cm.tree.kind.shape[0], "tmm.sensitivity",
+               f"the tangent stack of {len(keys)} parameters", "give fewer parameters "
+               "(--params / params=)")
+    result = tmm_modes(model, rpm=rpm, count=count, fmax=fmax, rotor=rotor)
     D, dcyc = _tangent_stack(cm, keys, model)
     modes = result.modes
     source = [None if m.rigid_body else _cyclic_row(cm, m) for m in modes]

@@ -323,3 +323,22 @@ def test_flexible_blades_failed_certificate_is_refused():
                                               r"shaft 'mast' damping 1e\+10"):
         rotortrain.tmm.modes(model, blades="flexible", count=5)
     assert rotortrain.tmm.modes(model).diagnostics["certificate_ok"]
+
+
+def test_flexible_hinge_damper_root_beyond_the_steps_is_stated_not_refused():
+    """A free hinge (no lag spring) with a small lag damper at 565 rpm: the real-axis count
+    stops at the blade steps' limit one short of its end value (a root of the continuous
+    blade beyond |s| ~ 1e8 1/s, which no FEM mesh has either). The result is kept, the
+    diagnostics state the unresolved root and where, and the listed roots equal the FEM's
+    (96 elements) to 1e-6; the hinge's centrifugal stiffness (k = 0 spring) is no slow root
+    to refuse."""
+    model = with_parameters(rotortrain.load("table7_blade_hinged"),
+                            {"r1.c_xi": 1.0, "hub.damping": 0.01})
+    tmm = rotortrain.tmm.modes(model, rpm=565.0, blades="flexible", count=5)
+    fem = rotortrain.fem.modes(model, rpm=565.0, blades="flexible", count=5)
+    ra = tmm.diagnostics["real_axis"]
+    assert tmm.diagnostics["certificate_ok"]
+    assert ra["unresolved_real_roots_beyond"]["roots"] == 1
+    assert ra["unresolved_real_roots_beyond"]["abs_s"] >= 1e6 * 18.0
+    assert not np.any(np.abs(fem.s.imag) < 1e-9)              # no real root in the FEM
+    np.testing.assert_allclose(tmm.s, fem.s, rtol=1e-6)

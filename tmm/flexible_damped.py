@@ -48,6 +48,7 @@ import math
 import numpy as np
 
 from rotortrain.common import RotortrainError, rigid_body_shape
+from rotortrain.common.blade import rigid_blade
 
 from . import _coldstart
 from . import _flex_setup as fs
@@ -65,6 +66,15 @@ EXTRA = 9               # skeleton roots searched beyond the wanted ones (contou
 # factor 12 above the first inaccurate figure) the model is refused (the rigid-blade damped
 # TMM solves such dampers).
 SLOW_ROOT_FLOOR = 1e-6
+# The real-axis search stops where the blade steps' transfer would overflow (|s| = cap). A
+# count there still short of its end value (one negative eigenvalue per damped hinged root
+# coordinate) leaves a real root of the continuous blade beyond the cap unresolved; where the
+# cap is at least UNRESOLVED_FLOOR x the blades' frequency scale that root is far outside any
+# beam model's range (the FEM's meshes have no such root either: table7_blade_hinged with a
+# lag damper at 565 rpm, 96 elements, lists no real root): the result is kept, certified for
+# |s| below the cap, and the diagnostics say so. A count beyond its end value (a lumped
+# damper's fast root past the cap, e.g. a mast damper of 1e10) is refused.
+UNRESOLVED_FLOOR = 1e6
 GAP = 1.15              # wanted ratio of the skeleton |s| on both sides of the contour
 _TWO_PI = 2.0 * math.pi
 
@@ -232,7 +242,7 @@ def damped_flexible_modes(model, rpm, count, fmax, representation, steps):
     fs.check_mode_count(want)
     sk = _skeleton(model, rpm, representation, steps, want, fmax)
     st, arrs, radius = sk["st"], sk["arrs"], sk["radius"]
-    _check_slow_roots(model, math.sqrt(sk["scale"]))
+    _check_slow_roots(model, math.sqrt(sk["scale"]), st.omega0)
     bare = dataclasses.replace(model, rotors=(), symmetry=())
     cm = _compile(bare, 0.0, None)          # the drive train WITH its dampers
     groups = _groups(model, st, representation)
@@ -305,6 +315,13 @@ def damped_flexible_modes(model, rpm, count, fmax, representation, steps):
     zero = next((r["roots_at_zero"] for r in records if r["function"] == "coupled"),
                 {"expected": 0, "winding": 0})
     ok = all(r["certificate_ok"] for r in records) and real_ok
+    top = abs(real_diag["searched"][0])
+    short = real_diag["expected_count_at_end"] - real_diag["count_at_end"]
+    if (not ok and all(r["certificate_ok"] for r in records)
+            and all(r["jump"] == 1 for _, r in real) and short > 0
+            and real_diag.get("truncated_at_step_limit") and top >= UNRESOLVED_FLOOR * scale):
+        real_diag["unresolved_real_roots_beyond"] = {"roots": int(short), "abs_s": float(top)}
+        ok = True                       # certified for |s| below the steps' limit (see above)
     diag = {
         "method": "damped flexible blades: undamped count-certified skeleton, contour |s| = R "
                   "in a skeleton gap, Ehrlich-Aberth on the pole-free characteristic functions "
@@ -378,18 +395,25 @@ def _certificate_failure(model, diag):
             "solves dampers up to 1e30) or smaller dampers")
 
 
-def _check_slow_roots(model, scale):
+def _check_slow_roots(model, scale, omega):
     """Refuse a hinged root damper whose slow root k / c (1/s) is below SLOW_ROOT_FLOOR x
-    scale (rad/s, the blades' frequency scale): the root is not resolved next to s = 0."""
+    scale (rad/s, the blades' frequency scale): the root is not resolved next to s = 0.
+    k (N m/rad) is the hinge's lag stiffness: the spring plus the centrifugal term
+    omega^2 e S_xi (omega rad/s, e the hinge offset, S_xi the blade's first moment, eq. 34);
+    k = 0 is the exact hinge mechanism at s = 0 (counted, not a slow root)."""
     for r in model.rotors:
         if r.root != "hinged":
             continue
+        stiffness = r.lag_spring + omega * omega * r.root_radius * rigid_blade(r).S_xi
+        if stiffness == 0.0:
+            continue
         for i, c in enumerate(r.lag_damper):
-            if c > 0.0 and r.lag_spring / c < SLOW_ROOT_FLOOR * scale:
+            if c > 0.0 and stiffness / c < SLOW_ROOT_FLOOR * scale:
                 which = f" (blade {i + 1})" if len(set(r.lag_damper)) > 1 else ""
                 raise RotortrainError(
                     f"rotor '{r.id}': field 'lag_damper'{which}: {c:g} N m s/rad locks the hinge "
-                    f"(slow root -k/c = {-r.lag_spring / c:.3g} 1/s, below "
+                    f"(slow root -k/c = {-stiffness / c:.3g} 1/s with the hinge's lag "
+                    f"stiffness k = {stiffness:.3g} N m/rad, below "
                     f"{SLOW_ROOT_FLOOR:g} x the blades' frequency scale {scale:.3g} rad/s, "
                     "which the damped flexible-blade TMM does not resolve next to s = 0); use "
                     "--blades rigid (solved for any damper) or a smaller lag_damper")

@@ -21,7 +21,7 @@ import pytest
 from scipy.optimize import linear_sum_assignment
 
 import rotortrain
-from rotortrain.common import RotortrainError, from_dict
+from rotortrain.common import ModelError, RotortrainError, from_dict
 from test_tmm_random_trees import reference_matrices
 
 TREES = 1200
@@ -63,8 +63,16 @@ def damped_tree(rng):
             disks[int(i)]["grounded"] = True
     if not any("damping" in x for x in shafts + disks):
         disks[int(rng.integers(n))]["damping"] = 2.0 * math.sqrt(J[0]) * 10.0
-    return from_dict({"schema": 1, "name": "damped_random", "disk": disks, "shaft": shafts,
-                      "gear": gears})
+    data = {"schema": 1, "name": "damped_random", "disk": disks, "shaft": shafts,
+            "gear": gears}
+    try:
+        return from_dict(data)
+    except ModelError as exc:          # every disk grounded or geared to one: build it free
+        if "nothing is free to move" not in str(exc):
+            raise
+        for d in disks:                # (no random draw changes: the trees stay the same)
+            d.pop("grounded", None)
+        return from_dict(data)
 
 
 def trees():

@@ -195,7 +195,7 @@ def _fem_schur_mesh(rotor, omega, w, elements):
     z = D[0, 0] - D[0, 1:] @ np.linalg.solve(D[1:, 1:], D[1:, 0])
     neg = int(np.sum(np.linalg.eigvalsh(D[1:, 1:]) < 0))        # Sylvester: clamped count
     v = np.linalg.solve(D[1:, 1:], -D[1:, 0])
-    shape = {k: v[i] for i, k in enumerate(names) if not k.startswith("_")}
+    shape = {k: v[i] for i, k in enumerate(names) if not fem_beam.is_internal(k)}
     return z, neg, shape, M, K
 
 

@@ -198,9 +198,15 @@ def _run(args) -> int:
             print(modes_table(result))
         return 0
     if args.verb == "roots":
-        from rotortrain.roots import run as roots_run
+        from rotortrain.roots import run_checked
 
-        print(roots_run(args.model, fmax=args.fmax, plot=args.plot, as_json=args.json))
+        text, failed = run_checked(args.model, fmax=args.fmax, plot=args.plot,
+                                   as_json=args.json)
+        print(text)
+        if failed:          # shown (the table says FAILED), but never a normal exit
+            print("rotortrain: error: the TMM certificate failed: " + "; ".join(failed[:3]),
+                  file=sys.stderr)
+            return EXIT_USAGE
         return 0
     if args.verb == "sensitivity":
         return _sensitivity(args)

@@ -19,7 +19,9 @@ from rotortrain.report import format_zeta
 
 def roots_report(model, fmax=None) -> dict:
     """JSON-ready report: the TMM diagnostics, the modes and the poles (Hz)."""
-    result = rotortrain.tmm.modes(model, fmax=fmax)
+    from rotortrain.tmm.modes import solve
+
+    result = solve(model, fmax=fmax)        # unchecked: a failed certificate is shown
     diag = result.diagnostics
     report = {"model": model.name, "solver": "tmm", "fmax_hz": fmax,
               "damped": model.damped, "diagnostics": diag,
@@ -116,6 +118,14 @@ def roots_table(report) -> str:
 
 def run(name_or_path, fmax=None, plot=None, as_json=False) -> str:
     """The verb: load, search, optionally plot; returns the text to print."""
+    return run_checked(name_or_path, fmax, plot, as_json)[0]
+
+
+def run_checked(name_or_path, fmax=None, plot=None, as_json=False):
+    """``run`` and what failed in the certificate ([] if it holds): the CLI prints the
+    report (marked 'certificate: FAILED') and then exits 2 with those phrases."""
+    from rotortrain.tmm._diagnostics import certificate_failures
+
     model = rotortrain.load(name_or_path)
     if fmax is not None and not (math.isfinite(fmax) and fmax > 0):
         raise RotortrainError(f"--fmax must be a positive frequency in Hz (got {fmax!r})")
@@ -125,7 +135,9 @@ def run(name_or_path, fmax=None, plot=None, as_json=False) -> str:
 
         plot_frequency_function(model, report, plot)
         report["plot"] = str(plot)
+    diag = report["diagnostics"]
+    failed = [] if diag.get("certificate_ok", True) else certificate_failures(diag)
     if as_json:
-        return json.dumps(report, indent=1)
+        return json.dumps(report, indent=1), failed
     text = roots_table(report)
-    return text + (f"\nplot written to {plot}" if plot else "")
+    return text + (f"\nplot written to {plot}" if plot else ""), failed

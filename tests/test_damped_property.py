@@ -189,10 +189,11 @@ def _nonzero(result):
     return s[~np.asarray(result.rigid_body)]
 
 
-# trees on which the TMM reports Re s > 0 (+1e-35 ... +3e-26 |s|, measured) on a mode that
+# trees on which the TMM kernel gave Re s > 0 (+1e-35 ... +3e-26 |s|, measured) on a mode that
 # no damper moves (true Re s = 0; the FEM gives 0 or -1e-88): a wrong sign below its own
-# accuracy, left to the TMM's owner (issue #13, tmm/_damped_kernels.py); its eigenvalues
-# there are within 1e-9 of the reference like everywhere else (asserted below)
+# accuracy. tmm.modes now projects such roots of a passive tree onto Re s = 0 (exactly true:
+# Re s <= 0 for M > 0, C >= 0, K >= 0; tmm/_diagnostics.py::project_passive) and refuses a
+# positive Re s beyond 1e-9 |s|; held below on every tree, these named ones included
 TMM_POSITIVE_RE = ("1301/36", "1301/38", "1301/54", "1301/102", "1301/145", "1301/150",
                    "1301/191", "1301/197", "1302/10", "1302/84", "1303/39", "1303/75",
                    "1303/80", "1303/112", "1303/269")
@@ -276,19 +277,22 @@ def test_tmm_matches_the_reference_on_every_tree():
 
 
 def test_tmm_never_reads_unstable():
-    """Re s <= 0 on every TMM mode, except the trees of TMM_POSITIVE_RE (xfail below)."""
+    """Re s <= 0 on every TMM mode of every tree (a passive model never looks unstable)."""
     bad = [name for name, _, _, tmm, _, _, _ in rows()
-           if tmm is not None and name not in TMM_POSITIVE_RE and np.any(_nonzero(tmm).real > 0)]
+           if tmm is not None and np.any(_nonzero(tmm).real > 0)]
     assert not bad, bad
 
 
-@pytest.mark.xfail(reason="TMM: Re s = +1e-35..+3e-26 |s| on a mode no damper moves "
-                   "(true Re s = 0), issue #13, tmm/_damped_kernels.py", strict=False)
 @pytest.mark.parametrize("tree", TMM_POSITIVE_RE)
 def test_tmm_sign_on_undamped_modes(tree):
-    """The trees where the TMM gives a (tiny) positive Re s; xfail until the TMM's own fix."""
+    """The trees where the kernel gave a (tiny) positive Re s: Re s <= 0, certified, and any
+    projected root was round-off (<= 1e-9 |s|); the eigenvalues there are within 1e-9 of the
+    reference (test_tmm_matches_the_reference_on_every_tree)."""
     row = next(r for r in rows() if r[0] == tree)
     assert np.all(_nonzero(row[3]).real <= 0.0), tree
+    d = row[3].diagnostics
+    assert d["certificate_ok"], tree
+    assert d.get("passive_projection", {"beyond_round_off": 0})["beyond_round_off"] == 0
 
 
 def test_fem_and_tmm_agree():

@@ -23,6 +23,7 @@ from ._tree_kernels import count_real, lam_eval, unpack
 
 kernel = njit(cache=True, error_model="numpy")   # x/0 gives inf/nan, guarded where it matters
 BRENT, BISECTION, LAGUERRE_ROOT = 0, 1, 2   # per-root method codes (BRENT: no longer made)
+LAM_MAX = 1e300      # rad^2/s^2: the search never counts beyond (a huge fmax: see tree_roots)
 HEAD = 8            # header of the ``tree_frequencies`` scratch: n_dof, n_zero, 4 statistics
 
 
@@ -33,7 +34,10 @@ def tree_roots(tree, n_dof, n_zero, omega_lo, omega_hi, omega_cap, want, rtol_mu
     want: number of entries wanted counting the n_zero zero-frequency ones (<= n_dof).
     omega_cap > 0: only roots below omega_cap; else widen the range until ``want`` are in.
     The search range [wl, wh] (rad/s): wl = omega_lo / 1000^j until N(wl) <= n_zero, wh =
-    omega_cap or omega_hi x 2^j until N(wh) >= want. Roots: the Laguerre search of
+    omega_cap or omega_hi x 2^j until N(wh) >= want; a cap above the guess omega_hi is
+    approached the same way (wh = min(omega_hi x 2^j, omega_cap)), so a huge cap (fmax 1e300)
+    stops where the count says every wanted root is in, never squaring the cap itself (the
+    certificate fails if wh^2 passes LAM_MAX before the count is reached). Roots: the Laguerre search of
     ``_root_kernels`` on the pole-free log-determinant (``lam_eval``), clusters bisected on
     the count to ``rtol_mult`` relative in omega. Certificate: fresh counts just below and
     above every root (1e-9 relative, or the midpoint to a neighbour), which must jump by the
@@ -59,20 +63,23 @@ def tree_roots(tree, n_dof, n_zero, omega_lo, omega_hi, omega_cap, want, rtol_mu
         wl *= 1e-3
         nl, cl, gl, hl = lam_eval(tree, wl * wl, work)
         n_eval += 1
-    if omega_cap > 0.0:
+    if omega_cap > 0.0 and omega_cap <= max(omega_hi, 2.0 * wl):
         wh = omega_cap
         nh, ch = count_real(tree, wh * wh, acc, tops)
         n_eval += 1
-    else:
+    else:       # no cap, or one above the guess: widen from the guess, never beyond the cap
         wh = max(omega_hi, 2.0 * wl)
         nh, ch = count_real(tree, wh * wh, acc, tops)
         n_eval += 1
         for _ in range(2000):
-            if nh >= want:
+            if nh >= want or (omega_cap > 0.0 and wh >= omega_cap) or wh * wh > LAM_MAX:
                 break
             wh *= 2.0
+            if omega_cap > 0.0:
+                wh = min(wh, omega_cap)
             nh, ch = count_real(tree, wh * wh, acc, tops)
             n_eval += 1
+    short = nh < want and not (omega_cap > 0.0 and wh >= omega_cap)   # range not reached
     want = min(want, nh)
     nroot = n_search = n_bad = 0
     if want > n_zero and wh > wl:
@@ -102,7 +109,7 @@ def tree_roots(tree, n_dof, n_zero, omega_lo, omega_hi, omega_cap, want, rtol_mu
     cert_lo = np.zeros(nroot)
     cert_hi = np.zeros(nroot)
     cert_jump = np.zeros(nroot, np.int64)
-    stair_ok = 1.0 if n_bad == 0 else 0.0
+    stair_ok = 1.0 if n_bad == 0 and not short else 0.0
     below = n_zero
     n_cert = 0
     cancelled = 0
@@ -284,8 +291,15 @@ def tree_frequencies(ints, flts, scr, out, lam_cap):
     right = (lam_cap, -1.0)
     n_eval = 0
     if lam_cap > 0.0 and min(n_zero, want) < want:
-        right = (lam_cap, float(count_real(tree, lam_cap, acc, tops)[0]))
-        n_eval = 1
+        if lam_cap > lam_hi:    # a cap above the guess (fmax 1e300: inf): never count there
+            n_hi = count_real(tree, lam_hi, acc, tops)[0]
+            right = (lam_hi, float(n_hi)) if n_hi >= want else (lam_cap, -1.0)
+            if n_hi < want and lam_cap <= LAM_MAX:
+                right = (lam_cap, float(count_real(tree, lam_cap, acc, tops)[0]))
+                n_eval += 1
+        else:
+            right = (lam_cap, float(count_real(tree, lam_cap, acc, tops)[0]))
+        n_eval += 1
     res = laguerre_search(tree, n_dof, n_zero, want, lam_hi, CERT,
                           0.0 if n_zero == 0 else lam_lo, (0.0, -1.0, 0.0, 0.0), right, n_eval,
                           roots, ring, rec, work, acc, tops)

@@ -82,16 +82,28 @@ def frequencies(model, rpm=0.0, count=None, fmax=None) -> np.ndarray:
     if count is None and fmax is None:
         out = np.empty(c.n_dof)
         c.kernel(c.ints, c.flts, c.scr, out, -1.0)
+        _check_certified(model, c)
         return out
     check_selection(count, fmax)
     if count is not None or not math.isfinite(fmax):
         out = np.empty(c.n_dof if count is None else min(int(count), c.n_dof))
         c.kernel(c.ints, c.flts, c.scr, out, -1.0)
+        _check_certified(model, c)
         return out
     out = np.empty(c.n_dof)
-    found = c.kernel(c.ints, c.flts, c.scr, out, (_TWO_PI * fmax * (1.0 + 1e-12)) ** 2)
+    w_cap = _TWO_PI * fmax * (1.0 + 1e-12)
+    found = c.kernel(c.ints, c.flts, c.scr, out, w_cap * w_cap)   # inf past 1e154 Hz: all modes
     out = out[:found]
+    _check_certified(model, c)
     return out[out <= fmax * (1.0 + 1e-12)]
+
+
+def _check_certified(model, c):
+    """RotortrainError if the last solve accepted a root without its count certificate."""
+    if c.scr[5] > 0:
+        raise RotortrainError(f"{model.name}: tmm.frequencies: {int(c.scr[5])} root(s) "
+                              "without a count certificate; no result given (use tmm.modes "
+                              "or the FEM)")
 
 
 def evaluations(model) -> dict:

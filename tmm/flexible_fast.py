@@ -30,6 +30,7 @@ from rotortrain.common.results import check_rpm
 
 from . import _coldstart
 from . import _flex_setup as fs
+from ._diagnostics import check_certificate
 from .flexible import result as flexible_result
 
 RTOL = fs.RTOL
@@ -157,6 +158,8 @@ class FlexibleSweep:
             else:
                 res = flexible_result(self.model, float(rpm[i]), want, None, self.rep,
                                       self.steps)
+                check_certificate(res.diagnostics, f"{self.model.name}: flexible "
+                                  f"frequencies at {float(rpm[i]):g} rpm")
                 out[i] = res.frequencies_hz
                 lam_out[i] = np.array([np.sign(f) * (_TWO_PI * f) ** 2 for f in out[i]])
                 path[i] = "modes"
@@ -205,6 +208,8 @@ class FlexibleSweep:
         if status[0] != fk.OK:
             res = flexible_result(self.model, float(rpm), self.want, None, self.rep,
                                   self.steps)
+            check_certificate(res.diagnostics, f"{self.model.name}: flexible frequencies at "
+                              f"{float(rpm):g} rpm")
             return res.frequencies_hz
         return self._hz(lam)
 

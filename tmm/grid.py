@@ -159,7 +159,8 @@ def frequencies_grid(model, parameter, values, count=None, fmax=None, threads=No
     elif fmax is None or not math.isfinite(fmax):
         width, lam_cap = c.n_dof, -1.0
     else:
-        width, lam_cap = c.n_dof, (_TWO_PI * fmax * (1.0 + 1e-12)) ** 2
+        w_cap = _TWO_PI * fmax * (1.0 + 1e-12)
+        width, lam_cap = c.n_dof, w_cap * w_cap     # inf past 1e154 Hz (no OverflowError)
     out = np.full((len(v), width), np.nan)
     found = np.zeros(len(v), np.int64)
     work = np.zeros((len(v), 4))
@@ -175,6 +176,10 @@ def frequencies_grid(model, parameter, values, count=None, fmax=None, threads=No
             flts = _arrays_exact(model, parameter, v[a:b], c)
             _run(c, flts, none, none, np.zeros((b - a, 0)), out[a:b], found[a:b], work[a:b],
                  lam_cap, threads)
+    if np.any(work[:, 3] > 0):
+        bad = int(np.flatnonzero(work[:, 3] > 0)[0])
+        raise RotortrainError(f"tmm.frequencies_grid: {parameter} = {v[bad]!r}: a root "
+                              "without a count certificate; no result given")
     if lam_cap > 0.0:
         keep = np.arange(width)[None, :] < found[:, None]
         out = np.where(keep & (out <= fmax * (1.0 + 1e-12)), out, np.nan)

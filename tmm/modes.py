@@ -26,7 +26,8 @@ from rotortrain.common.results import check_rpm, check_selection, linf_normalise
 
 from . import _coldstart
 from ._compile import compile_model
-from ._diagnostics import conditioning, static_conditioning
+from ._diagnostics import (check_certificate, conditioning, project_passive,
+                           static_conditioning)
 
 RTOL_BISECT = 1e-13     # count bisection stops at this relative width (pole on a zero, m > 1)
 MAX_SWEEPS = 500        # Aberth sweeps (damped)
@@ -64,7 +65,20 @@ def modes(model, rpm=0.0, count=None, fmax=None, rotor=None, blades="rigid",
     :mod:`rotortrain.tmm.flexible`, and :mod:`rotortrain.tmm.flexible_damped` for models
     with dampers: complex roots by contour winding + Aberth, real-axis inertia count). With flexible blades and neither count nor fmax, the
     drive-train modes plus 5 lag modes per blade coordinate are returned.
+
+    A result whose certificate fails (``diagnostics['certificate_ok']`` False: a root
+    missed, a false one, a winding off) is refused with RotortrainError naming what failed
+    (``solve`` returns it unchecked, for ``rotortrain roots``).
     """
+    result = solve(model, rpm, count, fmax, rotor, blades, steps)
+    check_certificate(result.diagnostics, f"{model.name}: modes")
+    return result
+
+
+def solve(model, rpm=0.0, count=None, fmax=None, rotor=None, blades="rigid",
+          steps=None) -> ModalResult:
+    """``modes`` without the certificate check (the result may carry certificate_ok
+    False; callers that show the search, like ``rotortrain roots``, flag it themselves)."""
     check_rpm(rpm)
     check_selection(count, fmax)
     if model.rotors:
@@ -102,6 +116,9 @@ def natural_frequencies(model, count=None, fmax=None, rpm=0.0, rotor=None) -> np
     want = cm.n_dof if count is None else min(int(count), cm.n_dof)
     cap = _cap(fmax)
     out = _run_undamped(cm, want, cap, shapes=False)
+    if not (out[9][6] and np.array_equal(out[8], out[1])):
+        check_certificate({"certificate_ok": False, "search_range_hz": [
+            out[9][7] / _TWO_PI, out[9][8] / _TWO_PI]}, f"{model.name}: natural_frequencies")
     omega = np.repeat(out[0], out[1])
     omega = np.concatenate([np.zeros(_n_zero_modes(cm)), omega])
     if count is not None:
@@ -319,6 +336,7 @@ def _damped(model, cm, rpm, count, fmax):
         cm.tree, cm.damping, cm.skeleton, cm.n_dof, cm.n_rigid, cm.n_zero_roots, cm.omega_lo,
         cm.omega_hi, RTOL_BISECT, MAX_SWEEPS, cm.cyclic)
     s, mult, wind, radius, vec, res, skel_stats, stats = tree_out
+    s, n_moved, moved_rel, n_wrong = project_passive(cm, s)   # Re s <= 0 exactly (passive)
     rows = _Rows(cm, cm.n_rigid + int(np.sum(mult)) + len(cyc_out[0]), complex)
     _rigid_row(model, cm, rows, True)
     rows.stations(cm, np.repeat(s, mult), vec, True)
@@ -328,7 +346,7 @@ def _damped(model, cm, rpm, count, fmax):
                    for z, m, w, r in zip(s, mult, wind, radius)]
     ok = (all(c["multiplicity"] == c["winding"] for c in certificate)
           and int(stats[3]) == cm.n_zero_roots and bool(stats[4])
-          and int(stats[5]) == expected_total)
+          and int(stats[5]) == expected_total and n_wrong == 0)
     diag = {
         "method": "damped: continuation from the undamped roots (modal-damping predictor), "
                   "Ehrlich-Aberth corrector on det D(s) in Riccati (impedance) form, "
@@ -349,6 +367,9 @@ def _damped(model, cm, rpm, count, fmax):
         "undamped_skeleton_evaluations": int(skel_stats[0]),
         "conditioning": conditioning(cm, np.abs(s[np.abs(s) > 0])),
     }
+    if n_moved:     # only then (the keys of a result without it stay as they were)
+        diag["passive_projection"] = {"roots": n_moved, "max_re_s_over_abs_s": moved_rel,
+                                      "beyond_round_off": n_wrong}
     if len(cm.cyclic):
         cyc_diag = _cyclic(cm, cyc_out, rows)
         diag["cyclic_pairs"] = cyc_diag

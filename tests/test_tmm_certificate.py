@@ -135,3 +135,40 @@ def test_certificate_phrases():
                        r"7 roots inside the contour, 8 expected; max relative residual "
                        r"0\.001"):
         check_certificate(diag, "m: modes")
+
+
+# --- flexible TMM: a count rounded inside a near-double root (issue #13) ------------------
+
+def test_merge_noisy_brackets_observed_staircase():
+    """The brackets bisect_roots gave on xv15_config1_table7 at 768 steps (N = 17, 18, 17,
+    19 across three touching brackets at 4257.29 rad/s): one cluster of 2 between the exact
+    outer counts; clean brackets and an isolated bad one are left alone."""
+    from rotortrain.tmm._flex_setup import merge_noisy_brackets
+
+    lo = [9131424.2137137353, 18124530.141953032, 18124530.14195431, 18124530.141955584,
+          32338336.617560953]
+    hi = [9131424.2137143742, 18124530.14195431, 18124530.141955584, 18124530.141956862,
+          32338336.617563505]
+    a, b, j = merge_noisy_brackets(lo, hi, [1, 1, -1, 2, 2])
+    assert list(j) == [1, 2, 2]
+    assert a[1] == lo[1] and b[1] == hi[3]
+    assert list(merge_noisy_brackets(lo, hi, [1, 1, 1, 1, 2])[2]) == [1, 1, 1, 1, 2]
+    assert list(merge_noisy_brackets([0.0, 2.0], [1.0, 3.0], [1, -1])[2]) == [1, -1]
+
+
+def test_flexible_near_double_root_at_768_steps():
+    """xv15_config1_table7, flexible blades, 768 steps (the `converge` reference of --count
+    19 and up): was "multiplicity -1 at 4257.29 rad/s"; now the 21 modes are certified, the
+    pair at 677.569 Hz is one cluster of 2 and agrees with 96 steps to 1e-12 and with the
+    FEM (192 elements) to its discretisation error (1.3e-7 at most, measured 6.7e-10 there)."""
+    model = rotortrain.load("xv15_config1_table7")
+    got = tmm.modes(model, count=21, blades="flexible", steps=768)
+    assert got.diagnostics["certificate_ok"]
+    f = got.frequencies_hz
+    assert len(f) == 21
+    pair = [r for r in got.diagnostics["roots"] if abs(r["frequency_hz"] - 677.569) < 0.01]
+    assert sum(r["multiplicity"] for r in pair) == 2
+    coarse = tmm.modes(model, count=21, blades="flexible", steps=96).frequencies_hz
+    np.testing.assert_allclose(f, coarse, rtol=1e-12, atol=1e-9)
+    ref = fem.modes(model, count=21, blades="flexible", elements=192).frequencies_hz
+    np.testing.assert_allclose(f, ref, rtol=2e-7, atol=1e-9)

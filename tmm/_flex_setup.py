@@ -198,3 +198,28 @@ def build_result(model, rpm, s, shapes, rigid, names, count, fmax, diag, damped)
         model.name, "tmm", float(rpm) + 0.0, s, shapes, names, [sh.id for sh in shafts],
         [sh.stiffness for sh in shafts], [sh.damping if damped else 0.0 for sh in shafts],
         ends, rigid_body=rigid, damped=damped, count=count, fmax=fmax, diagnostics=diag)
+
+
+def merge_noisy_brackets(lo, hi, jump):
+    """Brackets of ``bisect_roots`` with a count jump <= 0 merged with their touching
+    neighbours into one cluster bracket (count jump = the sum), until every jump is > 0.
+
+    Where two roots coincide to ~1e-13 relative (two identical rotors on one drive train:
+    xv15_config1_table7 at 4257.29 rad/s with 768 steps) the rounding of the count inside
+    the cluster can make N(lam) step 17, 18, 17, 19 across adjacent brackets; the counts at
+    the outer ends (17 and 19) are exact and certify a cluster of 2 there. A jump <= 0 not
+    touching a neighbour is left alone (the caller refuses it)."""
+    lo, hi, jump = list(lo), list(hi), [int(j) for j in jump]
+    i = 0
+    while i < len(jump):
+        bad = jump[i] <= 0
+        nxt = i + 1 < len(jump) and lo[i + 1] <= hi[i]
+        if nxt and (bad or jump[i + 1] <= 0):
+            hi[i], jump[i] = hi[i + 1], jump[i] + jump[i + 1]
+            del lo[i + 1], hi[i + 1], jump[i + 1]
+            continue
+        if bad and i > 0 and lo[i] <= hi[i - 1]:
+            i -= 1
+            continue
+        i += 1
+    return np.array(lo), np.array(hi), np.array(jump, np.int64)

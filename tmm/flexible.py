@@ -66,6 +66,7 @@ def flexible_modes(model, rpm, count, fmax, representation, steps):
     atol = 1e-15 * st.scale
     lo, hi, jump, _, _, evals = bisect_roots(want, lam_lo, lam_hi, RTOL, atol, cm.tree, st.hubs,
                                              st.wz, st.wc, *packed)
+    lo, hi, jump = fs.merge_noisy_brackets(lo, hi, jump)     # a count rounded inside a cluster
     floor = 1e-8 * st.scale
     names, _, offsets = fs.labels(model, cm, representation)
     s_all, vecs_all, rigid_all, rows = [], [], [], []

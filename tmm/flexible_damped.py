@@ -152,6 +152,7 @@ def _skeleton(model, rpm, representation, steps, want, fmax):
         raise RotortrainError("damped flexible TMM search: no upper bound found")
     lo, hi, jump, _, _, ev = bisect_roots(n_hi, lam_lo, lam_hi, fs.RTOL, atol, st.cm.tree,
                                           st.hubs, st.wz, st.wc, *packed)
+    lo, hi, jump = fs.merge_noisy_brackets(lo, hi, jump)     # a count rounded inside a cluster
     evals = int(ev)
     floor = 1e-8 * st.scale
     lams = 0.5 * (lo + hi)
@@ -197,6 +198,7 @@ def _skeleton(model, rpm, representation, steps, want, fmax):
             nc_hi = fs.count(stc, pc_, lam_hi)[0]
             lo2, hi2, j2, _, _, ev2 = bisect_roots(nc_hi, lam_lo, lam_hi, fs.RTOL, atol,
                                                    stc.cm.tree, stc.hubs, stc.wz, stc.wc, *pc_)
+            lo2, hi2, j2 = fs.merge_noisy_brackets(lo2, hi2, j2)
             evals += int(ev2)
             lc2 = 0.5 * (lo2 + hi2)
             lc2[np.abs(lc2) <= floor] = 0.0

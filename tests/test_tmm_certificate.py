@@ -51,6 +51,9 @@ def test_huge_fmax_is_every_mode(name, kw):
         np.testing.assert_array_equal(got.s, every.s)   # the same solve as "all modes"
     sens = tmm.sensitivity(model, fmax=1e300, **kw)
     assert len(sens.s) == len(ref.s)
+    if not kw:
+        np.testing.assert_array_equal(tmm.natural_frequencies(model, fmax=1e300),
+                                      tmm.natural_frequencies(model))
 
 
 def test_huge_fmax_damped():
@@ -127,7 +130,12 @@ def test_failed_certificate_cli_exit_2(monkeypatch, capsys):
 
 
 def test_certificate_phrases():
-    assert certificate_failures({"certificate_ok": True}) != []     # generic phrase
+    assert certificate_failures({"search_range_hz": [0.5, 2.0]}) == [
+        "the eigenvalue count over the search range [0.5, 2] Hz (a root missed or a false one)"]
+    assert certificate_failures({"lam_bounds": [-1.0, 4e6], "count_at_upper_bound": 9,
+                                 "count_at_lower_bound": 0}) == [
+        "the count 9 at lam = 4e+06 rad^2/s^2 against the roots bracketed (count 0 at the "
+        "lower bound)"]
     check_certificate({"certificate_ok": True}, "x")
     diag = {"certificate_ok": False, "degree": {"expected": 8, "winding_total": 7},
             "roots_at_zero": {"expected": 2, "winding": 2}, "max_relative_residual": 1e-3}
@@ -172,3 +180,20 @@ def test_flexible_near_double_root_at_768_steps():
     np.testing.assert_allclose(f, coarse, rtol=1e-12, atol=1e-9)
     ref = fem.modes(model, count=21, blades="flexible", elements=192).frequencies_hz
     np.testing.assert_allclose(f, ref, rtol=2e-7, atol=1e-9)
+
+
+def test_fmax_above_the_guess_below_the_top_mode():
+    """A hub (1 kg m^2) with 10 branches (1 N m/rad to 1 kg m^2): the search guess
+    sqrt(4 k / J) = 2 rad/s is below the top mode sqrt(11) rad/s (0.528 Hz); fmax 0.45 Hz lies
+    between, so the cap is approached from the guess and must cut there: the rigid mode and
+    the 9-fold branch mode at 1 rad/s, as the FEM gives them."""
+    disks = [{"id": "hub", "inertia": 1.0}] + [{"id": f"b{i}", "inertia": 1.0}
+                                                for i in range(10)]
+    shafts = [{"id": f"s{i}", "between": ["hub", f"b{i}"], "stiffness": 1.0} for i in range(10)]
+    model = from_dict({"schema": 1, "name": "star10", "disk": disks, "shaft": shafts})
+    ref = fem.frequencies(model)
+    assert ref[-1] == pytest.approx(np.sqrt(11.0) / (2 * np.pi), rel=1e-12)
+    for got in (tmm.modes(model, fmax=0.45).frequencies_hz, tmm.frequencies(model, fmax=0.45)):
+        np.testing.assert_allclose(got, ref[ref <= 0.45], rtol=1e-12, atol=1e-15)
+        assert len(got) == 10
+    assert tmm.modes(model, fmax=0.45).diagnostics["certificate_ok"]

@@ -57,9 +57,15 @@ def certificate_failures(diag) -> list:
     cyc = diag.get("cyclic_pairs")
     if cyc and not cyc.get("certificate_ok", True):
         out.append("the certificate of the 'mbc' cyclic pairs (argument principle)")
+    if not out and "lam_bounds" in diag:         # flexible blades
+        out.append(f"the count {diag.get('count_at_upper_bound')} at lam = "
+                   f"{diag['lam_bounds'][1]:.6g} rad^2/s^2 against the roots bracketed "
+                   f"(count {diag.get('count_at_lower_bound')} at the lower bound)")
     if not out:
-        out.append("the eigenvalue count over the search range "
-                   f"{diag.get('search_range_hz', '')} (a root missed or a false one)")
+        rng = diag.get("search_range_hz")
+        out.append("the eigenvalue count over the search range"
+                   + (f" [{rng[0]:.6g}, {rng[1]:.6g}] Hz" if rng else "")
+                   + " (a root missed or a false one)")
     return out
 
 

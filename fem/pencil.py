@@ -157,12 +157,31 @@ def _batch_solve(A, b):
         return out
 
 
+def root_bound(P):
+    """An upper bound (1/s) on |s| of every root: for an eigenpair of the passive pencil
+    x^H Q(s) x = m s^2 + c s + k = 0 with m, c, k >= 0 the Rayleigh quotients of M, C, K,
+    so |s| <= c/m + sqrt(k/m) <= lam_max(M^-1 C) + sqrt(lam_max(M^-1 K)) (doubled for
+    rounding). An iterate beyond it is divergence (a wrong root of a near-zero projected
+    quadratic), not a refinement: it is dropped before s^2 M can overflow."""
+    b = getattr(P, "base", P)
+    if not len(b.m) or not np.all(b.m > 0):
+        return np.inf
+    d = 1.0 / np.sqrt(b.m)
+    Vd = b.V * d
+    Cs = Vd.T @ (b.c[:, None] * Vd) + np.diag(b.cd * d * d)
+    Ks = Vd.T @ (b.k[:, None] * Vd)
+    lam = [float(np.max(scipy.linalg.eigvalsh(A), initial=0.0)) for A in (Cs, Ks)]
+    return 2.0 * (max(lam[0], 0.0) + np.sqrt(max(lam[1], 0.0))) + np.finfo(float).tiny
+
+
 def _inverse_iteration(P, M, C, K, s, X):
     """Singleton guesses, all at once: y = Q(s)^-1 Q'(s) x on the scaled Q, then s = the
-    root nearest s of the projected scalar quadratic y^T Q(s) y = 0, to convergence."""
+    root nearest s of the projected scalar quadratic y^T Q(s) y = 0, to convergence (an
+    iterate beyond ``root_bound`` or not finite ends its column)."""
     Mr = None if P.rigid is None or P.rigid_damped else M @ P.rigid
     s, X = s.copy(), X.copy()
-    live = np.ones(len(s), bool)
+    smax = root_bound(P)
+    live = np.abs(s) <= smax
     for _ in range(ITERATIONS):
         idx = np.flatnonzero(live)
         if not idx.size:
@@ -171,7 +190,9 @@ def _inverse_iteration(P, M, C, K, s, X):
         Dr, Dc = P.scaling(np.abs(sg))
         Q = (sg * sg)[:, None, None] * M + sg[:, None, None] * C + K
         rhs = (2.0 * sg * (M @ Xc) + C @ Xc).T * Dr
-        Y = (_batch_solve(Q * Dr[:, :, None] * Dc[:, None, :], rhs) * Dc).T
+        with np.errstate(all="ignore"):         # a near-singular Q(s): large, not inf
+            Y = (_batch_solve(Q * Dr[:, :, None] * Dc[:, None, :], rhs) * Dc).T
+            Y = Y / np.max(np.abs(Y), axis=0)
         if Mr is not None:
             Y = _deflate_rigid(P, Mr, Y)
         with np.errstate(all="ignore"):
@@ -182,7 +203,7 @@ def _inverse_iteration(P, M, C, K, s, X):
             q = -0.5 * (b + disc)
             r1, r2 = q / a, c / q
         w = np.where(np.abs(r1 - sg) <= np.abs(r2 - sg), r1, r2)
-        ok = np.isfinite(w) & np.all(np.isfinite(Y), axis=0)
+        ok = np.isfinite(w) & np.all(np.isfinite(Y), axis=0) & (np.abs(w) <= smax)
         done = ~ok | (np.abs(w - sg) <= 4.0 * _EPS * np.abs(w))
         s[idx[ok]], X[:, idx[ok]] = w[ok], Y[:, ok]
         live[idx[done]] = False
@@ -262,6 +283,7 @@ def newton(P, s, X, steps=4):
     n = M.shape[0]
     Mr = None if P.rigid is None or P.rigid_damped else M @ P.rigid
     s, X = np.array(s, complex), np.array(X, complex)
+    smax = root_bound(P)
     _, best = residuals(P, s, X)
     real = (s.imag == 0.0) & ~np.any(X.imag, axis=0)
     cur_s, cur_X = s.copy(), X.copy()
@@ -280,17 +302,20 @@ def newton(P, s, X, steps=4):
         j = np.argmax(np.abs(x).T / Dc, axis=1)
         A[np.arange(p), n, j] = Dc[np.arange(p), j] / np.abs(x[j, np.arange(p)])
         r = residuals(P, sg, x)[0]
-        z = _batch_solve(A, np.concatenate([-(r.T * Dr), np.zeros((p, 1))], axis=1))
-        x_new = x + (z[:, :n] * Dc).T
-        if Mr is not None:                  # no rigid-body component (M-orthogonal to it)
-            x_new = _deflate_rigid(P, Mr, x_new)
-        s_new = sg + a * z[:, n]
+        with np.errstate(all="ignore"):     # a diverging step is dropped below, not inf
+            z = _batch_solve(A, np.concatenate([-(r.T * Dr), np.zeros((p, 1))], axis=1))
+            x_new = x + (z[:, :n] * Dc).T
+            if Mr is not None:              # no rigid-body component (M-orthogonal to it)
+                x_new = _deflate_rigid(P, Mr, x_new)
+            s_new = sg + a * z[:, n]
         rr = real[idx]
         x_new[:, rr] = x_new[:, rr].real
         s_new[rr] = s_new[rr].real
+        ok = np.isfinite(s_new) & (np.abs(s_new) <= smax) & np.all(np.isfinite(x_new), axis=0)
+        s_new, x_new = np.where(ok, s_new, sg), np.where(ok, x_new, x)
         with np.errstate(all="ignore"):
             _, e = residuals(P, s_new, x_new)
-        ok = np.isfinite(e)
+        ok &= np.isfinite(e)
         cur_s[idx[ok]], cur_X[:, idx[ok]] = s_new[ok], x_new[:, ok]
         better = ok & (e < best[idx])
         best[idx[better]] = e[better]
@@ -298,6 +323,16 @@ def newton(P, s, X, steps=4):
         if not ok.any():
             break
     return s, X
+
+
+def _unit_columns(X):
+    """X with each column scaled to a largest entry of 1 (a zero or non-finite column left
+    as it is): the forms m, c, k of a column then cannot overflow."""
+    X = np.array(X, complex)
+    big = np.max(np.abs(X), axis=0, initial=0.0)
+    ok = np.isfinite(big) & (big > 0)
+    X[:, ok] /= big[ok]
+    return X
 
 
 def _orthonormal(Y):
@@ -313,6 +348,7 @@ def polish(P, s, X):
     its backward error as the eigenvalue sees it (the row-wise eta, or the residual weighted
     by the left vector where that is smaller: a localised mode's far tail barely moves s)
     and its error estimate (module docstring)."""
+    X = _unit_columns(X)
     (mh, ch, kh), (mb, cb, kb) = _forms(P, X)
     s = np.array(s, complex)
     ritz = s.copy()
@@ -322,9 +358,10 @@ def polish(P, s, X):
     q = -0.5 * (ch + disc)
     with np.errstate(divide="ignore", invalid="ignore"):
         r1, r2 = q / mh, np.where(q != 0, kh / np.where(q != 0, q, 1.0), 0.0)
-    near = np.where(np.abs(r1 - s.real) <= np.abs(r2 - s.real), r1, r2)
-    s = np.where(real, near + 0j, -ch / (2.0 * mh) + 1j * s.imag)
-    _, eta = residuals(P, s, X)
+        near = np.where(np.abs(r1 - s.real) <= np.abs(r2 - s.real), r1, r2)
+        # (mh = 0: a vector without angles, from a failed refinement; not certified below)
+        s = np.where(real, near + 0j, -ch / np.where(mh > 0, 2.0 * mh, np.nan) + 1j * s.imag)
+        _, eta = residuals(P, s, X)
     a = np.abs(s)
     Y, T = P.split(X)
     # a perturbation of each twist's definition (gear factors) by eta: sum |k + s c| |tau| |V| |y|
@@ -344,7 +381,7 @@ def polish(P, s, X):
         seen = np.sum(Wa * np.abs(R), axis=0) / np.sum(Wa * scale, axis=0)
     err = np.where(np.isfinite(err), err, np.inf)
     seen = np.where(np.isfinite(seen), seen, np.inf)
-    return s, np.minimum(eta, seen), err
+    return np.where(np.isfinite(s), s, ritz), np.minimum(eta, seen), err
 
 
 def _merge(found, s, X, eta, err):
@@ -389,7 +426,7 @@ def solve(P: LumpedPencil, guess_sources, model_name=""):
             continue
         s0, T0 = np.asarray(g[0], complex), np.asarray(g[1], complex)
         ok = np.isfinite(s0) & (s0 != 0) & (np.abs(s0) < 1e150) & np.all(np.isfinite(T0), axis=0)
-        s0, Xq = s0[ok], P.to_q(T0[:, ok])                 # guesses in q
+        s0, Xq = s0[ok], P.to_q(_unit_columns(T0[:, ok]))  # guesses in q
         for form in forms:
             s, X = refine(form, s0, form.from_q(Xq))
             s, X = newton(form, s, X)

@@ -63,8 +63,27 @@ def damped_tree(rng):
             disks[int(i)]["grounded"] = True
     if not any("damping" in x for x in shafts + disks):
         disks[int(rng.integers(n))]["damping"] = 2.0 * math.sqrt(J[0]) * 10.0
+    _keep_one_free(disks, gears)
     return from_dict({"schema": 1, "name": "damped_random", "disk": disks, "shaft": shafts,
                       "gear": gears})
+
+
+def _keep_one_free(disks, gears):
+    """Unground the disks of a tree whose every disk is grounded or geared to a grounded
+    one (validation refuses it: nothing is free to move), without another random draw."""
+    group = {d["id"]: d["id"] for d in disks}
+
+    def root(x):
+        while group[x] != x:
+            x = group[x]
+        return x
+
+    for g in gears:
+        group[root(g["between"][0])] = root(g["between"][1])
+    held = {root(d["id"]) for d in disks if d.get("grounded")}
+    if all(root(d["id"]) in held for d in disks):
+        for d in disks:
+            d.pop("grounded", None)
 
 
 def trees():
@@ -302,10 +321,13 @@ def test_fem_and_tmm_agree():
 
 # --- the issue's examples (#13 items 1 and 3), truth by Newton on det Q(s) in mpmath -------
 
-def det_newton_roots(model, guesses, dps=40):
-    """Every non-zero root (Im >= 0) of det(s^2 M + s C + K), to ``dps`` digits: each float
-    guess refined by Newton on the determinant (d log det / ds = tr(Q^-1 Q'), mpmath LU),
-    the refined roots asserted distinct and complete (count = 2n less the rigid zeros)."""
+def det_newton_roots(model, guesses, dps=40, digits=None):
+    """Every non-zero root (Im >= 0) of det(s^2 M + s C + K), to ``digits`` digits (default
+    dps - 10) in ``dps``-digit arithmetic: each float guess refined by Newton on the
+    determinant (d log det / ds = tr(Q^-1 Q'), mpmath LU), the refined roots asserted
+    distinct and complete (count = 2n less the rigid zeros). A huge damper c costs about
+    log10(c |s|) digits of the determinant near a slow root: raise dps, not the tolerance."""
+    digits = dps - 10 if digits is None else digits
     with mpmath.workdps(dps):
         M, C, K, free = reference_matrices(model)
         n = len(M)
@@ -326,7 +348,7 @@ def det_newton_roots(model, guesses, dps=40):
                 D = Q(z, 1)
                 step = 1 / sum(inv[i, j] * D[j, i] for i in range(n) for j in range(n))
                 z -= step
-                if abs(step) <= mpmath.mpf(10) ** (10 - dps) * abs(z):
+                if abs(step) <= mpmath.mpf(10) ** (-digits) * abs(z):
                     break
             else:
                 raise AssertionError(f"Newton did not converge from {g}")

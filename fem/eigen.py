@@ -255,8 +255,9 @@ def _twist_solution(M, C, K, s_all, Y, free_root, velocity_state) -> EigenSoluti
     T = np.zeros((n, len(s_all)), complex)
     T[off:, :] = b
     if free_root:
-        T[0, :] = Y[0, :] / s_all if velocity_state else -(M[0, off:] @ b) / M[0, 0]
-    e0 = None
+        with np.errstate(divide="ignore", invalid="ignore"):   # s = 0 from the QZ: not
+            T[0, :] = Y[0, :] / s_all if velocity_state else -(M[0, off:] @ b) / M[0, 0]
+    e0 = None                                                  # finite, refused or redone
     if free_root:
         e0 = np.zeros((n, 1), complex)
         e0[0] = 1.0

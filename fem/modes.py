@@ -15,10 +15,10 @@ from .canonical import canonical
 from .beam import DEFAULT_ELEMENTS, is_internal
 from .constraints import mcs_projection, rcs_jacobian, rcs_null_space
 from . import lumped
-from . import pencil, pencil_guesses
+from . import pencil, pencil_dense, pencil_guesses
 from .eigen import (EigenSolution, _residual, _with_rigid, damped, damped_flexibility,
                     damped_twist, undamped_indefinite, undamped_svd)
-from .refine import refine_pencil
+from .refine import MAX_DOF, refine_pencil
 from .twist import physical_stiffness_factor, stiffness_factor, twist_basis, twist_stiffness
 
 METHODS = ("mcs", "rcs")
@@ -122,19 +122,24 @@ def modes(model, rpm=0.0, count=None, fmax=None, method="mcs", rotor=None, blade
         Mt, Ct, Kt = L.T @ Mr @ L, L.T @ Cr @ L, twist_stiffness(model, basis, Kr)
         rigid_damped = basis.free_root and any(d.damping > 0 for d in model.disks)
         sol = None
-        if blades == "flexible":                      # stiff pencil: flexibility form
-            sol = damped_flexibility(Mt, Ct, Kt, basis.free_root, rigid_damped)
-        if sol is None:
-            sol = damped_twist(Mt, Ct, Kt, basis.free_root, rigid_damped)
-        sol = _refined(sol, Mt, Ct, Kt)
-        E = E @ L
+        with np.errstate(all="ignore"):     # a lost root (s = 0, inf): certified below
+            if blades == "flexible":                  # stiff pencil: flexibility form
+                sol = damped_flexibility(Mt, Ct, Kt, basis.free_root, rigid_damped)
+            if sol is None:
+                sol = damped_twist(Mt, Ct, Kt, basis.free_root, rigid_damped)
+            sol = _refined(sol, Mt, Ct, Kt)
+        sol, E, certificate = _certified_first_order(model, blades, sol, (Mt, Ct, Kt), E @ L,
+                                                     (Mr, Cr, Kr), E, names, rigid_phys)
     else:
         # damped RCS (or several grounded groups): rigid motion split off M-orthogonally
         R = None
         if rigid_phys is not None:
             x = np.array([rigid_phys.get(name, 0.0) for name in names])  # blades do not lag
             R = np.linalg.lstsq(E, x, rcond=None)[0].reshape(-1, 1)
-        sol = _refined(damped(Mr, Cr, Kr, R), Mr, Cr, Kr)
+        with np.errstate(all="ignore"):
+            sol = _refined(damped(Mr, Cr, Kr, R), Mr, Cr, Kr)
+        sol, E, certificate = _certified_first_order(model, blades, sol, (Mr, Cr, Kr), E,
+                                                     (Mr, Cr, Kr), E, names, rigid_phys)
     if not (np.all(np.isfinite(sol.s)) and np.all(np.isfinite(sol.q))):
         raise RotortrainError("numerical failure: the eigen-solution is not finite (are the "
                               "model's values within a sane range?)")
@@ -176,6 +181,42 @@ def _refined(sol, M, C, K):
     (fem.refine; the residual is recomputed)."""
     s, q = refine_pencil(M, C, K, sol.s, sol.q, sol.rigid)
     return EigenSolution(s=s, q=q, rigid=sol.rigid, residual=_residual(M, C, K, s, q))
+
+
+def _certified_first_order(model, blades, sol, pencil_mck, E, q_mck, Eq, names, rigid_phys):
+    """(sol, E, certificate): the first-order solution of a rotor model (rigid blades,
+    at most refine.MAX_DOF coordinates) kept when every root is finite and certified to
+    CERT_TOL on its own quadratic pencil (fem/pencil_dense.py), certificate None; else every
+    root sought again on the pencil in q (pencil_dense.solve: certified, or refused naming
+    the least accurate root), certificate (err, err) per mode."""
+    M, C, K = pencil_mck
+    with np.errstate(all="ignore"):
+        finite = bool(np.all(np.isfinite(sol.s)) and np.all(np.isfinite(sol.q)))
+    if blades != "rigid" or M.shape[0] > MAX_DOF:
+        return sol, E, None
+    live = ~sol.rigid
+    if finite and np.all(pencil_dense.errors(M, C, K, sol.s[live], sol.q[:, live])
+                         <= pencil.CERT_TOL):
+        return sol, E, None
+    Mq, Cq, Kq = q_mck
+    R = None
+    if rigid_phys is not None:
+        x = np.array([rigid_phys.get(name, 0.0) for name in names])
+        R = np.linalg.lstsq(Eq, x, rcond=None)[0].reshape(-1, 1)
+    zeros = 0 if R is None else (1 if float(R[:, 0] @ Cq @ R[:, 0]) > 0.0 else 2)
+    guesses = []
+    if finite:
+        guesses.append((sol.s[live], np.linalg.lstsq(Eq, E @ sol.q[:, live], rcond=None)[0]))
+    with np.errstate(all="ignore"):
+        qz = damped(Mq, Cq, Kq, R)
+    guesses.append((qz.s[~qz.rigid], qz.q[:, ~qz.rigid]))
+    s, X, err = pencil_dense.solve(Mq, Cq, Kq, guesses, 2 * Mq.shape[0] - zeros,
+                                   pencil_dense.root_bound(Mq, Cq, Kq), model.name,
+                                   None if zeros != 2 else R[:, 0])
+    s_all, q_all, mask = _with_rigid(s, X, R)
+    err = np.concatenate([np.zeros(int(mask.sum())), err])
+    return (EigenSolution(s=s_all, q=q_all, rigid=mask,
+                          residual=_residual(Mq, Cq, Kq, s_all, q_all)), Eq, (err, err))
 
 
 def _damped_lumped(model, method, Mr, Cr, Kr, E, rigid_phys):

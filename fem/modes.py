@@ -187,8 +187,9 @@ def _certified_first_order(model, blades, sol, pencil_mck, E, q_mck, Eq, names, 
     """(sol, E, certificate): the first-order solution of a rotor model (rigid blades,
     at most refine.MAX_DOF coordinates) kept when every root is finite and certified to
     CERT_TOL on its own quadratic pencil (fem/pencil_dense.py), certificate None; else every
-    root sought again on the pencil in q (pencil_dense.solve: certified, or refused naming
-    the least accurate root), certificate (err, err) per mode."""
+    root sought again on the pencil in q, then in the solve's own (twist) coordinates
+    (pencil_dense.solve: certified, or refused naming the least accurate root of the
+    first), certificate (err, err) per mode."""
     M, C, K = pencil_mck
     with np.errstate(all="ignore"):
         finite = bool(np.all(np.isfinite(sol.s)) and np.all(np.isfinite(sol.q)))
@@ -198,25 +199,34 @@ def _certified_first_order(model, blades, sol, pencil_mck, E, q_mck, Eq, names, 
     if finite and np.all(pencil_dense.errors(M, C, K, sol.s[live], sol.q[:, live])
                          <= pencil.CERT_TOL):
         return sol, E, None
-    Mq, Cq, Kq = q_mck
-    R = None
-    if rigid_phys is not None:
-        x = np.array([rigid_phys.get(name, 0.0) for name in names])
-        R = np.linalg.lstsq(Eq, x, rcond=None)[0].reshape(-1, 1)
-    zeros = 0 if R is None else (1 if float(R[:, 0] @ Cq @ R[:, 0]) > 0.0 else 2)
-    guesses = []
-    if finite:
-        guesses.append((sol.s[live], np.linalg.lstsq(Eq, E @ sol.q[:, live], rcond=None)[0]))
-    with np.errstate(all="ignore"):
-        qz = damped(Mq, Cq, Kq, R)
-    guesses.append((qz.s[~qz.rigid], qz.q[:, ~qz.rigid]))
-    s, X, err = pencil_dense.solve(Mq, Cq, Kq, guesses, 2 * Mq.shape[0] - zeros,
-                                   pencil_dense.root_bound(Mq, Cq, Kq), model.name,
-                                   None if zeros != 2 else R[:, 0])
-    s_all, q_all, mask = _with_rigid(s, X, R)
-    err = np.concatenate([np.zeros(int(mask.sum())), err])
-    return (EigenSolution(s=s_all, q=q_all, rigid=mask,
-                          residual=_residual(Mq, Cq, Kq, s_all, q_all)), Eq, (err, err))
+    first_error = None
+    forms = [(q_mck, Eq)] + ([(pencil_mck, E)] if pencil_mck is not q_mck else [])
+    for (Mf, Cf, Kf), Ef in forms:       # angles q (disk dampers), then twists (shaft ones)
+        R = None
+        if rigid_phys is not None:
+            x = np.array([rigid_phys.get(name, 0.0) for name in names])
+            R = np.linalg.lstsq(Ef, x, rcond=None)[0].reshape(-1, 1)
+            R[np.abs(R) <= 1e-12 * np.max(np.abs(R))] = 0.0       # exact in twists (e_0)
+        # a disk damper damps the rigid motion (one zero root), a shaft or lag damper not
+        zeros = 0 if R is None else (1 if any(d.damping > 0 for d in model.disks) else 2)
+        guesses = []
+        if finite:
+            guesses.append((sol.s[live], np.linalg.lstsq(Ef, E @ sol.q[:, live], rcond=None)[0]))
+        with np.errstate(all="ignore"):
+            qz = damped(Mf, Cf, Kf, R)
+        guesses.append((qz.s[~qz.rigid], qz.q[:, ~qz.rigid]))
+        try:
+            s, X, err = pencil_dense.solve(Mf, Cf, Kf, guesses, 2 * Mf.shape[0] - zeros,
+                                           pencil_dense.root_bound(Mf, Cf, Kf), model.name,
+                                           None if zeros != 2 else R[:, 0])
+        except RotortrainError as exc:
+            first_error = first_error or exc
+            continue
+        s_all, q_all, mask = _with_rigid(s, X, R)
+        err = np.concatenate([np.zeros(int(mask.sum())), err])
+        return (EigenSolution(s=s_all, q=q_all, rigid=mask,
+                              residual=_residual(Mf, Cf, Kf, s_all, q_all)), Ef, (err, err))
+    raise first_error
 
 
 def _damped_lumped(model, method, Mr, Cr, Kr, E, rigid_phys):

@@ -410,6 +410,21 @@ def _count(s):
     return int(np.sum(np.where(np.asarray(s).imag > 0, 2, 1)))
 
 
+def refuse(got, expected, worst, model_name):
+    """RotortrainError: got of expected roots certified, naming the least accurate root
+    ``worst`` = (s, estimated relative error) or None."""
+    detail = ""
+    if worst is not None:
+        z = worst[0]
+        detail = (f"; the least accurate root s = {z.real:.6g} {z.imag:+.6g}j 1/s "
+                  f"({abs(z.imag) / (2 * np.pi):.6g} Hz) has an estimated relative error "
+                  f"{worst[1]:.2g}")
+    raise RotortrainError(
+        f"fem: damped modes of model '{model_name}': {got} of {expected} eigenvalues "
+        f"certified to {CERT_TOL:g} relative{detail}; the damped FEM refuses rather than "
+        "report uncertified numbers (use --solver tmm)")
+
+
 def solve(P: LumpedPencil, guess_sources, model_name=""):
     """(s [p], X [n, p] in q, eta [p], err [p]) of every non-zero root, certified to CERT_TOL.
 
@@ -442,18 +457,8 @@ def solve(P: LumpedPencil, guess_sources, model_name=""):
                 break
         if _count(found["s"]) >= P.expected:
             break
-    got = _count(found["s"])
-    if got != P.expected:
-        detail = ""
-        if worst is not None:
-            z = worst[0]
-            detail = (f"; the least accurate root s = {z.real:.6g} {z.imag:+.6g}j 1/s "
-                      f"({abs(z.imag) / (2 * np.pi):.6g} Hz) has an estimated relative error "
-                      f"{worst[1]:.2g}")
-        raise RotortrainError(
-            f"fem: damped modes of model '{model_name}': {got} of {P.expected} eigenvalues "
-            f"certified to {CERT_TOL:g} relative{detail}; the damped FEM refuses rather than "
-            "report uncertified numbers (use --solver tmm)")
+    if _count(found["s"]) != P.expected:
+        refuse(_count(found["s"]), P.expected, worst, model_name)
     s = np.array(found["s"], complex)
     X = np.array(found["X"], complex).T.reshape(len(P.m), len(s))
     return s, X, np.array(found["eta"]), np.array(found["err"])

@@ -22,7 +22,8 @@ import scipy.linalg
 
 from rotortrain.common import RotortrainError
 
-from .pencil import CERT_TOL, _count, _merge
+from .pencil import CERT_TOL, _count, _merge, refuse
+from .pencil_guesses import decade_sweep
 
 _EPS = np.finfo(float).eps
 STEPS = 10
@@ -121,44 +122,17 @@ def newton(M, C, K, s0, x0, smax, rigid=None):
 
 
 def sweep_guesses(M, C, K, hint):
-    """(s, x) from shift-and-invert sweeps sigma = 10^j of the first-order form: the
-    eigenvalues theta = 1 / (s - sigma) of [[-Q^-1 Q', -Q^-1 M], [I, 0]] at sigma, kept
-    for sigma / sqrt(10) < |s| <= sigma sqrt(10); decades from the diagonal ratios and
-    ``hint``, a decade wider each side."""
+    """(s, x) from shift-and-invert sweeps a decade at a time (``decade_sweep``) over the
+    diagonal ratios k / c, c / J, sqrt(k / J) and the sizes ``hint``, Q scaled to a unit
+    diagonal at sigma."""
     n = M.shape[0]
     dm, dc, dk = (np.abs(np.diag(A)) for A in (M, C, K))
     with np.errstate(all="ignore"):
         sizes = np.concatenate([dk / dc, dc / dm, np.sqrt(dk / dm), np.abs(hint)])
     sizes = sizes[np.isfinite(sizes) & (sizes > 0)]
-    out_s, out_x = [], []
     if not sizes.size:
         return np.zeros(0, complex), np.zeros((n, 0), complex)
-    lo, hi = int(np.floor(np.log10(sizes.min()))) - 1, int(np.ceil(np.log10(sizes.max()))) + 1
-    for k in range(max(lo, -300), min(hi, 300) + 1):
-        sigma = 10.0 ** k
-        d = _scale(M, C, K, sigma)
-        with np.errstate(all="ignore"):
-            try:
-                Z = np.linalg.solve((sigma * sigma * M + sigma * C + K) * np.outer(d, d),
-                                    d[:, None] * np.hstack([2.0 * sigma * M + C, M]))
-            except np.linalg.LinAlgError:
-                continue
-            Z = d[:, None] * Z
-            A = np.zeros((2 * n, 2 * n))
-            A[:n] = -Z
-            A[n:, :n] = np.eye(n)
-            if not np.all(np.isfinite(A)):
-                continue
-            try:
-                theta, V = np.linalg.eig(A)
-            except np.linalg.LinAlgError:
-                continue
-            s = sigma + 1.0 / theta
-        keep = (np.isfinite(s) & (theta != 0) & (s.imag >= 0) & (np.abs(s) > sigma / np.sqrt(10.0))
-                & (np.abs(s) <= sigma * np.sqrt(10.0)))
-        out_s += list(s[keep])
-        out_x += list(V[n:, keep].T)
-    return np.array(out_s, complex), np.array(out_x, complex).T.reshape(n, len(out_s))
+    return decade_sweep(M, C, K, sizes, lambda sigma: (_scale(M, C, K, sigma),) * 2)
 
 
 def _sign_safe(M, C, K, s, X):
@@ -204,18 +178,8 @@ def solve(M, C, K, guesses, expected, smax, model_name="", rigid=None):
                 worst = (s[j], err[j])
         if _count(found["s"]) >= expected:
             break
-    got = _count(found["s"])
-    if got != expected:
-        detail = ""
-        if worst is not None:
-            z = worst[0]
-            detail = (f"; the least accurate root s = {z.real:.6g} {z.imag:+.6g}j 1/s "
-                      f"({abs(z.imag) / (2 * np.pi):.6g} Hz) has an estimated relative error "
-                      f"{worst[1]:.2g}")
-        raise RotortrainError(
-            f"fem: damped modes of model '{model_name}': {got} of {expected} eigenvalues "
-            f"certified to {CERT_TOL:g} relative{detail}; the damped FEM refuses rather than "
-            "report uncertified numbers (use --solver tmm)")
+    if _count(found["s"]) != expected:
+        refuse(_count(found["s"]), expected, worst, model_name)
     s = np.array(found["s"], complex)
     return s, np.array(found["X"], complex).T.reshape(M.shape[0], len(s)), np.array(found["err"])
 

@@ -101,21 +101,34 @@ def shifted_guesses(P, s_hint=()):
     sizes = sizes[np.isfinite(sizes) & (sizes > 0)]
     if not sizes.size:
         return None
+    s, X = decade_sweep(M, C, K, sizes,
+                        lambda sigma: tuple(x[0] for x in F.scaling(np.array([sigma]))))
+    if not len(s):
+        return None
+    return s, P.from_q(F.to_q(X))
+
+
+def decade_sweep(M, C, K, sizes, scaling):
+    """(s [p], x [n, p]) from shift-and-invert at sigma = 10^j over the decades of
+    ``sizes`` (a decade wider each side): theta = 1 / (s - sigma) are the eigenvalues of
+    [[-Q(sigma)^-1 Q'(sigma), -Q(sigma)^-1 M], [I, 0]] with Q(sigma) scaled by
+    ``scaling(sigma)`` = (Dr, Dc); kept for sigma / sqrt(10) < |s| <= sigma sqrt(10)."""
+    n = M.shape[0]
     lo, hi = int(np.floor(np.log10(sizes.min()))) - 1, int(np.ceil(np.log10(sizes.max()))) + 1
     out_s, out_X = [], []
     for j in range(max(lo, -300), min(hi, 300) + 1):
         sigma = 10.0 ** j
-        Dr, Dc = (x[0] for x in F.scaling(np.array([sigma])))
-        Q0 = (sigma * sigma * M + sigma * C + K) * np.outer(Dr, Dc)
-        rhs = np.hstack([(2.0 * sigma * M + C) * Dr[:, None], M * Dr[:, None]])
-        try:
-            Z = np.linalg.solve(Q0, rhs) * Dc[:, None]
-        except np.linalg.LinAlgError:
-            continue
-        A = np.zeros((2 * n, 2 * n))
-        A[:n] = -Z
-        A[n:, :n] = np.eye(n)
+        Dr, Dc = scaling(sigma)
         with np.errstate(all="ignore"):
+            Q0 = (sigma * sigma * M + sigma * C + K) * np.outer(Dr, Dc)
+            rhs = np.hstack([(2.0 * sigma * M + C) * Dr[:, None], M * Dr[:, None]])
+            try:
+                Z = np.linalg.solve(Q0, rhs) * Dc[:, None]
+            except np.linalg.LinAlgError:
+                continue
+            A = np.zeros((2 * n, 2 * n), Z.dtype)
+            A[:n] = -Z
+            A[n:, :n] = np.eye(n)
             if not np.all(np.isfinite(A)):
                 continue
             try:
@@ -127,6 +140,4 @@ def shifted_guesses(P, s_hint=()):
                 & (np.abs(s) > sigma / np.sqrt(10.0)) & (np.abs(s) <= sigma * np.sqrt(10.0)))
         out_s += list(s[keep])
         out_X += list(V[n:, keep].T)
-    if not out_s:
-        return None
-    return np.array(out_s), P.from_q(F.to_q(np.array(out_X).T))
+    return np.array(out_s, complex), np.array(out_X, complex).T.reshape(n, len(out_s))

@@ -11,9 +11,10 @@ of the determinant, so dps grows with it) for the lumped trees; for the rotor mo
 on the determinant of the FEM's own reduced matrices in mpmath (the TMM raises
 ZeroDivisionError on such dampers until its own fix, issue #13 item 2), plus the limits
 above. The FEM must give every eigenvalue to 1e-9 of |s|, Re s <= 0, no RuntimeWarning.
-Cost: ~3 s CPU warm.
+Cost: ~10 s CPU warm (mpmath at 60 ... 120 digits).
 """
 import math
+import re
 import warnings
 
 import mpmath
@@ -21,7 +22,7 @@ import numpy as np
 import pytest
 
 import rotortrain
-from rotortrain.common import from_dict
+from rotortrain.common import RotortrainError, from_dict
 from rotortrain.common.edit import replace_element
 from rotortrain.fem.modes import reduced_matrices
 from rotortrain.models import load_bundled
@@ -150,6 +151,38 @@ def test_huge_dampers_on_rotor_models(name, element, field, c):
     res = quiet_fem(model)
     got = _nonzero(res)
     zeros = 0 if not any(res.rigid_body) else (1 if field == "damping" else 2)
+    ref = fem_matrix_roots(model, got, zeros, dps=50 + 2 * int(math.log10(c)))
+    err = matched_errors(got, ref)
+    assert err is not None and np.all(err <= RTOL), err
+    assert np.all(got.real <= 0.0)
+
+
+FUZZER_CASES = [("xv15_config2_drivetrain", "disk", 5, 1e15),   # the fuzzer's #13 item 3
+                ("leadlag_validation", "disk", 0, 1e16),        # xfails (RuntimeWarnings)
+                ("leadlag_validation", "disk", 0, 1e25),
+                ("leadlag_validation", "shaft", 0, 1e14),       # shaft dampers: certified
+                ("leadlag_validation", "shaft", 0, 1e19),       # in twist coordinates
+                ("xv15_config1_table7", "disk", 5, 1e28)]       # refused, the root named
+
+
+@pytest.mark.parametrize("name, kind, index, c", FUZZER_CASES)
+def test_fuzzer_huge_damper_cases(name, kind, index, c):
+    """The fuzzer's huge dampers on bundled models: either every eigenvalue within 1e-9 of
+    Newton in mpmath on the FEM's matrices with Re s <= 0, or a refusal naming the least
+    accurate root (exit 2 in the CLI), never a RuntimeWarning. xv15_config1_table7 with a
+    1e28 damper on PG2 is refused today (7 of 17 roots certified)."""
+    base = load_bundled(name)
+    el = (base.disks if kind == "disk" else base.shafts)[index]
+    model = replace_element(base, el.id, damping=c)
+    try:
+        res = quiet_fem(model)
+    except RotortrainError as exc:
+        assert re.search(r"\d+ of \d+ eigenvalues certified to 1e-09 relative; the least "
+                         r"accurate root s = .* Hz\) has an estimated relative error", str(exc))
+        assert (name, c) == ("xv15_config1_table7", 1e28), str(exc)   # the only one today
+        return
+    got = _nonzero(res)
+    zeros = 0 if not any(res.rigid_body) else (1 if kind == "disk" else 2)
     ref = fem_matrix_roots(model, got, zeros, dps=50 + 2 * int(math.log10(c)))
     err = matched_errors(got, ref)
     assert err is not None and np.all(err <= RTOL), err

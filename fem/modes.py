@@ -196,9 +196,11 @@ def _certified_first_order(model, blades, sol, pencil_mck, E, q_mck, Eq, names, 
     if blades != "rigid" or M.shape[0] > MAX_DOF:
         return sol, E, None
     live = ~sol.rigid
-    if finite and np.all(pencil_dense.errors(M, C, K, sol.s[live], sol.q[:, live])
-                         <= pencil.CERT_TOL):
-        return sol, E, None
+    err = pencil_dense.errors(M, C, K, sol.s[live], sol.q[:, live]) if finite else None
+    if finite and np.all(err <= pencil.CERT_TOL):
+        s = sol.s.copy()
+        s[live] = pencil_dense.stable_sign(M, C, K, s[live], err)
+        return EigenSolution(s=s, q=sol.q, rigid=sol.rigid, residual=sol.residual), E, None
     first_error = None
     forms = [(q_mck, Eq)] + ([(pencil_mck, E)] if pencil_mck is not q_mck else [])
     for (Mf, Cf, Kf), Ef in forms:       # angles q (disk dampers), then twists (shaft ones)
@@ -222,7 +224,7 @@ def _certified_first_order(model, blades, sol, pencil_mck, E, q_mck, Eq, names, 
         except RotortrainError as exc:
             first_error = first_error or exc
             continue
-        s_all, q_all, mask = _with_rigid(s, X, R)
+        s_all, q_all, mask = _with_rigid(pencil_dense.stable_sign(Mf, Cf, Kf, s, err), X, R)
         err = np.concatenate([np.zeros(int(mask.sum())), err])
         return (EigenSolution(s=s_all, q=q_all, rigid=mask,
                               residual=_residual(Mf, Cf, Kf, s_all, q_all)), Ef, (err, err))

@@ -151,6 +151,26 @@ def _sign_safe(M, C, K, s, X):
     return out
 
 
+def passive(M, C, K):
+    """M, K symmetric and the damping part (C + C^T) / 2 >= 0, each to rounding (the skew
+    part of C is gyroscopic, mbc eq. 48): no root has Re s > 0."""
+    D = 0.5 * (C + C.T)
+    tol = 1e-12 * float(np.linalg.norm(C))         # the rounding of the mbc transform
+    return (all(np.linalg.norm(A - A.T) <= 1e-12 * np.linalg.norm(A) for A in (M, K))
+            and float(np.min(np.linalg.eigvalsh(D), initial=0.0)) >= -tol)
+
+
+def stable_sign(M, C, K, s, err):
+    """s with Re s = 0 where a complex root of a passive pencil has 0 < Re s <= err |s|
+    (its Re s is below its own certified accuracy: it reads as stable, never unstable)."""
+    s = np.array(s, complex)
+    if not s.size or not passive(M, C, K):
+        return s
+    fix = (s.imag != 0) & (s.real > 0) & (s.real <= np.asarray(err) * np.abs(s))
+    s[fix] = 1j * s[fix].imag
+    return s
+
+
 def solve(M, C, K, guesses, expected, smax, model_name="", rigid=None):
     """(s [p], X [n, p], err [p]) of every non-zero root (Im >= 0), certified to CERT_TOL
     from the guesses (s, X) and the decade sweeps, or RotortrainError naming the least

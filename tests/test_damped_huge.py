@@ -187,3 +187,21 @@ def test_fuzzer_huge_damper_cases(name, kind, index, c):
     err = matched_errors(got, ref)
     assert err is not None and np.all(err <= RTOL), err
     assert np.all(got.real <= 0.0)
+
+
+@pytest.mark.parametrize("name", ["leadlag_validation", "xv15_config1", "xv15_config2_table7"])
+def test_gyroscopic_rotor_roots_never_read_unstable(name):
+    """mbc (gyroscopic, first-order): a root whose Re s is below its own certified
+    accuracy reads Re s = 0, never > 0 (leadlag_validation at 565 rpm gave +1.7e-15 on
+    its 15.88 Hz mode); with a disk damper of 1e12 on the first disk too."""
+    base = load_bundled(name)
+    for model in (base, replace_element(base, base.disks[0].id, damping=1e12)):
+        for rpm in (458.0, 565.0):
+            s = np.asarray(quiet_fem_mbc(model, rpm).s)
+            assert np.all(s.real <= 0.0), (name, rpm, s[s.real > 0])
+
+
+def quiet_fem_mbc(model, rpm):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        return rotortrain.fem.modes(model, rpm=rpm, rotor="mbc")

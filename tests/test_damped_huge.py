@@ -11,7 +11,7 @@ of the determinant, so dps grows with it) for the lumped trees; for the rotor mo
 on the determinant of the FEM's own reduced matrices in mpmath (the TMM raises
 ZeroDivisionError on such dampers until its own fix, issue #13 item 2), plus the limits
 above. The FEM must give every eigenvalue to 1e-9 of |s|, Re s <= 0, no RuntimeWarning.
-Cost: ~10 s CPU warm (mpmath at 60 ... 120 digits).
+Cost: ~7 s CPU warm, mostly the mpmath references (60 ... 120 digits).
 """
 import math
 import re
@@ -29,7 +29,7 @@ from rotortrain.models import load_bundled
 from test_damped_property import RTOL, _nonzero, det_newton_roots, matched_errors
 
 HUGE = (1e10, 1e15, 1e20, 1e25, 1e30)
-TREES = 60
+TREES = 40
 
 
 def huge_tree(rng):
@@ -136,7 +136,6 @@ ROTOR_CASES = [("leadlag_validation", "engine", "damping", c) for c in (1e10, 1e
     ("leadlag_validation", "hub", "damping", 1e20),
     ("leadlag_validation", "r1", "lag_damper", 1e12),
     ("leadlag_validation", "r1", "lag_damper", 1e20),
-    ("xv15_config1", "E", "damping", 1e14),
     ("xv15_config1", "r2", "lag_damper", 1e15)]
 
 

@@ -291,6 +291,12 @@ def eigen_sensitivities(model, rpm=0.0, keys=None, rotor=None, count=None, fmax=
     roots = mcs_projection(model, n_extra)[1]
     coord_names = roots + names[len(model.disks):]       # q = group root angles, blade coords
     all_s, left, right = scipy.linalg.eig(A, left=True, right=True)
+    # damped, symmetric (no Coriolis terms), rigid blades: simple roots on the pencil itself
+    # (simple: no other certified elastic root of fem.modes within CLUSTER x |s|, relative
+    # to the root itself, as A's roots near 0 carry that absolute error too)
+    quadratic = (blades != "flexible" and bool(np.any(Cq != 0.0))
+                 and np.array_equal(Cq, Cq.T) and np.array_equal(Kq, Kq.T))
+    certified = np.asarray(result.s)[~np.asarray(result.rigid_body)]
     scale = max(1.0, float(np.max(np.abs(all_s)))) if all_s.size else 1.0
 
     def near(z, w):
@@ -308,6 +314,18 @@ def eigen_sensitivities(model, rpm=0.0, keys=None, rotor=None, count=None, fmax=
             q = np.array([mode.shape[c] for c in coord_names], dtype=complex)
             x = np.concatenate([q, s * q])
         cluster = [i for i in range(len(all_s)) if near(all_s[i], s)]
+        alone = sum(abs(z - s) <= CLUSTER * abs(s) for z in certified) == 1
+        if quadratic and alone:
+            # eq. 14 on the symmetric quadratic pencil itself, with the certified shape q of
+            # fem.modes as right and left vector: ds/dp = -q^T (s^2 M' + s C' + K') q /
+            # q^T (2 s M + C) q. The state-space bordered solve below carries an absolute
+            # error ~ eps ||A||, which swamps a slow damper root (leadlag_validation with a
+            # lag damper of 1e12: ds/dk_xi = -1/c = -1e-12 came out -1e-31)
+            den = q @ ((2.0 * s) * Mq + Cq) @ q
+            ds = {key: complex(-(q @ ((s * s) * derivs[key][0] + s * derivs[key][1]
+                                     + derivs[key][2]) @ q) / den) for key in keys}
+            out.append(ModeSensitivity(ds=ds, dx={}))
+            continue
         if len(cluster) <= 1:
             k = int(np.argmax(np.abs(x)))
             x = x / x[k]

@@ -22,7 +22,7 @@ import numpy as np
 import pytest
 
 import rotortrain
-from rotortrain.common import RotortrainError, from_dict
+from rotortrain.common import RotortrainError, from_dict, with_parameters
 from rotortrain.common.edit import replace_element
 from rotortrain.fem.modes import reduced_matrices
 from rotortrain.models import load_bundled
@@ -204,3 +204,26 @@ def quiet_fem_mbc(model, rpm):
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         return rotortrain.fem.modes(model, rpm=rpm, rotor="mbc")
+
+
+def test_fem_sensitivity_of_a_slow_damper_root():
+    """leadlag_validation with a lag damper of 1e12 N m s/rad: the slow root s ~ -k/c
+    (-2.4e-6 1/s) next to the rigid zero. Its ds/dk_xi (-1/c = -1e-12) by eq. 14 on the
+    quadratic pencil equals a central difference of the certified fem.modes root and the
+    TMM's forward-mode value to 1e-6 (the state-space bordered solve gave -1e-31: its
+    absolute error eps ||A|| swamps |s|)."""
+    base = rotortrain.load("leadlag_validation")
+    key = f"{base.rotors[0].id}.k_xi"
+    model = with_parameters(base, {f"{base.rotors[0].id}.c_xi": 1.0e12})
+    fem = rotortrain.fem.sensitivity(model, params=["k_xi"])
+    tmm = rotortrain.tmm.sensitivity(model, params=["k_xi"])
+    j = fem.sensitivity_parameters.index(key)
+    i = int(np.argmin(np.abs(fem.s - (-2.4318e-6))))
+    v = fem.parameter_values[j]
+    h = 1e-5 * v
+    fd = (rotortrain.fem.modes(with_parameters(model, {key: v + h})).s[i]
+          - rotortrain.fem.modes(with_parameters(model, {key: v - h})).s[i]) / (2.0 * h)
+    got = fem.ds[i, j]
+    assert abs(got - fd) <= 1e-6 * abs(fd)
+    assert abs(got - tmm.ds[i, tmm.sensitivity_parameters.index(key)]) <= 1e-6 * abs(fd)
+    assert abs(fd + 1.0e-12) <= 1e-6 * 1.0e-12

@@ -119,6 +119,12 @@ def damped_modes(tree, damp, skel, n_dof, n_rigid, n_zero, omega_lo, omega_hi, r
             if done[j]:
                 continue
             sj = app[j]
+            if n_zero > 0 and sj == 0j:
+                # collapsed onto the deflated rigid root s = 0 (a slow root -k/c below the
+                # resolution of F near 0, e.g. a lag damper of 1e25): left there, so that
+                # the count certificate fails and the driver refuses (no division by 0)
+                done[j] = True
+                continue
             ld = log_derivative(tree, damp, sj, z, dz)[0]
             if n_zero > 0:
                 ld -= n_zero / sj

@@ -258,8 +258,9 @@ def log_derivative(tree, damp, s, z, dz):
             dd = c + dz[i]
             ld += dd / d
             phase += math.atan2(d.imag, d.real)
-            z[p] += kap * z[i] / d
-            dz[p] += (c * z[i] + kap * dz[i]) / d - kap * z[i] * dd / (d * d)
+            t = kap * z[i] / d              # (no d * d: it underflows to 0 for tiny d)
+            z[p] += t
+            dz[p] += (c * z[i] + kap * dz[i]) / d - t * (dd / d)
         elif kd == BLADE:
             d = z[i]
             if d == 0.0:
@@ -269,8 +270,9 @@ def log_derivative(tree, damp, s, z, dz):
             phase += math.atan2(d.imag, d.real)
             cpl = -s * s * tree.m_par[i]
             dcpl = -2.0 * s * tree.m_par[i]
-            z[p] -= cpl * cpl / d
-            dz[p] -= 2.0 * cpl * dcpl / d - cpl * cpl * dd / (d * d)
+            r = cpl / d                     # (no d * d: 1e-300 ** 2 underflows to 0)
+            z[p] -= cpl * r
+            dz[p] -= 2.0 * r * dcpl - r * r * dd
         else:
             d = z[i]
             if d == 0.0:

@@ -342,3 +342,16 @@ def test_flexible_hinge_damper_root_beyond_the_steps_is_stated_not_refused():
     assert ra["unresolved_real_roots_beyond"]["abs_s"] >= 1e6 * 18.0
     assert not np.any(np.abs(fem.s.imag) < 1e-9)              # no real root in the FEM
     np.testing.assert_allclose(tmm.s, fem.s, rtol=1e-6)
+
+
+@pytest.mark.parametrize("c", [1.0e20, 1.0e25, 1.0e30])
+def test_huge_lag_damper_on_a_rigid_blade_rotor_equals_the_certified_fem(c):
+    """leadlag_validation with a lag damper of 1e20 ... 1e30: the tree recursion's pivots
+    reach 1e-300, whose square underflowed to 0 (ZeroDivisionError at 1e25). Every root
+    equals the FEM's, which fem.pencil_dense certifies to 1e-9, to 1e-9 of its |s|."""
+    base = rotortrain.load("leadlag_validation")
+    model = with_parameters(base, {f"{base.rotors[0].id}.c_xi": c})
+    tmm = rotortrain.tmm.modes(model)
+    fem = rotortrain.fem.modes(model)
+    assert tmm.diagnostics["certificate_ok"] and len(tmm.s) == len(fem.s)
+    assert np.all(np.abs(tmm.s - fem.s) <= 1e-9 * np.maximum(np.abs(fem.s), 1e-300))

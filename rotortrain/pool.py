@@ -122,6 +122,12 @@ class _Pool(concurrent.futures.ProcessPoolExecutor):
                 if p.is_alive():
                     p.kill()
                     p.join(self.grace)
+        # the executor's manager thread marks the running tasks' futures broken once it sees
+        # the workers gone: wait for it, so that every future is done when this returns
+        manager = getattr(self, "_executor_manager_thread", None)
+        if manager is not None:
+            with contextlib.suppress(Exception):
+                manager.join(self.grace)
 
 
 def process_pool(workers: int):

@@ -148,13 +148,20 @@ def test_huge_dampers_on_rotor_models(name, element, field, c):
     value = c if field == "damping" else (c,) * base.rotors[0].blades
     model = replace_element(base, element, **{field: value})
     res = quiet_fem(model)
+    assert_equals_matrix_roots(model, res, 1 if field == "damping" else 2, c)
+
+
+
+def assert_equals_matrix_roots(model, res, free_zeros, c):
+    """Every elastic FEM root within RTOL of Newton in mpmath on the FEM's own matrices
+    (free_zeros rigid zero roots on a free model: 1 with a ground damper, 2 without; digits
+    grow with the damper c), and Re s <= 0."""
     got = _nonzero(res)
-    zeros = 0 if not any(res.rigid_body) else (1 if field == "damping" else 2)
+    zeros = free_zeros if any(res.rigid_body) else 0
     ref = fem_matrix_roots(model, got, zeros, dps=50 + 2 * int(math.log10(c)))
     err = matched_errors(got, ref)
     assert err is not None and np.all(err <= RTOL), err
     assert np.all(got.real <= 0.0)
-
 
 FUZZER_CASES = [("xv15_config2_drivetrain", "disk", 5, 1e15),   # the fuzzer's #13 item 3
                 ("leadlag_validation", "disk", 0, 1e16),        # xfails (RuntimeWarnings)
@@ -180,12 +187,7 @@ def test_fuzzer_huge_damper_cases(name, kind, index, c):
                          r"accurate root s = .* Hz\) has an estimated relative error", str(exc))
         assert (name, c) == ("xv15_config1_table7", 1e28), str(exc)   # the only one today
         return
-    got = _nonzero(res)
-    zeros = 0 if not any(res.rigid_body) else (1 if kind == "disk" else 2)
-    ref = fem_matrix_roots(model, got, zeros, dps=50 + 2 * int(math.log10(c)))
-    err = matched_errors(got, ref)
-    assert err is not None and np.all(err <= RTOL), err
-    assert np.all(got.real <= 0.0)
+    assert_equals_matrix_roots(model, res, 1 if kind == "disk" else 2, c)
 
 
 @pytest.mark.parametrize("name", ["leadlag_validation", "xv15_config1", "xv15_config2_table7"])

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import RotortrainError
+from .shapes import ShapeMethods
 
 
 @dataclass
@@ -86,7 +87,7 @@ class Mode:
 _DAMPING_FIELDS = ("damping", "c_xi")
 
 
-class ModalResult:
+class ModalResult(ShapeMethods):
     """Modes of one model from one solver at one rotor speed (rpm), stored as arrays.
 
     Arrays (m modes, n reported coordinates, h shafts, p sensitivity parameters), in the
@@ -106,6 +107,8 @@ class ModalResult:
     ``result[i]``, iteration and ``modes`` give :class:`Mode` views (dicts keyed by label),
     built on first use only; ``to_dict`` (the CLI JSON) is built from the arrays.
     A list of ``Mode`` objects is still accepted (``modes=``) and converted to arrays.
+    Row i is printed (CLI, JSON ``index``, ``labels``) as mode i + 1. Shapes referred to a
+    disk, mass-normalised, CSV and pandas: ``rotortrain.common.shapes.ShapeMethods``.
     """
 
     def __init__(self, model, solver, rpm, modes=None, diagnostics=None, *, s=None,
@@ -268,6 +271,7 @@ class ModalResult:
         return iter(self.modes)
 
     def __getitem__(self, i):
+        """The Mode view of row i: ``result[i]`` is printed as mode i + 1 (``labels[i]``)."""
         return self.modes[i]
 
     # -- sensitivities ------------------------------------------------------------------
@@ -339,9 +343,14 @@ class ModalResult:
 
     # -- JSON -----------------------------------------------------------------------------
     def to_dict(self) -> dict:
-        return {"model": self.model, "solver": self.solver, "rpm": float(self.rpm),
-                "modes": [self._mode_dict(i) for i in range(len(self.s))],
-                "diagnostics": self.diagnostics}
+        out = {"model": self.model, "solver": self.solver, "rpm": float(self.rpm),
+               "modes": [self._mode_dict(i) for i in range(len(self.s))],
+               "diagnostics": self.diagnostics}
+        if self.referred_to is not None:         # only then: the default JSON is unchanged
+            out["referred_to"] = self.referred_to
+        if self.normalisation != "linf":
+            out["normalisation"] = self.normalisation
+        return out
 
     def _mode_dict(self, i) -> dict:
         damped = bool(self.damped[i])

@@ -11,7 +11,7 @@ import math
 from collections import deque
 from dataclasses import dataclass
 
-from .errors import ModelError
+from .errors import ModelError, RotortrainError
 
 
 # Largest product of gear ratios along any path of the tree (and smallest, its inverse).
@@ -207,10 +207,22 @@ def rigid_body_shape(model) -> dict[str, float] | None:
     """
     if any(d.grounded for d in model.disks):
         return None
+    return speed_ratios(model, model.disks[0].id)
+
+
+def speed_ratios(model, reference) -> dict[str, float]:
+    """Each disk's speed relative to disk ``reference`` (rad/s per rad/s of the reference),
+    from the gear ratios along the tree: shafts keep the speed, a gear multiplies it by its
+    ratio (the rigid rotation of the train with the reference turning once; grounding is
+    ignored). Referring to the reference (seed Table 4) divides a disk's angle by this and
+    multiplies its inertia by the square."""
     adj = _adjacency(model)
-    first = model.disks[0].id
-    angle = {first: 1.0}
-    todo = [first]
+    if reference not in adj:
+        names = list(adj)
+        raise RotortrainError(f"refer to {reference!r}: model '{model.name}' has no such disk "
+                              f"(disks: {', '.join(names[:8])}{', ...' if len(names) > 8 else ''})")
+    angle = {reference: 1.0}
+    todo = [reference]
     while todo:
         x = todo.pop()
         for y, _, kind, ratio in adj[x]:
@@ -218,3 +230,45 @@ def rigid_body_shape(model) -> dict[str, float] | None:
                 angle[y] = angle[x] * (ratio if kind == "gear" else 1.0)
                 todo.append(y)
     return {d.id: angle[d.id] for d in model.disks}
+
+
+def branches(model) -> list[list[str]]:
+    """The tree cut into branches for drawing: the first is the longest path of disks (by
+    elements, shafts and gears alike; its end first in the file leads), then every side
+    branch is the longest path into what is left, starting at the disk it leaves from (so
+    a branch shares its first disk with an earlier one). Found from the topology alone,
+    whatever the ids; every disk is on exactly one branch apart from the junctions."""
+    adj = {d: [y for y, *_ in v] for d, v in _adjacency(model).items()}
+    order = {d.id: i for i, d in enumerate(model.disks)}
+
+    def farthest(start, allowed):
+        prev, todo, last = {start: None}, deque([start]), start
+        while todo:
+            x = todo.popleft()
+            last = x
+            for y in sorted(adj[x], key=order.get):
+                if y in allowed and y not in prev:
+                    prev[y] = x
+                    todo.append(y)
+        path = [last]
+        while prev[path[-1]] is not None:
+            path.append(prev[path[-1]])
+        return path[::-1]            # start ... farthest
+
+    every = set(adj)
+    a = farthest(model.disks[0].id, every)[-1]
+    main = farthest(a, every)
+    if order[main[-1]] < order[main[0]]:
+        main = main[::-1]
+    out, seen = [main], set(main)
+    k = 0
+    while k < len(out):
+        for x in out[k]:
+            for y in sorted(adj[x], key=order.get):
+                if y not in seen:
+                    path = [x] + farthest(y, every - seen)
+                    seen.update(path)
+                    out.append(path)
+        k += 1
+    return out
+

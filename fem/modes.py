@@ -9,6 +9,7 @@ from rotortrain.common import ModalResult, RotortrainError, kinematic_groups, ri
 from rotortrain.common.blade import (check_blade_model, choose_representation,
                                      flexible_mechanisms, rpm_to_rad_s)
 from rotortrain.common.results import check_listing, check_rpm, check_selection, select_order
+from rotortrain.common.shapes import shape_options
 
 from .assemble import coordinate_names, physical_matrices
 from .canonical import canonical
@@ -61,6 +62,7 @@ def _grounded_disks(model):
     return {d for g in kinematic_groups(model) if g.grounded for d in g.factor}
 
 
+@shape_options
 def modes(model, rpm=0.0, count=None, fmax=None, method="mcs", rotor=None, blades="rigid",
           elements=DEFAULT_ELEMENTS) -> ModalResult:
     """Natural modes by FEM.

@@ -14,7 +14,9 @@ every rotor of the model, converted to rad/s once per solve inside the back-end 
     or m for a flexible blade's lag deflection, per unit modal coordinate), shaft torques
     (N m per unit modal coordinate), ``frequencies_hz`` (Hz). count: the first N modes;
     fmax: the modes up to fmax Hz; rotor: 'collective', 'mbc' or 'blades' (None: the
-    default representation); blades: 'rigid' or 'flexible'.
+    default representation); blades: 'rigid' or 'flexible'. Also ``refer_to=DISK`` (shapes
+    and torques referred to that disk, seed Table 4) and ``normalise='linf' | 'mass'``
+    (``rotortrain.common.shapes.shape_options``; the back-ends' own ``modes`` take them too).
 ``frequencies(model, rpm=0.0, count=None, fmax=None)`` -> ndarray, Hz, ascending
     (rigid-body mode 0): the frequencies-only fast path of an undamped lumped tree
     (``fem.frequencies`` / ``tmm.frequencies``; models with rotors or dampers are refused).
@@ -64,7 +66,7 @@ def RotortrainError(message):          # noqa: N802
     return error(message)
 
 
-COMMON = {"modes": ("rpm", "count", "fmax", "rotor", "blades"),
+COMMON = {"modes": ("rpm", "count", "fmax", "rotor", "blades", "refer_to", "normalise"),
            "sensitivity": ("rpm", "params", "rotor", "count", "fmax", "blades"),
            "frequencies": ("rpm", "count", "fmax"),
            "flexible": ("rotor",)}
@@ -131,12 +133,15 @@ class Backend:
 
     # -- the contract -----------------------------------------------------------------
     def modes(self, model, rpm=0.0, count=None, fmax=None, rotor=None, blades="rigid",
-              **options):
-        """Natural modes (ModalResult; rpm in rev/min, fmax in Hz): see the module docstring."""
+              refer_to=None, normalise="linf", **options):
+        """Natural modes (ModalResult; rpm in rev/min, fmax in Hz): see the module docstring;
+        refer_to: a disk id (shapes referred to it, seed Table 4), normalise: 'linf' | 'mass'
+        (``rotortrain.common.shapes``)."""
         blades = blades or "rigid"
         opts = self.check("modes", options, blades)
         return self.module.modes(model, rpm=rpm, count=count, fmax=fmax, rotor=rotor,
-                                 blades=blades, **opts)
+                                 blades=blades, refer_to=refer_to, normalise=normalise,
+                                 **opts)
 
     def frequencies(self, model, rpm=0.0, count=None, fmax=None):
         """Natural frequencies, Hz, of an undamped lumped tree (the fast path)."""

@@ -44,6 +44,17 @@ def _parser():
                    help="FEM Hermite elements per flexible blade (default 96; FEM only)")
     m.add_argument("--steps", type=int, default=None,
                    help="TMM integration steps per flexible blade (TMM only)")
+    m.add_argument("--refer-to", metavar="DISK",
+                   help="refer angles to this disk (seed Table 4): each disk's angle / its "
+                        "speed relative to DISK, shaft torques x that speed")
+    m.add_argument("--normalise", choices=("linf", "mass"), default="linf",
+                   help="shape scaling: largest |entry| = 1 (linf, eq. 13; default) or "
+                        "x^T M x = 1 (mass)")
+    m.add_argument("--shapes", action="store_true",
+                   help="also print every mode's whole shape and shaft-torque table")
+    m.add_argument("--plot", metavar="FILE.png",
+                   help="draw the mode shapes (one panel row per mode)")
+    m.add_argument("--csv", metavar="FILE.csv", help="write the modes, shapes and torques as CSV")
     m.add_argument("--json", action="store_true", help="print one JSON object")
 
     rt = sub.add_parser("roots", help="TMM root search: diagnostics table, frequency-function plot")
@@ -193,15 +204,10 @@ def _run(args) -> int:
         model = rotortrain.load(args.model)
         result = backend.modes(model, rpm=args.rpm, count=args.count, fmax=args.fmax,
                                rotor=args.rotor, blades=args.blades, method=args.method,
-                               elements=args.elements, steps=args.steps)
-        if args.json:
-            json.dump(result.to_dict(), sys.stdout, indent=1, allow_nan=False)
-            print()
-        else:
-            from rotortrain.report import modes_table
-
-            print(modes_table(result))
-        return 0
+                               elements=args.elements, steps=args.steps,
+                               refer_to=_disk_flag(model, args.refer_to),
+                               normalise=args.normalise)
+        return _print_modes(args, model, result)
     if args.verb == "roots":
         from rotortrain.roots import run_checked
 
@@ -325,6 +331,44 @@ def _sensitivity(args) -> int:
         sensitivity_report.bar_chart(result, args.plot, normalised=args.normalised,
                                      chains=chains)
         print(f"wrote {args.plot}", file=sys.stderr if args.json else sys.stdout)
+    return 0
+
+
+def _disk_flag(model, disk):
+    """--refer-to DISK checked before the solve (the error names the flag)."""
+    if disk is None:
+        return None
+    from rotortrain.common import RotortrainError
+
+    if disk not in {d.id for d in model.disks}:
+        names = [d.id for d in model.disks]
+        raise RotortrainError(f"--refer-to {disk!r:.40}: model '{model.name}' has no such disk "
+                              f"(disks: {', '.join(names[:8])}{', ...' if len(names) > 8 else ''})")
+    return disk
+
+
+def _print_modes(args, model, result) -> int:
+    """The modes verb's output: JSON, or the table plus the shape lines; --csv, --plot."""
+    out = sys.stderr if args.json else sys.stdout
+    if args.json:
+        json.dump(result.to_dict(), sys.stdout, indent=1, allow_nan=False)
+        print()
+    else:
+        from rotortrain import shape_report
+        from rotortrain.report import modes_table
+
+        print(modes_table(result))
+        print("\n".join(shape_report.summary_lines(result, model)))
+        if args.shapes:
+            print("\n".join(shape_report.full_table(result)))
+    if args.csv:
+        result.to_csv(args.csv)
+        print(f"wrote {args.csv}", file=out)
+    if args.plot:
+        from rotortrain.shape_plot import mode_shape_figure
+
+        mode_shape_figure(model, result, args.plot)
+        print(f"wrote {args.plot}", file=out)
     return 0
 
 

@@ -93,22 +93,25 @@ def mode_shape_plot(model, table, path, chains, modes=4):
             ax.set_ylabel("relative twist [rad]")
             ax.tick_params(axis="x", labelsize=7, rotation=45)
         if flexible:
-            ax = axes[row, 2]
-            rotors = sorted({k.split(".")[0] for k in flexible})
-            for r in rotors:
-                rotor = next(x for x in model.rotors if x.id == r)
-                radii = [rotor.root_radius] + [seg.span[1] for seg in rotor.segments]
-                keys = [k for k in flexible if k.startswith(r + ".")]
-                blades = sorted({k.rsplit(".", 1)[0] for k in keys})
-                for b in blades:
-                    v = [0.0] + [complex(mode.shape[f"{b}.V{j}"]).real
-                                 for j in range(1, len(radii))]
-                    ax.plot(radii, v, marker=".", label=b)
-            ax.set_xlabel("radius [m]")
-            ax.set_ylabel("lag deflection V [m]")
-            ax.legend(fontsize=6)
-            ax.grid(alpha=0.3)
+            blade_deflection_panel(axes[row, 2], model, mode.shape)
     return _save(fig, path)
+
+
+def blade_deflection_panel(ax, model, shape: dict):
+    """Lag deflection V (m, real part) along the radius of every flexible blade coordinate
+    of ``shape`` (keys ROTOR.Vj or ROTOR.bladeI.Vj), 0 at the root radius."""
+    flexible = [k for k in shape if ".V" in k]
+    for r in sorted({k.split(".")[0] for k in flexible}):
+        rotor = next(x for x in model.rotors if x.id == r)
+        radii = [rotor.root_radius] + [seg.span[1] for seg in rotor.segments]
+        keys = [k for k in flexible if k.startswith(r + ".")]
+        for b in sorted({k.rsplit(".", 1)[0] for k in keys}):
+            v = [0.0] + [complex(shape[f"{b}.V{j}"]).real for j in range(1, len(radii))]
+            ax.plot(radii, v, marker=".", label=b)
+    ax.set_xlabel("radius [m]")
+    ax.set_ylabel("lag deflection V [m]")
+    ax.legend(fontsize=6)
+    ax.grid(alpha=0.3)
 
 
 def torque_plot(tables: dict, path, kind=None):

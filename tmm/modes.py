@@ -22,6 +22,7 @@ import math
 import numpy as np
 
 from rotortrain.common import ModalResult, RotortrainError, rigid_body_shape
+from rotortrain.common.shapes import shape_options
 from rotortrain.common.results import (MAX_SHAPE_ENTRIES, check_listing, check_rpm,
                                        check_selection, linf_normalise)
 
@@ -44,6 +45,7 @@ def check_lumped(model):
     return None
 
 
+@shape_options
 def modes(model, rpm=0.0, count=None, fmax=None, rotor=None, blades="rigid",
           steps=None) -> ModalResult:
     """Natural modes by branched transfer matrices (Riccati / impedance form).

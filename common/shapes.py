@@ -183,7 +183,8 @@ class ShapeMethods:
         'mode' its printed number (row i of the arrays is mode i + 1), frequency_hz,
         omega_rad_s, damping_ratio, rigid_body, then 'shape:COORDINATE' and 'torque:SHAFT'
         columns (complex entries as Python complex literals, e.g. (0.5-0.1j)); floats
-        written with repr, so reading them back gives the arrays exactly."""
+        written with repr, so reading them back gives the arrays exactly. The directory of
+        ``path`` is created if missing."""
         head, rows = self._columns()
         buf = io.StringIO()
         writer = csv.writer(buf, lineterminator="\n")
@@ -193,6 +194,9 @@ class ShapeMethods:
         text = buf.getvalue()
         if path is not None:
             try:
+                from pathlib import Path
+
+                Path(path).parent.mkdir(parents=True, exist_ok=True)
                 with open(path, "w", encoding="utf-8") as fh:
                     fh.write(text)
             except OSError as exc:

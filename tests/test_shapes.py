@@ -251,3 +251,48 @@ def test_the_shape_plot_of_a_bundled_model_is_drawn(tmp_path):
         assert img.shape[0] == pytest.approx(120 * (2.5 * rows + 0.6), abs=2)
         assert img.shape[1] == 1200                      # two panels of 5 in at 120 dpi
         assert (img[..., :3] < 0.5).mean() > 0.005       # ink: lines, bars, labels
+
+
+def _readme_block(lang, needle):
+    import re
+
+    text = (ROOT / "README.md").read_text()
+    found = [b for b in re.findall(rf"```{lang}\n(.*?)```", text, flags=re.S) if needle in b]
+    assert len(found) == 1, f"the README's {lang} block with {needle!r} is gone"
+    return found[0]
+
+
+def test_the_readme_shape_commands_run_as_written_and_show_the_referral(capsys, monkeypatch):
+    """Each command of the README's shape block, in process (test_readme_and_packaging runs
+    the block in bash too): the referral moves the largest entries from engines to hubs."""
+    import shlex
+
+    monkeypatch.chdir(ROOT)
+    block = _readme_block("bash", "--refer-to H1 --plot out/shapes.png")
+    outputs = []
+    for line in block.splitlines():
+        argv = shlex.split(line, comments=True)
+        if not argv or argv[0] != "rotortrain":
+            continue
+        assert main(argv[1:]) == 0, line
+        outputs.append(capsys.readouterr().out)
+    first, second = ([x for x in out.splitlines() if x.startswith("   2  asymmetric")][0]
+                     for out in outputs[:2])
+    assert "E2 -1" in first and "E1 1" in first                   # unreferred: the engines
+    assert "H1 1" in second and "H2 -1" in second                 # referred to H1: the hubs
+    assert "angles referred to H1" in outputs[1] and "shaft torques (N m):" in outputs[1]
+    for name in ("shapes.png", "flexible_shapes.png", "wang_xia_modes.csv"):
+        assert (ROOT / "out" / name).stat().st_size > 1000
+    assert "wrote out/wang_xia_modes.csv" in outputs[3]
+
+
+def test_the_readme_shape_python_block_prints_what_it_says():
+    import subprocess
+
+    block = _readme_block("python", "refer_to=\"H1\"")
+    proc = subprocess.run([sys.executable, "-c", block], cwd=ROOT, capture_output=True,
+                          text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    out = proc.stdout.splitlines()
+    assert out[0] == "mode 2 0.0720" and out[1] == "1.0000 (4, 8)"
+    assert out[2].startswith("mode,frequency_hz,omega_rad_s,damping_ratio,rigid_body,shape")

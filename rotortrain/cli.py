@@ -51,7 +51,8 @@ def _parser():
                    help="shape scaling: largest |entry| = 1 (linf, eq. 13; default) or "
                         "x^T M x = 1 (mass)")
     m.add_argument("--shapes", action="store_true",
-                   help="also print every mode's whole shape and shaft-torque table")
+                   help="also print every mode's whole shape and shaft-torque table (text "
+                        "output; the JSON has them anyway)")
     m.add_argument("--plot", metavar="FILE.png",
                    help="draw the mode shapes (one panel row per mode)")
     m.add_argument("--csv", metavar="FILE.csv", help="write the modes, shapes and torques as CSV")

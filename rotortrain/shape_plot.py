@@ -7,6 +7,7 @@ from __future__ import annotations
 import numpy as np
 
 from rotortrain.common.topology import branches
+from rotortrain.shape_report import blade_mode
 from rotortrain.symmetry import classify
 
 MAX_PLOT_MODES = 12      # rows drawn; later modes are left out (the title says so)
@@ -51,7 +52,8 @@ def _angle_panel(ax, model, result, i, stations, gears):
     blade = [c for c in result.coordinates
              if c.split(".")[0] in hubs and ".V" not in c and c not in x_of]
     if blade:
-        xb = [x_of[hubs[c.split(".")[0]]] + 0.3 for c in blade]
+        xb = [x_of[hubs[c.split(".")[0]]] + 0.25 + 0.2 * k for k, c in enumerate(blade)]
+        ax.set_xlim(min(ticks) - 0.3, max(ticks + xb) + 0.4)
         yb = [row[col[c]] for c in blade]
         ax.plot(xb, yb, "x", color="k", ms=5, label="rigid-blade lag coordinates")
         for c, x, y in zip(blade, xb, yb):
@@ -59,14 +61,20 @@ def _angle_panel(ax, model, result, i, stations, gears):
                         xytext=(3, -3), fontsize=6)
     ax.axhline(0.0, color="k", lw=0.5)
     ref = result.referred_to
-    ax.set_ylabel(f"angle / speed rel. {ref} [rad]" if ref else "angle [rad]", fontsize=8)
+    part = "Re " if np.iscomplexobj(result.shapes) else ""
+    ax.set_ylabel(f"{part}angle / speed rel. {ref} [rad]" if ref else f"{part}angle [rad]",
+                  fontsize=8)
     ax.set_xticks(ticks, names, fontsize=7, rotation=45)
     ax.grid(alpha=0.3)
 
 
-def _torque_panel(ax, result, i, order):
+def _torque_panel(ax, model, result, i, order):
     ref = result.referred_to
     torque = np.real(result.shaft_torques[i])
+    if blade_mode(model, result, i):                 # torques of round-off size
+        torque = np.zeros_like(torque)
+        ax.text(0.5, 0.7, "disks at rest (a blade mode): no shaft torque",
+                transform=ax.transAxes, ha="center", fontsize=8)
     x = np.arange(len(order))
     ax.bar(x, [torque[j] for j in order], color="tab:orange")
     ax.set_xticks(x, [result.shafts[j] for j in order], fontsize=7, rotation=45)
@@ -74,7 +82,8 @@ def _torque_panel(ax, result, i, order):
         ax.text(0.5, 0.7, "rigid body: no shaft torque", transform=ax.transAxes,
                 ha="center", fontsize=8)
     ax.axhline(0.0, color="k", lw=0.5)
-    ax.set_ylabel(f"torque x speed rel. {ref} [N m]" if ref else "shaft torque [N m]",
+    part = "Re " if np.iscomplexobj(result.shaft_torques) else ""
+    ax.set_ylabel(f"{part}torque x speed rel. {ref} [N m]" if ref else f"{part}shaft torque [N m]",
                   fontsize=8)
     ax.grid(axis="y", alpha=0.3)
 
@@ -116,7 +125,7 @@ def mode_shape_figure(model, result, path):
         note = ", rigid body" if result.rigid_body[i] else (f", {kind}" if kind else "")
         _angle_panel(axes[r, 0], model, result, i, stations, gears)
         axes[r, 0].set_title(f"mode {i + 1}: {f[i]:.4g} Hz{note}", fontsize=9)
-        _torque_panel(axes[r, 1], result, i, order)
+        _torque_panel(axes[r, 1], model, result, i, order)
         axes[r, 1].set_title(f"mode {i + 1}: shaft torques", fontsize=9)
         if flexible:
             blade_deflection_panel(axes[r, 2], model, shape)

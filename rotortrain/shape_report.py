@@ -9,12 +9,15 @@ import numpy as np
 from rotortrain.symmetry import classify
 
 TOP = 3          # disks and shafts named per mode
+IMAG_SHOWN = 1e-12   # relative: smaller imaginary parts are not printed
+AT_REST = 1e-6   # disks below this fraction of a mode's largest entry: a blade mode
 
 
 def _num(z, digits=3) -> str:
-    """A real number to ``digits`` significant digits (no -0), a complex one as a+bj."""
+    """A real number to ``digits`` significant digits (no -0), a complex one as a+bj (its
+    imaginary part left out below IMAG_SHOWN of |z|: the phase round-off of a real entry)."""
     z = complex(z)
-    if z.imag == 0.0:
+    if abs(z.imag) <= IMAG_SHOWN * abs(z):
         return f"{z.real + 0.0:.{digits}g}"
     return f"{z.real + 0.0:.{digits}g}{z.imag + 0.0:+.{digits}g}j"
 
@@ -28,6 +31,14 @@ def _largest(labels, row, count=TOP):
     return ", ".join(f"{labels[j]} {_num(row[j])}" for j in order if mags[j] > 0.0)
 
 
+def blade_mode(model, result, i) -> bool:
+    """Mode i moves the blades only: every disk below AT_REST of its largest entry."""
+    disks = {d.id for d in model.disks}
+    cols = [j for j, c in enumerate(result.coordinates) if c in disks]
+    whole = np.abs(result.shapes[i]).max() if result.shapes.shape[1] else 0.0
+    return bool(cols) and np.abs(result.shapes[i, cols]).max() <= AT_REST * whole
+
+
 def heading(result) -> str:
     """What the shape numbers are: normalisation, reference disk, units."""
     norm = ("mass-normalised (x^T M x = 1: rad per sqrt(kg m^2))"
@@ -39,7 +50,8 @@ def heading(result) -> str:
 
 def summary_lines(result, model) -> list[str]:
     """Per mode: symmetry class (when the model declares [symmetry]), the TOP disks of
-    largest |angle| and the TOP shafts of largest |torque|."""
+    largest |angle| and the TOP shafts of largest |torque| ('-' for a blade mode, every disk
+    below AT_REST of the mode's largest entry, whose torques are round-off)."""
     disks = {d.id for d in model.disks}
     cols = [j for j, c in enumerate(result.coordinates) if c in disks]
     labels = [result.coordinates[j] for j in cols]
@@ -53,13 +65,15 @@ def summary_lines(result, model) -> list[str]:
         moves = _largest(labels, result.shapes[i, cols])
         torque = ("- (rigid body)" if result.rigid_body[i]
                   else _largest(result.shafts, result.shaft_torques[i]))
+        if blade_mode(model, result, i):
+            moves, torque = "- (disks at rest: a blade mode)", "-"
         lines.append(f"{i + 1:>4}  " + (f"{kind:<11} " if symmetric else "")
                      + f"{moves:<44} {torque}")
     lines.append("# is the mode number: mode # is result[# - 1] in Python (rigid-body modes "
                  "count; rotortrain.identify's Measured.mode counts elastic modes only)")
     if any(result.damped):
         lines.append("complex shapes (damped or gyroscopic): values are re+im j, the "
-                     "largest entry real")
+                     f"largest entry real; im below {IMAG_SHOWN:g} of |value| not shown")
     return lines
 
 

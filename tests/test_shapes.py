@@ -16,34 +16,18 @@ import pytest
 
 import rotortrain
 from rotortrain.cli import main
-from rotortrain.common import RotortrainError, loads
+from rotortrain.common import RotortrainError, from_dict, model_to_dict
 from rotortrain.common.topology import branches
 
 ROOT = Path(__file__).resolve().parents[1]
 GEARED = ROOT / "examples" / "xv15_config2_geared.toml"
 
 J1, J2, J3, K, N = 2.0, 0.5, 0.1, 3.0e4, 4.0
-CHAIN = f"""
-schema = 1
-name = "geared_chain"
-[[disk]]
-id = "a"
-inertia = {J1}
-[[disk]]
-id = "b"
-inertia = {J2}
-[[disk]]
-id = "c"
-inertia = {J3}
-[[shaft]]
-id = "s"
-between = ["a", "b"]
-stiffness = {K}
-[[gear]]
-id = "g"
-between = ["b", "c"]
-ratio = {N}
-"""
+CHAIN = {"schema": 1, "name": "geared_chain",
+         "disk": [{"id": "a", "inertia": J1}, {"id": "b", "inertia": J2},
+                  {"id": "c", "inertia": J3}],
+         "shaft": [{"id": "s", "between": ["a", "b"], "stiffness": K}],
+         "gear": [{"id": "g", "between": ["b", "c"], "ratio": N}]}
 
 
 @pytest.mark.parametrize("solver", ["fem", "tmm"])
@@ -51,7 +35,7 @@ ratio = {N}
 def test_referred_geared_chain_is_the_closed_form(solver, reference):
     """a -k- b =gear n= c: referred to a (or c), b and c read alike and the elastic mode is
     [1, -J1/Je, -J1/Je] with Je = J2 + n^2 J3, w^2 = k (1/J1 + 1/Je) (Table 4's Je)."""
-    model = loads(CHAIN)
+    model = from_dict(CHAIN)
     res = getattr(rotortrain, solver).modes(model, refer_to=reference)
     je = J2 + N ** 2 * J3
     assert res.frequencies_hz[1] == pytest.approx(math.sqrt(K * (1 / J1 + 1 / je)) / (2 * math.pi),
@@ -224,8 +208,6 @@ def test_branches_come_from_the_topology_not_the_ids():
     assert branches(model) == expected
     rename = {"E1": "zeta", "EG1": "alpha", "PG1": "qq", "H1": "left", "CG": "mid",
               "E2": "beta", "EG2": "gamma", "PG2": "pp", "H2": "right"}
-    from rotortrain.common import model_to_dict, from_dict
-
     data = model_to_dict(model)
     for d in data["disk"]:
         d["id"] = rename[d["id"]]
@@ -239,12 +221,12 @@ def test_branches_come_from_the_topology_not_the_ids():
 
 
 def test_the_shape_plot_of_a_bundled_model_is_drawn(tmp_path):
-    """wang_xia_2022 referred to d1 (two branches, gears) and xv15_config2 with rotors: the
-    PNG exists, has the expected panel grid size and is not blank."""
+    """wang_xia_2022 referred to d1 (two branches, gears): the PNG exists, has the expected
+    panel grid size and is not blank (the README block draws a rotor model and flexible
+    blades: test_the_readme_shape_commands_run_as_written_and_show_the_referral)."""
     import matplotlib.image
 
-    for argv, rows in ((["wang_xia_2022", "--count", "4", "--refer-to", "d1"], 4),
-                       (["xv15_config2", "--rpm", "565", "--count", "3"], 3)):
+    for argv, rows in ((["wang_xia_2022", "--count", "4", "--refer-to", "d1"], 4),):
         path = tmp_path / f"{argv[0]}.png"
         assert main(["modes", *argv, "--plot", str(path)]) == 0
         img = matplotlib.image.imread(path)
@@ -296,3 +278,17 @@ def test_the_readme_shape_python_block_prints_what_it_says():
     out = proc.stdout.splitlines()
     assert out[0] == "mode 2 0.0720" and out[1] == "1.0000 (4, 8)"
     assert out[2].startswith("mode,frequency_hz,omega_rad_s,damping_ratio,rigid_body,shape")
+
+
+def test_blade_modes_are_named_not_listed_by_round_off(capsys):
+    """leadlag_validation in mbc at 200 rpm: modes 2 and 3 are cyclic lag modes with the
+    disks at rest (below 1e-6 of the mode's largest entry; torques of round-off size)."""
+    model = rotortrain.load("leadlag_validation")
+    res = rotortrain.fem.modes(model, rpm=200, rotor="mbc")
+    disks = [res.coordinates.index(d.id) for d in model.disks]
+    assert main(["modes", "leadlag_validation", "--rpm", "200", "--rotor", "mbc"]) == 0
+    lines = {x[:4].strip(): x for x in capsys.readouterr().out.splitlines() if x[4:6] == "  "}
+    for i in range(len(res)):
+        at_rest = np.abs(res.shapes[i, disks]).max() <= 1e-6 * np.abs(res.shapes[i]).max()
+        assert ("disks at rest: a blade mode" in lines[str(i + 1)]) == at_rest
+        assert at_rest == (i in (1, 2))

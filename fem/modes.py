@@ -75,6 +75,9 @@ def modes(model, rpm=0.0, count=None, fmax=None, method="mcs", rotor=None, blade
     (``elements`` Hermite elements per blade; shapes then carry the lag deflection V, m, at
     every segment end: ROTOR.V1 ... or ROTOR.bladeI.VJ). A mode whose stiffness spin softening
     has driven negative (divergence) is a real root s > 0: frequency 0, damping ratio -1.
+
+    refer_to (a disk id) and normalise ('linf' | 'mass'), keywords added by
+    ``common.shapes.shape_options``: shapes referred to that disk (seed Table 4) and scaled.
     """
     check_rpm(rpm)
     check_selection(count, fmax)

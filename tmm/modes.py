@@ -72,6 +72,9 @@ def modes(model, rpm=0.0, count=None, fmax=None, rotor=None, blades="rigid",
     A result whose certificate fails (``diagnostics['certificate_ok']`` False: a root
     missed, a false one, a winding off) is refused with RotortrainError naming what failed
     (``solve`` returns it unchecked, for ``rotortrain roots``).
+
+    refer_to (a disk id) and normalise ('linf' | 'mass'), keywords added by
+    ``common.shapes.shape_options``: shapes referred to that disk (seed Table 4) and scaled.
     """
     result = solve(model, rpm, count, fmax, rotor, blades, steps)
     check_certificate(result.diagnostics, f"{model.name}: modes")

@@ -57,19 +57,20 @@ class Mode:
         return 0.0 if mag == 0.0 else -self.eigenvalue.real / mag + 0.0  # no -0.0
 
     def to_dict(self) -> dict:
-        def num(z):
+        def num(z):             # + 0.0: no negative zero in the JSON
             z = complex(z)
-            return [z.real, z.imag] if self.damped else z.real
+            return [z.real + 0.0, z.imag + 0.0] if self.damped else z.real + 0.0
 
         out = {
             "index": self.index,
-            "frequency_hz": self.frequency_hz,
+            "frequency_hz": self.frequency_hz + 0.0,
             "omega_rad_s": self.omega_rad_s,
             "damping_ratio": self.damping_ratio,
             "rigid_body": self.rigid_body,
             "shape": {k: num(v) for k, v in self.shape.items()},
             "shaft_torque": {k: num(v) for k, v in self.shaft_torque.items()},
-            "eigenvalue": [float(self.eigenvalue.real), float(self.eigenvalue.imag)],
+            "eigenvalue": [float(self.eigenvalue.real) + 0.0,
+                           float(self.eigenvalue.imag) + 0.0],
         }
         if self.sensitivity is not None:
             out["sensitivity"] = {k: num(v) for k, v in self.sensitivity.items()}
@@ -78,12 +79,32 @@ class Mode:
             if self.sensitivity_note:
                 out["sensitivity_note"] = self.sensitivity_note
             if self.sensitivity_damping:
-                out["sensitivity_damping"] = {k: [complex(v).real, complex(v).imag]
+                out["sensitivity_damping"] = {k: [complex(v).real + 0.0, complex(v).imag + 0.0]
                                               for k, v in self.sensitivity_damping.items()}
         return out
 
 
-_DAMPING_FIELDS = ("damping", "c_xi")
+DAMPING_FIELDS = ("damping", "c_xi")      # the damper parameters (disk / shaft, rotor c_xi)
+_DAMPING_FIELDS = DAMPING_FIELDS
+
+# |Re s| / |s| at or below this, on a model without dampers, is eigen-solver round-off and is
+# set to exactly 0 (``conservative_s``). Without dampers the equations are conservative:
+# M q'' + G q' + K q = 0 with G skew (the 'mbc' Coriolis terms at speed) or 0, whose stable
+# roots lie on the imaginary axis exactly. The first-order solve of the gyroscopic 'mbc'
+# form (QZ / the TMM's pair search) leaves |Re s| / |s| up to 6.5e-14 on the bundled models
+# (xv15_config2_table7 'mbc' at 565 rpm, flexible FEM: Re s = -2.1e-11 at 326 rad/s); no
+# physical damping ratio is this small. Above it (a divergence root s real, or a flutter
+# pair) Re s is kept as computed. Same figure as rotortrain.report.ZETA_RESOLUTION.
+ROUND_OFF_ZETA = 1e-9
+
+
+def conservative_s(s):
+    """Eigenvalues of a model without dampers: Re s set to exactly 0 where
+    |Re s| <= ROUND_OFF_ZETA |s| (round-off of a conservative system); the rest kept. No
+    negative zeros. A new complex array [m]."""
+    s = np.asarray(s, complex).reshape(-1) + 0.0
+    noise = np.abs(s.real) <= ROUND_OFF_ZETA * np.abs(s)
+    return np.where(noise, 1j * s.imag, s) + 0.0
 
 
 class ModalResult:
@@ -163,13 +184,15 @@ class ModalResult:
     @classmethod
     def from_arrays(cls, model, solver, rpm, s, shapes, coordinates, shafts, stiffness,
                     damping, shaft_ends, rigid_body=None, damped=None, count=None, fmax=None,
-                    diagnostics=None, normalised=False):
+                    diagnostics=None, normalised=False, no_damping=False):
         """A sorted, selected result from unsorted eigen-solutions (both back-ends).
 
         s [m]; shapes [m, n] over ``coordinates`` (normalised here unless ``normalised``);
         shaft torques (k + s c)(x[second] - x[first]) from ``stiffness``, ``damping`` [h]
         (N m/rad, N m s/rad) and ``shaft_ends`` int [h, 2] (column of first / second end).
-        Sorting and selection as ``sort_and_select``."""
+        Sorting and selection as ``sort_and_select``. ``no_damping``: the model carries no
+        damper (``Model.damped`` False), so Re s within round-off of 0 is set to exactly 0
+        (``conservative_s``)."""
         s = np.asarray(s, complex).reshape(-1)
         keep = select_order(s, count, fmax)
         damped_all = (np.zeros(len(s), bool) if damped is None
@@ -179,14 +202,14 @@ class ModalResult:
             x = np.real(x).astype(float)
         if not normalised:
             x = linf_normalise_rows(x)
-        sk = s[keep]
+        sk = conservative_s(s[keep]) if no_damping else s[keep] + 0.0
         ends = np.asarray(shaft_ends, int).reshape(-1, 2)
         twist = x[:, ends[:, 1]] - x[:, ends[:, 0]]
         k, c = np.asarray(stiffness, float)[None, :], np.asarray(damping, float)[None, :]
         # real shapes (undamped: s = i w or a real divergence root, no damper acting): the
         # real part of (k + s c) twist is (k + Re(s) c) twist, in real arithmetic
         gain = k + (sk.real if np.isrealobj(x) else sk)[:, None] * c
-        torque = gain * twist
+        torque = gain * twist + 0.0
         rb = np.zeros(len(s), bool) if rigid_body is None else np.asarray(rigid_body, bool)
         return cls(model, solver, rpm, diagnostics=diagnostics, s=sk, shapes=x,
                    coordinates=coordinates, shaft_torques=torque, shafts=shafts,
@@ -347,21 +370,21 @@ class ModalResult:
         damped = bool(self.damped[i])
         s = complex(self.s[i])
 
-        def nums(row):
+        def nums(row):          # + 0.0: no negative zero in the JSON
             if damped:
-                return [[z.real, z.imag] for z in np.asarray(row, complex).tolist()]
-            return np.real(row).astype(float).tolist()
+                return [[z.real + 0.0, z.imag + 0.0] for z in np.asarray(row, complex).tolist()]
+            return (np.real(row).astype(float) + 0.0).tolist()
 
         mag = abs(s)
         out = {
             "index": i + 1,
-            "frequency_hz": s.imag / (2.0 * math.pi),
+            "frequency_hz": s.imag / (2.0 * math.pi) + 0.0,
             "omega_rad_s": mag,
             "damping_ratio": 0.0 if mag == 0.0 else -s.real / mag + 0.0,
             "rigid_body": bool(self.rigid_body[i]),
             "shape": dict(zip(self.coordinates, nums(self.shapes[i]))),
             "shaft_torque": dict(zip(self.shafts, nums(self.shaft_torques[i]))),
-            "eigenvalue": [float(s.real), float(s.imag)],
+            "eigenvalue": [float(s.real) + 0.0, float(s.imag) + 0.0],
         }
         if self.ds is not None:
             values, normalised, damping = self._sensitivity_row(i)
@@ -372,7 +395,8 @@ class ModalResult:
             if note:
                 out["sensitivity_note"] = note
             if damping:
-                out["sensitivity_damping"] = {k: [v.real, v.imag] for k, v in damping.items()}
+                out["sensitivity_damping"] = {k: [v.real + 0.0, v.imag + 0.0]
+                                              for k, v in damping.items()}
         return out
 
 

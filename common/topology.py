@@ -218,3 +218,45 @@ def rigid_body_shape(model) -> dict[str, float] | None:
                 angle[y] = angle[x] * (ratio if kind == "gear" else 1.0)
                 todo.append(y)
     return {d.id: angle[d.id] for d in model.disks}
+
+
+def speed_ratios(model, reference: str) -> dict[str, float]:
+    """Steady-rotation speed of every disk relative to the disk ``reference`` (1 there).
+
+    Shafts pass the speed on unchanged; a gear multiplies it by its ratio from its first
+    disk to its second (seed eq. 2-3: angle of 2nd = ratio x angle of 1st). Defined for
+    grounded models too (the kinematics of the rotating machine, not a mode). Returned in
+    the file's disk order."""
+    adj = _adjacency(model)
+    speed = {reference: 1.0}
+    todo = [reference]
+    while todo:
+        x = todo.pop()
+        for y, _, kind, ratio in adj[x]:
+            if y not in speed:
+                speed[y] = speed[x] * (ratio if kind == "gear" else 1.0)
+                todo.append(y)
+    return {d.id: speed[d.id] for d in model.disks}
+
+
+def free_components(model) -> list[list[str]]:
+    """The connected parts of the drive train that move: the disks outside the grounded
+    kinematic groups, joined by shafts and gears (file order within and across parts).
+    Without a grounded disk this is the whole model, one part with a rigid-body rotation;
+    otherwise every part hangs from the disks at rest by shafts (no rigid-body mode)."""
+    at_rest = {d for g in kinematic_groups(model) if g.grounded for d in g.factor}
+    adj = _adjacency(model)
+    parts, seen = [], set()
+    for d in model.disks:
+        if d.id in at_rest or d.id in seen:
+            continue
+        part, todo = {d.id}, [d.id]
+        while todo:
+            x = todo.pop()
+            for y, *_ in adj[x]:
+                if y not in at_rest and y not in part:
+                    part.add(y)
+                    todo.append(y)
+        seen |= part
+        parts.append([e.id for e in model.disks if e.id in part])
+    return parts

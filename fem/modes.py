@@ -299,7 +299,8 @@ def _result(model, rpm, s, X, coordinates, rigid, first_order, count, fmax, diag
     ids, k, c, ends = shaft_arrays(model, coordinates) if shafts is None else shafts
     result = ModalResult.from_arrays(
         model.name, "fem", float(rpm) + 0.0, s, X.T, coordinates, ids, k, c, ends,
-        rigid_body=rigid, damped=first_order, count=count, fmax=fmax, diagnostics=diagnostics)
+        rigid_body=rigid, damped=first_order, count=count, fmax=fmax, diagnostics=diagnostics,
+        no_damping=not model.damped)
     diagnostics["modes_total"] = len(result.s)
     return result
 

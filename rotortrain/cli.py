@@ -18,11 +18,15 @@ def _parser():
     p.add_argument("--version", action="version", version=f"rotortrain {__version__}")
     sub = p.add_subparsers(dest="verb", metavar="VERB")
     sub.required = True
+    p.set_defaults(_verbs=sub.choices)      # verb -> its parser (its usage on a bad flag)
 
     sub.add_parser("models", help="list the bundled models")
 
     v = sub.add_parser("validate", help="check a model file or bundled model")
     v.add_argument("model", metavar="MODEL", help="path to a .toml file or a bundled name")
+    v.add_argument("--refer-to", metavar="DISK",
+                   help="speeds relative to this disk (or rotor: its hub); default the first "
+                        "rotor's hub, else the first disk")
 
     m = sub.add_parser("modes", help="natural modes (frequencies, shapes, shaft torques)")
     m.add_argument("model", metavar="MODEL", help="path to a .toml file or a bundled name")
@@ -48,6 +52,9 @@ def _parser():
 
     rt = sub.add_parser("roots", help="TMM root search: diagnostics table, frequency-function plot")
     rt.add_argument("model", metavar="MODEL", help="path to a .toml file or a bundled name")
+    rt.add_argument("--rpm", type=float, default=0.0, help="rotor speed, rev/min (default 0)")
+    rt.add_argument("--rotor", choices=("collective", "mbc", "blades"),
+                    help="rotor representation (as for modes)")
     rt.add_argument("--fmax", type=float, help="roots up to this frequency, Hz (default: all)")
     rt.add_argument("--plot", metavar="PNG", help="draw the frequency function to this file")
     rt.add_argument("--json", action="store_true", help="print one JSON object")
@@ -127,6 +134,22 @@ def _parser():
     return p
 
 
+def _parse(argv):
+    """Parse the command line; an unknown flag is reported with the usage of its verb
+    (``rotortrain modes --bogus``: the `modes` usage, exit 2), one before the verb with the
+    top-level usage."""
+    p = _parser()
+    args, extra = p.parse_known_args(argv)
+    if extra:
+        words = list(sys.argv[1:] if argv is None else argv)
+        before_verb = words.index(args.verb) > words.index(extra[0]) \
+            if args.verb in words and extra[0] in words else False
+        parser = p if before_verb else args._verbs[args.verb]
+        parser.error(f"unrecognized arguments: {' '.join(extra)}")
+    del args._verbs
+    return args
+
+
 EXIT_SIGINT = 130           # 128 + SIGINT: Ctrl-C
 EXIT_SIGTERM = 143          # 128 + SIGTERM
 
@@ -143,7 +166,7 @@ def _on_sigterm(signum, frame):
 def main(argv=None) -> int:
     """Run one verb. Bad input: one line on stderr, exit 2. Ctrl-C (SIGINT) and SIGTERM stop
     the run (and its worker processes) with one line on stderr, exit 130 / 143."""
-    args = _parser().parse_args(argv)
+    args = _parse(argv)
     import signal
     import threading
 
@@ -184,8 +207,10 @@ def _run(args) -> int:
             print(f"{name:28s} {load_bundled(name).title}")
         return 0
     if args.verb == "validate":
+        from rotortrain.model_summary import summary
+
         model = rotortrain.load(args.model)
-        print(_summary(model))
+        print(summary(model, refer_to=args.refer_to))
         return 0
     if args.verb == "modes":
         backend = _backend(args, "modes", method=args.method, elements=args.elements,
@@ -206,7 +231,7 @@ def _run(args) -> int:
         from rotortrain.roots import run_checked
 
         text, failed = run_checked(args.model, fmax=args.fmax, plot=args.plot,
-                                   as_json=args.json)
+                                   as_json=args.json, rpm=args.rpm, rotor=args.rotor)
         print(text)
         if failed:          # shown (the table says FAILED), but never a normal exit
             print("rotortrain: error: the TMM certificate failed: " + "; ".join(failed[:3]),
@@ -311,7 +336,10 @@ def _sensitivity(args) -> int:
         json.dump(result.to_dict(), sys.stdout, indent=1, allow_nan=False)
         print()
     else:
-        print(sensitivity_report.sensitivity_table(result, normalised=args.normalised))
+        # no dampers: the damping derivatives are 0 (d lambda/dp) and only --params shows them
+        print(sensitivity_report.sensitivity_table(
+            result, normalised=args.normalised,
+            omit_damping=args.params is None and not model.damped))
     if args.compare:
         print(sensitivity_report.comparison_table(model, args.rpm, params, args.rotor,
                                                   **options["compare"]),
@@ -336,18 +364,6 @@ def _backend(args, function, **options):
     backend = backends.get(args.solver)
     backend.check(function, options, blades=args.blades, cli=True)
     return backend
-
-
-def _summary(model) -> str:
-    from rotortrain.common import kinematic_groups, rigid_body_shape
-
-    groups = kinematic_groups(model)
-    dof = sum(1 for g in groups if not g.grounded)
-    rigid = 0 if rigid_body_shape(model) is None else 1
-    return (f"ok: {model.name}: {len(model.disks)} disks, {len(model.shafts)} shafts, "
-            f"{len(model.gears)} gears, {len(model.rotors)} rotors; {dof} drive-train "
-            f"degrees of freedom, {rigid} rigid-body mode"
-            f"{'' if rigid == 1 else 's'}{'; damped' if model.damped else ''}")
 
 
 if __name__ == "__main__":

@@ -36,7 +36,8 @@ def plot_frequency_function(model, report, path):
     f = np.linspace(f_top * 1e-4, f_top, 4000)
     f = np.unique(np.concatenate([f, *[r * (1 + np.linspace(-3e-3, 3e-3, 41))
                                        for r in roots + poles if r < f_top]]))
-    sign, log_mag, n_all, n_clamped = rotortrain.tmm.frequency_function(model, 2 * math.pi * f)
+    sign, log_mag, n_all, n_clamped = rotortrain.tmm.frequency_function(
+        model, 2 * math.pi * f, rpm=report.get("rpm", 0.0), rotor=report.get("rotor"))
     y = sign * np.clip(log_mag - float(np.percentile(log_mag, 2.0)), 0.0, None)
     fig, ax = plt.subplots(figsize=(9, 4.8))
     ax.plot(f, y, lw=1.0, color="tab:blue", label="frequency function (signed log)")

@@ -30,9 +30,8 @@ def modes_table(result) -> str:
         if not m.rigid_body and m.frequency_hz == 0.0:
             note = "overdamped (real root)" if m.eigenvalue.real < 0 else "zero frequency"
         lines.append(f"{m.index:>4}  {m.frequency_hz:14.6f}  {m.omega_rad_s:14.6f}  "
-                     f"{format_zeta(m.damping_ratio)}  {m.eigenvalue.real:12.5g}  {note}")
-    diag = ", ".join(f"{k} {v:.2g}" if isinstance(v, float) else f"{k} {v}"
-                     for k, v in result.diagnostics.items())
-    if diag:
-        lines.append(f"diagnostics: {diag}")
+                     f"{format_zeta(m.damping_ratio)}  {m.eigenvalue.real + 0.0:12.5g}  {note}")
+    from rotortrain.textout import diagnostics_lines
+
+    lines += diagnostics_lines(result.diagnostics)
     return "\n".join(lines)

@@ -17,19 +17,22 @@ from rotortrain.common import RotortrainError
 from rotortrain.report import format_zeta
 
 
-def roots_report(model, fmax=None) -> dict:
-    """JSON-ready report: the TMM diagnostics, the modes and the poles (Hz)."""
+def roots_report(model, fmax=None, rpm=0.0, rotor=None) -> dict:
+    """JSON-ready report: the TMM diagnostics, the modes and the poles (Hz) at ``rpm``
+    (rev/min, every rotor) in the rotor representation ``rotor`` (None: the default)."""
     from rotortrain.tmm.modes import solve
 
-    result = solve(model, fmax=fmax)        # unchecked: a failed certificate is shown
+    result = solve(model, rpm=rpm, fmax=fmax, rotor=rotor)   # unchecked: a failure is shown
     diag = result.diagnostics
-    report = {"model": model.name, "solver": "tmm", "fmax_hz": fmax,
+    report = {"model": model.name, "solver": "tmm", "rpm": float(rpm) + 0.0,
+              "rotor": diag.get("rotor"), "fmax_hz": fmax,
               "damped": model.damped, "diagnostics": diag,
               "modes": [m.to_dict() for m in result.modes]}
     if not model.damped:
         report["zero_frequency_modes"] = zero_frequency_modes(report["modes"])
         lo, hi = diag["search_range_hz"]
-        omega, size = rotortrain.tmm.poles(model, 2 * math.pi * lo, 2 * math.pi * hi)
+        omega, size = rotortrain.tmm.poles(model, 2 * math.pi * lo, 2 * math.pi * hi,
+                                           rpm=rpm, rotor=report["rotor"])
         report["poles_hz"] = [float(w / (2 * math.pi)) for w, n in zip(omega, size)
                               for _ in range(int(n))]
     return report
@@ -45,8 +48,9 @@ def zero_frequency_modes(modes) -> list:
         if m["frequency_hz"] != 0.0:
             continue
         shape = m.get("shape") or {}
-        coord = (None if m["rigid_body"] or not shape
-                 else max(shape, key=lambda k: abs(shape[k])))
+        coord = (None if m["rigid_body"] or not shape      # complex shapes: [re, im]
+                 else max(shape, key=lambda k: abs(complex(*shape[k]))
+                          if isinstance(shape[k], list) else abs(shape[k])))
         out.append({"index": m["index"], "coordinate": coord,
                     "kind": "rigid body" if m["rigid_body"] else "zero-stiffness blade"})
     return out
@@ -69,7 +73,9 @@ def roots_table(report) -> str:
     n_free = sum(z["kind"] == "zero-stiffness blade" for z in zeros)
     kinds = f"{d['rigid_body_modes']} rigid-body" + (f", {n_free} zero-stiffness blade"
                                                      if n_free else "")
-    head = (f"{report['model']}: TMM roots, {n_modes} modes ({kinds}), "
+    speed = (f", rpm {report['rpm']:g}, rotor {report['rotor']}"
+             if report.get("rotor") else "")
+    head = (f"{report['model']}: TMM roots{speed}, {n_modes} modes ({kinds}), "
             f"{d['dof']} degrees of freedom, {d['free_components']} free component(s)")
     lines = [head, d["method"]]
     if report["damped"]:
@@ -106,6 +112,7 @@ def roots_table(report) -> str:
         lines.append("poles [Hz]: " + (", ".join(f"{p:.6g}" for p in poles) or "none"))
         if zeros:
             lines.append(_zero_note(zeros))
+    lines += _cyclic_lines(d.get("cyclic_pairs"))
     lines.append(f"certificate: {'ok' if d['certificate_ok'] else 'FAILED'}; "
                  f"max relative residual {d['max_relative_residual']:.2g}")
     c = d["conditioning"]
@@ -116,12 +123,30 @@ def roots_table(report) -> str:
     return "\n".join(lines)
 
 
-def run(name_or_path, fmax=None, plot=None, as_json=False) -> str:
+def _cyclic_lines(cyc) -> list:
+    """The gyroscopic 'mbc' cyclic pairs at speed (searched apart from the tree: argument
+    principle on each pair's determinant), one row per root."""
+    if not cyc:
+        return []
+    lines = [f"cyclic pairs ({cyc['method']}):",
+             f"{'#':>3}  {'pair':<12}  {'f [Hz]':>14}  {'Re s [1/s]':>10}  winding  "
+             f"relative residual"]
+    for i, r in enumerate(cyc["roots"], 1):
+        re, im = r["s"]
+        lines.append(f"{i:>3}  {r['pair']:<12}  {im / (2 * math.pi):14.8f}  "
+                     f"{re + 0.0:10.3g}  {r['winding']:>7}  {r['relative_residual']:.2g}")
+    lines.append("pairs: " + "; ".join(
+        f"{p['pair']} winding {p['winding_all_roots']} of {p['expected']}"
+        for p in cyc["pairs"]) + f"; certificate {'ok' if cyc['certificate_ok'] else 'FAILED'}")
+    return lines
+
+
+def run(name_or_path, fmax=None, plot=None, as_json=False, rpm=0.0, rotor=None) -> str:
     """The verb: load, search, optionally plot; returns the text to print."""
-    return run_checked(name_or_path, fmax, plot, as_json)[0]
+    return run_checked(name_or_path, fmax, plot, as_json, rpm, rotor)[0]
 
 
-def run_checked(name_or_path, fmax=None, plot=None, as_json=False):
+def run_checked(name_or_path, fmax=None, plot=None, as_json=False, rpm=0.0, rotor=None):
     """``run`` and what failed in the certificate ([] if it holds): the CLI prints the
     report (marked 'certificate: FAILED') and then exits 2 with those phrases."""
     from rotortrain.tmm._diagnostics import certificate_failures
@@ -133,7 +158,7 @@ def run_checked(name_or_path, fmax=None, plot=None, as_json=False):
     model = rotortrain.load(name_or_path)
     if fmax is not None and not (math.isfinite(fmax) and fmax > 0):
         raise RotortrainError(f"--fmax must be a positive frequency in Hz (got {fmax!r})")
-    report = roots_report(model, fmax=fmax)
+    report = roots_report(model, fmax=fmax, rpm=rpm, rotor=rotor)
     if plot:
         from rotortrain.plots import plot_frequency_function
 

@@ -8,6 +8,7 @@ from rotortrain.common import RotortrainError, get_parameter, with_parameters
 from rotortrain.backends import BACKENDS, DEFAULT
 
 REFERENCE = BACKENDS[DEFAULT]       # the back-end whose eigenvalues are differenced (FEM)
+from rotortrain.common.results import DAMPING_FIELDS as _DAMPING_FIELDS  # noqa: E402
 from rotortrain.common.blade import rad_s_to_rpm, rpm_to_rad_s
 
 
@@ -54,12 +55,16 @@ def _resolution(backend, blades, resolution):
     return {"blades": "flexible", backend.resolution: resolution[backend.resolution]}
 
 
-def sensitivity_table(result, normalised=False) -> str:
-    """Parameters as rows, elastic modes as columns."""
+def sensitivity_table(result, normalised=False, omit_damping=False) -> str:
+    """Parameters as rows, elastic modes as columns. omit_damping: leave out the damping
+    parameters (disk / shaft ``damping``, rotor ``c_xi``) and their ds/dp table, with one
+    line saying so (the CLI's default on a model without dampers)."""
     modes = [m for m in result.modes if not m.rigid_body]
     if not modes:
         return f"{result.model}: no elastic modes"
     keys = list(modes[0].sensitivity)
+    omitted = [k for k in keys if k.split(".")[-1] in _DAMPING_FIELDS] if omit_damping else []
+    keys = [k for k in keys if k not in omitted]
     what = ("normalised (p/lambda) dlambda/dp [-]" if normalised else
             "dlambda/dp [rad^2/s^2 per SI unit of p] (lambda = w^2; damped modes: ds/dp)")
     width = 24 if any(m.damped for m in modes) else 14
@@ -72,8 +77,9 @@ def sensitivity_table(result, normalised=False) -> str:
         cells = []
         for m in modes:
             v = (m.sensitivity_normalised if normalised else m.sensitivity)[key]
-            cells.append(f"{complex(v).real:14.4e}" if not m.damped else
-                         f"  {complex(v).real:+.2e}{complex(v).imag:+.2e}j".rjust(24))
+            v = complex(v) + 0.0          # + 0.0: no '-0.00e+00'
+            cells.append(f"{v.real + 0.0:14.4e}" if not m.damped else
+                         f"  {v.real + 0.0:+.2e}{v.imag + 0.0:+.2e}j".rjust(24))
         lines.append(f"{key:{kw}s}" + "".join(cells))
     damping_keys = [k for k in keys if any(m.sensitivity_damping and k in m.sensitivity_damping
                                            for m in modes)]
@@ -81,12 +87,16 @@ def sensitivity_table(result, normalised=False) -> str:
         lines.append("damping parameters on these real modes: ds/dp [1/s per SI unit of p] "
                      "(they add damping, Re < 0; d lambda/dp above is their real part, 0)")
         for key in damping_keys:
-            cells = [f"  {complex(m.sensitivity_damping[key]).real:+.2e}"
-                     f"{complex(m.sensitivity_damping[key]).imag:+.2e}j".rjust(24)
+            cells = [f"  {complex(m.sensitivity_damping[key]).real + 0.0:+.2e}"
+                     f"{complex(m.sensitivity_damping[key]).imag + 0.0:+.2e}j".rjust(24)
                      if m.sensitivity_damping else "-".rjust(24) for m in modes]
             lines.append(f"{key:{kw}s}" + "".join(cells))
     notes = {m.sensitivity_note for m in modes if m.sensitivity_note}
     lines += [f"note: {n}" for n in sorted(notes)]
+    if omitted:
+        fields = sorted({k.split(".")[-1] for k in omitted})
+        lines.append(f"{len(omitted)} damping parameter(s) not shown: the model has no dampers "
+                     f"(d lambda/dp = 0; --params {','.join(fields)} lists them, with ds/dp)")
     return "\n".join(lines)
 
 

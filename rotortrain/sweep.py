@@ -92,7 +92,8 @@ class SweepResult:
     @property
     def damping_ratio(self) -> np.ndarray:
         mag = np.abs(self.eigenvalues)
-        return np.where(mag > 0, -self.eigenvalues.real / np.where(mag > 0, mag, 1.0), 0.0)
+        return np.where(mag > 0, -self.eigenvalues.real / np.where(mag > 0, mag, 1.0),
+                        0.0) + 0.0            # + 0.0: no negative zero (Re s = 0)
 
     def labels(self) -> list[str]:
         """'mode k (f Hz)' with k and f at the first grid point."""
@@ -108,9 +109,10 @@ class SweepResult:
         for i, v in enumerate(self.values):
             for k in range(self.eigenvalues.shape[1]):
                 s = self.eigenvalues[i, k]
-                w.writerow([repr(float(v)), k + 1, repr(float(s.imag / (2 * math.pi))),
-                            repr(float(self.damping_ratio[i, k])), repr(float(s.real)),
-                            repr(float(s.imag)), repr(float(self.min_mac[i, k]))])
+                w.writerow([repr(float(v) + 0.0), k + 1,
+                            repr(float(s.imag / (2 * math.pi)) + 0.0),
+                            repr(float(self.damping_ratio[i, k])), repr(float(s.real) + 0.0),
+                            repr(float(s.imag) + 0.0), repr(float(self.min_mac[i, k]) + 0.0)])
         return buf.getvalue()
 
 

@@ -197,7 +197,8 @@ def build_result(model, rpm, s, shapes, rigid, names, count, fmax, diag, damped)
     return ModalResult.from_arrays(
         model.name, "tmm", float(rpm) + 0.0, s, shapes, names, [sh.id for sh in shafts],
         [sh.stiffness for sh in shafts], [sh.damping if damped else 0.0 for sh in shafts],
-        ends, rigid_body=rigid, damped=damped, count=count, fmax=fmax, diagnostics=diag)
+        ends, rigid_body=rigid, damped=damped, count=count, fmax=fmax, diagnostics=diag,
+        no_damping=not model.damped)
 
 
 def merge_noisy_brackets(lo, hi, jump):

@@ -185,7 +185,7 @@ def _result(model, cm, rpm, rows, count, fmax, diagnostics):
     out = ModalResult.from_arrays(model.name, "tmm", float(rpm) + 0.0, rows.s[:n], rows.x[:n],
                                   cm.names, ids, k, c, ends, rigid_body=rows.rigid[:n],
                                   damped=rows.damped[:n], count=count, fmax=fmax,
-                                  diagnostics=diagnostics)
+                                  diagnostics=diagnostics, no_damping=not model.damped)
     if out.rigid_body.any():
         out.shaft_torques[out.rigid_body] = 0.0
     return out

@@ -104,12 +104,13 @@ def test_modes_table_zero_for_rounding_and_sign_for_instability():
 
 
 def test_modes_cli_gyroscopic_model_has_no_negative_zero(capsys):
-    """'mbc' at 458 rpm: Re s of the undamped gyroscopic modes is +1e-15..1e-11 (QZ
-    rounding); the zeta column used to print -0.000000 there."""
+    """'mbc' at 458 rpm: Re s of the undamped gyroscopic modes was +1e-15..1e-11 (QZ
+    rounding); the zeta column used to print -0.000000 there. The model has no damper: Re s
+    is now exactly 0 (|Re s| <= 1e-9 |s|, common/results.py::conservative_s)."""
     code, out, err = run(capsys, "modes", "leadlag_validation", "--rotor", "mbc", "--rpm",
                          "458", "--count", "5")
     assert code == 0, err
     assert "-0.000000" not in out
     rows = [ln.split() for ln in out.splitlines()[2:7]]
     assert [r[3] for r in rows] == ["0.000000"] * 5
-    assert any(float(r[4]) != 0.0 for r in rows[1:])     # the Re s column stays raw
+    assert [r[4] for r in rows] == ["0"] * 5             # the Re s column: exactly 0

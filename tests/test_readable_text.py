@@ -329,3 +329,32 @@ def test_bad_flag_before_the_verb_shows_the_top_usage(capsys):
         main(["--bogus", "validate", "wang_xia_2022"])
     err = capsys.readouterr().err
     assert exc.value.code == 2 and err.startswith("usage: rotortrain [-h]")
+
+
+def test_readme_validate_example_is_the_output(capsys, model_file):
+    """The README's worked 20:1 example prints exactly what the README shows."""
+    readme = (pathlib.Path(__file__).resolve().parents[1] / "README.md").read_text()
+    block = re.search(r"```text\n\$ rotortrain validate heli.toml\n(.*?)```", readme, re.S)
+    code, out, _ = run(capsys, "validate",
+                       model_file(toml_model(HELI.format(gear="ratio = 0.05"))))
+    assert code == 0 and out == block.group(1)
+
+
+def test_validate_summary_limits(capsys, model_file):
+    """At most MAX_GROUPS groups listed (45-disk chain: 40 lines and '... 5 more groups')
+    and MAX_PER_LINE disks per group (a hub geared to 14 disks: 12 and '... 3 more')."""
+    from rotortrain.model_summary import MAX_GROUPS, MAX_PER_LINE
+
+    assert (MAX_GROUPS, MAX_PER_LINE) == (40, 12)       # the README's figures
+    body = "".join(f'[[disk]]\nid = "d{i}"\ninertia = 1.0\n' for i in range(45))
+    body += "".join(f'[[shaft]]\nid = "s{i}"\nbetween = ["d{i}", "d{i + 1}"]\nstiffness = 1.0\n'
+                    for i in range(44))
+    code, out, _ = run(capsys, "validate", model_file(toml_model(body)))
+    groups = [ln for ln in out.splitlines() if re.match(r"^\s+\d+  free ", ln)]
+    assert code == 0 and len(groups) == 40 and "  ... 5 more groups" in out.splitlines()
+    body = "".join(f'[[disk]]\nid = "d{i}"\ninertia = 1.0\n' for i in range(15))
+    body += "".join(f'[[gear]]\nid = "g{i}"\nbetween = ["d0", "d{i}"]\nratio = 2.0\n'
+                    for i in range(1, 15))
+    code, out, _ = run(capsys, "validate", model_file(toml_model(body)))
+    line = [ln for ln in out.splitlines() if ln.startswith("     1  free")][0]
+    assert code == 0 and line.endswith("d11 2, ... 3 more") and line.count(" 2,") == 11

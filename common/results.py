@@ -92,7 +92,7 @@ _DAMPING_FIELDS = DAMPING_FIELDS
 # M q'' + G q' + K q = 0 with G skew (the 'mbc' Coriolis terms at speed) or 0, whose stable
 # roots lie on the imaginary axis exactly. The first-order solve of the gyroscopic 'mbc'
 # form (QZ / the TMM's pair search) leaves |Re s| / |s| up to 6.5e-14 on the bundled models
-# (xv15_config2_table7 'mbc' at 565 rpm, flexible FEM: Re s = -2.1e-11 at 326 rad/s); no
+# (xv15_config2_table7 'mbc' at 565 rpm, rigid-blade FEM: Re s = -2.1e-11 at 326 rad/s); no
 # physical damping ratio is this small. Above it (a divergence root s real, or a flutter
 # pair) Re s is kept as computed. Same figure as rotortrain.report.ZETA_RESOLUTION.
 ROUND_OFF_ZETA = 1e-9

@@ -207,17 +207,7 @@ def rigid_body_shape(model) -> dict[str, float] | None:
     """
     if any(d.grounded for d in model.disks):
         return None
-    adj = _adjacency(model)
-    first = model.disks[0].id
-    angle = {first: 1.0}
-    todo = [first]
-    while todo:
-        x = todo.pop()
-        for y, _, kind, ratio in adj[x]:
-            if y not in angle:
-                angle[y] = angle[x] * (ratio if kind == "gear" else 1.0)
-                todo.append(y)
-    return {d.id: angle[d.id] for d in model.disks}
+    return speed_ratios(model, model.disks[0].id)     # a rigid rotation: the speed pattern
 
 
 def speed_ratios(model, reference: str) -> dict[str, float]:

@@ -98,6 +98,8 @@ def _rotor_lines(model, speed) -> list[str]:
         b = rigid_blade(r)
         origin = ("given ([rotor.rigid_blade])" if r.rigid_blade is not None else
                   f"derived from {len(r.segments)} segment(s), eq. 31-34")
+        if r.rigid_blade is not None and r.segments:
+            origin += f"; its {len(r.segments)} segment(s) serve --blades flexible"
         out.append(f"      rigid blade, {origin}: J_xixi {number(b.J_xixi)}, J_xipsi "
                    f"{number(b.J_xipsi)}, J_psipsi {number(b.J_psipsi)} kg m^2, S_xi "
                    f"{number(b.S_xi)} kg m")

@@ -56,10 +56,12 @@ def zero_frequency_modes(modes) -> list:
     return out
 
 
-def _zero_note(zeros) -> str:
+def _zero_note(zeros, rpm=0.0) -> str:
     why = {"rigid body": "rigid-body rotation of the free drive train",
            "zero-stiffness blade": "no lag stiffness at rest (free hinge: lag_spring 0, no "
-                                   "centrifugal stiffening at 0 rpm)"}
+                                   "centrifugal stiffening at 0 rpm)" if not rpm else
+                                   "no lag stiffness (free hinge: lag_spring 0 and no "
+                                   "centrifugal stiffening, e_r S_xi = 0)"}
     items = "; ".join(f"#{z['index']}{' ' + z['coordinate'] if z['coordinate'] else ''}: "
                       f"{why[z['kind']]}" for z in zeros)
     return f"0 Hz modes are exact (s = 0), listed without a root search: {items}"
@@ -111,7 +113,7 @@ def roots_table(report) -> str:
         poles = report.get("poles_hz", [])
         lines.append("poles [Hz]: " + (", ".join(f"{p:.6g}" for p in poles) or "none"))
         if zeros:
-            lines.append(_zero_note(zeros))
+            lines.append(_zero_note(zeros, report.get("rpm", 0.0)))
     lines += _cyclic_lines(d.get("cyclic_pairs"))
     lines.append(f"certificate: {'ok' if d['certificate_ok'] else 'FAILED'}; "
                  f"max relative residual {d['max_relative_residual']:.2g}")

@@ -358,3 +358,12 @@ def test_validate_summary_limits(capsys, model_file):
     code, out, _ = run(capsys, "validate", model_file(toml_model(body)))
     line = [ln for ln in out.splitlines() if ln.startswith("     1  free")][0]
     assert code == 0 and line.endswith("d11 2, ... 3 more") and line.count(" 2,") == 11
+
+
+def test_validate_names_segments_beside_a_given_rigid_blade(capsys, model_file):
+    both = HELI.format(gear="ratio = 0.05") + (
+        "[[rotor.segment]]\nspan = [0.3, 5.0]\nmass = 10.0\nlag_stiffness = 1.0e5\n")
+    code, out, _ = run(capsys, "validate", model_file(toml_model(both)))
+    assert code == 0
+    assert ("      rigid blade, given ([rotor.rigid_blade]); its 1 segment(s) serve --blades "
+            "flexible: J_xixi 900, J_xipsi 1000") in out

@@ -367,3 +367,42 @@ def test_validate_names_segments_beside_a_given_rigid_blade(capsys, model_file):
     assert code == 0
     assert ("      rigid blade, given ([rotor.rigid_blade]); its 1 segment(s) serve --blades "
             "flexible: J_xixi 900, J_xipsi 1000") in out
+
+
+def test_validate_notes_rotors_at_different_speeds(capsys, model_file):
+    """A tail rotor geared 4.5 x faster than the main rotor: --rpm gives both one speed, and
+    the summary says so."""
+    tail = HELI.format(gear="ratio = 0.05") + """
+[[disk]]
+id = "T"
+inertia = 2.0
+[[disk]]
+id = "TH"
+inertia = 1.0
+[[gear]]
+id = "gt"
+between = ["M", "T"]
+teeth = [90, 20]
+[[shaft]]
+id = "kt"
+between = ["T", "TH"]
+stiffness = 1.0e5
+[[rotor]]
+id = "tr"
+hub = "TH"
+blades = 2
+root = "hinged"
+root_radius = 0.1
+lag_spring = 1.0e3
+lag_damper = 0.0
+[rotor.rigid_blade]
+J_xixi = 1.0
+J_xipsi = 1.1
+J_psipsi = 1.2
+S_xi = 2.0
+"""
+    code, out, err = run(capsys, "validate", model_file(toml_model(tail)))
+    assert code == 0, err
+    assert "  tr on TH (speed 4.5): 2 hinged blades" in out
+    assert out.splitlines()[-2] == ("  note: the rotor hubs turn at different speeds here (H 1, "
+                                    "TH 4.5), but --rpm gives every rotor the same speed")

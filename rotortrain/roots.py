@@ -84,7 +84,7 @@ def roots_table(report) -> str:
         lines.append(f"{'#':>3}  {'Re s [1/s]':>13}  {'Im s [1/s]':>13}  {'f [Hz]':>11}  "
                      f"{'zeta':>8}  mult  winding  radius [1/s]")
         for i, c in enumerate(d["winding_certificate"], 1):
-            re, im = c["s"]
+            re, im = c["s"][0] + 0.0, c["s"][1] + 0.0       # + 0.0: no '-0' printed
             zeta = -re / math.hypot(re, im)
             lines.append(f"{i:>3}  {re:13.6g}  {im:13.6g}  {im / (2 * math.pi):11.6f}  "
                          f"{format_zeta(zeta, 8, 5)}  {c['multiplicity']:>4}  {c['winding']:>7}  "

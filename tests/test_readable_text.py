@@ -116,6 +116,10 @@ def test_no_negative_zero_in_modes_output(capsys, name):
                 assert not NEG_ZERO.search(text), (argv, NEG_ZERO.search(text).group())
                 code, out, err = run(capsys, *argv, "--json")
                 assert negative_zeros(json.loads(out)) == [], argv
+    code, text, _ = run(capsys, "roots", name)
+    assert code == 0 and not NEG_ZERO.search(text)
+    code, out, _ = run(capsys, "roots", name, "--json")
+    assert code == 0 and negative_zeros(json.loads(out)) == []
 
 
 def test_no_negative_zero_in_sensitivity_and_campbell(capsys):

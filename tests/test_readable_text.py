@@ -127,12 +127,11 @@ def test_no_negative_zero_in_sensitivity_and_campbell(capsys):
     assert code == 0 and not NEG_ZERO.search(text)
     code, out, _ = run(capsys, "sensitivity", "xv15_config1", "--json")
     assert code == 0 and negative_zeros(json.loads(out)) == []
-    code, out, _ = run(capsys, "campbell", "xv15_config1", "--rpm", "0:600:4", "--json")
-    assert code == 0 and negative_zeros(json.loads(out)) == []
     from rotortrain.campbell import campbell
 
-    csv_text = campbell(load_bundled("xv15_config1"), np.linspace(0, 600, 4)).sweep.to_csv()
-    assert not NEG_ZERO.search(csv_text)
+    result = campbell(load_bundled("xv15_config1"), np.linspace(0, 600, 4))
+    assert negative_zeros(json.loads(json.dumps(result.to_dict()))) == []     # the CLI JSON
+    assert not NEG_ZERO.search(result.sweep.to_csv())
 
 
 # --- item 5: sensitivity without dampers ---------------------------------------------

@@ -221,15 +221,15 @@ def speed_ratios(model, reference) -> dict[str, float]:
         names = list(adj)
         raise RotortrainError(f"refer to {reference!r}: model '{model.name}' has no such disk "
                               f"(disks: {', '.join(names[:8])}{', ...' if len(names) > 8 else ''})")
-    angle = {reference: 1.0}
+    speed = {reference: 1.0}
     todo = [reference]
     while todo:
         x = todo.pop()
         for y, _, kind, ratio in adj[x]:
-            if y not in angle:
-                angle[y] = angle[x] * (ratio if kind == "gear" else 1.0)
+            if y not in speed:
+                speed[y] = speed[x] * (ratio if kind == "gear" else 1.0)
                 todo.append(y)
-    return {d.id: angle[d.id] for d in model.disks}
+    return {d.id: speed[d.id] for d in model.disks}
 
 
 def branches(model) -> list[list[str]]:
@@ -272,3 +272,25 @@ def branches(model) -> list[list[str]]:
         k += 1
     return out
 
+
+def free_components(model) -> list[list[str]]:
+    """The connected parts of the drive train that move: the disks outside the grounded
+    kinematic groups, joined by shafts and gears (file order within and across parts).
+    Without a grounded disk this is the whole model, one part with a rigid-body rotation;
+    otherwise every part hangs from the disks at rest by shafts (no rigid-body mode)."""
+    at_rest = {d for g in kinematic_groups(model) if g.grounded for d in g.factor}
+    adj = _adjacency(model)
+    parts, seen = [], set()
+    for d in model.disks:
+        if d.id in at_rest or d.id in seen:
+            continue
+        part, todo = {d.id}, [d.id]
+        while todo:
+            x = todo.pop()
+            for y, *_ in adj[x]:
+                if y not in at_rest and y not in part:
+                    part.add(y)
+                    todo.append(y)
+        seen |= part
+        parts.append([e.id for e in model.disks if e.id in part])
+    return parts

@@ -13,8 +13,9 @@ from dataclasses import replace
 from .blade import rigid_blade
 from .elements import BladeSegment, Disk, Gear, Model, RigidBlade, Rotor, Shaft
 from .errors import ModelError
-from .source import check_text, read_model_text
+from .source import check_text, parse_json, read_model_text
 from .topology import check_topology, kinematic_groups
+from .units import UnitError, to_si
 
 SCHEMA_VERSION = 1
 _TOP_KEYS = {"schema", "name", "title", "provenance", "disk", "shaft", "gear", "rotor",
@@ -35,8 +36,19 @@ MAX_BLADES = 1000
 
 
 def load_file(path) -> Model:
-    """Load and validate a model file (TOML, schema 1)."""
+    """Load and validate a model file (schema 1): TOML, or JSON with the same layout when
+    the name ends in ``.json``."""
+    if str(path).lower().endswith(".json"):
+        return loads_json(read_model_text(path), source=str(path))
     return loads(read_model_text(path), source=str(path))
+
+
+def loads_json(text: str, source: str | None = None) -> Model:
+    """Parse and validate a model from JSON text (the TOML layout as JSON objects/arrays)."""
+    if not isinstance(text, str):
+        raise ModelError(f"model text must be a str (got {type(text).__name__})", source=source)
+    check_text(text, source)
+    return from_dict(parse_json(text, source), source=source)
 
 
 def loads(text: str, source: str | None = None) -> Model:
@@ -212,6 +224,11 @@ class _Context:
         return self.check_number(table[key], key, element, minimum)
 
     def check_number(self, value, key, element, minimum):
+        if isinstance(value, str):      # a number with a unit (common.units), to SI
+            try:
+                value = to_si(value, key)
+            except UnitError as exc:
+                raise self.error(str(exc), element, key) from None
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise self.error(f"must be a number (got {_show(value)})", element, key)
         try:
@@ -389,7 +406,8 @@ def _segment(ctx, t, rotor_el, i):
     ctx.extra_keys(t, _SEGMENT_KEYS, el)
     span = t.get("span")
     if (not isinstance(span, list) or len(span) != 2
-            or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in span)):
+            or not all(isinstance(v, (int, float, str)) and not isinstance(v, bool)
+                       for v in span)):
         raise ctx.error(f"must be two radii [r_start, r_end] in m (got {_show(span)})", el, "span")
     r0, r1 = (ctx.check_number(v, "span", el, "nonnegative") for v in span)
     if not r1 > r0 >= 0:

@@ -10,6 +10,7 @@ the (recursive) TOML parser sees them.
 """
 from __future__ import annotations
 
+import json
 import os
 import re
 import stat
@@ -127,3 +128,29 @@ def _not_a_file(kind, source):
 def _too_big(size, source, unit="bytes"):
     return ModelError(f"the file is too large: {size} {unit} (at most {MAX_FILE_BYTES} "
                       f"= {MAX_FILE_BYTES // 2 ** 20} MiB)", source=source)
+
+
+def parse_json(text: str, source: str | None = None) -> dict:
+    """The dict of a JSON model file (after ``check_text``): syntax errors with their line,
+    duplicate keys, a top level that is not an object, and integers of more than 4000 digits
+    are refused."""
+    def pairs(items):
+        out = {}
+        for k, v in items:
+            if k in out:
+                raise ModelError(f"duplicate key {k[:40]!r} in a JSON object", source=source)
+            out[k] = v
+        return out
+
+    try:
+        data = json.loads(text, object_pairs_hook=pairs)
+    except json.JSONDecodeError as exc:
+        raise ModelError(f"JSON syntax error: {exc}", source=source) from None
+    except RecursionError:
+        raise ModelError("the JSON is nested too deeply to parse", source=source) from None
+    except ValueError as exc:   # an integer of more than 4300 digits (Python's str limit)
+        raise ModelError(f"a value cannot be read: {str(exc)[:200]}", source=source) from None
+    if not isinstance(data, dict):
+        raise ModelError(f"a JSON model file holds one object {{...}} (got "
+                         f"{type(data).__name__})", source=source)
+    return data

@@ -45,6 +45,9 @@ def _parser():
     m.add_argument("--steps", type=int, default=None,
                    help="TMM integration steps per flexible blade (TMM only)")
     m.add_argument("--json", action="store_true", help="print one JSON object")
+    m.add_argument("--freq-unit", choices=("Hz", "rpm", "rad/s"), default=None,
+                   help="frequency column in Hz (default), rpm or rad/s; with --json adds "
+                        "'frequency_unit' and each mode's 'frequency' (frequency_hz stays Hz)")
 
     rt = sub.add_parser("roots", help="TMM root search: diagnostics table, frequency-function plot")
     rt.add_argument("model", metavar="MODEL", help="path to a .toml file or a bundled name")
@@ -109,6 +112,17 @@ def _parser():
     cv.add_argument("--rotor", choices=("collective", "blades"), help="rotor representation")
     cv.add_argument("--plot", metavar="PNG", help="draw error versus elements / steps")
     cv.add_argument("--json", action="store_true", help="print one JSON object")
+
+    cn = sub.add_parser("convert", help="convert a model: openTorsion <-> schema 1 (TOML or "
+                                         "JSON)")
+    cn.add_argument("model", metavar="FILE", help="the model file (or a bundled name)")
+    cn.add_argument("--from", dest="origin", choices=("rotortrain", "opentorsion"),
+                    default="rotortrain", help="what FILE is: a rotortrain model (default) or "
+                                               "an openTorsion file (TORS JSON or assembly form)")
+    cn.add_argument("--to", dest="target", choices=("toml", "json", "opentorsion"),
+                    default="toml", help="schema-1 TOML (default), schema-1 JSON, or "
+                                         "openTorsion's assembly form")
+    cn.add_argument("--out", metavar="PATH", help="write here instead of stdout")
 
     r = sub.add_parser("reproduce", help="reproduce the seed's tables (published vs computed)")
     r.add_argument("--out", metavar="DIR", help="also write the tables as Markdown and CSV here")
@@ -195,12 +209,17 @@ def _run(args) -> int:
                                rotor=args.rotor, blades=args.blades, method=args.method,
                                elements=args.elements, steps=args.steps)
         if args.json:
-            json.dump(result.to_dict(), sys.stdout, indent=1, allow_nan=False)
+            data = result.to_dict()
+            if args.freq_unit:
+                from rotortrain.common.units import with_frequency_unit
+
+                data = with_frequency_unit(data, args.freq_unit)
+            json.dump(data, sys.stdout, indent=1, allow_nan=False)
             print()
         else:
             from rotortrain.report import modes_table
 
-            print(modes_table(result))
+            print(modes_table(result, freq_unit=args.freq_unit or "Hz"))
         return 0
     if args.verb == "roots":
         from rotortrain.roots import run_checked
@@ -265,6 +284,16 @@ def _run(args) -> int:
         print(text)
         if args.plot:
             print(f"wrote {args.plot}", file=sys.stderr if args.json else sys.stdout)
+        return 0
+    if args.verb == "convert":
+        from rotortrain.convert import convert, write_text
+
+        text = convert(args.model, origin=args.origin, target=args.target)
+        if args.out is None:
+            sys.stdout.write(text)
+        else:
+            write_text(args.out, text)
+            print(f"wrote {args.out}")
         return 0
     if args.verb == "reproduce":
         from rotortrain.common import RotortrainError

@@ -19,17 +19,21 @@ def format_zeta(zeta: float, width: int = 10, decimals: int = 6) -> str:
     return f"{zeta:{width}.{decimals}f}"
 
 
-def modes_table(result) -> str:
-    """A readable table of a ModalResult: frequency (Hz), |s| (rad/s), damping ratio."""
+def modes_table(result, freq_unit="Hz") -> str:
+    """A readable table of a ModalResult: frequency (in ``freq_unit``: Hz, rpm or rad/s,
+    common.units.FREQ_UNITS), |s| (rad/s), damping ratio."""
+    from rotortrain.common.units import from_hz
+
     lines = [f"{result.model}: {len(result.modes)} modes, solver {result.solver}, "
              f"rpm {result.rpm:g}",
-             f"{'#':>4}  {'f [Hz]':>14}  {'omega [rad/s]':>14}  {'zeta [-]':>10}  "
+             f"{'#':>4}  {f'f [{freq_unit}]':>14}  {'omega [rad/s]':>14}  {'zeta [-]':>10}  "
              f"{'Re s [1/s]':>12}  note"]
     for m in result.modes:
         note = "rigid body" if m.rigid_body else ""
         if not m.rigid_body and m.frequency_hz == 0.0:
             note = "overdamped (real root)" if m.eigenvalue.real < 0 else "zero frequency"
-        lines.append(f"{m.index:>4}  {m.frequency_hz:14.6f}  {m.omega_rad_s:14.6f}  "
+        lines.append(f"{m.index:>4}  {from_hz(m.frequency_hz, freq_unit):14.6f}  "
+                     f"{m.omega_rad_s:14.6f}  "
                      f"{format_zeta(m.damping_ratio)}  {m.eigenvalue.real:12.5g}  {note}")
     diag = ", ".join(f"{k} {v:.2g}" if isinstance(v, float) else f"{k} {v}"
                      for k, v in result.diagnostics.items())

@@ -35,7 +35,7 @@ def load_model(name_or_path):
                          f"model file: {getattr(exc, 'strerror', None) or exc}") from None
     if regular:
         return load_file(path)
-    looks_like_path = name.endswith(".toml") or "/" in name
+    looks_like_path = name.endswith((".toml", ".json")) or "/" in name
     if not looks_like_path and name in bundled_names():
         return load_bundled(name)
     if looks_like_path or path_kind(path) is not None:

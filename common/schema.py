@@ -1,4 +1,4 @@
-"""Read the TOML model format (schema 1) into a validated :class:`Model`.
+"""Read the TOML model format (schema 1; JSON with the same layout) into a validated :class:`Model`.
 
 Every error names the element and the field; extra keys are errors.
 """

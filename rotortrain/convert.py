@@ -110,11 +110,12 @@ def from_assembly_dict(data, source=None):
     if extra:
         raise ModelError(f"unknown key(s) {', '.join(map(repr, extra[:10]))}; allowed: "
                          f"{', '.join(sorted(_ASSEMBLY_KEYS))}", source=source)
-    for i, g in enumerate(_items(data, "elastic_gears"), start=1):
-        raise ModelError(f"openTorsion elastic gear #{i} (node {g.get('node')!r}, k = "
-                         f"{g.get('k')!r} N m/rad): rotortrain has no elastic gear mesh yet "
-                         "(issue #16 adds mesh_stiffness); refused, not converted to a rigid "
-                         "mesh", source=source)
+    elastic = list(enumerate(_items(data, "elastic_gears"), start=1))
+    for i, g in [e for e in elastic if e[1].get("parent") is not None] or elastic:
+        raise ModelError(f"openTorsion elastic gear #{i} (node {g.get('node')!r}, mesh "
+                         f"stiffness k = {g.get('k')!r} N m/rad): rotortrain has no elastic "
+                         "gear mesh yet (issue #16 adds mesh_stiffness); refused, not "
+                         "converted to a rigid mesh", source=source)
     inertia, damping = {}, {}
     for i, d in enumerate(_items(data, "disks"), start=1):
         el = f"openTorsion disk #{i}"

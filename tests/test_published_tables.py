@@ -55,3 +55,11 @@ def test_reproduce_report_lists_every_table(tmp_path):
     index = (tmp_path / "index.md").read_text()
     positions = [index.index(f"[Table {n}]") for n in (6, 8, 9, 12, 13, 16, 17)]
     assert positions == sorted(positions)              # the seed's order
+    page = (tmp_path / "index.html").read_text()       # the same items, self-contained
+    assert [page.index(f"<h2>Table {n}</h2>") for n in (6, 8, 9, 12, 13, 16, 17)] == sorted(
+        page.index(f"<h2>Table {n}</h2>") for n in (6, 8, 9, 12, 13, 16, 17))
+    for line in (tmp_path / "table6.md").read_text().splitlines():
+        if line.startswith("| ") and "---" not in line:     # every cell of Table 6 inlined
+            cells = [c.strip().replace("&", "&amp;") for c in line.strip("|").split("|")]
+            tag = "th" if cells[0] == "row" else "td"
+            assert "".join(f"<{tag}>{c}</{tag}>" for c in cells) in page, cells

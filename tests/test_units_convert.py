@@ -9,6 +9,7 @@ for its JSON and round-tripped forms.
 from __future__ import annotations
 
 import base64
+import importlib.util
 import json
 import math
 import re
@@ -23,7 +24,10 @@ from rotortrain.common import ModelError, loads, model_to_dict
 from rotortrain.common import units
 from rotortrain.models import bundled_names
 
-pint = pytest.importorskip("pint", reason="the units extra (pint) is not installed")
+requires_pint = pytest.mark.skipif(importlib.util.find_spec("pint") is None,
+                                   reason="the units extra (pint) is not installed")
+requires_ot = pytest.mark.skipif(importlib.util.find_spec("opentorsion") is None,
+                                 reason="openTorsion (test/bench extras) is not installed")
 
 LBF = 0.45359237 * 9.80665              # N
 FT, INCH = 0.3048, 0.0254               # m
@@ -49,6 +53,7 @@ def _model(j1="12.5", k="3.2e5", c="0.0"):
     return loads(MODEL.format(j1=j1, k=k, c=c))
 
 
+@requires_pint
 def test_hand_computed_si_values():
     assert LBF * FT == pytest.approx(1.3558179483314004, rel=1e-15)
     assert units.to_si("1 lbf*ft*s^2", "inertia") == pytest.approx(LBF * FT, rel=1e-15)
@@ -70,6 +75,7 @@ def test_hand_computed_si_values():
                 assert getattr(a, field) == pytest.approx(getattr(b, field), rel=1e-15)
 
 
+@requires_pint
 @pytest.mark.parametrize("value, field, words", [
     ('"2 kg*m^2"', "stiffness", "wrong dimension"),       # a stiffness given as an inertia
     ('"1.0"', "stiffness", "has no unit"),
@@ -113,6 +119,7 @@ def test_pint_missing_is_a_clear_error(monkeypatch, tmp_path, capsys):
         units._registry.cache_clear()
 
 
+@requires_pint
 def test_cli_units_model_equals_si_model_and_freq_unit(tmp_path, capsys):
     path = tmp_path / "u.toml"
     path.write_text(MODEL.format(j1='"12.5 lbf*ft*s^2"', k='"3.2e5 lbf*ft/rad"', c="0"))
@@ -165,9 +172,9 @@ def _ot_frequencies(assembly):
     return np.sort(np.sqrt(np.abs(lam.real))) / (2 * np.pi)
 
 
+@requires_ot
 @pytest.mark.parametrize("name", LUMPED)
 def test_opentorsion_round_trip_same_frequencies(name, tmp_path, capsys):
-    pytest.importorskip("opentorsion", reason="openTorsion (the test extra) is not installed")
     model = rotortrain.load(name)
     ours = rotortrain.fem.frequencies(model)
     elastic = ours > 0
@@ -185,8 +192,10 @@ def test_opentorsion_round_trip_same_frequencies(name, tmp_path, capsys):
                                atol=1e-9)
 
 
+@requires_ot
 def test_opentorsion_tors_file_and_refusals(tmp_path, capsys):
-    ot = pytest.importorskip("opentorsion", reason="openTorsion is not installed")
+    import opentorsion as ot
+
     tors = {"structure": [], "components": [{"name": "c", "elements": [
         {"type": "Disk", "name": "d1", "inertia": 2.0, "damping": 0.0},
         {"type": "ShaftDiscrete", "name": "s1", "stiffness": 1.0e5, "damping": 0.0},
@@ -216,6 +225,13 @@ def test_opentorsion_tors_file_and_refusals(tmp_path, capsys):
         assert main(["convert", str(p), "--from", "opentorsion"]) == 2
         err = capsys.readouterr().err
         assert re.search(words, err) and "Traceback" not in err, err
+    parent = ot.ElasticGear(1, 0.1, 20)
+    meshed = ot.Assembly([ot.Shaft(0, 1, k=1e5, I=0.0)], disk_elements=[
+        ot.Disk(0, 1.0), ot.Disk(1, 1.0), ot.Disk(2, 1.0)], elastic_gear_elements=[
+        parent, ot.ElasticGear(2, 0.1, 40, k=1e8, c=0.0, parent=parent)])
+    with pytest.raises(ModelError, match=r"elastic gear #2 \(node 2, mesh stiffness k = 1"
+                                         r"00000000.0 N m/rad\).*issue #16"):
+        convert.from_assembly(meshed)
     assert main(["convert", "xv15_config2", "--to", "opentorsion"]) == 2
     assert "rotor 'r1'" in capsys.readouterr().err
 

@@ -85,6 +85,7 @@ def test_hand_computed_si_values():
     ('"9**9**9 kg"', "stiffness", "cannot read the unit"),
     ('"1e400 N*m/rad"', "stiffness", "finite"),
     ('"-1 N*m/rad"', "stiffness", "> 0"),
+    ('"1 ' + "N*" * 49 + 'm"', "stiffness", "at most 100 characters"),     # 101 characters
 ])
 def test_bad_unit_strings_name_the_element_and_field(value, field, words):
     with pytest.raises(ModelError, match=words) as exc:

@@ -166,6 +166,8 @@ def test_bad_json_model_files(tmp_path, capsys):
         assert main(["validate", str(path)]) == 2
         err = capsys.readouterr().err
         assert words in err and "Traceback" not in err, err
+        if "syntax" in words:
+            assert re.search(r"line 1 column \d+", err), err
 
 
 def _ot_frequencies(assembly):

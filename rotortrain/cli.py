@@ -11,6 +11,13 @@ from rotortrain.backends import DEFAULT, SOLVERS
 EXIT_USAGE = 2
 
 
+def _freq_unit(parser):
+    parser.add_argument("--freq-unit", choices=("Hz", "rpm", "rad/s"), default=None,
+                        help="frequencies in Hz (default), rpm or rad/s; with --json adds "
+                             "'frequency_unit' and each mode's 'frequency' (frequency_hz "
+                             "stays Hz)")
+
+
 def _parser():
     p = argparse.ArgumentParser(prog="rotortrain",
                                 description="Torsional dynamics of rotor-drive-train systems "
@@ -45,9 +52,7 @@ def _parser():
     m.add_argument("--steps", type=int, default=None,
                    help="TMM integration steps per flexible blade (TMM only)")
     m.add_argument("--json", action="store_true", help="print one JSON object")
-    m.add_argument("--freq-unit", choices=("Hz", "rpm", "rad/s"), default=None,
-                   help="frequency column in Hz (default), rpm or rad/s; with --json adds "
-                        "'frequency_unit' and each mode's 'frequency' (frequency_hz stays Hz)")
+    _freq_unit(m)
 
     rt = sub.add_parser("roots", help="TMM root search: diagnostics table, frequency-function plot")
     rt.add_argument("model", metavar="MODEL", help="path to a .toml file or a bundled name")
@@ -84,6 +89,7 @@ def _parser():
                     help="print FEM, TMM and central finite differences side by side")
     se.add_argument("--json", action="store_true", help="print one JSON object")
     se.add_argument("--plot", metavar="FILE.png", help="bar charts of the sensitivities")
+    _freq_unit(se)
 
     c = sub.add_parser("campbell", help="Campbell diagram: tracked frequencies vs rpm, "
                                          "critical speeds at the n/rev crossings")
@@ -209,13 +215,7 @@ def _run(args) -> int:
                                rotor=args.rotor, blades=args.blades, method=args.method,
                                elements=args.elements, steps=args.steps)
         if args.json:
-            data = result.to_dict()
-            if args.freq_unit:
-                from rotortrain.common.units import with_frequency_unit
-
-                data = with_frequency_unit(data, args.freq_unit)
-            json.dump(data, sys.stdout, indent=1, allow_nan=False)
-            print()
+            _dump_json(result, args.freq_unit)
         else:
             from rotortrain.report import modes_table
 
@@ -337,10 +337,10 @@ def _sensitivity(args) -> int:
     result = backend.sensitivity(model, rpm=args.rpm, params=params, rotor=args.rotor,
                                  **options[backend.name])
     if args.json:
-        json.dump(result.to_dict(), sys.stdout, indent=1, allow_nan=False)
-        print()
+        _dump_json(result, args.freq_unit)
     else:
-        print(sensitivity_report.sensitivity_table(result, normalised=args.normalised))
+        print(sensitivity_report.sensitivity_table(result, normalised=args.normalised,
+                                                   freq_unit=args.freq_unit or "Hz"))
     if args.compare:
         print(sensitivity_report.comparison_table(model, args.rpm, params, args.rotor,
                                                   **options["compare"]),
@@ -355,6 +355,17 @@ def _sensitivity(args) -> int:
                                      chains=chains)
         print(f"wrote {args.plot}", file=sys.stderr if args.json else sys.stdout)
     return 0
+
+
+def _dump_json(result, freq_unit):
+    """A ModalResult's JSON on stdout; with --freq-unit, the frequency in that unit added."""
+    data = result.to_dict()
+    if freq_unit:
+        from rotortrain.common.units import with_frequency_unit
+
+        data = with_frequency_unit(data, freq_unit)
+    json.dump(data, sys.stdout, indent=1, allow_nan=False)
+    print()
 
 
 def _backend(args, function, **options):

@@ -54,8 +54,11 @@ def _resolution(backend, blades, resolution):
     return {"blades": "flexible", backend.resolution: resolution[backend.resolution]}
 
 
-def sensitivity_table(result, normalised=False) -> str:
-    """Parameters as rows, elastic modes as columns."""
+def sensitivity_table(result, normalised=False, freq_unit="Hz") -> str:
+    """Parameters as rows, elastic modes as columns (the frequency row in ``freq_unit``:
+    Hz, rpm or rad/s)."""
+    from rotortrain.common.units import from_hz
+
     modes = [m for m in result.modes if not m.rigid_body]
     if not modes:
         return f"{result.model}: no elastic modes"
@@ -65,7 +68,8 @@ def sensitivity_table(result, normalised=False) -> str:
     width = 24 if any(m.damped for m in modes) else 14
     kw = max([18] + [len(k) + 1 for k in keys])
     head = f"{'parameter':{kw}s}" + "".join(f"{'mode ' + str(m.index):>{width}s}" for m in modes)
-    freq = f"{'f [Hz]':{kw}s}" + "".join(f"{m.frequency_hz:{width}.4f}" for m in modes)
+    freq = f"{f'f [{freq_unit}]':{kw}s}" + "".join(f"{from_hz(m.frequency_hz, freq_unit):{width}.4f}"
+                                                  for m in modes)
     lines = [f"{result.model}: eigenvalue sensitivity, solver {result.solver}, rpm {result.rpm:g}",
              what, head, freq]
     for key in keys:

@@ -139,6 +139,13 @@ def test_cli_units_model_equals_si_model_and_freq_unit(tmp_path, capsys):
     assert main(["modes", str(path), "--freq-unit", "rpm"]) == 0
     text = capsys.readouterr().out
     assert "f [rpm]" in text and f"{f * 60:.6f}" in text
+    assert main(["sensitivity", str(path), "--params", "inertia", "--freq-unit", "rpm"]) == 0
+    text = capsys.readouterr().out
+    assert "f [rpm]" in text and f"{f * 60:.4f}" in text
+    assert main(["sensitivity", str(path), "--json", "--freq-unit", "rad/s"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["modes"][1]["frequency"] == pytest.approx(f * 2 * math.pi, rel=1e-12)
+    assert out["modes"][1]["frequency_hz"] == pytest.approx(f, rel=1e-12)
 
 
 @pytest.mark.parametrize("name", ["wang_xia_2022", "xv15_config2"])

@@ -11,6 +11,13 @@ from rotortrain.backends import DEFAULT, SOLVERS
 EXIT_USAGE = 2
 
 
+def _freq_unit(parser):
+    parser.add_argument("--freq-unit", choices=("Hz", "rpm", "rad/s"), default=None,
+                        help="frequencies in Hz (default), rpm or rad/s; with --json adds "
+                             "'frequency_unit' and each mode's 'frequency' (frequency_hz "
+                             "stays Hz)")
+
+
 def _parser():
     p = argparse.ArgumentParser(prog="rotortrain",
                                 description="Torsional dynamics of rotor-drive-train systems "
@@ -61,6 +68,7 @@ def _parser():
                    help="draw the mode shapes (one panel row per mode)")
     m.add_argument("--csv", metavar="FILE.csv", help="write the modes, shapes and torques as CSV")
     m.add_argument("--json", action="store_true", help="print one JSON object")
+    _freq_unit(m)
 
     rt = sub.add_parser("roots", help="TMM root search: diagnostics table, frequency-function plot")
     rt.add_argument("model", metavar="MODEL", help="path to a .toml file or a bundled name")
@@ -100,6 +108,7 @@ def _parser():
                     help="print FEM, TMM and central finite differences side by side")
     se.add_argument("--json", action="store_true", help="print one JSON object")
     se.add_argument("--plot", metavar="FILE.png", help="bar charts of the sensitivities")
+    _freq_unit(se)
 
     c = sub.add_parser("campbell", help="Campbell diagram: tracked frequencies vs rpm, "
                                          "critical speeds at the n/rev crossings")
@@ -128,6 +137,17 @@ def _parser():
     cv.add_argument("--rotor", choices=("collective", "blades"), help="rotor representation")
     cv.add_argument("--plot", metavar="PNG", help="draw error versus elements / steps")
     cv.add_argument("--json", action="store_true", help="print one JSON object")
+
+    cn = sub.add_parser("convert", help="convert a model: openTorsion <-> schema 1 (TOML or "
+                                         "JSON)")
+    cn.add_argument("model", metavar="FILE", help="the model file (or a bundled name)")
+    cn.add_argument("--from", dest="origin", choices=("rotortrain", "opentorsion"),
+                    default="rotortrain", help="what FILE is: a rotortrain model (default) or "
+                                               "an openTorsion file (TORS JSON or assembly form)")
+    cn.add_argument("--to", dest="target", choices=("toml", "json", "opentorsion"),
+                    default="toml", help="schema-1 TOML (default), schema-1 JSON, or "
+                                         "openTorsion's assembly form")
+    cn.add_argument("--out", metavar="PATH", help="write here instead of stdout")
 
     r = sub.add_parser("reproduce", help="reproduce the seed's tables (published vs computed)")
     r.add_argument("--out", metavar="DIR", help="also write the tables as Markdown and CSV here")
@@ -298,6 +318,16 @@ def _run(args) -> int:
         if args.plot:
             print(f"wrote {args.plot}", file=sys.stderr if args.json else sys.stdout)
         return 0
+    if args.verb == "convert":
+        from rotortrain.convert import convert, write_text
+
+        text = convert(args.model, origin=args.origin, target=args.target)
+        if args.out is None:
+            sys.stdout.write(text)
+        else:
+            write_text(args.out, text)
+            print(f"wrote {args.out}")
+        return 0
     if args.verb == "reproduce":
         from rotortrain.common import RotortrainError
         from rotortrain.reproduce import reproduce
@@ -340,13 +370,13 @@ def _sensitivity(args) -> int:
     result = backend.sensitivity(model, rpm=args.rpm, params=params, rotor=args.rotor,
                                  **options[backend.name])
     if args.json:
-        json.dump(result.to_dict(), sys.stdout, indent=1, allow_nan=False)
-        print()
+        _dump_json(result, args.freq_unit)
     else:
         # no dampers: the damping derivatives are 0 (d lambda/dp) and only --params shows them
         print(sensitivity_report.sensitivity_table(
             result, normalised=args.normalised,
-            omit_damping=args.params is None and not model.damped))
+            omit_damping=args.params is None and not model.damped,
+            freq_unit=args.freq_unit or "Hz"))
     if args.compare:
         print(sensitivity_report.comparison_table(model, args.rpm, params, args.rotor,
                                                   **options["compare"]),
@@ -380,16 +410,17 @@ def _print_modes(args, model, result) -> int:
     """The modes verb's output: JSON, or the table plus the shape lines; --csv, --plot."""
     out = sys.stderr if args.json else sys.stdout
     if args.json:
-        json.dump(result.to_dict(), sys.stdout, indent=1, allow_nan=False)
-        print()
+        _dump_json(result, args.freq_unit)
     else:
         from rotortrain import shape_report
         from rotortrain.report import modes_table
+        from rotortrain.textout import diagnostics_lines
 
-        print(modes_table(result))
+        print(modes_table(result, freq_unit=args.freq_unit or "Hz", diagnostics=False))
         print("\n".join(shape_report.summary_lines(result, model)))
         if args.shapes:
             print("\n".join(shape_report.full_table(result)))
+        print("\n".join(diagnostics_lines(result.diagnostics)))
     if args.csv:
         result.to_csv(args.csv)
         print(f"wrote {args.csv}", file=out)
@@ -399,6 +430,17 @@ def _print_modes(args, model, result) -> int:
         mode_shape_figure(model, result, args.plot)
         print(f"wrote {args.plot}", file=out)
     return 0
+
+
+def _dump_json(result, freq_unit):
+    """A ModalResult's JSON on stdout; with --freq-unit, the frequency in that unit added."""
+    data = result.to_dict()
+    if freq_unit:
+        from rotortrain.common.units import with_frequency_unit
+
+        data = with_frequency_unit(data, freq_unit)
+    json.dump(data, sys.stdout, indent=1, allow_nan=False)
+    print()
 
 
 def _backend(args, function, **options):

@@ -14,6 +14,7 @@ from rotortrain import backends
 from rotortrain.common import RotortrainError
 from rotortrain.common.blade import harmonic_hz
 from rotortrain.common.limits import MAX_HARMONICS, check_size
+from rotortrain.orders import OrderLine, order_lines, reference_label
 from rotortrain.sweep import (SweepResult, _columns, check_workers, mac, plan_workers, process_pool,
                               sweep)
 
@@ -22,13 +23,18 @@ from rotortrain.sweep import (SweepResult, _columns, check_workers, mac, plan_wo
 class Crossing:
     mode: int            # 1-based tracked mode
     name: str
-    harmonic: int        # n of the n/rev line
+    harmonic: float      # n of the n/rev line (an int); an order line: its per_rev
     rpm: float           # critical speed, rev/min
     frequency_hz: float  # = n rpm / 60
+    line: OrderLine | None = None    # the --orders line crossed (None: an n/rev line)
 
     def to_dict(self):
-        return {"mode": self.mode, "name": self.name, "harmonic": self.harmonic,
-                "rpm": self.rpm, "frequency_hz": self.frequency_hz}
+        out = {"mode": self.mode, "name": self.name, "harmonic": self.harmonic,
+               "rpm": self.rpm, "frequency_hz": self.frequency_hz}
+        if self.line is not None:       # extra keys on order crossings only
+            out.update(member=self.line.member, order=self.line.order,
+                       speed_ratio=self.line.speed_ratio)
+        return out
 
 
 @dataclass
@@ -37,6 +43,25 @@ class CampbellResult:
     harmonics: int
     crossings: list[Crossing] = field(default_factory=list)
     names: list[str] = field(default_factory=list)
+    orders: list[OrderLine] = field(default_factory=list)   # the --orders lines
+    operating_rpm: float | None = None                      # --operating
+    reference: str = "rotor speed [rpm]"   # the rpm axis: orders.reference_label
+
+    def lines(self):
+        """(per_rev, OrderLine or None) of every excitation line: 1..harmonics/rev, then
+        the order lines; a crossing of any of them with a mode is a critical speed."""
+        return ([(n, None) for n in range(1, self.harmonics + 1)]
+                + [(o.per_rev, o) for o in self.orders])
+
+    def operating(self):
+        """{rpm, nearest critical speed, margin %} of the operating speed, or None."""
+        if self.operating_rpm is None:
+            return None
+        op = self.operating_rpm
+        near = min(self.crossings, key=lambda c: abs(c.rpm - op), default=None)
+        return {"rpm": op, "nearest_critical_speed": near.to_dict() if near else None,
+                "margin_percent": (100.0 * (near.rpm - op) / op if near and op > 0
+                                   else None)}
 
     def to_dict(self):
         sw = self.sweep
@@ -47,18 +72,36 @@ class CampbellResult:
                           for k in range(sw.eigenvalues.shape[1])],
                 "harmonics": self.harmonics,
                 "critical_speeds": [c.to_dict() for c in self.crossings],
-                "notes": sw.notes}
+                "notes": sw.notes,
+                # keys added only when asked for (the plain diagram's JSON is unchanged)
+                **({"orders": [o.to_dict() for o in self.orders]} if self.orders else {}),
+                **({"operating": self.operating()} if self.operating_rpm is not None
+                   else {})}
 
     def table(self) -> str:
         sw = self.sweep
         lines = [f"{sw.model}: Campbell diagram, solver {sw.solver}, {sw.values[0]:g}-"
-                 f"{sw.values[-1]:g} rpm ({len(sw.values)} points), 1-{self.harmonics}/rev",
-                 f"{'mode':>5}  {'name':40s} {'n/rev':>5} {'critical rpm':>14} {'f [Hz]':>10}"]
+                 f"{sw.values[-1]:g} rpm ({len(sw.values)} points), 1-{self.harmonics}/rev"
+                 + "".join(f"; {o.label()}" for o in self.orders),
+                 f"{'mode':>5}  {'name':40s} {'n/rev':>5} {'critical rpm':>14} {'f [Hz]':>10}"
+                 + ("  line" if self.orders else "")]
         for c in self.crossings:
-            lines.append(f"{c.mode:5d}  {c.name:40s} {c.harmonic:5d} {c.rpm:14.6f} "
-                         f"{c.frequency_hz:10.4f}")
+            lines.append(f"{c.mode:5d}  {c.name:40s} {c.harmonic:5.4g} {c.rpm:14.6f} "
+                         f"{c.frequency_hz:10.4f}"
+                         + (f"  {c.line.member} {c.line.order:g}x" if c.line else
+                            ("  n/rev" if self.orders else "")))
         if not self.crossings:
             lines.append("no crossing of an elastic mode with a 1..n/rev line in this range")
+        op = self.operating()
+        if op is not None:
+            near = op["nearest_critical_speed"]
+            lines.append(f"operating speed {op['rpm']:g} rpm: " + (
+                f"nearest critical speed {near['rpm']:.6g} rpm (mode {near['mode']}, "
+                f"{near['harmonic']:.4g}/rev), {abs(op['margin_percent']):.3g} % "
+                f"{'above' if op['margin_percent'] > 0 else 'below'}"
+                if near and op["margin_percent"] is not None else
+                f"nearest critical speed {near['rpm']:.6g} rpm" if near else
+                "no critical speed in the swept range"))
         lines += [f"note: {n}" for n in sw.notes]
         return "\n".join(lines)
 
@@ -76,7 +119,7 @@ def _mode_names(model, sw, solver_modes_at_start):
 
 def campbell(model, rpm_values, solver=backends.DEFAULT, harmonics=6, count=None, blades=None,
              rotor=None, refine=True, progress=False, workers=1, executor=None, fast=False,
-             **solver_options) -> CampbellResult:
+             orders=None, operating=None, **solver_options) -> CampbellResult:
     """Sweep the rotor speed, track the modes, list and refine the n/rev crossings.
 
     solver: a name of ``rotortrain.backends.SOLVERS``; solver_options: the back-end's own
@@ -90,8 +133,16 @@ def campbell(model, rpm_values, solver=backends.DEFAULT, harmonics=6, count=None
     :func:`rotortrain.campbell_fast.campbell_flexible` (no shapes: modes in sorted order,
     near-crossings noted; same critical speeds; count defaults to 10).
     Bounds (``rotortrain.common.limits``): harmonics 0..MAX_HARMONICS; the grid as for
-    ``sweep``; workers clamped to the usable CPUs and the grid points (``plan_workers``)."""
+    ``sweep``; workers clamped to the usable CPUs and the grid points (``plan_workers``).
+    orders: excitation orders of any member, {member: [orders]} or ['MEMBER:o1,o2', ...]
+    (a rotor id or a disk id; lines f = order x member speed, the member's speed from the
+    gear ratios relative to what rpm is the speed of: ``rotortrain.orders``); their crossings
+    are critical speeds too (``Crossing.line`` set). operating: an operating speed, rev/min,
+    inside the grid (a marked line in the plot; the nearest critical speed and its margin in
+    the table and JSON)."""
     harmonics = check_size("harmonics", harmonics, MAX_HARMONICS, "--harmonics", low=0)
+    lines = order_lines(model, orders)
+    check_operating(operating, rpm_values)
     if fast:
         if blades != "flexible":
             raise RotortrainError("fast=True (--fast) is the flexible-blade speed sweep: give "
@@ -104,7 +155,8 @@ def campbell(model, rpm_values, solver=backends.DEFAULT, harmonics=6, count=None
         backends.get(solver).check("flexible", solver_options)
         return campbell_flexible(model, rpm_values, solver=solver, harmonics=harmonics,
                                  count=10 if count is None else count, rotor=rotor,
-                                 refine=refine, **solver_options)
+                                 refine=refine, orders=lines, operating=operating,
+                                 **solver_options)
     workers = check_workers(workers)
     if workers > 1 and executor is not None:
         raise RotortrainError("give workers or executor, not both")
@@ -114,7 +166,8 @@ def campbell(model, rpm_values, solver=backends.DEFAULT, harmonics=6, count=None
                                                                      len(rpm_values))))
         sw = sweep(model, rpm_values, "rpm", solver, count=count, rotor=rotor, blades=blades,
                    progress=progress, executor=executor, **solver_options)
-        result = CampbellResult(sweep=sw, harmonics=int(harmonics))
+        result = CampbellResult(sweep=sw, harmonics=int(harmonics), orders=lines,
+                                operating_rpm=operating, reference=reference_label(model))
         result.names = _mode_names(model, sw, None)
         options = dict(solver_options)
         if rotor is not None:
@@ -128,10 +181,10 @@ def campbell(model, rpm_values, solver=backends.DEFAULT, harmonics=6, count=None
             if sw.rigid[k]:
                 continue
             f = sw.frequencies_hz[:, k]
-            for n in range(1, int(harmonics) + 1):
+            for n, line in result.lines():
                 g = f - harmonic_hz(rpm, n)
                 for i in np.flatnonzero(np.sign(g[:-1]) * np.sign(g[1:]) < 0):
-                    found.append((k, n))
+                    found.append((k, n, line))
                     if refine:
                         tasks.append((solver, clean, options, sw.shapes[i, k][:, None],
                                       sw.coordinates, float(rpm[i]), float(rpm[i + 1]), n))
@@ -143,12 +196,26 @@ def campbell(model, rpm_values, solver=backends.DEFAULT, harmonics=6, count=None
             crits = [_refine(t) for t in tasks]
         else:
             crits = list(executor.map(_refine, tasks))
-    for (k, n), crit in zip(found, crits):
+    for (k, n, line), crit in zip(found, crits):
         result.crossings.append(Crossing(mode=k + 1, name=result.names[k], harmonic=n,
                                          rpm=float(crit),
-                                         frequency_hz=float(harmonic_hz(crit, n))))
+                                         frequency_hz=float(harmonic_hz(crit, n)), line=line))
     result.crossings.sort(key=lambda c: c.rpm)
     return result
+
+
+def check_operating(operating, rpm_values):
+    """An operating speed (rev/min) must be a finite number inside the swept range."""
+    if operating is None:
+        return
+    lo, hi = float(np.min(rpm_values)), float(np.max(rpm_values))
+    try:
+        op = float(operating)
+    except (TypeError, ValueError):
+        op = math.nan
+    if not (math.isfinite(op) and lo <= op <= hi):
+        raise RotortrainError(f"--operating {operating!r}: the operating speed must be a "
+                              f"finite rpm inside the swept range {lo:g}-{hi:g} rpm")
 
 
 def _refine(task):
@@ -168,50 +235,9 @@ def _refine(task):
                                  maxiter=200)
 
 
-def campbell_plot(result: CampbellResult, path, overlay: CampbellResult | None = None):
-    """The diagram; ``overlay`` (e.g. the other solver's result) adds its tracked frequencies
-    as dots and its critical speeds as crosses."""
-    import matplotlib
+def campbell_plot(result: CampbellResult, path, overlay: CampbellResult | None = None,
+                  fmax=None):
+    """The diagram (``rotortrain.plots.campbell_plot``: plot code lives in plots.py)."""
+    from rotortrain.plots import campbell_plot as draw
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from rotortrain.plots import save_figure
-
-    sw = result.sweep
-    fig, ax = plt.subplots(figsize=(9, 6))
-    top = float(np.max(sw.frequencies_hz)) * 1.05 if sw.frequencies_hz.size else 1.0
-    for k in range(sw.eigenvalues.shape[1]):
-        if sw.rigid[k]:
-            continue
-        ax.plot(sw.values, sw.frequencies_hz[:, k], lw=1.6, label=result.names[k])
-    for n in range(1, result.harmonics + 1):
-        line = harmonic_hz(sw.values, n)
-        ax.plot(sw.values, line, "k--", lw=0.6)
-        j = np.searchsorted(line, top) - 1
-        j = min(max(j, 0), len(line) - 1)
-        ax.annotate(f"{n}/rev", (sw.values[j], line[j]), fontsize=7, color="0.3")
-    for c in result.crossings:
-        ax.plot(c.rpm, c.frequency_hz, "o", mfc="none", mec="red", ms=6)
-    if overlay is not None:
-        osw = overlay.sweep
-        for k in range(osw.eigenvalues.shape[1]):
-            if not osw.rigid[k]:
-                ax.plot(osw.values[::3], osw.frequencies_hz[::3, k], ".", color="0.4", ms=3,
-                        label=f"{osw.solver.upper()} (dots)" if k == 1 else None)
-        for c in overlay.crossings:
-            ax.plot(c.rpm, c.frequency_hz, "x", color="k", ms=5)
-    ax.set_xlabel("rotor speed [rpm]")
-    ax.set_ylabel("frequency [Hz]")
-    ax.set_ylim(0, top)
-    title = f"{sw.model}: Campbell diagram ({sw.solver.upper()}"
-    title += f", {overlay.sweep.solver.upper()} dots and crosses)" if overlay else ")"
-    ax.set_title(title + "; circles: critical speeds", fontsize=10)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=7, loc="upper left")
-    fig.tight_layout()
-    try:
-        path = save_figure(fig, path)
-    finally:
-        plt.close(fig)
-    return path
+    return draw(result, path, overlay=overlay, fmax=fmax)

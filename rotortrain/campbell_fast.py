@@ -67,7 +67,8 @@ def _refine(fun, rpm, g, i):
 
 def campbell_flexible(model, rpm_values, solver=backends.DEFAULT, harmonics=6, count=10,
                       rotor=None,
-                      elements=None, steps=None, refine=True, threads=None):
+                      elements=None, steps=None, refine=True, threads=None, orders=None,
+                      operating=None):
     """Campbell diagram of ``model`` with flexible blades by the fast paths.
 
     Returns a :class:`rotortrain.campbell.CampbellResult` whose sweep has the sorted
@@ -77,9 +78,11 @@ def campbell_flexible(model, rpm_values, solver=backends.DEFAULT, harmonics=6, c
     count: modes per speed (rigid-body mode included); rotor: 'collective' or 'blades'
     (None: as the solvers); elements (FEM) / steps (TMM) as in the solvers; threads: TMM
     chunks in parallel (default: the Numba threads); an option the back-end does not use
-    is an error (``rotortrain.backends``). The same arguments as
+    is an error (``rotortrain.backends``); orders / operating as in ``campbell``. The same
+    arguments as
     ``rotortrain.campbell.campbell(..., blades='flexible')`` where they exist."""
-    from rotortrain.campbell import CampbellResult, Crossing
+    from rotortrain.campbell import CampbellResult, Crossing, check_operating
+    from rotortrain.orders import order_lines, reference_label
     from rotortrain.sweep import SweepResult, check_points
 
     backend = backends.get(solver)
@@ -87,10 +90,12 @@ def campbell_flexible(model, rpm_values, solver=backends.DEFAULT, harmonics=6, c
     options = backend.check("flexible", {"elements": elements, "steps": steps,
                                          "threads": threads})
     harmonics = check_size("harmonics", harmonics, MAX_HARMONICS, "--harmonics", low=0)
+    lines = order_lines(model, orders)
     rpm = np.asarray(rpm_values, dtype=float)
     check_points(rpm.size, "a Campbell diagram")
     if rpm.ndim != 1 or rpm.size < 2 or np.any(np.diff(rpm) <= 0):
         raise RotortrainError("a Campbell diagram needs an increasing grid of >= 2 speeds")
+    check_operating(operating, rpm)
     sw = backend.flexible_session(model, rpm, count, rotor, **options)
     f, diag = sw.run(rpm)
     n_rigid = 0 if rigid_body_shape(model) is None else 1
@@ -103,11 +108,12 @@ def campbell_flexible(model, rpm_values, solver=backends.DEFAULT, harmonics=6, c
                          coordinates=[], shaft_torque=np.zeros((len(rpm), n, 0), complex),
                          shafts=[], rigid=np.arange(n) < n_rigid,
                          min_mac=np.full((len(rpm), n), np.nan), notes=notes)
-    out = CampbellResult(sweep=result, harmonics=int(harmonics))
+    out = CampbellResult(sweep=result, harmonics=int(harmonics), orders=lines,
+                         operating_rpm=operating, reference=reference_label(model))
     out.names = [f"sorted mode {k + 1} ({f[0, k]:.3f} Hz at {rpm[0]:g} rpm)" for k in range(n)]
 
     for k in range(n_rigid, n):
-        for h in range(1, int(harmonics) + 1):
+        for h, line in out.lines():
             g = f[:, k] - harmonic_hz(rpm, h)
             for i in np.flatnonzero(np.sign(g[:-1]) * np.sign(g[1:]) < 0):
                 lin = rpm[i] - g[i] * (rpm[i + 1] - rpm[i]) / (g[i + 1] - g[i])
@@ -118,7 +124,8 @@ def campbell_flexible(model, rpm_values, solver=backends.DEFAULT, harmonics=6, c
                                    i)
                 out.crossings.append(Crossing(mode=k + 1, name=out.names[k], harmonic=h,
                                               rpm=float(crit),
-                                              frequency_hz=float(harmonic_hz(crit, h))))
+                                              frequency_hz=float(harmonic_hz(crit, h)),
+                                              line=line))
     out.crossings.sort(key=lambda c: c.rpm)
     out.diagnostics = diag
     return out

@@ -80,7 +80,11 @@ def _parser():
     se.add_argument("--compare", action="store_true",
                     help="print FEM, TMM and central finite differences side by side")
     se.add_argument("--json", action="store_true", help="print one JSON object")
-    se.add_argument("--plot", metavar="FILE.png", help="bar charts of the sensitivities")
+    se.add_argument("--plot", metavar="FILE.png",
+                    help="bar charts of the normalised sensitivities (p/lambda) dlambda/dp, "
+                         "one panel per parameter kind")
+    se.add_argument("--plot-raw", action="store_true",
+                    help="with --plot: dlambda/dp in each kind's SI unit instead")
 
     c = sub.add_parser("campbell", help="Campbell diagram: tracked frequencies vs rpm, "
                                          "critical speeds at the n/rev crossings")
@@ -92,7 +96,18 @@ def _parser():
     c.add_argument("--blades", choices=("rigid", "flexible"), default="rigid")
     c.add_argument("--rotor", choices=("collective", "mbc", "blades"))
     c.add_argument("--count", type=int, help="modes tracked (default: all)")
-    c.add_argument("--harmonics", type=int, default=6, help="n/rev lines 1..n (default 6)")
+    c.add_argument("--harmonics", type=int, default=6,
+                   help="n/rev lines 1..n (default 6; 0 with --orders: order lines only)")
+    c.add_argument("--orders", action="append", metavar="MEMBER:O1[,O2...]",
+                   help="excitation orders of a rotor or a disk (repeatable), e.g. r1:1,3 "
+                        "--orders E1:2: lines f = order x member speed, the member's speed "
+                        "from the gear ratios; their crossings are critical speeds too")
+    c.add_argument("--operating", type=float, metavar="RPM",
+                   help="operating speed, rev/min, inside the grid: a line in the plot, the "
+                        "nearest critical speed and its margin in the table / JSON")
+    c.add_argument("--fmax", type=float, metavar="HZ",
+                   help="the plot's frequency axis up to HZ (needs --plot; default: 1.05 x "
+                        "the highest tracked frequency)")
     c.add_argument("--workers", type=int, default=1, metavar="N",
                    help="solve the speeds in N processes (default 1: this process)")
     c.add_argument("--fast", action="store_true",
@@ -223,8 +238,16 @@ def _run(args) -> int:
         from rotortrain.common.limits import MAX_HARMONICS, check_size
         from rotortrain.sweep import plan_workers
 
-        if args.harmonics < 1:
-            raise RotortrainError(f"--harmonics must be >= 1 (got {args.harmonics})")
+        if args.harmonics < (0 if args.orders else 1):
+            raise RotortrainError(f"--harmonics must be >= {0 if args.orders else 1} (got "
+                                  f"{args.harmonics})" + ("" if args.orders else
+                                                           "; 0 only with --orders"))
+        if args.fmax is not None:
+            from rotortrain.plots import check_fmax
+
+            check_fmax(args.fmax)
+            if not args.plot:
+                raise RotortrainError("--fmax sets the plot's frequency axis: add --plot FILE")
         check_size("harmonics", args.harmonics, MAX_HARMONICS, "--harmonics")
         if args.count is not None and args.count < 1:
             raise RotortrainError(f"--count must be >= 1 (got {args.count})")
@@ -235,6 +258,11 @@ def _run(args) -> int:
         except RotortrainError as exc:
             raise RotortrainError(f"--rpm {args.rpm!r}: {exc}") from None
         model = rotortrain.load(args.model)
+        from rotortrain.campbell import check_operating
+        from rotortrain.orders import order_lines
+
+        orders = order_lines(model, args.orders)     # before the sweep: errors name the flag
+        check_operating(args.operating, grid)
         if args.workers > 1 and not args.fast:
             used = plan_workers(args.workers, len(grid))
             if used < args.workers:
@@ -244,14 +272,15 @@ def _run(args) -> int:
         result = campbell(model, grid, solver=args.solver, harmonics=args.harmonics,
                           count=args.count, blades=args.blades, rotor=args.rotor,
                           progress=(len(grid) >= 100 or args.blades == "flexible")
-                          and not args.fast, workers=args.workers, fast=args.fast)
+                          and not args.fast, workers=args.workers, fast=args.fast,
+                          orders=orders, operating=args.operating)
         if args.json:
             json.dump(result.to_dict(), sys.stdout, indent=1, allow_nan=False)
             print()
         else:
             print(result.table())
         if args.plot:
-            campbell_plot(result, args.plot)
+            campbell_plot(result, args.plot, fmax=args.fmax)
             print(f"wrote {args.plot}", file=sys.stderr if args.json else sys.stdout)
         return 0
     if args.verb == "converge":
@@ -289,6 +318,8 @@ def _sensitivity(args) -> int:
     from rotortrain.common import RotortrainError
     from rotortrain.common.parameters import resolve_params
 
+    if args.plot_raw and not args.plot:
+        raise RotortrainError("--plot-raw chooses the bar charts' quantity: add --plot FILE")
     model = rotortrain.load(args.model)
     params = None
     if args.params is not None:
@@ -322,7 +353,7 @@ def _sensitivity(args) -> int:
         chains = element_chains(model)
         for members in chains.values():        # a rotor's keys go with its hub's chain
             members.update(r.id for r in model.rotors if r.hub in members)
-        sensitivity_report.bar_chart(result, args.plot, normalised=args.normalised,
+        sensitivity_report.bar_chart(result, args.plot, normalised=not args.plot_raw,
                                      chains=chains)
         print(f"wrote {args.plot}", file=sys.stderr if args.json else sys.stdout)
     return 0

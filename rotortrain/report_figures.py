@@ -21,7 +21,7 @@ def _sensitivity(model_name, rpm, fields, path, title):
 
     model = rotortrain.load(model_name)
     res = BACKENDS[MAIN].sensitivity(model, rpm=rpm, params=fields)
-    bar_chart(res, path, chains=studies.element_chains(model))
+    bar_chart(res, path, normalised=False, chains=studies.element_chains(model))  # as the seed
     elastic = [m for m in res.modes if not m.rigid_body]
     first = elastic[0].sensitivity_normalised
     top = max(first, key=lambda k: abs(first[k]))

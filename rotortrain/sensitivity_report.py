@@ -205,10 +205,63 @@ def _c(z):
     return f"{z.real:+.5e}{z.imag:+.5e}j"
 
 
-def bar_chart(result, path, normalised=False, chains=None):
-    """One row of panels per parameter kind (inertia, stiffness, damping, rotor, ...) and one
-    column per chain (chains: {name: element ids}, e.g. rotortrain.studies.element_chains),
-    bars grouped by element, one colour per elastic mode (seed Figs. 12-13, 32-33, 46-47)."""
+# panel kinds of the bar charts: field -> (kind, unit of p); J_xixi, J_xipsi, J_psipsi share one
+KINDS = {"inertia": ("inertia", "kg m²"), "stiffness": ("stiffness", "N m/rad"),
+         "damping": ("damping", "N m s/rad"), "ratio": ("gear ratio", "-"),
+         "k_xi": ("lag spring k_ξ", "N m/rad"), "c_xi": ("lag damper c_ξ", "N m s/rad"),
+         "J_xixi": ("blade inertias J", "kg m²"), "J_xipsi": ("blade inertias J", "kg m²"),
+         "J_psipsi": ("blade inertias J", "kg m²"), "S_xi": ("blade first moment S_ξ", "kg m"),
+         "speed": ("rotor speed Ω", "rad/s"), "mass": ("blade mass per length", "kg/m"),
+         "lag_stiffness": ("blade lag stiffness EI", "N m²")}
+NEGLIGIBLE = 1e-9      # a kind whose every |(p/λ) dλ/dp| is below this draws no panel
+
+
+def _panel_kinds(keys, modes):
+    """{(kind, unit): [keys]} in the order of first appearance; kinds whose normalised
+    sensitivities are all below NEGLIGIBLE (e.g. dampers at 0 on an undamped model) left out."""
+    out = {}
+    for key in keys:
+        field = key.rsplit(".", 1)[-1]
+        kind = KINDS.get(field, (field, "SI"))
+        if any(abs(complex(m.sensitivity_normalised[key])) > NEGLIGIBLE for m in modes):
+            out.setdefault(kind, []).append(key)
+    return out
+
+
+def _element_of(key):
+    """The element label of a bar group: 'E1', 'r1.segment2'; blade inertias keep the field
+    ('r1 J_xixi'), as they share one panel."""
+    element, field = key.rsplit(".", 1)
+    return f"{element} {field}" if field.startswith("J_") else element
+
+
+def _chain_order(keys, chains):
+    """keys ordered by chain (each key once, in the first chain holding its element) ->
+    (ordered keys, [(chain name, first index, last index)])."""
+    if not chains:
+        return list(keys), []
+    order, spans = [], []
+    rest = list(keys)
+    for name, members in chains.items():
+        inside = [k for k in rest if k.split(".")[0] in (members or ())]
+        if inside:
+            spans.append((name, len(order), len(order) + len(inside) - 1))
+            order += inside
+            rest = [k for k in rest if k not in inside]
+    if rest:
+        spans.append(("other", len(order), len(order) + len(rest) - 1))
+        order += rest
+    return order, spans
+
+
+def bar_chart(result, path, normalised=True, chains=None):
+    """Sensitivity bars (seed Figs. 12-13, 32-33, 46-47): one panel per parameter kind
+    (inertia, stiffness, gear ratio, lag spring, blade inertias, rotor speed, ...), each
+    element once, grouped by chain (chains: {name: element ids}, e.g.
+    rotortrain.studies.element_chains; an element in several chains goes with the first),
+    one colour per elastic mode, the legend outside on the right. normalised (default): the
+    dimensionless (p/λ) dλ/dp, comparable across kinds; False: dλ/dp in rad²/s² per the
+    kind's own SI unit (symmetric log axis)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -218,51 +271,48 @@ def bar_chart(result, path, normalised=False, chains=None):
 
     modes = [m for m in result.modes if not m.rigid_body]
     keys = list(modes[0].sensitivity) if modes else []
-    kinds = []
-    for key in keys:
-        kind = key.split(".")[-1]
-        kind = "rotor" if kind in ("J_xixi", "J_xipsi", "J_psipsi", "S_xi", "k_xi", "c_xi",
-                                   "speed") else kind
-        nonzero = any(complex(m.sensitivity[key]) != 0 for m in modes)
-        if kind not in kinds and nonzero:
-            kinds.append(kind)
+    kinds = _panel_kinds(keys, modes)
     if not kinds:
         raise RotortrainError("every sensitivity is zero: nothing to plot")
-    chains = chains or {"": None}
-    fig, axes = plt.subplots(len(kinds), len(chains),
-                             figsize=(max(11, 6 * len(chains)), 3.2 * max(len(kinds), 1)),
-                             squeeze=False)
-    unit = {"inertia": "per kg m^2", "stiffness": "per N m/rad", "damping": "per N m s/rad",
-            "ratio": "per unit ratio", "rotor": "per SI unit", "mass": "per kg/m",
-            "lag_stiffness": "per N m^2"}
-    panels = [(axes[i, j], kind, chain, members) for i, kind in enumerate(kinds)
-              for j, (chain, members) in enumerate(chains.items())]
-    for ax, kind, chain, members in panels:
-        sel = [k for k in keys if (k.split(".")[-1] == kind or
-               (kind == "rotor" and k.split(".")[-1] in ("J_xixi", "J_xipsi", "J_psipsi", "S_xi",
-                                                          "k_xi", "c_xi", "speed")))
-               and (members is None or k.split(".")[0] in members)]
+    panels = [(kind, *_chain_order(sel, chains)) for kind, sel in kinds.items()]
+    most = max(len(sel) for _, sel, _ in panels)
+    fig, axes = plt.subplots(len(panels), 1, squeeze=False,
+                             figsize=(min(max(9.0, 3.0 + 0.06 * most * max(len(modes), 4)),
+                                          22.0), 2.9 * len(panels) + 0.6))
+    width = 0.8 / max(len(modes), 1)
+    for ax, ((kind, unit), sel, spans) in zip(axes[:, 0], panels):
         x = np.arange(len(sel))
-        width = 0.8 / max(len(modes), 1)
         for j, m in enumerate(modes):
             vals = [complex((m.sensitivity_normalised if normalised else m.sensitivity)[k]).real
                     for k in sel]
-            ax.bar(x + (j - (len(modes) - 1) / 2) * width, vals, width,
-                   label=f"#{m.index}: elastic mode {j + 1} ({m.frequency_hz:.2f} Hz)")
-        ax.set_xticks(x, [k if kind == "rotor" else k.rsplit(".", 1)[0] for k in sel],
-                      rotation=45, ha="right", fontsize=8)
-        ax.set_ylabel("(p/λ) dλ/dp [-]" if normalised else f"dλ/dp [rad²/s² {unit.get(kind, '')}]")
-        ax.set_title(f"{result.model}: sensitivity to {kind}" + (f", {chain}" if chain else ""),
-                     fontsize=9)
+            ax.bar(x + (j - (len(modes) - 1) / 2) * width, vals, width, color=f"C{j % 10}",
+                   label=f"mode {m.index} ({m.frequency_hz:.2f} Hz)")
+        ax.set_xticks(x, [_element_of(k) for k in sel], rotation=45 if len(sel) > 6 else 0,
+                      ha="right" if len(sel) > 6 else "center", fontsize=8)
+        ax.set_xlim(-0.6, len(sel) - 0.4)
+        ax.set_ylabel("(p/λ) dλ/dp [-]" if normalised else f"dλ/dp [rad²/s² per {unit}]",
+                      fontsize=8)
+        ax.set_title(f"{kind} (p in {unit})", fontsize=9, loc="left")
         ax.axhline(0, color="k", lw=0.5)
+        for name, a, b in spans[1:]:
+            ax.axvline(a - 0.5, color="0.5", lw=0.8, ls="--")
+        if len(spans) > 1:          # chain names on a top axis, clear of bars and title
+            top = ax.secondary_xaxis("top")
+            top.set_xticks([(a + b) / 2 for _, a, b in spans], [n for n, _, _ in spans],
+                           fontsize=8, color="0.25")
+            top.tick_params(length=0)
         if not normalised:
             big = max([abs(complex(m.sensitivity[k]).real) for m in modes for k in sel] + [0])
             if big > 0:
                 ax.set_yscale("symlog", linthresh=big * 1e-4)
         ax.grid(axis="y", alpha=0.3)
     handles, labels = axes[0, 0].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="lower center", fontsize=7, ncol=min(len(modes), 5))
-    fig.tight_layout(rect=(0, 0.03 + 0.012 * ((len(modes) + 4) // 5), 1, 1))
+    fig.suptitle(f"{result.model}: eigenvalue sensitivity, {result.solver}, {result.rpm:g} rpm"
+                 + (", normalised (p/λ) dλ/dp" if normalised else ", dλ/dp (λ = ω²)"),
+                 fontsize=10)
+    axes[0, 0].legend(handles, labels, loc="upper left", bbox_to_anchor=(1.01, 1.0),
+                      borderaxespad=0.0, fontsize=7, title="elastic modes", title_fontsize=7)
+    fig.tight_layout(rect=(0, 0, 1, 1 - 0.35 / fig.get_figheight()))
     path = save_figure(fig, path)
     plt.close(fig)
     return path

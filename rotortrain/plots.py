@@ -17,7 +17,7 @@ def pole_free_function(model, f_hz):
     F the TMM frequency function (the product of the top pivots, N m/rad: det of the dynamic
     stiffness over that of the clamped system) and f_p its poles with their multiplicity
     (the clamped system's eigenvalues, ``tmm.poles``), so G is det(K - w^2 M) / det(K_c): its
-    sign changes are the roots only (NaN within 1e-9 relative of a pole, where F and the
+    sign changes are the roots only (NaN within ~1e-12 relative of a pole, where F and the
     factor are both ill-defined); N, C: the counts of eigenvalues and of clamped ones below
     f."""
     import rotortrain
@@ -31,7 +31,7 @@ def pole_free_function(model, f_hz):
                                        2 * math.pi * float(np.max(f_hz)) * 1.001)
     for w, n in zip(omega, size):
         factor = 1.0 - (f_hz / (w / (2 * math.pi))) ** 2
-        at_pole = np.abs(factor) < 1e-9          # F and its factor both ill-defined there
+        at_pole = np.abs(factor) < 1e-12         # F and its factor both ill-defined there
         sign = np.where(at_pole, np.nan, sign * np.sign(factor) ** int(n))
         log_mag = log_mag + int(n) * np.log10(np.maximum(np.abs(factor), 1e-300))
     return sign, log_mag, n_all, n_clamped

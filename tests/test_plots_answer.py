@@ -209,3 +209,49 @@ def test_roots_plot_labels_in_words_legend_below_and_no_poles(figures, tmp_path)
     for fr in roots:
         sign, _, _, _ = plots.pole_free_function(model, fr * (1 + np.array([-1e-7, 1e-7])))
         assert sign[0] == -sign[1]
+
+
+GEARED = """schema = 1
+name = "geared_rotor"
+title = "engine E, a 20:1 reduction gear to G, mast to hub H with a 3-bladed rotor"
+[[disk]]
+id = "E"
+inertia = 0.5
+[[disk]]
+id = "G"
+inertia = 2.0
+[[disk]]
+id = "H"
+inertia = 10.0
+[[gear]]
+id = "reduction"
+between = ["E", "G"]
+ratio = 0.05
+[[shaft]]
+id = "mast"
+between = ["G", "H"]
+stiffness = 1.0e5
+[[rotor]]
+id = "r1"
+hub = "H"
+blades = 3
+root = "hinged"
+root_radius = 0.4
+lag_spring = 1.0e5
+lag_damper = 0.0
+[rotor.rigid_blade]
+J_xixi = 200.0
+J_xipsi = 250.0
+J_psipsi = 400.0
+S_xi = 100.0
+"""
+
+
+def test_the_readme_20_to_1_reduction_makes_the_engine_order_20_per_rev(tmp_path):
+    path = tmp_path / "geared.toml"
+    path.write_text(GEARED)
+    model = rotortrain.load(str(path))
+    assert speed_ratio(model, "E") == pytest.approx(20.0, rel=1e-15)
+    assert speed_ratio(model, "G") == speed_ratio(model, "H") == speed_ratio(model, "r1") == 1.0
+    line, = order_lines(model, ["E:1"])
+    assert line.per_rev == pytest.approx(20.0, rel=1e-15)

@@ -207,6 +207,13 @@ def rigid_body_shape(model) -> dict[str, float] | None:
     """
     if any(d.grounded for d in model.disks):
         return None
+    return steady_speeds(model)
+
+
+def steady_speeds(model) -> dict[str, float]:
+    """Every disk's speed (or rigid rotation angle) relative to the first disk's: shafts 1,
+    a gear ``between = [a, b]`` turns b at ``ratio`` x a (seed eq. 2-3). Grounding is
+    ignored: it fixes the perturbation, not the operating speed."""
     adj = _adjacency(model)
     first = model.disks[0].id
     angle = {first: 1.0}

@@ -7,6 +7,7 @@ import math
 from dataclasses import dataclass
 
 from rotortrain.common import RotortrainError
+from rotortrain.common.topology import steady_speeds
 
 MAX_ORDERS = 100           # order lines of --orders / orders= in all (each is one crossing scan)
 
@@ -51,31 +52,6 @@ def reference_label(model) -> str:
     return f"speed of disk {reference(model)} [rpm]"
 
 
-def kinematic_speeds(model) -> dict[str, float]:
-    """Steady speed of every disk relative to the first disk (shafts: 1; gear ``between =
-    [a, b]``: speed b = ratio x speed a, seed eq. 2-3). Grounding is ignored: it fixes the
-    perturbation, not the operating speed."""
-    adj = {d.id: [] for d in model.disks}
-    for s in model.shafts:
-        a, b = s.between
-        adj[a].append((b, 1.0))
-        adj[b].append((a, 1.0))
-    for g in model.gears:
-        a, b = g.between
-        adj[a].append((b, g.ratio))
-        adj[b].append((a, 1.0 / g.ratio))
-    first = model.disks[0].id
-    speed = {first: 1.0}
-    todo = [first]
-    while todo:
-        x = todo.pop()
-        for y, r in adj[x]:
-            if y not in speed:
-                speed[y] = speed[x] * r
-                todo.append(y)
-    return speed
-
-
 def speed_ratio(model, member: str) -> float:
     """Speed of ``member`` (a rotor id or a disk id) / the sweep's speed (see ``reference``).
     A rotor: 1 (every rotor turns at rpm). A disk: its gear-ratio speed over that of the first
@@ -84,7 +60,7 @@ def speed_ratio(model, member: str) -> float:
     rotors = {r.id: r for r in model.rotors}
     if member in rotors:
         return 1.0
-    speeds = kinematic_speeds(model)
+    speeds = steady_speeds(model)
     if member not in speeds:
         known = ", ".join([r.id for r in model.rotors] + [d.id for d in model.disks][:12])
         raise RotortrainError(f"--orders {member}: no rotor or disk {member!r} in "

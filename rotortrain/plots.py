@@ -92,12 +92,7 @@ def plot_frequency_function(model, report, path):
     # below the axes, clear of the curve and of the count staircase
     ax.legend(h1 + h2, l1 + l2, loc="upper center", bbox_to_anchor=(0.5, -0.13),
               ncol=3, fontsize=8, frameon=False)
-    fig.tight_layout()
-    try:
-        path = save_figure(fig, path)
-    finally:
-        plt.close(fig)
-    return path
+    return finish(fig, path)
 
 
 PLOT_FORMATS = ("png", "pdf", "svg", "eps", "ps")
@@ -139,6 +134,17 @@ def _plot_target(path) -> Path:
         if parent.exists() and not parent.is_dir():
             raise RotortrainError(f"cannot write the plot {target}: {parent} is not a directory")
     return target
+
+
+def finish(fig, path) -> Path:
+    """tight_layout, save (``save_figure``) and close a figure; the path written."""
+    import matplotlib.pyplot as plt
+
+    fig.tight_layout()
+    try:
+        return save_figure(fig, path)
+    finally:
+        plt.close(fig)
 
 
 def save_figure(fig, path) -> Path:
@@ -334,9 +340,4 @@ def campbell_plot(result, path, overlay=None, fmax=None):
     ax.set_title(title, fontsize=10, pad=6 + 4.2 * longest)   # above the line labels
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
-    fig.tight_layout()
-    try:
-        path = save_figure(fig, path)
-    finally:
-        plt.close(fig)
-    return path
+    return finish(fig, path)

@@ -226,8 +226,9 @@ def _critical_markers(ax, crossings, x0, x1, top, colour_of):
                 mec=colours.pop() if len(colours) == 1 else "k")
         if len(members) > 1:
             merged += 1
-            ax.annotate(f"{len(members)}", (x, fy * top), xytext=(4, 3),
-                        textcoords="offset points", fontsize=7, color="k")
+            ax.annotate(f"{len(members)}", (x, fy * top), xytext=(-5, -11) if fx > 0.93 else
+                        (4, 3), textcoords="offset points", fontsize=7, color="k",
+                        ha="right" if fx > 0.93 else "left")
     return len(shown), merged
 
 
@@ -281,7 +282,8 @@ def campbell_plot(result, path, overlay=None, fmax=None):
     top = fmax or (float(np.max(sw.frequencies_hz)) * 1.05 if sw.frequencies_hz.size else 1.0)
     x0, x1 = float(sw.values[0]), float(sw.values[-1])
     fig, ax = plt.subplots(figsize=(12, 6.5))
-    elastic = [k for k in range(sw.eigenvalues.shape[1]) if not sw.rigid[k]]
+    elastic = [k for k in range(sw.eigenvalues.shape[1]) if not sw.rigid[k]
+               and np.min(sw.frequencies_hz[:, k]) <= top]      # modes above fmax: not drawn
     partner = close_pairs(sw.frequencies_hz, elastic)
     for i, k in enumerate(elastic):
         colour, style = mode_style(i)

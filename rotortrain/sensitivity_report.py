@@ -2,6 +2,8 @@
 the bar charts of seed Figs. 12-13, 32-33, 46-47 (matplotlib only inside ``bar_chart``)."""
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from rotortrain.common import RotortrainError, get_parameter, with_parameters
@@ -303,8 +305,12 @@ def bar_chart(result, path, normalised=True, chains=None):
             top.tick_params(length=0)
         if not normalised:
             big = max([abs(complex(m.sensitivity[k]).real) for m in modes for k in sel] + [0])
-            if big > 0:
-                ax.set_yscale("symlog", linthresh=big * 1e-4)
+            if big > 0:     # linear within 1e-4 of the largest; no tick inside (overlaps)
+                lin = 10.0 ** math.floor(math.log10(big * 1e-4))
+                ax.set_yscale("symlog", linthresh=lin)
+                lo, hi = ax.get_ylim()
+                ax.set_yticks([t for t in ax.get_yticks() if (t == 0 or abs(t) >= lin)
+                               and lo <= t <= hi])
         ax.grid(axis="y", alpha=0.3)
     handles, labels = axes[0, 0].get_legend_handles_labels()
     fig.suptitle(f"{result.model}: eigenvalue sensitivity, {result.solver}, {result.rpm:g} rpm"

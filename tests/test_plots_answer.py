@@ -255,3 +255,16 @@ def test_the_readme_20_to_1_reduction_makes_the_engine_order_20_per_rev(tmp_path
     assert speed_ratio(model, "G") == speed_ratio(model, "H") == speed_ratio(model, "r1") == 1.0
     line, = order_lines(model, ["E:1"])
     assert line.per_rev == pytest.approx(20.0, rel=1e-15)
+
+
+def test_orders_on_the_flexible_fast_path():
+    """--fast (sorted frequencies, no shapes) takes the same order lines: its 2.5/rev
+    critical speed is a root of f = 2.5 rpm / 60 for an independent flexible TMM solve."""
+    model = rotortrain.load("leadlag_validation")
+    res = campbell(model, np.linspace(0.0, 600.0, 7), solver="tmm", blades="flexible",
+                   fast=True, count=6, orders={"r1": [2.5]})
+    order = [c for c in res.crossings if c.line is not None]
+    assert len(order) == 1 and order[0].line.member == "r1"
+    c = order[0]
+    f = BACKENDS["tmm"].modes(model, rpm=c.rpm, blades="flexible", count=6).frequencies_hz
+    assert np.min(np.abs(f - 2.5 * c.rpm / 60)) <= 1e-8 * c.frequency_hz

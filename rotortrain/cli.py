@@ -248,7 +248,7 @@ def _run(args) -> int:
             check_fmax(args.fmax)
             if not args.plot:
                 raise RotortrainError("--fmax sets the plot's frequency axis: add --plot FILE")
-        check_size("harmonics", args.harmonics, MAX_HARMONICS, "--harmonics")
+        check_size("harmonics", args.harmonics, MAX_HARMONICS, "--harmonics", low=0)
         if args.count is not None and args.count < 1:
             raise RotortrainError(f"--count must be >= 1 (got {args.count})")
         if args.workers < 1:

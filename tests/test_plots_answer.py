@@ -268,3 +268,13 @@ def test_orders_on_the_flexible_fast_path():
     c = order[0]
     f = BACKENDS["tmm"].modes(model, rpm=c.rpm, blades="flexible", count=6).frequencies_hz
     assert np.min(np.abs(f - 2.5 * c.rpm / 60)) <= 1e-8 * c.frequency_hz
+
+
+def test_harmonics_0_with_orders_draws_the_order_lines_only(capsys):
+    import json
+
+    assert main(["campbell", "wang_xia_2022", "--rpm", "0:3000:7", "--harmonics", "0",
+                 "--orders", "d10:1", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["harmonics"] == 0 and doc["critical_speeds"]
+    assert all(c["member"] == "d10" and c["order"] == 1.0 for c in doc["critical_speeds"])

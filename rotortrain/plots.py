@@ -222,8 +222,8 @@ def _critical_markers(ax, crossings, x0, x1, top, colour_of):
     for fx, fy, members in cluster_points(xy, 0.015):
         x = x0 + fx * (x1 - x0)
         colours = {colour_of(shown[j]) for j in members}
-        ax.plot(x, fy * top, "o", mfc="none", ms=7, mew=1.3,
-                mec=colours.pop() if len(colours) == 1 else "k")
+        ax.plot(x, fy * top, "o", mfc="none", ms=7, mew=1.3, clip_on=False,
+                mec=colours.pop() if len(colours) == 1 else "k")    # whole at the edges too
         if len(members) > 1:
             merged += 1
             ax.annotate(f"{len(members)}", (x, fy * top), xytext=(-5, -11) if fx > 0.93 else

@@ -9,7 +9,7 @@ v2_i z_i / D_i to its parent's diagonal (series-spring form: no cancellation). N
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from rotortrain.common.numba_cache import njit
 
 _TINY = 1e-300
 

@@ -61,7 +61,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from rotortrain.common.numba_cache import njit
 
 from ._blade_algebra import (HINGED, HINGELESS, NSLOTS, TINY, add2, blocks, det2, eliminate,
                              get2, hub_shape, inv2, magnus_step, mm2, mv2, neg_from, put2, sym2)

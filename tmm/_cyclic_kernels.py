@@ -10,7 +10,7 @@ import cmath
 import math
 
 import numpy as np
-from numba import njit
+from rotortrain.common.numba_cache import njit
 
 
 kernel = njit(cache=True, error_model="numpy")   # x/0 gives inf/nan, guarded where it matters

@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from rotortrain.common.numba_cache import njit
 
 from ._compile import BLADE, GEAR, SHAFT, TOP
 from ._cyclic_kernels import blade_roots, cyclic_modes

@@ -30,7 +30,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from rotortrain.common.numba_cache import njit
 
 from ._blade_algebra import NSLOTS, eliminate, log_abs
 from ._flex_kernels import tree_count

@@ -15,7 +15,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from rotortrain.common.numba_cache import njit
 
 from ._blade_algebra import NSLOTS, eliminate
 from ._blade_kernels import sweep

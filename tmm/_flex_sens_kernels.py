@@ -21,7 +21,7 @@ same Magnus transfer (``_blade_algebra.magnus_step`` on a one-step array). Every
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from rotortrain.common.numba_cache import njit
 
 from ._blade_algebra import (HINGELESS, NSLOTS, add2, blocks, get2, inv2, magnus_step, mm2,
                              mv2, put2, sym2)

@@ -20,7 +20,9 @@ Arrays (built by :mod:`rotortrain.tmm.grid`):
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, prange
+from numba import prange
+
+from rotortrain.common.numba_cache import njit
 
 from ._undamped_kernels import frequencies_scratch, tree_frequencies
 

@@ -40,7 +40,7 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
+from rotortrain.common.numba_cache import njit
 
 from ._tree_kernels import count_real, lam_eval
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from rotortrain.common.numba_cache import njit
 
 from ._compile import BLADE, GEAR, SHAFT
 from ._cyclic_kernels import _pair_partials

@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from rotortrain.common.numba_cache import njit
 
 from ._compile import SHAFT, FlatDamping
 from ._cyclic_kernels import cyclic_modes

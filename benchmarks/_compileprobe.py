@@ -20,11 +20,11 @@ roots, lag springs and dampers), 'flexible_sensitivity' (tmm.sensitivity, flexib
 table7_blade_hinged). CPU time is the figure to compare on a loaded machine (the compile
 is single-threaded; wall time counts the other sessions' load).
 
---events adds "_events": {dispatcher: [exclusive compile seconds, of which LLVM, number of
-signatures compiled]} from
+--events adds "_events": {module.dispatcher: [exclusive compile seconds, of which LLVM,
+number of signatures compiled]} from
 Numba's event API (``numba.core.event``, kinds "numba:compile" and "numba:llvm_lock": the
-wall time of each dispatcher's compiles minus that of the compiles nested in them), to see
-which kernels cost the time.
+process CPU time of each dispatcher's compiles minus that of the compiles nested in them),
+to see which kernels cost the time.
 """
 from __future__ import annotations
 
@@ -78,6 +78,24 @@ def _calls(rotortrain, tmm, from_dict):
                                                             blades="flexible", count=3)}
 
 
+def _cpu_recorder():
+    """A Numba event listener recording (process CPU time, event): the compile runs on one
+    thread, so CPU time is the figure that holds on a loaded machine."""
+    from numba.core import event
+
+    class CpuRecorder(event.Listener):
+        def __init__(self):
+            self.buffer = []
+
+        def on_start(self, ev):
+            self.buffer.append((time.process_time(), ev))
+
+        def on_end(self, ev):
+            self.buffer.append((time.process_time(), ev))
+
+    return CpuRecorder()
+
+
 def _exclusive(compiles, llvm):
     """{dispatcher name: [exclusive seconds, of which LLVM, compiles]} from recordings of the
     "numba:compile" and "numba:llvm_lock" events (nested compiles subtracted)."""
@@ -96,7 +114,9 @@ def _exclusive(compiles, llvm):
                 stack[-1][3] += ts - t_llvm
             continue
         if start:
-            stack.append([ev.data["dispatcher"].py_func.__qualname__, ts, 0.0, 0.0])
+            fn = ev.data["dispatcher"].py_func
+            stack.append([f"{fn.__module__.rsplit('.', 1)[-1]}.{fn.__qualname__}", ts, 0.0,
+                          0.0])
         else:
             name, t0, inner, own_llvm = stack.pop()
             tot = out.setdefault(name, [0.0, 0.0, 0])
@@ -128,8 +148,8 @@ def main():
     calls = _calls(rotortrain, tmm, from_dict)
     names = {"all": LUMPED + FLEXIBLE, "lumped": LUMPED, "flexible": FLEXIBLE}[args.group]
     notices = {}
-    with event.install_recorder("numba:compile") as rec, \
-            event.install_recorder("numba:llvm_lock") as rec_llvm:
+    with event.install_listener("numba:compile", _cpu_recorder()) as rec, \
+            event.install_listener("numba:llvm_lock", _cpu_recorder()) as rec_llvm:
         for name in names:
             err = io.StringIO()
             c, t = time.process_time(), time.perf_counter()

@@ -8,7 +8,10 @@ loads them from that cache ("from cache"). Rows: the first-call time of each ent
 (lumped: tmm.frequencies, tmm.modes undamped / damped / rotor, tmm.sensitivity; flexible
 blades: the blade alone, tmm.modes, tmm.flexible_frequencies, tmm.modes damped,
 tmm.sensitivity; each pays only for the kernels the earlier ones did not load),
-``import rotortrain.tmm`` and ``import numba``, the flexible entries' sum and the total.
+``import rotortrain.tmm`` and ``import numba``, the flexible entries' sum and the total;
+then one row per kernel module (``_compileprobe.py --events`` in the cold probes: the
+exclusive compile CPU time of its dispatchers, with the LLVM part and the number of
+dispatchers and signatures compiled) and their sum.
 Times are the probe's process CPU time (Numba compiles on one thread, so on a loaded
 machine CPU time is the stable figure; the median wall time is in the note). Ratio = cold /
 cached. The warm solve itself is microseconds to milliseconds (see the frequencies and
@@ -52,12 +55,44 @@ FLEXIBLE = ("blade", "flexible", "flexible_frequencies", "flexible_damped",
             "flexible_sensitivity")
 
 
-def probe(cache):
+def probe(cache, events=False):
     script = os.path.join(os.path.dirname(os.path.abspath(__file__)), "_compileprobe.py")
     env = dict(os.environ, NUMBA_CACHE_DIR=cache)
-    out = subprocess.run([sys.executable, script], env=env, capture_output=True, text=True,
-                         check=True, timeout=1800)
+    out = subprocess.run([sys.executable, script] + (["--events"] if events else []),
+                         env=env, capture_output=True, text=True, check=True, timeout=1800)
     return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def by_module(events: dict) -> dict:
+    """{kernel module: [exclusive compile s, of which LLVM, dispatchers, signatures]} from
+    the probe's "_events" ({module.dispatcher: [s, llvm s, signatures]})."""
+    out = {}
+    for name, (sec, llvm, sigs) in events.items():
+        tot = out.setdefault(name.split(".", 1)[0], [0.0, 0.0, 0, 0])
+        tot[0] += sec
+        tot[1] += llvm
+        tot[2] += 1
+        tot[3] += sigs
+    return out
+
+
+def module_rows(modules: list[dict]) -> list[dict]:
+    """One row per kernel module: its exclusive cold compile time (the process CPU time of its
+    dispatchers' compiles minus the compiles nested in them; median over the repeats)."""
+    names = sorted({m for d in modules for m in d}, key=lambda m: -modules[0].get(m, [0])[0])
+    out = []
+    for name in names:
+        sec = [d.get(name, [0.0, 0.0, 0, 0])[0] for d in modules]
+        m, s = median_spread(sec)
+        llvm, disp, sigs = modules[0].get(name, [0.0, 0.0, 0, 0])[1:]
+        out.append(row(SECTION, name, "kernel module: exclusive compile, cold", m, s,
+                       note=f"process CPU, {len(sec)} repeats; LLVM {llvm:.1f} s, {disp} dispatchers,"
+                            f" {sigs} signatures compiled"))
+    total = [sum(v[0] for v in d.values()) for d in modules]
+    m, s = median_spread(total)
+    out.append(row(SECTION, "-", "all kernel modules: exclusive compile, cold", m, s,
+                   note="process CPU, sum of the rows above (compile events only)"))
+    return out
 
 
 def _estimate(line):
@@ -71,10 +106,11 @@ def rows(repeats: int = 7, quick: bool = False) -> list[dict]:
     if quick:
         return [row(SECTION, "-", "Numba compile cold / from cache",
                     note="skipped in --quick (a cold compile takes about a minute)")]
-    cold, cached, said_cold, said_cached = [], [], {}, set()
+    cold, cached, said_cold, said_cached, modules = [], [], {}, set(), []
     for _ in range(max(1, min(repeats, 3))):
         with tempfile.TemporaryDirectory(prefix="rotortrain-bench-numba-") as cache:
-            c, w = probe(cache), probe(cache)
+            c, w = probe(cache, events=True), probe(cache)
+            modules.append(by_module(c.pop("_events")))
             said_cold = c.pop("_notices")
             said_cached |= {k for k, v in w.pop("_notices").items() if v}
             cold.append(c)
@@ -109,7 +145,7 @@ def rows(repeats: int = 7, quick: bool = False) -> list[dict]:
                             f"wall {wall:.1f} s{notice}"))
         out.append(row(SECTION, label, f"{what}: first call, from cache", mw, sw,
                        mc / mw if mw > 0 else None, note=f"ratio = cold/cached{warm}"))
-    return out
+    return out + module_rows(modules)
 
 
 if __name__ == "__main__":

@@ -2,7 +2,8 @@
 
 Continuation from the undamped skeleton (``_undamped_kernels.undamped_modes``), Ehrlich-Aberth
 corrector on the tree's log-derivative, argument-principle certificate (``winding``), shapes
-by inverse iteration; ``solve_damped`` adds the 'mbc' cyclic pairs.
+by inverse iteration (the driver adds the 'mbc' cyclic pairs,
+``_cyclic_kernels.cyclic_modes``).
 """
 from __future__ import annotations
 
@@ -12,10 +13,10 @@ import numpy as np
 from rotortrain.common.numba_cache import njit
 
 from ._compile import BLADE, GEAR, SHAFT, TOP
-from ._cyclic_kernels import blade_roots, cyclic_modes
+from ._cyclic_kernels import blade_roots
 from ._shape_kernels import eigenvectors
 from ._tree_kernels import EPS, log_derivative, winding
-from ._undamped_kernels import undamped_modes
+from ._undamped_kernels import WITH_SHAPES, undamped_modes
 
 
 kernel = njit(cache=True, error_model="numpy")   # x/0 gives inf/nan, guarded where it matters
@@ -78,7 +79,7 @@ def damped_modes(tree, damp, skel, n_dof, n_rigid, n_zero, omega_lo, omega_hi, r
     """
     nf = tree.kind.shape[0]
     und = undamped_modes(tree, skel, n_dof, n_rigid, omega_lo, omega_hi, -1.0, n_dof,
-                         rtol_bisect, True)
+                         rtol_bisect, WITH_SHAPES)
     roots, mult, vec0 = und[0], und[1], und[10]
     n_app = 2 * n_dof - n_zero
     app = np.zeros(n_app, np.complex128)
@@ -228,7 +229,7 @@ def damped_modes(tree, damp, skel, n_dof, n_rigid, n_zero, omega_lo, omega_hi, r
         entries += m_out[j]
     vec = np.zeros((nf, entries), np.complex128)
     res = np.zeros(entries)
-    col = 0
+    col = np.int64(0)                     # not the literal 0 (one eigenvectors signature)
     for j in range(nk):
         res[col:col + m_out[j]] = eigenvectors(tree, damp, s_out[j], m_out[j], vec, col)
         col += m_out[j]
@@ -237,12 +238,3 @@ def damped_modes(tree, damp, skel, n_dof, n_rigid, n_zero, omega_lo, omega_hi, r
     stats[4] = 1.0 if upper == lower else 0.0
     stats[5], stats[6] = total_wind, max(worst, np.max(last) if n_app else 0.0)
     return s_out, m_out, w_out, r_out, vec, res, und[9], stats
-
-
-@kernel
-def solve_damped(tree, damp, skel, n_dof, n_rigid, n_zero, omega_lo, omega_hi, rtol_bisect,
-                 max_sweeps, cyc):
-    """One solve: damped_modes(...) of the tree plus cyclic_modes(cyc)."""
-    out = damped_modes(tree, damp, skel, n_dof, n_rigid, n_zero, omega_lo, omega_hi,
-                       rtol_bisect, max_sweeps)
-    return out, cyclic_modes(cyc)

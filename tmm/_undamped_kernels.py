@@ -3,9 +3,10 @@
 ``tree_roots`` runs the Laguerre search of ``_root_kernels`` (on the tree's ``lam_eval``:
 count, d log|det| / dlam, d2 log|det| / dlam2) and certifies every root by fresh counts;
 ``undamped_modes`` adds the shapes (``_shape_kernels.eigenvectors``); ``undamped_result``
-is the entry of ``tmm.modes`` (packed arrays in, the listing out); ``solve_undamped`` the
-same with the 'mbc' cyclic pairs; ``tree_frequencies`` the entry of ``tmm.frequencies`` and
-of every ``tmm.frequencies_grid`` point (the same search, no shapes).
+is the entry of ``tmm.modes`` (packed arrays in, the listing out; the gyroscopic 'mbc' path
+calls ``undamped_modes`` and ``_cyclic_kernels.cyclic_modes``); ``tree_frequencies`` the
+entry of ``tmm.frequencies`` and of every ``tmm.frequencies_grid`` point (the same search,
+no shapes).
 """
 from __future__ import annotations
 
@@ -15,13 +16,17 @@ import numpy as np
 from rotortrain.common.numba_cache import njit
 
 from ._compile import SHAFT, FlatDamping
-from ._cyclic_kernels import cyclic_modes
 from ._root_kernels import CERT, LAGUERRE, laguerre_search, scratch_size, search_views
 from ._shape_kernels import eigenvectors, real_rows
 from ._tree_kernels import count_real, lam_eval, unpack
 
 
 kernel = njit(cache=True, error_model="numpy")   # x/0 gives inf/nan, guarded where it matters
+# A literal argument (0, True) in a call from one kernel to another compiles the callee for
+# Literal[int](0) / Literal[bool](True) besides int64 / bool (Numba types the first pass with
+# the literal): kernels pass np.int64(0) / these flags instead, so each callee compiles once.
+NO_SHAPES = np.bool_(False)
+WITH_SHAPES = np.bool_(True)
 BRENT, BISECTION, LAGUERRE_ROOT = 0, 1, 2   # per-root method codes (BRENT: no longer made)
 LAM_MAX = 1e300      # rad^2/s^2: the search never counts beyond (a huge fmax: see tree_roots)
 HEAD = 8            # header of the ``tree_frequencies`` scratch: n_dof, n_zero, 4 statistics
@@ -164,21 +169,12 @@ def undamped_modes(tree, skel, n_dof, n_rigid, omega_lo, omega_hi, omega_cap, wa
     vec = np.zeros((nf, entries if shapes else 0), np.complex128)
     res = np.zeros(entries if shapes else 0)
     if shapes:
-        col = 0
+        col = np.int64(0)                 # not the literal 0: one signature of eigenvectors
         for j in range(roots.shape[0]):
             worst = eigenvectors(tree, skel, complex(0.0, roots[j]), mult[j], vec, col)
             res[col:col + mult[j]] = worst
             col += mult[j]
     return out + (vec, res)
-
-
-@kernel
-def solve_undamped(tree, skel, n_dof, n_rigid, omega_lo, omega_hi, omega_cap, want,
-                   rtol_bisect, shapes, cyc):
-    """One solve: undamped_modes(...) of the tree plus cyclic_modes(cyc)."""
-    out = undamped_modes(tree, skel, n_dof, n_rigid, omega_lo, omega_hi, omega_cap, want,
-                         rtol_bisect, shapes)
-    return out, cyclic_modes(cyc)
 
 
 @kernel
@@ -213,7 +209,7 @@ def undamped_result(ints, flts, n_dof, n_zero, omega_lo, omega_hi, omega_cap, wa
     zero = np.zeros(nf)
     skel = FlatDamping(zero, zero, zero)
     out = undamped_modes(tree, skel, n_dof, n_zero, omega_lo, omega_hi, omega_cap, want,
-                         rtol_bisect, False)
+                         rtol_bisect, NO_SHAPES)
     roots, mult = out[0], out[1]
     entries = 0
     for j in range(mult.shape[0]):
@@ -242,7 +238,7 @@ def undamped_result(ints, flts, n_dof, n_zero, omega_lo, omega_hi, omega_cap, wa
     shaped = max(keep - n_lead, 0)
     vec = np.zeros((nf, shaped), np.complex128)
     res = np.zeros(shaped)
-    col = 0
+    col = np.int64(0)                     # not the literal 0 (one eigenvectors signature)
     for j in range(roots.shape[0]):
         if col >= shaped:
             break

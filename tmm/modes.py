@@ -289,12 +289,16 @@ def _table(roots, mult, method, evals, br_lo, br_hi, c_lo, c_hi, c_jump):
 def _undamped_gyroscopic(model, cm, rpm, count, fmax):
     """'mbc' at rpm > 0 without dampers: the tree's undamped roots as s = i w with complex
     shapes (as FEM's first-order form gives them), plus the cyclic pairs."""
+    from . import _cyclic_kernels
     from . import _undamped_kernels as _kernels
-    _coldstart.notice(_kernels.solve_undamped)
+    _coldstart.notice(_kernels.undamped_modes, _cyclic_kernels.cyclic_modes)
 
-    tree_out, cyc_out = _kernels.solve_undamped(
+    # two compiled calls, not one wrapper kernel: a kernel calling both would have LLVM
+    # optimise their whole call graphs once more (issue 12 item 5, cold compile time)
+    tree_out = _kernels.undamped_modes(
         cm.tree, cm.skeleton, cm.n_dof, cm.n_rigid, cm.omega_lo, cm.omega_hi, -1.0, cm.n_dof,
-        RTOL_BISECT, True, cm.cyclic)
+        RTOL_BISECT, True)
+    cyc_out = _cyclic_kernels.cyclic_modes(cm.cyclic)
     roots, mult, method, evals, br_lo, br_hi, c_lo, c_hi, c_jump, stats, vec, res = tree_out
     rows = _Rows(cm, cm.n_rigid + int(np.sum(mult)) + len(cyc_out[0]), complex)
     _rigid_row(model, cm, rows, True)
@@ -339,10 +343,13 @@ def _damped(model, cm, rpm, count, fmax):
 
     if not (model.damped or np.any(cm.damping.c_disk > 0)) and not cm.cyclic_damped:
         return _undamped_gyroscopic(model, cm, rpm, count, fmax)
-    _coldstart.notice(_damped_kernels.solve_damped)   # only the kernel this path calls
-    tree_out, cyc_out = _damped_kernels.solve_damped(
+    from . import _cyclic_kernels
+    # only the kernels this path calls; two calls, not a wrapper kernel (see above)
+    _coldstart.notice(_damped_kernels.damped_modes, _cyclic_kernels.cyclic_modes)
+    tree_out = _damped_kernels.damped_modes(
         cm.tree, cm.damping, cm.skeleton, cm.n_dof, cm.n_rigid, cm.n_zero_roots, cm.omega_lo,
-        cm.omega_hi, RTOL_BISECT, MAX_SWEEPS, cm.cyclic)
+        cm.omega_hi, RTOL_BISECT, MAX_SWEEPS)
+    cyc_out = _cyclic_kernels.cyclic_modes(cm.cyclic)
     s, mult, wind, radius, vec, res, skel_stats, stats = tree_out
     s, n_moved, moved_rel, n_wrong = project_passive(cm, s)   # Re s <= 0 exactly (passive)
     rows = _Rows(cm, cm.n_rigid + int(np.sum(mult)) + len(cyc_out[0]), complex)

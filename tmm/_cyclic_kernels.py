@@ -118,7 +118,7 @@ def cyclic_modes(cyc):
 
 
 @kernel
-def _pair_partials(row, drow, s):
+def pair_partials(row, drow, s):
     """(dF/ds, dF/dp) of the cyclic pair determinant (N/2)^2 (a^2 + b^2), forward mode."""
     jx, c, kt, w, half = row[0], row[1], row[2], row[3], row[4]
     djx, dc, dkt, dw = drow[0], drow[1], drow[2], drow[3]

@@ -19,38 +19,25 @@ from numba import njit
 
 from ._blade_algebra import NSLOTS, eliminate
 from ._blade_kernels import sweep
+from ._tree_kernels import station_pivot
 
 kernel = njit(cache=True, error_model="numpy")
-SHAFT, GEAR = 1, 2
-GUARD = 1e-30
 
 
 @kernel
 def tree_count(lam, tree, acc):
     """(negative pivots, log|det|) of the drive-train tree's dynamic stiffness at lam
-    (rad^2/s^2), eliminated leaf first (gears as constraints); acc (nf) holds the terms
-    already on each station's diagonal (blade impedances, N m/rad) and is consumed."""
+    (rad^2/s^2), eliminated leaf first by :func:`rotortrain.tmm._tree_kernels.station_pivot`
+    (gears as constraints); acc (nf) holds the terms already on each station's diagonal
+    (blade impedances, N m/rad) and is consumed."""
     n_all = 0
     logdet = 0.0
     for i in range(tree.kind.shape[0] - 1, -1, -1):
-        z = tree.k_ground[i] - lam * tree.inertia[i] + acc[i]
-        kd = tree.kind[i]
-        if kd == GEAR:
-            n = tree.n_par[i]
-            acc[tree.parent[i]] += n * n * z
-        elif kd == SHAFT:
-            k = tree.k_par[i]
-            d = k + z
-            if abs(d) < GUARD * k:
-                d = GUARD * k if d >= 0.0 else -GUARD * k
+        d, pivot = station_pivot(tree, i, lam, acc)
+        if pivot:
             if d < 0.0:
                 n_all += 1
-            logdet += math.log(abs(d))
-            acc[tree.parent[i]] += k * z / d
-        else:
-            if z < 0.0:
-                n_all += 1
-            logdet += math.log(abs(z)) if z != 0.0 else -math.inf
+            logdet += math.log(abs(d)) if d != 0.0 else -math.inf
     return n_all, logdet
 
 

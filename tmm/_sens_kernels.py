@@ -12,8 +12,8 @@ import numpy as np
 from numba import njit
 
 from ._compile import BLADE, GEAR, SHAFT
-from ._cyclic_kernels import _pair_partials
-from ._tree_kernels import GUARD, _local
+from ._cyclic_kernels import pair_partials
+from ._tree_kernels import GUARD, local_impedance
 
 
 kernel = njit(cache=True, error_model="numpy")   # x/0 gives inf/nan, guarded where it matters
@@ -31,7 +31,7 @@ def log_derivatives(tree, damp, D, key, s, z, zs, zp):
     """
     nf = tree.kind.shape[0]
     for i in range(nf):
-        z[i] = _local(tree, damp, i, s)
+        z[i] = local_impedance(tree, damp, i, s)
         zs[i] = damp.c_ground[i] + 2.0 * s * tree.inertia[i] + damp.c_disk[i]
         zp[i] = (D[T_KG, key, i] + s * D[T_CG, key, i] + s * s * D[T_J, key, i]
                  + s * D[T_CD, key, i])
@@ -91,7 +91,7 @@ def _bilinear(tree, damp, D, key, s, x, y, what):
     tot = 0j
     for i in range(nf):
         if what == 0:
-            loc = _local(tree, damp, i, s)
+            loc = local_impedance(tree, damp, i, s)
         elif what == 1:
             loc = damp.c_ground[i] + 2.0 * s * tree.inertia[i] + damp.c_disk[i]
         else:
@@ -201,6 +201,6 @@ def sensitivities(tree, damp, D, s_tree, radius, cyc, dcyc, s_cyc, row_cyc):
     out_c = np.zeros((s_cyc.shape[0], nkeys), np.complex128)
     for j in range(s_cyc.shape[0]):
         for key in range(nkeys):
-            fs, fp = _pair_partials(cyc[row_cyc[j]], dcyc[key, row_cyc[j]], s_cyc[j])
+            fs, fp = pair_partials(cyc[row_cyc[j]], dcyc[key, row_cyc[j]], s_cyc[j])
             out_c[j, key] = -fp / fs
     return out, out_c

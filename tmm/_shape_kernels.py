@@ -13,7 +13,7 @@ import numpy as np
 from numba import njit
 
 from ._compile import BLADE, GEAR, SHAFT, TOP
-from ._tree_kernels import GUARD, _local
+from ._tree_kernels import GUARD, local_impedance
 
 
 kernel = njit(cache=True, error_model="numpy")   # x/0 gives inf/nan, guarded where it matters
@@ -30,7 +30,7 @@ def tree_solve(tree, damp, s, b, x, z, f, piv, mag):
     """
     nf = tree.kind.shape[0]
     for i in range(nf):
-        z[i] = _local(tree, damp, i, s)
+        z[i] = local_impedance(tree, damp, i, s)
         mag[i] = (tree.k_ground[i] + abs(s) * (damp.c_ground[i] + damp.c_disk[i])
                   + abs(s) ** 2 * tree.inertia[i])
         f[i] = b[i]
@@ -205,7 +205,7 @@ def residual(tree, damp, s, x):
     e = np.zeros(nf, np.complex128)
     w = np.zeros(nf)
     for i in range(nf):
-        loc = _local(tree, damp, i, s)
+        loc = local_impedance(tree, damp, i, s)
         e[i] += loc * x[i]
         w[i] += (tree.k_ground[i] + abs(s) * (damp.c_ground[i] + damp.c_disk[i])
                  + abs(s) ** 2 * tree.inertia[i]) * abs(x[i])

@@ -27,7 +27,8 @@ the Wittrick-Williams count with J0 = 0 for massless shafts). The *clamped count
 pivots but the tops) counts the eigenvalues of the system with every top held: those are
 the poles of the top pivot, the frequency function of the sweep.
 
-This module: the count and the frequency function on the real axis (``count_real``,
+This module: one elimination step (``station_pivot``), the count and the frequency function
+on the real axis (``count_real``,
 ``frequency_function``, ``clamped_jumps``), the pivots' lam-derivatives for the Laguerre
 search (``lam_eval``), the log-derivative and winding of det D(s) for complex s
 (``log_derivative``, ``winding``) and ``unpack`` (the packed rows of ``Compiled`` as the
@@ -51,8 +52,44 @@ GUARD = 1e-30          # a pivot smaller than GUARD x its scale is replaced by +
 
 
 @kernel
+def station_pivot(tree, i, lam, acc):
+    """One leaf-first elimination step of K - lam M at station i (lam = omega^2, rad^2/s^2).
+
+    The station's diagonal z = k_ground - lam J + acc[i] (N m/rad; acc[i] holds what its
+    children already passed to it) is condensed into acc[parent]: across a gear as n^2 z
+    (no pivot, eq. 3), across a shaft as k z / d with the pivot d = k + z, a rigid blade
+    as -(lam m)^2 / d with the pivot d = z (the clamped blade's J0); a pivot smaller than
+    GUARD x its scale is clamped to +-GUARD x scale. A component top passes nothing on:
+    its pivot is z. Returns (pivot, has_pivot) (has_pivot False on a gear)."""
+    z = tree.k_ground[i] - lam * tree.inertia[i] + acc[i]
+    kd = tree.kind[i]
+    if kd == GEAR:
+        n = tree.n_par[i]
+        acc[tree.parent[i]] += n * n * z
+        return z, False
+    if kd == SHAFT:
+        k = tree.k_par[i]
+        d = k + z
+        if abs(d) < GUARD * k:
+            d = GUARD * k if d >= 0.0 else -GUARD * k
+        acc[tree.parent[i]] += k * z / d
+        return d, True
+    if kd == BLADE:
+        # blade clamped at the hub: pivot z, coupling -s^2 J_xipsi = lam m to the hub,
+        # condensed: -(lam m)^2 / z
+        scale = tree.k_ground[i] + lam * tree.inertia[i]
+        d = z
+        if abs(d) < GUARD * scale:
+            d = GUARD * scale if d >= 0.0 else -GUARD * scale
+        b = lam * tree.m_par[i]
+        acc[tree.parent[i]] -= b * b / d
+        return d, True
+    return z, True
+
+
+@kernel
 def count_real(tree, lam, acc, tops):
-    """Negative pivots of K - lam M (lam = omega^2, rad^2/s^2).
+    """Negative pivots of K - lam M (lam = omega^2, rad^2/s^2), by ``station_pivot``.
 
     Returns (N, C): N = eigenvalues below lam, C = the same with every component top
     clamped. ``tops[c]`` receives the top pivot of component c (N m/rad), ``acc`` is work.
@@ -63,35 +100,14 @@ def count_real(tree, lam, acc, tops):
     n_all = 0
     n_top = 0
     for i in range(nf - 1, -1, -1):
-        z = tree.k_ground[i] - lam * tree.inertia[i] + acc[i]
-        kd = tree.kind[i]
-        if kd == GEAR:
-            n = tree.n_par[i]
-            acc[tree.parent[i]] += n * n * z
-        elif kd == SHAFT:
-            k = tree.k_par[i]
-            d = k + z
-            if abs(d) < GUARD * k:
-                d = GUARD * k if d >= 0.0 else -GUARD * k
-            if d < 0.0:
-                n_all += 1
-            acc[tree.parent[i]] += k * z / d
-        elif kd == BLADE:
-            # blade clamped at the hub: pivot z (the J0 of Wittrick-Williams), coupling
-            # -s^2 J_xipsi = lam m to the hub, condensed: -(lam m)^2 / z
-            scale = tree.k_ground[i] + lam * tree.inertia[i]
-            d = z
-            if abs(d) < GUARD * scale:
-                d = GUARD * scale if d >= 0.0 else -GUARD * scale
-            if d < 0.0:
-                n_all += 1
-            b = lam * tree.m_par[i]
-            acc[tree.parent[i]] -= b * b / d
-        else:
-            if z < 0.0:
-                n_all += 1
+        d, pivot = station_pivot(tree, i, lam, acc)
+        top = tree.kind[i] == TOP
+        if pivot and d < 0.0:
+            n_all += 1
+            if top:
                 n_top += 1
-            tops[tree.comp[i]] = z
+        if top:
+            tops[tree.comp[i]] = d
     return n_all, n_all - n_top
 
 
@@ -227,7 +243,7 @@ def lam_eval(tree, lam, work):
 
 
 @kernel
-def _local(tree, damp, i, s):
+def local_impedance(tree, damp, i, s):
     """Impedance of station i alone (N m/rad): ground spring/damper, disk inertia/damper."""
     return (tree.k_ground[i] + s * damp.c_ground[i] + s * s * tree.inertia[i]
             + s * damp.c_disk[i])
@@ -238,7 +254,7 @@ def log_derivative(tree, damp, s, z, dz):
     """(d/ds log det D(s), arg det D(s) mod 2 pi) from the pivots and their derivatives."""
     nf = tree.kind.shape[0]
     for i in range(nf):
-        z[i] = _local(tree, damp, i, s)
+        z[i] = local_impedance(tree, damp, i, s)
         dz[i] = (damp.c_ground[i] + 2.0 * s * tree.inertia[i] + damp.c_disk[i])
     ld = 0j
     phase = 0.0

@@ -65,6 +65,7 @@ from numba import njit
 
 from ._blade_algebra import (HINGED, HINGELESS, NSLOTS, TINY, add2, blocks, det2, eliminate,
                              get2, hub_shape, inv2, magnus_step, mm2, mv2, neg_from, put2, sym2)
+from ._search_kernels import zeroin_sides, zeroin_step
 
 kernel = njit(cache=True, error_model="numpy")
 
@@ -195,55 +196,23 @@ def search(count, lam_lo, lam_hi, rtol, atol, xa, h, m, ei, pc, om2, sigma, root
             else:
                 hi, nhi, phi_, dhi = mid, nm, pm, dm
         if isolated:
-            # Brent (zeroin) on d in [lo, hi], d(lo) >= 0 > d(hi)
-            a_, fa = lo, dlo
-            b_, fb = hi, dhi
+            # Brent (zeroin) on -d in [lo, hi]: -d(lo) <= 0 < -d(hi) (the sides of
+            # zeroin_sides: -d > 0, i.e. d < 0, counts the root, as the count does)
+            a_, fa = lo, -dlo
+            b_, fb = hi, -dhi
             c_, fc = a_, fa
             e_ = b_ - a_
             dd = e_
             while True:
-                # sides by the count's convention: d < 0 counts the root, d >= 0 does not
-                if (fb < 0.0) == (fc < 0.0):
-                    c_, fc = a_, fa
-                    e_ = b_ - a_
-                    dd = e_
-                if abs(fc) < abs(fb):
-                    a_, fa = b_, fb
-                    b_, fb = c_, fc
-                    c_, fc = a_, fa
+                a_, fa, b_, fb, c_, fc, dd, e_ = zeroin_sides(a_, fa, b_, fb, c_, fc, dd, e_)
                 tol1 = 0.5 * (rtol * abs(b_) + atol)
                 xm = 0.5 * (c_ - b_)
                 if abs(xm) <= tol1:
                     break
-                if abs(e_) >= tol1 and abs(fa) > abs(fb):
-                    s = fb / fa
-                    if a_ == c_:
-                        p = 2.0 * xm * s
-                        q = 1.0 - s
-                    else:
-                        q = fa / fc
-                        r = fb / fc
-                        p = s * (2.0 * xm * q * (q - r) - (b_ - a_) * (r - 1.0))
-                        q = (q - 1.0) * (r - 1.0) * (s - 1.0)
-                    if p > 0.0:
-                        q = -q
-                    p = abs(p)
-                    if 2.0 * p < min(3.0 * xm * q - abs(tol1 * q), abs(e_ * q)):
-                        e_ = dd
-                        dd = p / q
-                    else:
-                        dd = xm
-                        e_ = dd
-                else:
-                    dd = xm
-                    e_ = dd
-                a_, fa = b_, fb
-                if abs(dd) > tol1:
-                    b_ += dd
-                else:
-                    b_ += tol1 if xm > 0.0 else -tol1
+                a_, fa, b_, dd, e_ = zeroin_step(a_, fa, b_, fb, c_, fc, dd, e_, tol1, xm)
                 nb, pb, fb = sweep(b_, xa, h, m, ei, pc, om2, sigma, root, kroot, order, rtip,
                                    dummy)
+                fb = -fb
                 ev += 1
                 if ev > 400:
                     break

@@ -13,6 +13,7 @@ from numba import njit
 
 from ._compile import BLADE, GEAR, SHAFT, TOP
 from ._cyclic_kernels import blade_roots, cyclic_modes
+from ._search_kernels import aberth_collapsed, aberth_sweep
 from ._shape_kernels import eigenvectors
 from ._tree_kernels import EPS, log_derivative, winding
 from ._undamped_kernels import undamped_modes
@@ -63,9 +64,9 @@ def damped_modes(tree, damp, skel, n_dof, n_rigid, n_zero, omega_lo, omega_hi, r
     2. continuation predictor: each undamped mode gives m s^2 + c s + k = 0 with its modal
        mass, damping and stiffness (two starting points; a free model with a disk damper
        adds the real root -c/m of the rigid rotation);
-    3. corrector: Ehrlich-Aberth iteration (simultaneous Newton with implicit deflation)
-       on det D(s) through its log-derivative, the s = 0 roots of the rigid motion
-       divided out;
+    3. corrector: Ehrlich-Aberth iteration (simultaneous Newton with implicit deflation,
+       ``_search_kernels.aberth_sweep``) on det D(s) through its log-derivative, the s = 0
+       roots of the rigid motion divided out;
     4. approximations closer than CLUSTER (relative) form one multiple root (their mean);
     5. argument principle on a circle around every kept root and around s = 0: the
        winding numbers certify the multiplicities and, summed with the conjugates, the
@@ -107,6 +108,7 @@ def damped_modes(tree, damp, skel, n_dof, n_rigid, n_zero, omega_lo, omega_hi, r
     z = np.zeros(nf, np.complex128)
     dz = np.zeros(nf, np.complex128)
     done = np.zeros(n_app, np.bool_)
+    ld = np.zeros(n_app, np.complex128)
     n_eval = 0
     sweeps = 0
     converged = 0.0
@@ -114,41 +116,17 @@ def damped_modes(tree, damp, skel, n_dof, n_rigid, n_zero, omega_lo, omega_hi, r
     last = np.full(n_app, np.inf)   # previous relative correction of each approximation
     for sweep in range(max_sweeps):
         sweeps = sweep + 1
-        worst = 0.0
+        aberth_collapsed(app, done, n_zero)
         for j in range(n_app):
-            if done[j]:
-                continue
-            sj = app[j]
-            if n_zero > 0 and sj == 0j:
-                # collapsed onto the deflated rigid root s = 0 (a slow root -k/c below the
-                # resolution of F near 0, e.g. a lag damper of 1e25): left there, so that
-                # the count certificate fails and the driver refuses (no division by 0)
-                done[j] = True
-                continue
-            ld = log_derivative(tree, damp, sj, z, dz)[0]
-            if n_zero > 0:
-                ld -= n_zero / sj
-            n_eval += 1
-            sigma = 0j
-            for q in range(n_app):
-                if q != j and app[q] != sj:
-                    sigma += 1.0 / (sj - app[q])
-            den = ld - sigma
-            w = 1.0 / den if den != 0.0 else 0j
-            if not (math.isfinite(w.real) and math.isfinite(w.imag)):
-                w = 0j                      # s_j is a root to the last bit (a zero pivot)
-            app[j] = sj - w
-            rel = abs(w) / max(abs(app[j]), 1e-300)
-            # done at 4 eps, or at the rounding floor of det D: a correction below 1e-12
-            # that no longer decreases (Aberth converges cubically; a stalled one is noise,
-            # e.g. 8e-15 on a lag-damped rotor, which used to sweep 500 times and read
-            # 'not converged' on roots = FEM to 1e-14)
-            if rel <= 4.0 * EPS or (rel <= NOISE_FLOOR and rel >= last[j]):
-                done[j] = True
-            else:
-                worst = max(worst, rel)
-            last[j] = rel
-        if worst <= 4.0 * EPS:
+            if not done[j]:
+                ld[j] = log_derivative(tree, damp, app[j], z, dz)[0]
+                n_eval += 1
+        # done at 4 eps, or at the rounding floor of det D: a correction below 1e-12
+        # that no longer decreases (Aberth converges cubically; a stalled one is noise,
+        # e.g. 8e-15 on a lag-damped rotor, which used to sweep 500 times and read
+        # 'not converged' on roots = FEM to 1e-14)
+        worst = aberth_sweep(app, ld, done, last, n_zero, 0.0, 4.0 * EPS, NOISE_FLOOR, 1.0)
+        if done.all():
             converged = 1.0
             break
 

@@ -48,6 +48,8 @@ import numpy as np
 from numba import njit
 
 from ._blade_algebra import NSLOTS, TINY, eliminate, hub_shape, times
+from ._search_kernels import aberth_collapsed, aberth_sweep
+from ._tree_kernels import local_impedance
 
 kernel = njit(cache=True, error_model="numpy")
 # thin wrappers: inlined into their callers by Numba (no compiled function of their own,
@@ -92,8 +94,7 @@ def value(which, s, tree, damp, gseg, ghub, gw, gz0, gk, gc, groot, xa, h, m, ei
     nf = tree.kind.shape[0]
     zz = np.empty(nf, np.complex128)
     for i in range(nf):
-        zz[i] = (tree.k_ground[i] + s * damp.c_ground[i] + s * s * tree.inertia[i]
-                 + s * damp.c_disk[i])
+        zz[i] = local_impedance(tree, damp, i, s)
     mant = complex(1.0, 0.0)
     ex = np.int64(0)       # not the literal 0: one compiled ``times`` per dtype
     for g in range(ghub.shape[0]):
@@ -217,8 +218,9 @@ def arc_phase(which, center, radius, t0, t1, points, max_depth, tree, damp, gseg
 @kernel
 def aberth(which, app, fixed, n_zero, max_sweeps, hrel, scale, tree, damp, gseg, ghub, gw, gz0, gk,
            gc, groot, xa, h, m, ei, pc, om2, order):
-    """Ehrlich-Aberth iteration on F (simultaneous Newton with implicit deflation), the
-    n_zero roots at s = 0 divided out. app (complex) is updated in place; approximations
+    """Ehrlich-Aberth iteration on F (simultaneous Newton with implicit deflation:
+    :func:`rotortrain.tmm._search_kernels.aberth_sweep`), the n_zero roots at s = 0
+    divided out. app (complex) is updated in place; approximations
     with ``fixed`` set are kept (converged roots deflating the others). An approximation is
     done when its correction is below DONE_TOL max(|s|, 1e-3 scale) (scale in 1/s: the
     roots next to s = 0 are known to an absolute, not a relative, accuracy), or below
@@ -227,36 +229,21 @@ def aberth(which, app, fixed, n_zero, max_sweeps, hrel, scale, tree, damp, gseg,
     n_app = app.shape[0]
     done = fixed.copy()
     prev = np.full(n_app, np.inf)
+    ld = np.zeros(n_app, np.complex128)
     n_eval = 0
     sweeps = 0
     converged = False
     worst = 0.0
     for sw in range(max_sweeps):
         sweeps = sw + 1
-        worst = 0.0
+        aberth_collapsed(app, done, n_zero)
         for j in range(n_app):
-            if done[j]:
-                continue
-            sj = app[j]
-            ld, _ = log_derivative(which, sj, hrel, scale, tree, damp, gseg, ghub, gw, gz0, gk, gc,
-                                   groot, xa, h, m, ei, pc, om2, order)
-            n_eval += 2
-            if n_zero > 0:
-                ld -= n_zero / sj
-            sigma = 0j
-            for q in range(n_app):
-                if q != j and app[q] != sj:
-                    sigma += 1.0 / (sj - app[q])
-            den = ld - sigma
-            w = 1.0 / den if den != 0.0 else 0j
-            if not (math.isfinite(w.real) and math.isfinite(w.imag)):
-                w = 0j
-            app[j] = sj - w
-            rel = abs(w) / max(abs(app[j]), 1e-3 * scale, 1e-300)
-            worst = max(worst, rel)
-            if rel <= DONE_TOL or (rel <= NOISE_TOL and rel >= 0.5 * prev[j]):
-                done[j] = True              # converged, or at the noise floor of F
-            prev[j] = rel
+            if not done[j]:
+                ld[j] = log_derivative(which, app[j], hrel, scale, tree, damp, gseg, ghub, gw,
+                                       gz0, gk, gc, groot, xa, h, m, ei, pc, om2, order)[0]
+                n_eval += 2
+        # converged, or at the noise floor of F (the correction no longer halves)
+        worst = aberth_sweep(app, ld, done, prev, n_zero, 1e-3 * scale, DONE_TOL, NOISE_TOL, 0.5)
         if done.all():
             converged = True
             break

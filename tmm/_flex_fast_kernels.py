@@ -34,6 +34,7 @@ from numba import njit
 
 from ._blade_algebra import NSLOTS, eliminate, log_abs
 from ._flex_kernels import tree_count
+from ._search_kernels import zeroin_sides, zeroin_step
 
 kernel = njit(cache=True, error_model="numpy")
 MAX_POINTS = 4000        # evaluated points kept per speed
@@ -78,6 +79,15 @@ def evaluate(lam, om2, tree, hubs, wz, wc, rep, seg, xa, h, m, ei, pc, roots, kr
 
 
 @kernel
+def _keep(k, x, px, pn, pl, nl):
+    """Kept point k of a speed: x (rad^2/s^2) and its (N, log|det|) nl; returns nl."""
+    px[k] = x
+    pn[k] = nl[0]
+    pl[k] = nl[1]
+    return nl
+
+
+@kernel
 def _brent_value(n, ld, j, ref):
     """f = (-1)^(n - j) exp(ld - ref): positive left of the (j+1)-th root, negative right."""
     v = math.exp(ld - ref) if ld > -math.inf else 0.0
@@ -105,16 +115,12 @@ def solve_speed(om2, want, lam_lo, lam_hi, guess, width, rtol, atol, tree, hubs,
     px = np.empty(MAX_POINTS)
     pn = np.empty(MAX_POINTS, np.int64)
     pl = np.empty(MAX_POINTS)
-    n0, l0 = evaluate(lam_lo, om2, tree, hubs, wz, wc, rep, seg, xa, h, m, ei, pc, roots,
-                      kroots, order, acc, zb, nb, lb, w)
-    n1, l1 = evaluate(lam_hi, om2, tree, hubs, wz, wc, rep, seg, xa, h, m, ei, pc, roots,
-                      kroots, order, acc, zb, nb, lb, w)
-    px[0] = lam_lo
-    pn[0] = n0
-    pl[0] = l0
-    px[1] = lam_hi
-    pn[1] = n1
-    pl[1] = l1
+    n0, l0 = _keep(0, lam_lo, px, pn, pl, evaluate(
+        lam_lo, om2, tree, hubs, wz, wc, rep, seg, xa, h, m, ei, pc, roots, kroots, order,
+        acc, zb, nb, lb, w))
+    n1, l1 = _keep(1, lam_hi, px, pn, pl, evaluate(
+        lam_hi, om2, tree, hubs, wz, wc, rep, seg, xa, h, m, ei, pc, roots, kroots, order,
+        acc, zb, nb, lb, w))
     npt = 2
     if n0 != 0:
         return BAD_LOW, npt
@@ -148,19 +154,13 @@ def solve_speed(om2, want, lam_lo, lam_hi, guess, width, rtol, atol, tree, hubs,
             for _ in range(30):
                 if not (a < x < b):
                     break
-                nx, lx = evaluate(x, om2, tree, hubs, wz, wc, rep, seg, xa, h, m, ei, pc,
-                                  roots, kroots, order, acc, zb, nb, lb, w)
-                px[npt] = x
-                pn[npt] = nx
-                pl[npt] = lx
+                nx, lx = _keep(npt, x, px, pn, pl, evaluate(
+                    x, om2, tree, hubs, wz, wc, rep, seg, xa, h, m, ei, pc, roots, kroots, order,
+                    acc, zb, nb, lb, w))
                 if nx <= j:
-                    ia = npt
-                    a = x
-                    x = x + step
+                    ia, a, x = npt, x, x + step
                 else:
-                    ib = npt
-                    b = x
-                    x = x - step
+                    ib, b, x = npt, x, x - step
                 npt += 1
                 if b - a <= 4.0 * step:
                     break
@@ -175,17 +175,13 @@ def solve_speed(om2, want, lam_lo, lam_hi, guess, width, rtol, atol, tree, hubs,
                 c = math.sqrt(a * b)
             else:
                 c = 0.5 * (a + b)
-            nc, lc = evaluate(c, om2, tree, hubs, wz, wc, rep, seg, xa, h, m, ei, pc,
-                              roots, kroots, order, acc, zb, nb, lb, w)
-            px[npt] = c
-            pn[npt] = nc
-            pl[npt] = lc
+            nc, lc = _keep(npt, c, px, pn, pl, evaluate(
+                c, om2, tree, hubs, wz, wc, rep, seg, xa, h, m, ei, pc, roots, kroots, order,
+                acc, zb, nb, lb, w))
             if nc <= j:
-                ia = npt
-                a = c
+                ia, a = npt, c
             else:
-                ib = npt
-                b = c
+                ib, b = npt, c
             npt += 1
         jump = pn[ib] - pn[ia]
         if jump > 1:                  # a multiple root (or a cluster below the tolerance)
@@ -215,18 +211,7 @@ def solve_speed(om2, want, lam_lo, lam_hi, guess, width, rtol, atol, tree, hubs,
             if fb == 0.0:
                 converged = True
                 break
-            if (fb > 0.0) == (fc > 0.0):
-                c = a
-                fc = fa
-                d = b - a
-                e = d
-            if abs(fc) < abs(fb):
-                a = b
-                b = c
-                c = a
-                fa = fb
-                fb = fc
-                fc = fa
+            a, fa, b, fb, c, fc, d, e = zeroin_sides(a, fa, b, fb, c, fc, d, e)
             # atol only where the bracket reaches down to ~0 (rigid-body or zero-frequency
             # roots, where the count jitters at the rounding level): elsewhere relative
             tol = 0.5 * (rtol * max(abs(xlo), abs(xhi)) + (atol if xlo < 1e4 * atol else 0.0))
@@ -234,42 +219,12 @@ def solve_speed(om2, want, lam_lo, lam_hi, guess, width, rtol, atol, tree, hubs,
             if xhi - xlo <= 2.0 * tol:
                 converged = True
                 break
-            if abs(e) >= tol and abs(fa) > abs(fb):
-                s = fb / fa
-                if a == c:
-                    p = 2.0 * xm * s
-                    q = 1.0 - s
-                else:
-                    q = fa / fc
-                    r = fb / fc
-                    p = s * (2.0 * xm * q * (q - r) - (b - a) * (r - 1.0))
-                    q = (q - 1.0) * (r - 1.0) * (s - 1.0)
-                if p > 0.0:
-                    q = -q
-                else:
-                    p = -p
-                if 2.0 * p < min(3.0 * xm * q - abs(tol * q), abs(e * q)):
-                    e = d
-                    d = p / q
-                else:
-                    d = xm
-                    e = d
-            else:
-                d = xm
-                e = d
-            a = b
-            fa = fb
-            if abs(d) > tol:
-                b = b + d
-            else:
-                b = b + (tol if xm > 0.0 else -tol)
+            a, fa, b, d, e = zeroin_step(a, fa, b, fb, c, fc, d, e, tol, xm)
             if npt >= MAX_POINTS:
                 return TOO_MANY, npt
-            nx, lx = evaluate(b, om2, tree, hubs, wz, wc, rep, seg, xa, h, m, ei, pc,
-                              roots, kroots, order, acc, zb, nb, lb, w)
-            px[npt] = b
-            pn[npt] = nx
-            pl[npt] = lx
+            nx, lx = _keep(npt, b, px, pn, pl, evaluate(
+                b, om2, tree, hubs, wz, wc, rep, seg, xa, h, m, ei, pc, roots, kroots, order,
+                acc, zb, nb, lb, w))
             npt += 1
             if nx <= j:
                 xlo = max(xlo, b)
@@ -284,16 +239,12 @@ def solve_speed(om2, want, lam_lo, lam_hi, guess, width, rtol, atol, tree, hubs,
             wd = 0.5 * rtol * abs(b) + (atol if abs(b) < 1e4 * atol else 0.0)
             if npt + 2 > MAX_POINTS:
                 return TOO_MANY, npt
-            nl, ll = evaluate(b - wd, om2, tree, hubs, wz, wc, rep, seg, xa, h, m, ei, pc,
-                              roots, kroots, order, acc, zb, nb, lb, w)
-            nh, lh = evaluate(b + wd, om2, tree, hubs, wz, wc, rep, seg, xa, h, m, ei, pc,
-                              roots, kroots, order, acc, zb, nb, lb, w)
-            px[npt] = b - wd
-            pn[npt] = nl
-            pl[npt] = ll
-            px[npt + 1] = b + wd
-            pn[npt + 1] = nh
-            pl[npt + 1] = lh
+            nl, ll = _keep(npt, b - wd, px, pn, pl, evaluate(
+                b - wd, om2, tree, hubs, wz, wc, rep, seg, xa, h, m, ei, pc, roots, kroots,
+                order, acc, zb, nb, lb, w))
+            nh, lh = _keep(npt + 1, b + wd, px, pn, pl, evaluate(
+                b + wd, om2, tree, hubs, wz, wc, rep, seg, xa, h, m, ei, pc, roots, kroots,
+                order, acc, zb, nb, lb, w))
             npt += 2
             if nl <= j:
                 xlo = max(xlo, b - wd)

@@ -110,3 +110,19 @@ def project_passive(cm, s):
     rel = s.real[pos] / np.abs(s[pos])
     s.real[pos] = 0.0
     return s, int(np.sum(pos)), float(rel.max()), int(np.sum(rel > PASSIVE_RTOL))
+
+
+def clusters(s, rigid, tol):
+    """Lists of mode positions whose eigenvalues s (1/s) agree within tol (relative,
+    transitively); a rigid-body mode (rigid[i]) is never joined to another."""
+    label = list(range(len(s)))
+    for i in range(len(s)):
+        for j in range(i):
+            if abs(s[i] - s[j]) <= tol * max(abs(s[i]), abs(s[j])) and \
+                    not rigid[i] and not rigid[j]:
+                old, new = label[i], label[j]
+                label = [new if x == old else x for x in label]
+    groups = {}
+    for i, g in enumerate(label):
+        groups.setdefault(g, []).append(i)
+    return list(groups.values())

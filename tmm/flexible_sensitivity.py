@@ -44,6 +44,7 @@ from rotortrain.common.parameters import (extended_selection, parameter_value, r
 
 from . import _coldstart
 from . import blade as tmm_blade
+from ._diagnostics import clusters
 
 CLUSTER = 1e-6
 _GX, _GW = np.polynomial.legendre.leggauss(8)
@@ -241,21 +242,6 @@ def _forms(model, A, B, blades, representation, omega, keys, sides):
     return T, out
 
 
-def _clusters(s, rigid):
-    """Groups of mode indices whose eigenvalues s agree within CLUSTER (rigid modes apart)."""
-    label = list(range(len(s)))
-    for i in range(len(s)):
-        for j in range(i):
-            if abs(s[i] - s[j]) <= CLUSTER * max(abs(s[i]), abs(s[j])) and \
-                    not rigid[i] and not rigid[j]:
-                old, new = label[i], label[j]
-                label = [new if x == old else x for x in label]
-    groups = {}
-    for i, g in enumerate(label):
-        groups.setdefault(g, []).append(i)
-    return list(groups.values())
-
-
 def sensitivity(model, rpm=0.0, params=None, rotor=None, count=None, fmax=None, steps=None):
     """``tmm.modes(..., blades='flexible', steps=steps)`` with every mode's eigenvalue
     sensitivities attached (keys, conventions and output as ``fem.sensitivity``)."""
@@ -296,7 +282,7 @@ def sensitivity(model, rpm=0.0, params=None, rotor=None, count=None, fmax=None, 
                                     kernels, cache))
     ds = np.zeros((n_modes, len(keys)), complex)
     repeated = [1] * n_modes
-    for group in _clusters(result.s, result.rigid_body):
+    for group in clusters(result.s, result.rigid_body, CLUSTER):
         group = [i for i in group if fields[i] is not None]
         if not group:
             continue

@@ -31,6 +31,7 @@ from rotortrain.common.parameters import (parameter_value, resolve_params, segme
 
 from . import _coldstart
 from ._compile import compile_model, tangent
+from ._diagnostics import clusters
 from .modes import modes as tmm_modes
 
 CLUSTER = 1e-6
@@ -75,22 +76,6 @@ def _radius(all_s, s0):
     gaps = gaps[gaps > CLUSTER * abs(s0)]
     near = float(np.min(gaps)) if gaps.size else abs(s0)
     return min(1e-3 * abs(s0), 0.02 * near)
-
-
-def _clusters(result):
-    """Lists of mode positions whose roots lie within CLUSTER of each other (transitively)."""
-    s = result.eigenvalues
-    label = list(range(len(s)))
-    for i in range(len(s)):
-        for j in range(i):
-            if abs(s[i] - s[j]) <= CLUSTER * max(abs(s[i]), abs(s[j])) and \
-                    not result.modes[i].rigid_body and not result.modes[j].rigid_body:
-                old, new = label[i], label[j]
-                label = [new if x == old else x for x in label]
-    groups = {}
-    for i, g in enumerate(label):
-        groups.setdefault(g, []).append(i)
-    return list(groups.values())
 
 
 def sensitivity(model, rpm=0.0, params=None, rotor=None, count=None, fmax=None,
@@ -141,7 +126,7 @@ def sensitivity(model, rpm=0.0, params=None, rotor=None, count=None, fmax=None,
     for j, i in enumerate(cyc_idx):
         ds[i] = ds_cyc[j]
     repeated = [1] * len(modes)
-    for group in _clusters(result):
+    for group in clusters(result.eigenvalues, result.rigid_body, CLUSTER):
         if len(group) < 2:
             continue
         branches = _branches(cm, modes, group, source, ds, D, len(keys))

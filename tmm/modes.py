@@ -27,6 +27,7 @@ from rotortrain.common.results import (MAX_SHAPE_ENTRIES, check_listing, check_r
 
 from . import _coldstart
 from ._compile import compile_model
+from .slow_shapes import balance_shapes
 from ._diagnostics import (check_certificate, conditioning, project_passive,
                            static_conditioning)
 
@@ -345,6 +346,7 @@ def _damped(model, cm, rpm, count, fmax):
         cm.omega_hi, RTOL_BISECT, MAX_SWEEPS, cm.cyclic)
     s, mult, wind, radius, vec, res, skel_stats, stats = tree_out
     s, n_moved, moved_rel, n_wrong = project_passive(cm, s)   # Re s <= 0 exactly (passive)
+    balanced = balance_shapes(cm, s, mult, vec, res)     # slow roots: the rigid rotation kept out
     rows = _Rows(cm, cm.n_rigid + int(np.sum(mult)) + len(cyc_out[0]), complex)
     _rigid_row(model, cm, rows, True)
     rows.stations(cm, np.repeat(s, mult), vec, True)
@@ -375,6 +377,13 @@ def _damped(model, cm, rpm, count, fmax):
         "undamped_skeleton_evaluations": int(skel_stats[0]),
         "conditioning": conditioning(cm, np.abs(s[np.abs(s) > 0])),
     }
+    if balanced:    # only then, as passive_projection
+        diag["balanced_shapes"] = {
+            "method": "two-pass impedance sweep (the shape of a root next to s = 0 mixed "
+                      "with the rigid rotation by inverse iteration)",
+            "roots": [[z.real, z.imag] for z, _, _ in balanced],
+            "momentum_defect_before": [b for _, b, _ in balanced],
+            "momentum_defect_after": [a for _, _, a in balanced]}
     if n_moved:     # only then (the keys of a result without it stay as they were)
         diag["passive_projection"] = {"roots": n_moved, "max_re_s_over_abs_s": moved_rel,
                                       "beyond_round_off": n_wrong}

@@ -138,6 +138,7 @@ def sensitivity(model, rpm=0.0, params=None, rotor=None, count=None, fmax=None,
     ds = [np.zeros(len(keys), complex) for _ in modes]
     for j, i in enumerate(tree_idx):
         ds[i] = ds_tree[j]
+    _balanced_roots(cm, result, tree_idx, D, ds)
     for j, i in enumerate(cyc_idx):
         ds[i] = ds_cyc[j]
     repeated = [1] * len(modes)
@@ -161,6 +162,33 @@ def sensitivity(model, rpm=0.0, params=None, rotor=None, count=None, fmax=None,
         "TMM implicit differentiation ds/dp = -F_p/F_s, both partials forward-propagated "
         "through the impedance recursion; clusters: eigenvalues of -(X^T D_s X)^-1 X^T D_p X")
     return result
+
+
+def _balanced_roots(cm, result, tree_idx, D, ds):
+    """ds/dp of the roots whose shapes ``slow_shapes`` balanced: eq. 14 on the tree,
+    -(x^T D_p x) / (x^T D_s x) with that shape (kernel ``cluster_forms``, one column).
+
+    Next to s = 0 the Cauchy mean of -F_p/F_s sums values of order 1/(J s) from the rigid
+    root, which a ground damper or spring moves, into a result many decades smaller (the
+    leadlag rotor with a lag damper of 1e25: 2.8e-20 for 6.1e-45); the eigenvector form
+    has no such term, and its shape is the balanced one."""
+    from . import _sens_kernels as _kernels
+
+    balanced = result.diagnostics.get("balanced_shapes")
+    if not balanced:
+        return
+    roots = {complex(re, im) for re, im in balanced["roots"]}
+    col = {n: i for i, n in enumerate(result.coordinates)}
+    take = [col[cm.names[c]] for c in cm.disk_of]
+    for i in tree_idx:
+        s = complex(result.eigenvalues[i])
+        if s not in roots:
+            continue
+        X = np.ascontiguousarray(result.shapes[i][take].astype(complex).reshape(-1, 1))
+        qs, qp = _kernels.cluster_forms(cm.tree, cm.damping, D, s, X)
+        ds[i] = -qp[:, 0, 0] / qs[0, 0]
+    result.diagnostics["sensitivity_balanced_roots"] = (
+        "eq. 14 with the balanced shape (slow roots next to s = 0)")
 
 
 def _branches(cm, modes, group, source, ds, D, nkeys):

@@ -137,6 +137,27 @@ def eigen_sensitivities(model, rpm=0.0, keys=None, rotor=None, count=None, fmax=
                                      + derivs[key][2]) @ q) / den) for key in keys}
             out.append(ModeSensitivity(ds=ds, dx={}))
             continue
+        if quadratic:
+            # a cluster of certified roots (identical blades locked by their dampers): the
+            # branch derivatives of eq. 14 on the quadratic pencil, eigenvalues of
+            # -(Q^T (2 s M + C) Q)^-1 Q^T (s^2 M' + s C' + K') Q with Q the certified shapes
+            # of the cluster (symmetric pencil: left vectors = right); the state-space
+            # bases below carry eps ||A|| and gave a slow triple root's ds/dk_xi -9e-29 for
+            # -1/c = -1e-12 (leadlag_validation, 'blades', lag dampers 1e12)
+            members = [m for m in result.modes if not m.rigid_body
+                       and abs(m.eigenvalue - s) <= CLUSTER * abs(s)]
+            Q = np.array([[m.shape[c] for c in coord_names] for m in members], complex).T
+            sm = complex(np.mean([m.eigenvalue for m in members]))
+            den = Q.T @ ((2.0 * sm) * Mq + Cq) @ Q
+            ds = {}
+            for key in keys:
+                dM, dC, dK = derivs[key]
+                num = Q.T @ ((sm * sm) * dM + sm * dC + dK) @ Q
+                branches = sorted(np.linalg.eigvals(-np.linalg.solve(den, num)),
+                                  key=lambda z: (z.real, z.imag))
+                ds[key] = complex(branches[members.index(mode)])
+            out.append(ModeSensitivity(ds=ds, dx={}, repeated=len(members)))
+            continue
         if len(cluster) <= 1:
             k = int(np.argmax(np.abs(x)))
             x = x / x[k]

@@ -133,13 +133,11 @@ def test_slow_lag_damper_root_of_a_rotor_equals_the_fem(tmp_path, lag_damper, re
     for i in np.flatnonzero(~t.rigid_body):
         group = np.flatnonzero(np.abs(s - s[i]) <= 1e-9 * abs(s[i]))
         assert np.max(subspace_angles(t.shapes[group].T, f.shapes[group].T)) <= 1e-9
-        if representation == "collective":
-            row = np.max(np.abs(f.ds[i]))
-            assert np.max(np.abs(t.ds[i] - f.ds[i])) <= 1e-9 * row, (i, t.ds[i], f.ds[i])
-        elif abs(s[i]) < 1e-3:
+        row = np.max(np.abs(f.ds[i]))
+        assert np.max(np.abs(t.ds[i] - f.ds[i])) <= 1e-9 * row, (i, t.ds[i], f.ds[i])
+        if representation == "blades" and abs(s[i]) < 1e-3:
             # every blade apart: a triple slow root s = -k/c (the collective one moved by
-            # the hub far below rounding), each branch ds/dk = -1/c and ds/dc = k/c^2. (The
-            # FEM's cluster derivatives of this triple root are not held: see the notes.)
+            # the hub far below rounding), each branch ds/dk = -1/c and ds/dc = k/c^2
             assert abs(s[i] + k_xi / c_xi) <= 1e-12 * abs(s[i])
             assert abs(t.ds[i][keys.index("r1.k_xi")] + 1 / c_xi) <= 1e-9 / c_xi
             assert abs(t.ds[i][keys.index("r1.c_xi")] - k_xi / c_xi ** 2) <= 1e-9 * k_xi / c_xi ** 2
@@ -154,3 +152,53 @@ def test_an_unbalanced_shape_is_refused_naming_the_root(tmp_path, monkeypatch):
     monkeypatch.setattr(_shape_kernels, "null_vector", no_sweep)
     with pytest.raises(RotortrainError, match=r"s = -1e-11.*does not balance.*--solver fem"):
         tmm.modes(_chain(tmp_path, 1e16))
+
+
+ROTOR_ON_A_CHAIN = """schema = 1
+name = "rotor_on_a_chain"
+[[disk]]
+id = "d1"
+inertia = 1.0
+[[disk]]
+id = "d2"
+inertia = 2.0
+[[disk]]
+id = "hub"
+inertia = 3.0
+[[shaft]]
+id = "s1"
+between = ["d1", "d2"]
+stiffness = 1.0e6
+[[shaft]]
+id = "s2"
+between = ["d2", "hub"]
+stiffness = 4.0e6
+[[rotor]]
+id = "r1"
+hub = "hub"
+blades = 3
+root = "hinged"
+root_radius = 0.3
+lag_spring = 2.0e5
+lag_damper = 1.0e12
+[rotor.rigid_blade]
+J_xixi = 256.0
+J_xipsi = 284.8
+J_psipsi = 317.0
+S_xi = 96.0
+"""
+
+
+def test_slow_lag_damper_root_far_from_the_top_equals_the_fem(tmp_path):
+    """The locked hinge two shafts below the tree's top: the blade pivot's rounding makes
+    the whole subtree under the top unknown, so the angles down to the hub come from the
+    parents' side (the whole train turning together) and the blade's from the hub's
+    balance; the FEM (certified pencil) agrees to 1e-9 on every shape."""
+    path = tmp_path / "rotor_on_a_chain.toml"
+    path.write_text(ROTOR_ON_A_CHAIN)
+    model = rotortrain.load(str(path))
+    t, f = tmm.modes(model), fem.modes(model)
+    assert np.allclose(t.eigenvalues, f.eigenvalues, rtol=1e-12, atol=0)
+    assert "balanced_shapes" in t.diagnostics
+    for i in np.flatnonzero(~t.rigid_body):
+        assert np.max(np.abs(t.shapes[i] - f.shapes[i])) <= 1e-9, (i, t.shapes[i], f.shapes[i])

@@ -316,16 +316,23 @@ def rigid_defect(tree, damp, s, x):
     sense (angular momentum balance). A shape mixed with x_r reads O(1) here even when its
     residual is round-off: next to s = 0, where D(s) x_r = s^2 M x_r is below the rounding of
     the stiffness terms, inverse iteration cannot tell x_r from the mode (a slow damper root
-    s ~ -k/c). Components with a ground spring count 0 (no rigid rotation).
+    s ~ -k/c). Components with a ground spring count 0 (no rigid rotation), and so does a
+    component whose entries are all below 1e-12 of the shape's largest (it carries none of
+    the mode: e.g. the 'mbc' cyclic coordinates' own modes).
     """
     nc = tree.tops.shape[0]
     q = np.zeros(nc, np.complex128)
     w = np.zeros(nc)
     free = np.ones(nc, np.bool_)
     _rigid_parts(tree, damp, s, x, q, w, free)
+    big = np.zeros(nc)          # a component carrying no part of the shape is not judged
+    top = 0.0
+    for i in range(x.shape[0]):
+        big[tree.comp[i]] = max(big[tree.comp[i]], abs(x[i]))
+        top = max(top, abs(x[i]))
     worst = 0.0
     for c in range(nc):
-        if free[c] and w[c] > 0.0:
+        if free[c] and w[c] > 0.0 and big[c] > 1e-12 * top:
             worst = max(worst, abs(q[c]) / w[c])
     return worst
 
@@ -428,10 +435,14 @@ def null_vector(tree, damp, s, x):
             ct[i] = kap * zd[i] / d
             ce[i] = (abs(zd[i] / d) ** 2 * ek + abs(kap / d) ** 2 * ed[i]
                      + eps * abs(ct[i]))
+            if ek + ed[i] >= 0.5 * abs(d):      # d may be 0: the term is unknown
+                ce[i] = np.inf
         else:
             b = -s * s * tree.m_par[i]
             ct[i] = -b * b / _nonzero(zd[i])
             ce[i] = abs(b / _nonzero(zd[i])) ** 2 * ed[i] + eps * abs(ct[i])
+            if ed[i] >= 0.5 * abs(zd[i]):       # the blade pivot is rounding: unknown
+                ce[i] = np.inf
         p = tree.parent[i]
         zd[p] += ct[i]
         ed[p] += ce[i]
@@ -470,10 +481,14 @@ def null_vector(tree, damp, s, x):
                 up[p] = kap * zr[p] / d
                 eu[p] = (abs(zr[p] / d) ** 2 * ek + abs(kap / d) ** 2 * er[p]
                          + eps * abs(up[p]))
+                if ek + er[p] >= 0.5 * abs(d):
+                    eu[p] = np.inf
             else:
                 b = -s * s * tree.m_par[p]
                 up[p] = -b * b / _nonzero(zr[p])
                 eu[p] = abs(b / _nonzero(zr[p])) ** 2 * er[p] + eps * abs(up[p])
+                if er[p] >= 0.5 * abs(zr[p]):
+                    eu[p] = np.inf
         base = _local(tree, damp, p, s) + up[p]
         base_e = (eps * (tree.k_ground[p] + abs(s) * (damp.c_ground[p] + damp.c_disk[p])
                          + abs(s) ** 2 * tree.inertia[p]) + eu[p])

@@ -65,9 +65,17 @@ def physical_matrices(model, omega=0.0, representation="collective", blades="rig
     fem.beam for flexible blades) on its hub disk and its own blade coordinates; omega is the
     rotor speed in rad/s.
     """
+    n = len(coordinate_names(model, representation, blades, elements))   # checks the size
+    M, C, K = base_matrices(model, n)
+    add_rotors(model, (M, C, K), omega, representation, blades, elements)
+    return M, C, K
+
+
+def base_matrices(model, n):
+    """(M, C, K) [n, n] of the disks and shafts alone (the speed-independent part of
+    :func:`physical_matrices`; the rotors' blocks are added by :func:`add_rotors`)."""
     idx = disk_index(model)
     n_disks = len(model.disks)
-    n = len(coordinate_names(model, representation, blades, elements))   # checks the size
     M = np.zeros((n, n))
     C = np.zeros((n, n))
     K = np.zeros((n, n))
@@ -80,11 +88,20 @@ def physical_matrices(model, omega=0.0, representation="collective", blades="rig
             mat[b, b] += value
             mat[a, b] -= value
             mat[b, a] -= value
-    start = n_disks
+    return M, C, K
+
+
+def add_rotors(model, matrices, omega, representation="collective", blades="rigid",
+               elements=DEFAULT_ELEMENTS, which=(0, 1, 2)):
+    """Add every rotor's local (M, C, K) at speed omega (rad/s) to ``matrices`` in place,
+    on its hub disk and its own blade coordinates (model.rotors order); ``which``: the
+    indices (0 M, 1 C, 2 K) of the matrices to add to (the others may be None)."""
+    idx = disk_index(model)
+    start = len(model.disks)
     for r in model.rotors:
         local = _rotor_local(r, representation, omega, blades, elements)
         dofs = [idx[r.hub]] + list(range(start, start + local[0].shape[0] - 1))
-        for mat, loc in zip((M, C, K), local):
-            mat[np.ix_(dofs, dofs)] += loc
+        cells = np.ix_(dofs, dofs)
+        for j in which:
+            matrices[j][cells] += local[j]
         start += local[0].shape[0] - 1
-    return M, C, K

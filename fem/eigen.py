@@ -184,13 +184,15 @@ class SvdFactor:
     norms: tuple
 
 
-def svd_factor(F, M) -> SvdFactor:
-    C = np.linalg.cholesky(M)
+def svd_factor(F, M, cholesky=None, norm_m=None) -> SvdFactor:
+    """The SvdFactor of (F, M); ``cholesky`` (= np.linalg.cholesky(M)) and ``norm_m``
+    (= _norm2(M)) if already known (a speed sweep: M does not depend on the speed)."""
+    C = np.linalg.cholesky(M) if cholesky is None else cholesky
     G = scipy.linalg.solve_triangular(C, F.T, lower=True).T      # F C^-T
     tall = G.shape[0] >= G.shape[1]
     K = F.T @ F
     return SvdFactor(M=M, C=C, A=np.asfortranarray(G if tall else G.T), tall=tall, K=K,
-                     norms=(_norm2(M), _norm2(K)))
+                     norms=(_norm2(M) if norm_m is None else norm_m, _norm2(K)))
 
 
 def undamped_svd(F, M, rigid=None, factor=None) -> EigenSolution:

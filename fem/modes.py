@@ -5,23 +5,23 @@ import weakref
 
 import numpy as np
 
-from rotortrain.common import ModalResult, RotortrainError, kinematic_groups, rigid_body_shape
+from rotortrain.common import ModalResult, RotortrainError
 from rotortrain.common.blade import (check_blade_model, choose_representation,
                                      flexible_mechanisms, rpm_to_rad_s)
 from rotortrain.common.results import check_listing, check_rpm, check_selection, select_order
 
-from .assemble import coordinate_names, physical_matrices
+from .assemble import coordinate_names
 from .canonical import canonical
-from .beam import DEFAULT_ELEMENTS, is_internal
-from .constraints import mcs_projection, rcs_jacobian, rcs_null_space
+from .beam import DEFAULT_ELEMENTS
+from .constraints import mcs_projection
 from . import large, lumped
 from . import pencil, pencil_dense, pencil_guesses
 from .eigen import (EigenSolution, _residual, _with_rigid, damped, damped_flexibility,
-                    damped_twist, undamped_indefinite, undamped_svd)
+                    damped_twist, svd_factor, undamped_indefinite, undamped_svd)
+from .reduced import METHODS, assembly
 from .refine import MAX_DOF, refine_pencil
-from .twist import physical_stiffness_factor, stiffness_factor, twist_basis, twist_stiffness
+from .twist import twist_stiffness
 
-METHODS = ("mcs", "rcs")
 
 
 def reduced_matrices(model, method="mcs", rpm=0.0, rotor=None, blades="rigid",
@@ -33,16 +33,12 @@ def reduced_matrices(model, method="mcs", rpm=0.0, rotor=None, blades="rigid",
     method 'rcs': E = Z, an orthonormal null-space basis of the constraint Jacobian (eq. 8).
     rotor: representation of the rotors ('collective', 'mbc', 'blades'; None = default).
     blades: 'rigid' (eq. 35-48) or 'flexible' (eq. 51-52, ``elements`` Hermite elements each).
+    (fem/reduced.py: the speed-independent part is cached on the model for rigid blades.)
     """
-    if method not in METHODS:
-        raise RotortrainError(f"method must be one of {', '.join(METHODS)} (got {method!r})")
-    representation = choose_representation(model, rotor)
-    blades = check_blade_model(model, blades, representation)
-    names = coordinate_names(model, representation, blades, elements)
-    n_extra = len(names) - len(model.disks)
-    M, C, K = physical_matrices(model, rpm_to_rad_s(rpm), representation, blades, elements)
-    E = mcs_projection(model, n_extra)[0] if method == "mcs" else rcs_null_space(model, n_extra)
-    return E.T @ M @ E, E.T @ C @ E, E.T @ K @ E, E, names
+    omega = rpm_to_rad_s(rpm)
+    a = assembly(model, model, method, rotor, blades, elements, omega)
+    M, C, K = a.reduced(omega)[:3]
+    return M, C, K, a.E, list(a.names)
 
 
 def _check_positive_mass(model, M):
@@ -54,11 +50,6 @@ def _check_positive_mass(model, M):
         raise RotortrainError(
             "the inertia matrix is not positive definite (negative kinetic energy); rotors: "
             f"{rotors}: a rigid blade needs J_xipsi^2 < J_xixi (J_psipsi + J_hub / N)") from None
-
-
-def _grounded_disks(model):
-    """Disks whose angle is fixed: grounded ones and every disk geared to them."""
-    return {d for g in kinematic_groups(model) if g.grounded for d in g.factor}
 
 
 def modes(model, rpm=0.0, count=None, fmax=None, method="mcs", rotor=None, blades="rigid",
@@ -84,33 +75,25 @@ def modes(model, rpm=0.0, count=None, fmax=None, method="mcs", rotor=None, blade
     n_coords = len(coordinate_names(model, choose_representation(model, rotor),
                                     check_blade_model(model, blades, None), elements))
     check_listing(n_coords, n_coords, "fem.modes", every_root=True)   # the dense matrices
-    Mr, Cr, Kr, E, names = reduced_matrices(model, method, rpm, rotor, blades, elements)
-    _check_positive_mass(model, Mr)
+    omega = rpm_to_rad_s(rpm)
+    asm = assembly(file_model, model, method, rotor, blades, elements, omega)
+    Mr, Cr, Kr, K_phys = asm.reduced(omega)
+    E, names = asm.E, asm.names
+    if not asm.mass_checked:                   # once per cached (rigid-blade) assembly
+        _check_positive_mass(model, Mr)
+        asm.mass_checked = True
     first_order = bool(np.any(Cr != 0.0))  # dampers, or Coriolis terms in 'mbc'
-    n_extra = len(names) - len(model.disks)
-    basis = twist_basis(model, n_extra) if method == "mcs" else None
-    rigid_phys = rigid_body_shape(model)
+    basis = asm.basis
+    rigid_phys = asm.rigid_phys
     F, rigid_q, certificate = None, None, None
     exact_factor = blades == "rigid"       # a flexible blade's K (spin softening) has no F^T F
     if not first_order:
-        if method == "mcs":
-            # (a flexible blade's factor is never used: skip its dense eigh of the blade block)
-            F = stiffness_factor(model, n_extra, Kr) if exact_factor else None
-            if rigid_phys is not None:
-                roots = mcs_projection(model, n_extra)[1]
-                rigid_q = np.array([rigid_phys[r] for r in roots] + [0.0] * n_extra)
-        else:
-            if exact_factor:
-                K_phys = physical_matrices(model, rpm_to_rad_s(rpm), choose_representation(
-                    model, rotor), check_blade_model(model, blades, None), elements)[2]
-                F = physical_stiffness_factor(model, n_extra, K_phys)
-                F = None if F is None else F @ E
-            if rigid_phys is not None:
-                x = np.array([rigid_phys.get(name, 0.0) for name in names])
-                rigid_q = E.T @ x                    # E = Z is orthonormal
+        # (a flexible blade's factor is never used: skip its dense eigh of the blade block)
+        F = asm.factor(Kr, K_phys) if exact_factor else None
+        rigid_q = asm.rigid_q
     if F is not None and exact_factor:
         # undamped: Jacobi SVD of an exact stiffness factor (high relative accuracy)
-        sol = undamped_svd(F, Mr, rigid_q)
+        sol = undamped_svd(F, Mr, rigid_q, svd_factor(F, Mr, *asm.mass_factor))
     elif not first_order:
         # undamped flexible blades (possibly indefinite: spin-softening divergence)
         R = None if rigid_q is None else rigid_q.reshape(-1, 1)
@@ -147,19 +130,16 @@ def modes(model, rpm=0.0, count=None, fmax=None, method="mcs", rotor=None, blade
         raise RotortrainError("numerical failure: the eigen-solution is not finite (are the "
                               "model's values within a sane range?)")
     X = E @ sol.q
-    grounded = _grounded_disks(model)
-    X[[i for i, name in enumerate(names) if name in grounded], :] = 0.0   # exact (RCS: 1e-16)
-    row = {name: i for i, name in enumerate(names)}
-    reported = [name for name in coordinate_names(file_model, choose_representation(
-        model, rotor), blades, elements) if not is_internal(name)]   # the file's order
-    X = X[[row[name] for name in reported]]
+    zero, rows, reported = asm.expansion
+    X[zero, :] = 0.0                                      # exact (RCS: 1e-16)
+    X = X[rows]
     X = X if first_order else X.real
     diagnostics = {
         "method": method,
-        "rotor": choose_representation(model, rotor) if model.rotors else None,
+        "rotor": asm.representation if model.rotors else None,
         "blades": blades if model.rotors else None,
         "dof": int(Mr.shape[0]),
-        "constraints": int(rcs_jacobian(model).shape[0]) if method == "rcs" else 0,
+        "constraints": asm.constraints,
         "rigid_body_modes": int(sol.rigid.sum()),
         "first_order": first_order,
         "eigen_solver": ("QZ, first-order form" if first_order else

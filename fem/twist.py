@@ -101,6 +101,12 @@ def stiffness_factor(model, n_extra: int, K_q: np.ndarray) -> np.ndarray | None:
     """F with K_q = F^T F (None when the blade block is indefinite: spin-softening divergence) in the MCS coordinates, assembled exactly: one row per shaft,
     sqrt(k) (f_b e_B - f_a e_A) (f the gear factors, grounded groups dropped), then rows for
     the blade-coordinate block of K_q (sqrt(k) on the diagonal when it is diagonal)."""
+    return with_blade_rows(*shaft_factor_rows(model, n_extra), n_extra, K_q)
+
+
+def shaft_factor_rows(model, n_extra: int) -> tuple[list, int]:
+    """(rows, n_q): the shaft rows of :func:`stiffness_factor` (they do not depend on the
+    rotor speed) and their length."""
     free, col, group_of, factor = group_columns(model)
     n_q = len(free) + n_extra
     rows = []
@@ -112,16 +118,29 @@ def stiffness_factor(model, n_extra: int, K_q: np.ndarray) -> np.ndarray | None:
             if g in col:
                 row[col[g]] += sign * root_k * factor[disk_id]
         rows.append(row)
-    blade = _blade_rows(n_q, n_extra, K_q)
+    return rows, n_q
+
+
+def with_blade_rows(shaft_rows: list, n: int, n_extra: int, K) -> np.ndarray | None:
+    """The factor F [rows, n]: ``shaft_rows`` (each of length n), then the rows of the
+    blade-coordinate block (the last n_extra) of K (:func:`_blade_rows`); None when that
+    block is indefinite."""
+    blade = _blade_rows(n, n_extra, K)
     if blade is None:
         return None
-    rows += blade
-    return np.array(rows).reshape(len(rows), n_q)
+    rows = list(shaft_rows) + blade
+    return np.array(rows).reshape(len(rows), n)
 
 
 def physical_stiffness_factor(model, n_extra: int, K_phys: np.ndarray) -> np.ndarray | None:
     """F with K = F^T F over the physical coordinates (disk angles, then blade coordinates):
     sqrt(k) (e_b - e_a) per shaft, no gear or ground information (that is in the RCS basis)."""
+    return with_blade_rows(*physical_shaft_rows(model, n_extra), n_extra, K_phys)
+
+
+def physical_shaft_rows(model, n_extra: int) -> tuple[list, int]:
+    """(rows, n): the shaft rows of :func:`physical_stiffness_factor` (speed-independent)
+    and their length."""
     n = len(model.disks) + n_extra
     index = {d.id: i for i, d in enumerate(model.disks)}
     rows = []
@@ -130,11 +149,7 @@ def physical_stiffness_factor(model, n_extra: int, K_phys: np.ndarray) -> np.nda
         row[index[s.between[1]]] += np.sqrt(s.stiffness)
         row[index[s.between[0]]] -= np.sqrt(s.stiffness)
         rows.append(row)
-    blade = _blade_rows(n, n_extra, K_phys)
-    if blade is None:
-        return None
-    rows += blade
-    return np.array(rows).reshape(len(rows), n)
+    return rows, n
 
 
 def _blade_rows(n, n_extra, K):

@@ -10,6 +10,7 @@ In every case the rigid-body mode is s = 0 exactly, one entry per rigid degree o
 """
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -130,9 +131,31 @@ def _norm2(a) -> float:
                                        return_eigenvectors=False)[0]))
             except ArpackError:
                 pass
-        lam = scipy.linalg.eigvalsh(a, check_finite=False)
+        lam = _eigvalsh(a)
         return float(max(abs(lam[0]), abs(lam[-1])))
     return float(np.linalg.norm(a, 2))
+
+
+@functools.lru_cache(maxsize=64)
+def _syevr_work(n):
+    """(dsyevr, its lwork and liwork for order n) as scipy.linalg.eigvalsh computes them."""
+    drv, drvlw = scipy.linalg.get_lapack_funcs(("syevr", "syevr_lwork"), (np.zeros(1),))
+    lwork, liwork = scipy.linalg.lapack._compute_lwork(drvlw, n=n, lower=True)
+    return drv, lwork, liwork
+
+
+def _eigvalsh(a):
+    """The eigenvalues of the real symmetric a (float64, finite), ascending: the LAPACK
+    call of ``scipy.linalg.eigvalsh(a, check_finite=False)`` (dsyevr, lower, same
+    workspace) without its per-call checks and workspace query (same numbers)."""
+    if a.dtype != np.float64:
+        return scipy.linalg.eigvalsh(a, check_finite=False)
+    drv, lwork, liwork = _syevr_work(a.shape[0])
+    w, _, m, _, info = drv(a=a, overwrite_a=False, lower=True, compute_v=0, lwork=lwork,
+                           liwork=liwork)
+    if info != 0:
+        return scipy.linalg.eigvalsh(a, check_finite=False)    # its error message
+    return w[:m]
 
 
 def _residual(M, C, K, s, q, norms=None):
@@ -188,11 +211,26 @@ def svd_factor(F, M, cholesky=None, norm_m=None) -> SvdFactor:
     """The SvdFactor of (F, M); ``cholesky`` (= np.linalg.cholesky(M)) and ``norm_m``
     (= _norm2(M)) if already known (a speed sweep: M does not depend on the speed)."""
     C = np.linalg.cholesky(M) if cholesky is None else cholesky
-    G = scipy.linalg.solve_triangular(C, F.T, lower=True).T      # F C^-T
+    G = _solve_lower(C, F.T).T                                    # F C^-T
     tall = G.shape[0] >= G.shape[1]
     K = F.T @ F
     return SvdFactor(M=M, C=C, A=np.asfortranarray(G if tall else G.T), tall=tall, K=K,
                      norms=(_norm2(M) if norm_m is None else norm_m, _norm2(K)))
+
+
+def _solve_lower(L, B):
+    """L^-1 B for a lower-triangular L: the LAPACK call (dtrtrs) of
+    ``scipy.linalg.solve_triangular(L, B, lower=True)`` without its per-call checks (same
+    numbers); anything but two non-empty float64 arrays goes to scipy itself."""
+    if L.dtype != np.float64 or B.dtype != np.float64 or B.size == 0 or L.ndim != 2:
+        return scipy.linalg.solve_triangular(L, B, lower=True)
+    if L.flags.f_contiguous:
+        X, info = scipy.linalg.lapack.dtrtrs(L, B, lower=1, trans=0)
+    else:                                  # the transposed system, as scipy solves it
+        X, info = scipy.linalg.lapack.dtrtrs(L.T, B, lower=0, trans=1)
+    if info != 0:
+        return scipy.linalg.solve_triangular(L, B, lower=True)    # its error
+    return X
 
 
 def undamped_svd(F, M, rigid=None, factor=None) -> EigenSolution:

@@ -82,7 +82,9 @@ def modes(model, rpm=0.0, count=None, fmax=None, method="mcs", rotor=None, blade
     if not asm.mass_checked:                   # once per cached (rigid-blade) assembly
         _check_positive_mass(model, Mr)
         asm.mass_checked = True
-    first_order = bool(np.any(Cr != 0.0))  # dampers, or Coriolis terms in 'mbc'
+    first_order = asm.first_order          # dampers, or Coriolis terms in 'mbc'
+    if first_order is None:
+        first_order = bool(np.any(Cr != 0.0))
     basis = asm.basis
     rigid_phys = asm.rigid_phys
     F, rigid_q, certificate = None, None, None
@@ -155,8 +157,10 @@ def modes(model, rpm=0.0, count=None, fmax=None, method="mcs", rotor=None, blade
         diagnostics["backward_errors"] = [float(eta[i]) for i in order]
         diagnostics["max_backward_error"] = float(np.max(eta, initial=0.0))
         diagnostics["max_error_estimate"] = float(np.max(err, initial=0.0))
+    if asm.shafts is None:
+        asm.shafts = shaft_arrays(file_model, reported)
     return _result(file_model, rpm, sol.s, X, reported, sol.rigid, first_order, count, fmax,
-                   diagnostics)
+                   diagnostics, asm.shafts)
 
 
 def _refined(sol, M, C, K):

@@ -48,6 +48,7 @@ class Assembly:
         self.method, self.representation = method, representation
         self.blades, self.elements = blades, elements
         self.mass_checked = False                # fem.modes: M_r positive definite
+        self.shafts = None                       # fem.modes: shaft_arrays of the report
         self.names = coordinate_names(model, representation, blades, elements)
         n = len(self.names)
         self.n_extra = n - len(model.disks)
@@ -66,6 +67,7 @@ class Assembly:
             Cp = C.copy()
             add_rotors(model, (None, Cp, None), omega, representation, blades, elements, (1,))
             self.C = E.T @ Cp @ E
+        self.first_order = bool(np.any(self.C != 0.0)) if self._c_fixed else None
 
     def reduced(self, omega):
         """(M_r, C_r, K_r, K_phys) at rotor speed omega (rad/s): the reduced matrices of
@@ -108,9 +110,9 @@ class Assembly:
     @cached_property
     def shaft_rows(self):
         """(rows, width) of the stiffness factor's shaft rows (MCS: in q; RCS: physical)."""
-        if self.method == "mcs":
-            return shaft_factor_rows(self.model, self.n_extra)
-        return physical_shaft_rows(self.model, self.n_extra)
+        rows, width = (shaft_factor_rows if self.method == "mcs" else physical_shaft_rows)(
+            self.model, self.n_extra)
+        return np.array(rows, float).reshape(len(rows), width), width
 
     def factor(self, Kr, K_phys):
         """F with K_r = F^T F (fem.twist), or None when the blade block is indefinite."""

@@ -121,15 +121,14 @@ def shaft_factor_rows(model, n_extra: int) -> tuple[list, int]:
     return rows, n_q
 
 
-def with_blade_rows(shaft_rows: list, n: int, n_extra: int, K) -> np.ndarray | None:
-    """The factor F [rows, n]: ``shaft_rows`` (each of length n), then the rows of the
-    blade-coordinate block (the last n_extra) of K (:func:`_blade_rows`); None when that
-    block is indefinite."""
+def with_blade_rows(shaft_rows, n: int, n_extra: int, K) -> np.ndarray | None:
+    """The factor F [rows, n]: ``shaft_rows`` (a list of rows of length n, or an array
+    [h, n]), then the rows of the blade-coordinate block (the last n_extra) of K
+    (:func:`_blade_rows`); None when that block is indefinite."""
     blade = _blade_rows(n, n_extra, K)
     if blade is None:
         return None
-    rows = list(shaft_rows) + blade
-    return np.array(rows).reshape(len(rows), n)
+    return np.concatenate([np.asarray(shaft_rows, float).reshape(-1, n), blade])
 
 
 def physical_stiffness_factor(model, n_extra: int, K_phys: np.ndarray) -> np.ndarray | None:
@@ -153,9 +152,9 @@ def physical_shaft_rows(model, n_extra: int) -> tuple[list, int]:
 
 
 def _blade_rows(n, n_extra, K):
-    """Rows whose Gram matrix is the blade-coordinate block (the last n_extra) of K, or None
-    when that block is indefinite."""
-    rows = []
+    """Rows [n_extra, n] whose Gram matrix is the blade-coordinate block (the last n_extra)
+    of K, or None when that block is indefinite."""
+    rows = np.zeros((n_extra, n))
     if n_extra:
         block = K[-n_extra:, -n_extra:]
         if np.count_nonzero(block - np.diag(np.diag(block))) == 0:
@@ -164,8 +163,5 @@ def _blade_rows(n, n_extra, K):
             lam, vecs = np.linalg.eigh(0.5 * (block + block.T))
         if lam.size and lam.min() < -1e-12 * abs(lam).max():
             return None                                   # indefinite: no real factor
-        for value, vec in zip(np.clip(lam, 0.0, None), vecs.T):
-            row = np.zeros(n)
-            row[n - n_extra:] = np.sqrt(value) * vec
-            rows.append(row)
+        rows[:, n - n_extra:] = np.sqrt(np.clip(lam, 0.0, None))[:, None] * vecs.T
     return rows

@@ -124,6 +124,9 @@ def campbell(model, rpm_values, solver=backends.DEFAULT, harmonics=6, count=None
         rpm = sw.values
         found, tasks = [], []
         clean = dataclasses.replace(model) if executor is not None else model
+        # a serial sweep of every mode solved the bracket ends as _refine would: their
+        # values are taken from it (the same solves in this process, the same numbers)
+        reuse = executor is None and count is None
         for k in range(sw.eigenvalues.shape[1]):
             if sw.rigid[k]:
                 continue
@@ -133,8 +136,10 @@ def campbell(model, rpm_values, solver=backends.DEFAULT, harmonics=6, count=None
                 for i in np.flatnonzero(np.sign(g[:-1]) * np.sign(g[1:]) < 0):
                     found.append((k, n))
                     if refine:
+                        known = _known_ends(sw, i, k, n) if reuse else {}
                         tasks.append((solver, clean, options, sw.shapes[i, k][:, None],
-                                      sw.coordinates, float(rpm[i]), float(rpm[i + 1]), n))
+                                      sw.coordinates, float(rpm[i]), float(rpm[i + 1]), n,
+                                      known))
                     else:
                         tasks.append(rpm[i] - g[i] * (rpm[i + 1] - rpm[i]) / (g[i + 1] - g[i]))
         if not refine:
@@ -151,14 +156,33 @@ def campbell(model, rpm_values, solver=backends.DEFAULT, harmonics=6, count=None
     return result
 
 
+def _known_ends(sw, i, k, n):
+    """{rpm: g(rpm)} of :func:`_refine` at the bracket ends rpm_i, rpm_i+1 of tracked mode
+    k, from a serial sweep that solved every mode there (its shapes are the solves' own):
+    the mode of best MAC with the reference sw.shapes[i, k] and its frequency, where that
+    best MAC is unique (else the end is solved again)."""
+    known = {}
+    reference = sw.shapes[i, k][:, None]
+    for j in (i, i + 1):
+        m = mac(reference, sw.shapes[j].T)[0]
+        best = int(np.argmax(m))
+        if np.count_nonzero(m == m[best]) == 1:
+            r = float(sw.values[j])
+            known[r] = sw.frequencies_hz[j, best] - harmonic_hz(r, n)
+    return known
+
+
 def _refine(task):
     """Brent on f_k(rpm) - n rpm / 60 in [lo, hi]; f_k is the mode of best MAC with the
     tracked shape ``reference`` at the bracket's left end (module level: executors run it).
-    MAC on the result's shape array (no per-mode objects)."""
-    solver, model, options, reference, coords, lo, hi, n = task
+    MAC on the result's shape array (no per-mode objects). ``known``: values of g already
+    computed by the sweep (the bracket ends), not solved again."""
+    solver, model, options, reference, coords, lo, hi, n, known = task
     solve = backends.get(solver).modes
 
     def g(r):
+        if r in known:
+            return known[r]
         res = solve(model, rpm=float(r), **options)
         x = _columns(res.shapes, res.coordinates, coords).T
         j = int(np.argmax(mac(reference, x)[0]))

@@ -100,8 +100,8 @@ def add_rotors(model, matrices, omega, representation="collective", blades="rigi
     start = len(model.disks)
     for r in model.rotors:
         local = _rotor_local(r, representation, omega, blades, elements)
-        dofs = [idx[r.hub]] + list(range(start, start + local[0].shape[0] - 1))
-        cells = np.ix_(dofs, dofs)
+        dofs = np.array([idx[r.hub]] + list(range(start, start + local[0].shape[0] - 1)))
+        cells = (dofs[:, None], dofs[None, :])              # np.ix_(dofs, dofs)
         for j in which:
             matrices[j][cells] += local[j]
         start += local[0].shape[0] - 1

@@ -63,8 +63,7 @@ def rotor_matrices(rotor, representation, omega):
         return M, C, K
     if representation == "collective":
         n = rotor.blades
-        keep = [0, 1]
-        Mc, Cc, Kc = (x[np.ix_(keep, keep)].copy() for x in (M, C, K))
+        Mc, Cc, Kc = (x[:2, :2].copy() for x in (M, C, K))     # (psi, xi_1)
         Mc[0, 1] *= n
         Mc[1, 0] *= n
         Mc[1, 1] *= n

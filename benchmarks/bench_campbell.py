@@ -5,9 +5,12 @@ What is timed is what a user calls: ``rotortrain.campbell.campbell(model, rpm, s
 over 200 speeds 0..600 rpm (every mode with shapes at every speed, MAC tracking, the n/rev
 crossings found and refined by Brent), warm, per back-end; the two back-ends' critical speeds
 must agree to 1e-6 rpm before a row is timed (the tests hold FEM = TMM there). The note gives
-the time per speed and the number of refined crossings.
+the time per speed, the number of refined crossings and the least process CPU time of 3
+calls (on a loaded, shared machine the wall-clock median mostly measures the load).
 """
 from __future__ import annotations
+
+import time
 
 import numpy as np
 
@@ -16,6 +19,16 @@ from _benchlib import main_for, row, timed
 SECTION = "campbell"
 MODEL = "xv15_config2"
 TARGET = "<= 0.2 s"
+
+
+def cpu_time(fn, runs):
+    """The least process CPU time (s) of ``runs`` calls of ``fn`` (warm)."""
+    best = float("inf")
+    for _ in range(runs):
+        t = time.process_time()
+        fn()
+        best = min(best, time.process_time() - t)
+    return best
 
 
 def rows(repeats: int = 7, quick: bool = False) -> list[dict]:
@@ -40,10 +53,11 @@ def rows(repeats: int = 7, quick: bool = False) -> list[dict]:
                                 "than 1e-6 rpm; not timed"))
             continue
         med, spread = timed(lambda s=s: campbell(model, rpm, solver=s), repeats, budget=2.0)
+        cpu = cpu_time(lambda s=s: campbell(model, rpm, solver=s), 3)
         out.append(row(SECTION, f"{MODEL}, {n} speeds", f"campbell --solver {s}", med, spread,
                        target=TARGET if not quick else None,
                        note=f"{1e3 * med / n:.2f} ms per speed; {len(speeds[s])} crossings "
-                            "refined (Brent)"))
+                            f"refined (Brent); CPU {1e3 * cpu:.0f} ms (process time, min of 3)"))
     return out
 
 

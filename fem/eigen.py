@@ -7,10 +7,13 @@
 * damped, RCS (``damped``): the first-order form with the rigid motion R (K R = 0, known
   from the topology) split off M-orthogonally, q = R a + W b.
 In every case the rigid-body mode is s = 0 exactly, one entry per rigid degree of freedom.
+The first-order solvers take ``residual=False`` where the caller refines the pairs and
+computes the residual of the refined ones (``fem.modes``): the residual is then NaN.
 """
 from __future__ import annotations
 
 import functools
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -38,7 +41,7 @@ def _split_rigid(M, R):
     return scipy.linalg.null_space((M @ R).T)
 
 
-def damped(M, C, K, R=None) -> EigenSolution:
+def damped(M, C, K, R=None, residual=True) -> EigenSolution:
     """First-order (state-space) eigenproblem with the rigid mode split off exactly.
 
     C and K need not be symmetric (Coriolis terms of the multiblade coordinates, eq. 48).
@@ -78,7 +81,8 @@ def damped(M, C, K, R=None) -> EigenSolution:
         q = q + np.outer(R[:, 0], Y[0, :] / s_all)
     s, q, rigid = _with_rigid(s_all, q.astype(complex).reshape(n, len(s_all)),
                               None if R is None else R[:, :1])
-    return EigenSolution(s=s, q=q, rigid=rigid, residual=_residual(M, C, K, s, q))
+    return EigenSolution(s=s, q=q, rigid=rigid,
+                         residual=_residual(M, C, K, s, q) if residual else math.nan)
 
 
 def undamped_indefinite(M, K, R=None, mechanisms=0) -> EigenSolution:
@@ -283,7 +287,8 @@ def _rigid_damped_pencil(M, C, K):
     return A, B
 
 
-def _twist_solution(M, C, K, s_all, Y, free_root, velocity_state) -> EigenSolution:
+def _twist_solution(M, C, K, s_all, Y, free_root, velocity_state,
+                    residual=True) -> EigenSolution:
     """EigenSolution from first-order eigenpairs in twist coordinates: Y holds (a', b, b')
     (velocity_state) or (b, b'); a free root angle gets a = a'/s, or its condensation
     a = -M_ab b / M_aa, and the rigid mode s = 0 is put first."""
@@ -302,10 +307,12 @@ def _twist_solution(M, C, K, s_all, Y, free_root, velocity_state) -> EigenSoluti
         e0 = np.zeros((n, 1), complex)
         e0[0] = 1.0
     s, T, rigid = _with_rigid(s_all, T, e0)
-    return EigenSolution(s=s, q=T, rigid=rigid, residual=_residual(M, C, K, s, T))
+    return EigenSolution(s=s, q=T, rigid=rigid,
+                         residual=_residual(M, C, K, s, T) if residual else math.nan)
 
 
-def damped_flexibility(M, C, K, free_root, rigid_damped=False) -> EigenSolution | None:
+def damped_flexibility(M, C, K, free_root, rigid_damped=False,
+                       residual=True) -> EigenSolution | None:
     """Damped modes in flexibility form, for stiff pencils (flexible blades): with the free
     root angle condensed (no damper on the rigid motion) as in :func:`damped_twist`,
     mu = 1/s are the eigenvalues of [[0, I], [-K_bb^-1 S, -K_bb^-1 C_bb]]. Its norm is
@@ -355,10 +362,10 @@ def damped_flexibility(M, C, K, free_root, rigid_damped=False) -> EigenSolution 
     s_all, Y = s_all[keep], Y[:, keep]
     real = np.abs(s_all.imag) <= 1e-14 * np.abs(s_all)
     s_all[real] = s_all[real].real
-    return _twist_solution(M, C, K, s_all, Y, free_root, bool(first))
+    return _twist_solution(M, C, K, s_all, Y, free_root, bool(first), residual)
 
 
-def damped_twist(M, C, K, free_root, rigid_damped) -> EigenSolution:
+def damped_twist(M, C, K, free_root, rigid_damped, residual=True) -> EigenSolution:
     """First-order problem in twist coordinates (C, K may be non-symmetric: mbc Coriolis).
 
     With a free root angle a: if no damper acts on the rigid motion (rigid_damped False),
@@ -383,4 +390,5 @@ def damped_twist(M, C, K, free_root, rigid_damped) -> EigenSolution:
         s_all, Y = np.zeros(0, complex), np.zeros((0, 0), complex)
     keep = s_all.imag >= 0.0  # real LAPACK QZ: real roots have Im exactly 0, pairs conjugate
     s_all, Y = s_all[keep], Y[:, keep]
-    return _twist_solution(M, C, K, s_all, Y, free_root, bool(free_root and rigid_damped))
+    return _twist_solution(M, C, K, s_all, Y, free_root, bool(free_root and rigid_damped),
+                           residual)

@@ -112,9 +112,9 @@ def modes(model, rpm=0.0, count=None, fmax=None, method="mcs", rotor=None, blade
         sol = None
         with np.errstate(all="ignore"):     # a lost root (s = 0, inf): certified below
             if blades == "flexible":                  # stiff pencil: flexibility form
-                sol = damped_flexibility(Mt, Ct, Kt, basis.free_root, rigid_damped)
+                sol = damped_flexibility(Mt, Ct, Kt, basis.free_root, rigid_damped, False)
             if sol is None:
-                sol = damped_twist(Mt, Ct, Kt, basis.free_root, rigid_damped)
+                sol = damped_twist(Mt, Ct, Kt, basis.free_root, rigid_damped, False)
             sol = _refined(sol, Mt, Ct, Kt)
         sol, E, certificate = _certified_first_order(model, blades, sol, (Mt, Ct, Kt), E @ L,
                                                      (Mr, Cr, Kr), E, names, rigid_phys)
@@ -125,7 +125,7 @@ def modes(model, rpm=0.0, count=None, fmax=None, method="mcs", rotor=None, blade
             x = np.array([rigid_phys.get(name, 0.0) for name in names])  # blades do not lag
             R = np.linalg.lstsq(E, x, rcond=None)[0].reshape(-1, 1)
         with np.errstate(all="ignore"):
-            sol = _refined(damped(Mr, Cr, Kr, R), Mr, Cr, Kr)
+            sol = _refined(damped(Mr, Cr, Kr, R, residual=False), Mr, Cr, Kr)
         sol, E, certificate = _certified_first_order(model, blades, sol, (Mr, Cr, Kr), E,
                                                      (Mr, Cr, Kr), E, names, rigid_phys)
     if not (np.all(np.isfinite(sol.s)) and np.all(np.isfinite(sol.q))):
@@ -202,7 +202,7 @@ def _certified_first_order(model, blades, sol, pencil_mck, E, q_mck, Eq, names, 
         if finite:
             guesses.append((sol.s[live], np.linalg.lstsq(Ef, E @ sol.q[:, live], rcond=None)[0]))
         with np.errstate(all="ignore"):
-            qz = damped(Mf, Cf, Kf, R)
+            qz = damped(Mf, Cf, Kf, R, residual=False)
         guesses.append((qz.s[~qz.rigid], qz.q[:, ~qz.rigid]))
         try:
             s, X, err = pencil_dense.solve(Mf, Cf, Kf, guesses, 2 * Mf.shape[0] - zeros,
@@ -238,7 +238,7 @@ def _damped_lumped(model, method, Mr, Cr, Kr, E, rigid_phys):
         if rigid_phys is not None:
             x = np.array([rigid_phys[d.id] for d in model.disks])
             R = np.linalg.lstsq(E, x, rcond=None)[0].reshape(-1, 1)
-        sol = damped(Mr, Cr, Kr, R)
+        sol = damped(Mr, Cr, Kr, R, residual=False)
         q = np.linalg.lstsq(T, E @ sol.q[:, ~sol.rigid], rcond=None)[0]
         return sol.s[~sol.rigid], P.from_q(q)
 

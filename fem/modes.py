@@ -18,7 +18,7 @@ from . import large, lumped
 from . import pencil, pencil_dense, pencil_guesses
 from .eigen import (EigenSolution, _residual, _with_rigid, damped, damped_flexibility,
                     damped_twist, svd_factor, undamped_indefinite, undamped_svd)
-from .reduced import METHODS, assembly
+from .reduced import METHODS, assembly, cached_assembly
 from .refine import MAX_DOF, refine_pencil
 from .twist import twist_stiffness
 
@@ -72,11 +72,13 @@ def modes(model, rpm=0.0, count=None, fmax=None, method="mcs", rotor=None, blade
         check_blade_model(model, blades, choose_representation(model, rotor))  # as below
         if np.all(lumped.compiled(model).m > 0.0):
             return _lumped_modes(file_model, model, rpm, count, fmax)
-    n_coords = len(coordinate_names(model, choose_representation(model, rotor),
-                                    check_blade_model(model, blades, None), elements))
-    check_listing(n_coords, n_coords, "fem.modes", every_root=True)   # the dense matrices
     omega = rpm_to_rad_s(rpm)
-    asm = assembly(file_model, model, method, rotor, blades, elements, omega)
+    asm = cached_assembly(file_model, model, method, rotor, blades)
+    if asm is None:                  # (a cached assembly passed these checks when built)
+        n_coords = len(coordinate_names(model, choose_representation(model, rotor),
+                                        check_blade_model(model, blades, None), elements))
+        check_listing(n_coords, n_coords, "fem.modes", every_root=True)   # dense matrices
+        asm = assembly(file_model, model, method, rotor, blades, elements, omega)
     Mr, Cr, Kr, K_phys = asm.reduced(omega)
     E, names = asm.E, asm.names
     if not asm.mass_checked:                   # once per cached (rigid-blade) assembly

@@ -166,4 +166,16 @@ def assembly(file_model, model, method, rotor, blades, elements=DEFAULT_ELEMENTS
     a = cache.get(key)
     if a is None or a.model is not model:
         a = cache[key] = Assembly(file_model, model, method, representation)
+    cache[(method, rotor)] = a                  # the lookup of cached_assembly
     return a
+
+
+def cached_assembly(file_model, model, method, rotor, blades):
+    """The rigid-blade :class:`Assembly` already cached on ``file_model`` for these
+    arguments (exactly as given: rotor None and 'collective' are two keys), else None."""
+    cache = file_model.__dict__.get(_ATTR)
+    if cache is None or (blades or "rigid") != "rigid" or not isinstance(method, str) \
+            or not (rotor is None or isinstance(rotor, str)):
+        return None                          # (a bad argument is refused by assembly())
+    a = cache.get((method, rotor))
+    return a if a is not None and a.model is model else None

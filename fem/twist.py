@@ -157,11 +157,18 @@ def _blade_rows(n, n_extra, K):
     rows = np.zeros((n_extra, n))
     if n_extra:
         block = K[-n_extra:, -n_extra:]
-        if np.count_nonzero(block - np.diag(np.diag(block))) == 0:
-            lam, vecs = np.diag(block).copy(), np.eye(n_extra)
+        lam = np.diagonal(block)
+        diagonal = np.count_nonzero(block) == np.count_nonzero(lam)
+        if diagonal:
+            lam = lam.copy()
         else:
             lam, vecs = np.linalg.eigh(0.5 * (block + block.T))
         if lam.size and lam.min() < -1e-12 * abs(lam).max():
             return None                                   # indefinite: no real factor
-        rows[:, n - n_extra:] = np.sqrt(np.clip(lam, 0.0, None))[:, None] * vecs.T
+        root = np.sqrt(np.clip(lam, 0.0, None))
+        if diagonal:                                      # sqrt(k) on the diagonal
+            j = np.arange(n_extra)
+            rows[j, n - n_extra + j] = root
+        else:
+            rows[:, n - n_extra:] = root[:, None] * vecs.T
     return rows

@@ -38,7 +38,7 @@ def reduced_matrices(model, method="mcs", rpm=0.0, rotor=None, blades="rigid",
     omega = rpm_to_rad_s(rpm)
     a = assembly(model, model, method, rotor, blades, elements, omega)
     M, C, K = a.reduced(omega)[:3]
-    return M, C, K, a.E, list(a.names)
+    return M.copy(), C.copy(), K, a.E.copy(), list(a.names)    # the cache stays intact
 
 
 def _check_positive_mass(model, M):

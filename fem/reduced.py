@@ -162,11 +162,14 @@ def assembly(file_model, model, method, rotor, blades, elements=DEFAULT_ELEMENTS
     if cache is None:
         cache = {}
         object.__setattr__(file_model, _ATTR, cache)
-    key = (method, representation)
+    # one slot per (method, representation) for the model itself and one for its canonical
+    # form (fem.modes assembles that one, fem.reduced_matrices the model as given)
+    key = (method, representation, model is file_model)
     a = cache.get(key)
     if a is None or a.model is not model:
         a = cache[key] = Assembly(file_model, model, method, representation)
-    cache[(method, rotor)] = a                  # the lookup of cached_assembly
+    if isinstance(rotor, str) or rotor is None:
+        cache[("given", method, rotor, model is file_model)] = a   # cached_assembly's key
     return a
 
 
@@ -177,5 +180,5 @@ def cached_assembly(file_model, model, method, rotor, blades):
     if cache is None or (blades or "rigid") != "rigid" or not isinstance(method, str) \
             or not (rotor is None or isinstance(rotor, str)):
         return None                          # (a bad argument is refused by assembly())
-    a = cache.get((method, rotor))
+    a = cache.get(("given", method, rotor, model is file_model))
     return a if a is not None and a.model is model else None

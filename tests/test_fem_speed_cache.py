@@ -63,3 +63,14 @@ def test_cache_not_kept_above_cache_max(monkeypatch):
     r = fem.modes(model, rpm=300.0)
     assert reduced._ATTR not in model.__dict__
     assert np.array_equal(r.s, fem.modes(dataclasses.replace(model), rpm=300.0).s)
+
+
+def test_reduced_matrices_returns_copies_of_the_cache():
+    model = rotortrain.load("xv15_config2")
+    before = fem.modes(model, rpm=300.0)
+    M, C, K, E, names = fem.reduced_matrices(model, rpm=300.0)
+    for a in (M, C, K, E):
+        a[...] = np.nan                                   # a caller scribbles on them
+    names.clear()
+    after = fem.modes(model, rpm=300.0)
+    assert np.array_equal(before.s, after.s) and np.array_equal(before.shapes, after.shapes)

@@ -7,9 +7,13 @@
 * damped, RCS (``damped``): the first-order form with the rigid motion R (K R = 0, known
   from the topology) split off M-orthogonally, q = R a + W b.
 In every case the rigid-body mode is s = 0 exactly, one entry per rigid degree of freedom.
+The first-order solvers take ``residual=False`` where the caller refines the pairs and
+computes the residual of the refined ones (``fem.modes``): the residual is then NaN.
 """
 from __future__ import annotations
 
+import functools
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -37,7 +41,7 @@ def _split_rigid(M, R):
     return scipy.linalg.null_space((M @ R).T)
 
 
-def damped(M, C, K, R=None) -> EigenSolution:
+def damped(M, C, K, R=None, residual=True) -> EigenSolution:
     """First-order (state-space) eigenproblem with the rigid mode split off exactly.
 
     C and K need not be symmetric (Coriolis terms of the multiblade coordinates, eq. 48).
@@ -77,7 +81,8 @@ def damped(M, C, K, R=None) -> EigenSolution:
         q = q + np.outer(R[:, 0], Y[0, :] / s_all)
     s, q, rigid = _with_rigid(s_all, q.astype(complex).reshape(n, len(s_all)),
                               None if R is None else R[:, :1])
-    return EigenSolution(s=s, q=q, rigid=rigid, residual=_residual(M, C, K, s, q))
+    return EigenSolution(s=s, q=q, rigid=rigid,
+                         residual=_residual(M, C, K, s, q) if residual else math.nan)
 
 
 def undamped_indefinite(M, K, R=None, mechanisms=0) -> EigenSolution:
@@ -130,9 +135,31 @@ def _norm2(a) -> float:
                                        return_eigenvectors=False)[0]))
             except ArpackError:
                 pass
-        lam = scipy.linalg.eigvalsh(a, check_finite=False)
+        lam = _eigvalsh(a)
         return float(max(abs(lam[0]), abs(lam[-1])))
     return float(np.linalg.norm(a, 2))
+
+
+@functools.lru_cache(maxsize=64)
+def _syevr_work(n):
+    """(dsyevr, its lwork and liwork for order n) as scipy.linalg.eigvalsh computes them."""
+    drv, drvlw = scipy.linalg.get_lapack_funcs(("syevr", "syevr_lwork"), (np.zeros(1),))
+    lwork, liwork = scipy.linalg.lapack._compute_lwork(drvlw, n=n, lower=True)
+    return drv, lwork, liwork
+
+
+def _eigvalsh(a):
+    """The eigenvalues of the real symmetric a (float64, finite), ascending: the LAPACK
+    call of ``scipy.linalg.eigvalsh(a, check_finite=False)`` (dsyevr, lower, same
+    workspace) without its per-call checks and workspace query (same numbers)."""
+    if a.dtype != np.float64:
+        return scipy.linalg.eigvalsh(a, check_finite=False)
+    drv, lwork, liwork = _syevr_work(a.shape[0])
+    w, _, m, _, info = drv(a=a, overwrite_a=False, lower=True, compute_v=0, lwork=lwork,
+                           liwork=liwork)
+    if info != 0:
+        return scipy.linalg.eigvalsh(a, check_finite=False)    # its error message
+    return w[:m]
 
 
 def _residual(M, C, K, s, q, norms=None):
@@ -184,13 +211,30 @@ class SvdFactor:
     norms: tuple
 
 
-def svd_factor(F, M) -> SvdFactor:
-    C = np.linalg.cholesky(M)
-    G = scipy.linalg.solve_triangular(C, F.T, lower=True).T      # F C^-T
+def svd_factor(F, M, cholesky=None, norm_m=None) -> SvdFactor:
+    """The SvdFactor of (F, M); ``cholesky`` (= np.linalg.cholesky(M)) and ``norm_m``
+    (= _norm2(M)) if already known (a speed sweep: M does not depend on the speed)."""
+    C = np.linalg.cholesky(M) if cholesky is None else cholesky
+    G = _solve_lower(C, F.T).T                                    # F C^-T
     tall = G.shape[0] >= G.shape[1]
     K = F.T @ F
     return SvdFactor(M=M, C=C, A=np.asfortranarray(G if tall else G.T), tall=tall, K=K,
-                     norms=(_norm2(M), _norm2(K)))
+                     norms=(_norm2(M) if norm_m is None else norm_m, _norm2(K)))
+
+
+def _solve_lower(L, B):
+    """L^-1 B for a lower-triangular L: the LAPACK call (dtrtrs) of
+    ``scipy.linalg.solve_triangular(L, B, lower=True)`` without its per-call checks (same
+    numbers); anything but two non-empty float64 arrays goes to scipy itself."""
+    if L.dtype != np.float64 or B.dtype != np.float64 or B.size == 0 or L.ndim != 2:
+        return scipy.linalg.solve_triangular(L, B, lower=True)
+    if L.flags.f_contiguous:
+        X, info = scipy.linalg.lapack.dtrtrs(L, B, lower=1, trans=0)
+    else:                                  # the transposed system, as scipy solves it
+        X, info = scipy.linalg.lapack.dtrtrs(L.T, B, lower=0, trans=1)
+    if info != 0:
+        return scipy.linalg.solve_triangular(L, B, lower=True)    # its error
+    return X
 
 
 def undamped_svd(F, M, rigid=None, factor=None) -> EigenSolution:
@@ -243,7 +287,8 @@ def _rigid_damped_pencil(M, C, K):
     return A, B
 
 
-def _twist_solution(M, C, K, s_all, Y, free_root, velocity_state) -> EigenSolution:
+def _twist_solution(M, C, K, s_all, Y, free_root, velocity_state,
+                    residual=True) -> EigenSolution:
     """EigenSolution from first-order eigenpairs in twist coordinates: Y holds (a', b, b')
     (velocity_state) or (b, b'); a free root angle gets a = a'/s, or its condensation
     a = -M_ab b / M_aa, and the rigid mode s = 0 is put first."""
@@ -262,10 +307,12 @@ def _twist_solution(M, C, K, s_all, Y, free_root, velocity_state) -> EigenSoluti
         e0 = np.zeros((n, 1), complex)
         e0[0] = 1.0
     s, T, rigid = _with_rigid(s_all, T, e0)
-    return EigenSolution(s=s, q=T, rigid=rigid, residual=_residual(M, C, K, s, T))
+    return EigenSolution(s=s, q=T, rigid=rigid,
+                         residual=_residual(M, C, K, s, T) if residual else math.nan)
 
 
-def damped_flexibility(M, C, K, free_root, rigid_damped=False) -> EigenSolution | None:
+def damped_flexibility(M, C, K, free_root, rigid_damped=False,
+                       residual=True) -> EigenSolution | None:
     """Damped modes in flexibility form, for stiff pencils (flexible blades): with the free
     root angle condensed (no damper on the rigid motion) as in :func:`damped_twist`,
     mu = 1/s are the eigenvalues of [[0, I], [-K_bb^-1 S, -K_bb^-1 C_bb]]. Its norm is
@@ -315,10 +362,10 @@ def damped_flexibility(M, C, K, free_root, rigid_damped=False) -> EigenSolution 
     s_all, Y = s_all[keep], Y[:, keep]
     real = np.abs(s_all.imag) <= 1e-14 * np.abs(s_all)
     s_all[real] = s_all[real].real
-    return _twist_solution(M, C, K, s_all, Y, free_root, bool(first))
+    return _twist_solution(M, C, K, s_all, Y, free_root, bool(first), residual)
 
 
-def damped_twist(M, C, K, free_root, rigid_damped) -> EigenSolution:
+def damped_twist(M, C, K, free_root, rigid_damped, residual=True) -> EigenSolution:
     """First-order problem in twist coordinates (C, K may be non-symmetric: mbc Coriolis).
 
     With a free root angle a: if no damper acts on the rigid motion (rigid_damped False),
@@ -343,4 +390,5 @@ def damped_twist(M, C, K, free_root, rigid_damped) -> EigenSolution:
         s_all, Y = np.zeros(0, complex), np.zeros((0, 0), complex)
     keep = s_all.imag >= 0.0  # real LAPACK QZ: real roots have Im exactly 0, pairs conjugate
     s_all, Y = s_all[keep], Y[:, keep]
-    return _twist_solution(M, C, K, s_all, Y, free_root, bool(free_root and rigid_damped))
+    return _twist_solution(M, C, K, s_all, Y, free_root, bool(free_root and rigid_damped),
+                           residual)

@@ -5,24 +5,24 @@ import weakref
 
 import numpy as np
 
-from rotortrain.common import ModalResult, RotortrainError, kinematic_groups, rigid_body_shape
+from rotortrain.common import ModalResult, RotortrainError
 from rotortrain.common.blade import (check_blade_model, choose_representation,
                                      flexible_mechanisms, rpm_to_rad_s)
 from rotortrain.common.results import check_listing, check_rpm, check_selection, select_order
 from rotortrain.common.shapes import shape_options
 
-from .assemble import coordinate_names, physical_matrices
+from .assemble import coordinate_names
 from .canonical import canonical
-from .beam import DEFAULT_ELEMENTS, is_internal
-from .constraints import mcs_projection, rcs_jacobian, rcs_null_space
+from .beam import DEFAULT_ELEMENTS
+from .constraints import mcs_projection
 from . import large, lumped
 from . import pencil, pencil_dense, pencil_guesses
 from .eigen import (EigenSolution, _residual, _with_rigid, damped, damped_flexibility,
-                    damped_twist, undamped_indefinite, undamped_svd)
+                    damped_twist, svd_factor, undamped_indefinite, undamped_svd)
+from .reduced import METHODS, assembly, cached_assembly
 from .refine import MAX_DOF, refine_pencil
-from .twist import physical_stiffness_factor, stiffness_factor, twist_basis, twist_stiffness
+from .twist import twist_stiffness
 
-METHODS = ("mcs", "rcs")
 
 
 def reduced_matrices(model, method="mcs", rpm=0.0, rotor=None, blades="rigid",
@@ -34,16 +34,12 @@ def reduced_matrices(model, method="mcs", rpm=0.0, rotor=None, blades="rigid",
     method 'rcs': E = Z, an orthonormal null-space basis of the constraint Jacobian (eq. 8).
     rotor: representation of the rotors ('collective', 'mbc', 'blades'; None = default).
     blades: 'rigid' (eq. 35-48) or 'flexible' (eq. 51-52, ``elements`` Hermite elements each).
+    (fem/reduced.py: the speed-independent part is cached on the model for rigid blades.)
     """
-    if method not in METHODS:
-        raise RotortrainError(f"method must be one of {', '.join(METHODS)} (got {method!r})")
-    representation = choose_representation(model, rotor)
-    blades = check_blade_model(model, blades, representation)
-    names = coordinate_names(model, representation, blades, elements)
-    n_extra = len(names) - len(model.disks)
-    M, C, K = physical_matrices(model, rpm_to_rad_s(rpm), representation, blades, elements)
-    E = mcs_projection(model, n_extra)[0] if method == "mcs" else rcs_null_space(model, n_extra)
-    return E.T @ M @ E, E.T @ C @ E, E.T @ K @ E, E, names
+    omega = rpm_to_rad_s(rpm)
+    a = assembly(model, model, method, rotor, blades, elements, omega)
+    M, C, K = a.reduced(omega)[:3]
+    return M.copy(), C.copy(), K, a.E.copy(), list(a.names)    # the cache stays intact
 
 
 def _check_positive_mass(model, M):
@@ -55,11 +51,6 @@ def _check_positive_mass(model, M):
         raise RotortrainError(
             "the inertia matrix is not positive definite (negative kinetic energy); rotors: "
             f"{rotors}: a rigid blade needs J_xipsi^2 < J_xixi (J_psipsi + J_hub / N)") from None
-
-
-def _grounded_disks(model):
-    """Disks whose angle is fixed: grounded ones and every disk geared to them."""
-    return {d for g in kinematic_groups(model) if g.grounded for d in g.factor}
 
 
 @shape_options
@@ -86,36 +77,32 @@ def modes(model, rpm=0.0, count=None, fmax=None, method="mcs", rotor=None, blade
         check_blade_model(model, blades, choose_representation(model, rotor))  # as below
         if np.all(lumped.compiled(model).m > 0.0):
             return _lumped_modes(file_model, model, rpm, count, fmax)
-    n_coords = len(coordinate_names(model, choose_representation(model, rotor),
-                                    check_blade_model(model, blades, None), elements))
-    check_listing(n_coords, n_coords, "fem.modes", every_root=True)   # the dense matrices
-    Mr, Cr, Kr, E, names = reduced_matrices(model, method, rpm, rotor, blades, elements)
-    _check_positive_mass(model, Mr)
-    first_order = bool(np.any(Cr != 0.0))  # dampers, or Coriolis terms in 'mbc'
-    n_extra = len(names) - len(model.disks)
-    basis = twist_basis(model, n_extra) if method == "mcs" else None
-    rigid_phys = rigid_body_shape(model)
+    omega = rpm_to_rad_s(rpm)
+    asm = cached_assembly(file_model, model, method, rotor, blades)
+    if asm is None:                  # (a cached assembly passed these checks when built)
+        n_coords = len(coordinate_names(model, choose_representation(model, rotor),
+                                        check_blade_model(model, blades, None), elements))
+        check_listing(n_coords, n_coords, "fem.modes", every_root=True)   # dense matrices
+        asm = assembly(file_model, model, method, rotor, blades, elements, omega)
+    Mr, Cr, Kr, K_phys = asm.reduced(omega)
+    E, names = asm.E, asm.names
+    if not asm.mass_checked:                   # once per cached (rigid-blade) assembly
+        _check_positive_mass(model, Mr)
+        asm.mass_checked = True
+    first_order = asm.first_order          # dampers, or Coriolis terms in 'mbc'
+    if first_order is None:
+        first_order = bool(np.any(Cr != 0.0))
+    basis = asm.basis
+    rigid_phys = asm.rigid_phys
     F, rigid_q, certificate = None, None, None
     exact_factor = blades == "rigid"       # a flexible blade's K (spin softening) has no F^T F
     if not first_order:
-        if method == "mcs":
-            # (a flexible blade's factor is never used: skip its dense eigh of the blade block)
-            F = stiffness_factor(model, n_extra, Kr) if exact_factor else None
-            if rigid_phys is not None:
-                roots = mcs_projection(model, n_extra)[1]
-                rigid_q = np.array([rigid_phys[r] for r in roots] + [0.0] * n_extra)
-        else:
-            if exact_factor:
-                K_phys = physical_matrices(model, rpm_to_rad_s(rpm), choose_representation(
-                    model, rotor), check_blade_model(model, blades, None), elements)[2]
-                F = physical_stiffness_factor(model, n_extra, K_phys)
-                F = None if F is None else F @ E
-            if rigid_phys is not None:
-                x = np.array([rigid_phys.get(name, 0.0) for name in names])
-                rigid_q = E.T @ x                    # E = Z is orthonormal
+        # (a flexible blade's factor is never used: skip its dense eigh of the blade block)
+        F = asm.factor(Kr, K_phys) if exact_factor else None
+        rigid_q = asm.rigid_q
     if F is not None and exact_factor:
         # undamped: Jacobi SVD of an exact stiffness factor (high relative accuracy)
-        sol = undamped_svd(F, Mr, rigid_q)
+        sol = undamped_svd(F, Mr, rigid_q, svd_factor(F, Mr, *asm.mass_factor))
     elif not first_order:
         # undamped flexible blades (possibly indefinite: spin-softening divergence)
         R = None if rigid_q is None else rigid_q.reshape(-1, 1)
@@ -132,9 +119,9 @@ def modes(model, rpm=0.0, count=None, fmax=None, method="mcs", rotor=None, blade
         sol = None
         with np.errstate(all="ignore"):     # a lost root (s = 0, inf): certified below
             if blades == "flexible":                  # stiff pencil: flexibility form
-                sol = damped_flexibility(Mt, Ct, Kt, basis.free_root, rigid_damped)
+                sol = damped_flexibility(Mt, Ct, Kt, basis.free_root, rigid_damped, False)
             if sol is None:
-                sol = damped_twist(Mt, Ct, Kt, basis.free_root, rigid_damped)
+                sol = damped_twist(Mt, Ct, Kt, basis.free_root, rigid_damped, False)
             sol = _refined(sol, Mt, Ct, Kt)
         sol, E, certificate = _certified_first_order(model, blades, sol, (Mt, Ct, Kt), E @ L,
                                                      (Mr, Cr, Kr), E, names, rigid_phys)
@@ -145,26 +132,23 @@ def modes(model, rpm=0.0, count=None, fmax=None, method="mcs", rotor=None, blade
             x = np.array([rigid_phys.get(name, 0.0) for name in names])  # blades do not lag
             R = np.linalg.lstsq(E, x, rcond=None)[0].reshape(-1, 1)
         with np.errstate(all="ignore"):
-            sol = _refined(damped(Mr, Cr, Kr, R), Mr, Cr, Kr)
+            sol = _refined(damped(Mr, Cr, Kr, R, residual=False), Mr, Cr, Kr)
         sol, E, certificate = _certified_first_order(model, blades, sol, (Mr, Cr, Kr), E,
                                                      (Mr, Cr, Kr), E, names, rigid_phys)
     if not (np.all(np.isfinite(sol.s)) and np.all(np.isfinite(sol.q))):
         raise RotortrainError("numerical failure: the eigen-solution is not finite (are the "
                               "model's values within a sane range?)")
     X = E @ sol.q
-    grounded = _grounded_disks(model)
-    X[[i for i, name in enumerate(names) if name in grounded], :] = 0.0   # exact (RCS: 1e-16)
-    row = {name: i for i, name in enumerate(names)}
-    reported = [name for name in coordinate_names(file_model, choose_representation(
-        model, rotor), blades, elements) if not is_internal(name)]   # the file's order
-    X = X[[row[name] for name in reported]]
+    zero, rows, reported = asm.expansion
+    X[zero, :] = 0.0                                      # exact (RCS: 1e-16)
+    X = X[rows]
     X = X if first_order else X.real
     diagnostics = {
         "method": method,
-        "rotor": choose_representation(model, rotor) if model.rotors else None,
+        "rotor": asm.representation if model.rotors else None,
         "blades": blades if model.rotors else None,
         "dof": int(Mr.shape[0]),
-        "constraints": int(rcs_jacobian(model).shape[0]) if method == "rcs" else 0,
+        "constraints": asm.constraints,
         "rigid_body_modes": int(sol.rigid.sum()),
         "first_order": first_order,
         "eigen_solver": ("QZ, first-order form" if first_order else
@@ -180,8 +164,10 @@ def modes(model, rpm=0.0, count=None, fmax=None, method="mcs", rotor=None, blade
         diagnostics["backward_errors"] = [float(eta[i]) for i in order]
         diagnostics["max_backward_error"] = float(np.max(eta, initial=0.0))
         diagnostics["max_error_estimate"] = float(np.max(err, initial=0.0))
+    if asm.shafts is None:
+        asm.shafts = shaft_arrays(file_model, reported)
     return _result(file_model, rpm, sol.s, X, reported, sol.rigid, first_order, count, fmax,
-                   diagnostics)
+                   diagnostics, asm.shafts)
 
 
 def _refined(sol, M, C, K):
@@ -223,7 +209,7 @@ def _certified_first_order(model, blades, sol, pencil_mck, E, q_mck, Eq, names, 
         if finite:
             guesses.append((sol.s[live], np.linalg.lstsq(Ef, E @ sol.q[:, live], rcond=None)[0]))
         with np.errstate(all="ignore"):
-            qz = damped(Mf, Cf, Kf, R)
+            qz = damped(Mf, Cf, Kf, R, residual=False)
         guesses.append((qz.s[~qz.rigid], qz.q[:, ~qz.rigid]))
         try:
             s, X, err = pencil_dense.solve(Mf, Cf, Kf, guesses, 2 * Mf.shape[0] - zeros,
@@ -259,7 +245,7 @@ def _damped_lumped(model, method, Mr, Cr, Kr, E, rigid_phys):
         if rigid_phys is not None:
             x = np.array([rigid_phys[d.id] for d in model.disks])
             R = np.linalg.lstsq(E, x, rcond=None)[0].reshape(-1, 1)
-        sol = damped(Mr, Cr, Kr, R)
+        sol = damped(Mr, Cr, Kr, R, residual=False)
         q = np.linalg.lstsq(T, E @ sol.q[:, ~sol.rigid], rcond=None)[0]
         return sol.s[~sol.rigid], P.from_q(q)
 

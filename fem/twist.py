@@ -101,6 +101,12 @@ def stiffness_factor(model, n_extra: int, K_q: np.ndarray) -> np.ndarray | None:
     """F with K_q = F^T F (None when the blade block is indefinite: spin-softening divergence) in the MCS coordinates, assembled exactly: one row per shaft,
     sqrt(k) (f_b e_B - f_a e_A) (f the gear factors, grounded groups dropped), then rows for
     the blade-coordinate block of K_q (sqrt(k) on the diagonal when it is diagonal)."""
+    return with_blade_rows(*shaft_factor_rows(model, n_extra), n_extra, K_q)
+
+
+def shaft_factor_rows(model, n_extra: int) -> tuple[list, int]:
+    """(rows, n_q): the shaft rows of :func:`stiffness_factor` (they do not depend on the
+    rotor speed) and their length."""
     free, col, group_of, factor = group_columns(model)
     n_q = len(free) + n_extra
     rows = []
@@ -112,16 +118,28 @@ def stiffness_factor(model, n_extra: int, K_q: np.ndarray) -> np.ndarray | None:
             if g in col:
                 row[col[g]] += sign * root_k * factor[disk_id]
         rows.append(row)
-    blade = _blade_rows(n_q, n_extra, K_q)
+    return rows, n_q
+
+
+def with_blade_rows(shaft_rows, n: int, n_extra: int, K) -> np.ndarray | None:
+    """The factor F [rows, n]: ``shaft_rows`` (a list of rows of length n, or an array
+    [h, n]), then the rows of the blade-coordinate block (the last n_extra) of K
+    (:func:`_blade_rows`); None when that block is indefinite."""
+    blade = _blade_rows(n, n_extra, K)
     if blade is None:
         return None
-    rows += blade
-    return np.array(rows).reshape(len(rows), n_q)
+    return np.concatenate([np.asarray(shaft_rows, float).reshape(-1, n), blade])
 
 
 def physical_stiffness_factor(model, n_extra: int, K_phys: np.ndarray) -> np.ndarray | None:
     """F with K = F^T F over the physical coordinates (disk angles, then blade coordinates):
     sqrt(k) (e_b - e_a) per shaft, no gear or ground information (that is in the RCS basis)."""
+    return with_blade_rows(*physical_shaft_rows(model, n_extra), n_extra, K_phys)
+
+
+def physical_shaft_rows(model, n_extra: int) -> tuple[list, int]:
+    """(rows, n): the shaft rows of :func:`physical_stiffness_factor` (speed-independent)
+    and their length."""
     n = len(model.disks) + n_extra
     index = {d.id: i for i, d in enumerate(model.disks)}
     rows = []
@@ -130,27 +148,27 @@ def physical_stiffness_factor(model, n_extra: int, K_phys: np.ndarray) -> np.nda
         row[index[s.between[1]]] += np.sqrt(s.stiffness)
         row[index[s.between[0]]] -= np.sqrt(s.stiffness)
         rows.append(row)
-    blade = _blade_rows(n, n_extra, K_phys)
-    if blade is None:
-        return None
-    rows += blade
-    return np.array(rows).reshape(len(rows), n)
+    return rows, n
 
 
 def _blade_rows(n, n_extra, K):
-    """Rows whose Gram matrix is the blade-coordinate block (the last n_extra) of K, or None
-    when that block is indefinite."""
-    rows = []
+    """Rows [n_extra, n] whose Gram matrix is the blade-coordinate block (the last n_extra)
+    of K, or None when that block is indefinite."""
+    rows = np.zeros((n_extra, n))
     if n_extra:
         block = K[-n_extra:, -n_extra:]
-        if np.count_nonzero(block - np.diag(np.diag(block))) == 0:
-            lam, vecs = np.diag(block).copy(), np.eye(n_extra)
+        lam = np.diagonal(block)
+        diagonal = np.count_nonzero(block) == np.count_nonzero(lam)
+        if diagonal:
+            lam = lam.copy()
         else:
             lam, vecs = np.linalg.eigh(0.5 * (block + block.T))
         if lam.size and lam.min() < -1e-12 * abs(lam).max():
             return None                                   # indefinite: no real factor
-        for value, vec in zip(np.clip(lam, 0.0, None), vecs.T):
-            row = np.zeros(n)
-            row[n - n_extra:] = np.sqrt(value) * vec
-            rows.append(row)
+        root = np.sqrt(np.clip(lam, 0.0, None))
+        if diagonal:                                      # sqrt(k) on the diagonal
+            j = np.arange(n_extra)
+            rows[j, n - n_extra + j] = root
+        else:
+            rows[:, n - n_extra:] = root[:, None] * vecs.T
     return rows

@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from rotortrain.common import RotortrainError
+from rotortrain.common.blade import harmonic_hz
 
 
 ROOTS_YLABEL = "signed log |F| (pole-free frequency function)"
@@ -251,7 +252,7 @@ def _line_labels(ax, labels, x0, x1, top):
         if x_hit <= x1:
             top_edge.append([(x_hit - x0) / ((x1 - x0) or 1.0), " = ".join(texts), colour])
         else:
-            right_edge.append([per_rev * x1 / 60.0 / top, " = ".join(texts), colour])
+            right_edge.append([harmonic_hz(x1, per_rev) / top, " = ".join(texts), colour])
     for edge in (top_edge, right_edge):
         edge.sort(key=lambda t: t[0])
         for a, b in zip(edge, edge[1:]):
@@ -302,7 +303,7 @@ def campbell_plot(result, path, overlay=None, fmax=None):
     labels = []          # (per_rev, text, colour) of every excitation line
 
     for n in range(1, result.harmonics + 1):
-        ax.plot(sw.values, n * sw.values / 60.0, color="0.45", ls=(0, (5, 4)), lw=0.6,
+        ax.plot(sw.values, harmonic_hz(sw.values, n), color="0.45", ls=(0, (5, 4)), lw=0.6,
                 label="n/rev lines, n = 1.." + str(result.harmonics) if n == 1 else None)
         labels.append((float(n), f"{n}/rev", "0.3"))
     members = list(dict.fromkeys(o.member for o in result.orders))
@@ -310,7 +311,7 @@ def campbell_plot(result, path, overlay=None, fmax=None):
     for m in members:
         lines = [o for o in result.orders if o.member == m]
         for i, o in enumerate(lines):
-            ax.plot(sw.values, o.per_rev * sw.values / 60.0, color=member_colour[m], ls=":",
+            ax.plot(sw.values, harmonic_hz(sw.values, o.per_rev), color=member_colour[m], ls=":",
                     lw=1.3, label=(f"{m} orders {', '.join(f'{x.order:g}' for x in lines)} "
                                    f"(speed {o.speed_ratio:.4g} x)") if i == 0 else None)
             labels.append((o.per_rev, f"{m} {o.order:g}x", member_colour[m]))

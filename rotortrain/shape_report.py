@@ -70,7 +70,7 @@ def summary_lines(result, model) -> list[str]:
         lines.append(f"{i + 1:>4}  " + (f"{kind:<11} " if symmetric else "")
                      + f"{moves:<44} {torque}")
     lines.append("# is the mode number: mode # is result[# - 1] in Python (rigid-body modes "
-                 "count; rotortrain.identify's Measured.mode counts elastic modes only)")
+                 "count; Measured.mode of rotortrain.identify counts elastic modes only)")
     if any(result.damped):
         lines.append("complex shapes (damped or gyroscopic): values are re+im j, the "
                      f"largest entry real; im below {IMAG_SHOWN:g} of |value| not shown")

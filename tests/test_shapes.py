@@ -164,7 +164,7 @@ def test_labels_python_index_and_printed_number_agree(capsys):
     assert main(["modes", "wang_xia_2022", "--count", "4"]) == 0
     out = capsys.readouterr().out
     assert "mode # is result[# - 1] in Python" in out
-    assert "identify's Measured.mode counts elastic modes only" in out
+    assert "Measured.mode of rotortrain.identify counts elastic modes only" in out
 
 
 def test_text_names_the_class_the_disks_and_the_shafts(capsys):

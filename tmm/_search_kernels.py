@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
+from rotortrain.common.numba_cache import njit
 
 kernel = njit(cache=True, error_model="numpy")
 

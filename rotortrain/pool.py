@@ -112,6 +112,8 @@ class _Pool(concurrent.futures.ProcessPoolExecutor):
     def terminate(self):
         """Stop every worker now; pending tasks are cancelled."""
         procs = list((getattr(self, "_processes", None) or {}).values())
+        # taken before shutdown(), which sets the executor's thread attribute to None
+        manager = getattr(self, "_executor_manager_thread", None)
         self.shutdown(wait=False, cancel_futures=True)
         for p in procs:
             with contextlib.suppress(Exception):
@@ -124,7 +126,6 @@ class _Pool(concurrent.futures.ProcessPoolExecutor):
                     p.join(self.grace)
         # the executor's manager thread marks the running tasks' futures broken once it sees
         # the workers gone: wait for it, so that every future is done when this returns
-        manager = getattr(self, "_executor_manager_thread", None)
         if manager is not None:
             with contextlib.suppress(Exception):
                 manager.join(self.grace)

@@ -13,8 +13,12 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --quiet -e '.[test]'
 	touch $(STAMP)
 
+# two pytest-xdist workers (the test extra), capped at the cores there are (at most 2:
+# the suite's kernels are serial and the machine is shared); PYTEST_JOBS=0 runs serially
+PYTEST_JOBS ?= $(shell n=$$(nproc 2>/dev/null || echo 1); [ $$n -gt 2 ] && n=2; echo $$n)
+
 test: $(STAMP)
-	$(BIN)/pytest -q
+	$(BIN)/pytest -q -n $(PYTEST_JOBS)
 
 reproduce: $(STAMP)
 	$(BIN)/rotortrain reproduce --out out/report

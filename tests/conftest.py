@@ -19,6 +19,28 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 import pytest  # noqa: E402
 
 
+def pytest_configure(config):
+    """With pytest-xdist (``make test``: ``-n 2``), in the controller only, before the workers
+    start: compile (cold cache) or load (warm) the TMM kernels once, the lumped and the
+    flexible-blade group of ``benchmarks/_compileprobe.py`` in two processes at once, so that
+    two workers on a fresh clone do not both compile every kernel of the same cache. Warm it
+    costs two interpreters loading the kernels from the cache (a few CPU seconds)."""
+    if hasattr(config, "workerinput") or not getattr(config.option, "numprocesses", None):
+        return
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    probe = Path(__file__).resolve().parents[1] / "benchmarks" / "_compileprobe.py"
+    if not probe.exists():
+        return
+    procs = [subprocess.Popen([sys.executable, str(probe), "--group", group],
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+             for group in ("lumped", "flexible")]
+    for proc in procs:
+        proc.wait()
+
+
 def toml_model(body: str, name: str = "t") -> str:
     """A schema-1 model with the given element tables."""
     return f'schema = 1\nname = "{name}"\ntitle = "test model"\n' + textwrap.dedent(body)

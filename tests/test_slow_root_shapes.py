@@ -144,12 +144,12 @@ def test_slow_lag_damper_root_of_a_rotor_equals_the_fem(tmp_path, lag_damper, re
 
 
 def test_an_unbalanced_shape_is_refused_naming_the_root(tmp_path, monkeypatch):
-    from rotortrain.tmm import _shape_kernels
+    from rotortrain.tmm import _balance_kernels
 
     def no_sweep(tree, damp, s, x):      # as if the two-pass sweep could not do better
         x[:] = 1.0
 
-    monkeypatch.setattr(_shape_kernels, "null_vector", no_sweep)
+    monkeypatch.setattr(_balance_kernels, "null_vector", no_sweep)
     with pytest.raises(RotortrainError, match=r"s = -1e-11.*does not balance.*--solver fem"):
         tmm.modes(_chain(tmp_path, 1e16))
 

@@ -2,12 +2,12 @@
 
 A free drive train (no ground spring) has the rigid rotation x_r at s = 0, and every other
 eigenvector x of s^2 M + s C + K satisfies x_r^T (s M + C) x = 0 (angular momentum balance,
-``_shape_kernels.rigid_defect``). Next to s = 0 -- a slow damper root s ~ -k/c of a
+``_balance_kernels.rigid_defect``). Next to s = 0 -- a slow damper root s ~ -k/c of a
 damper-locked shaft or lag hinge -- D(s) x_r = s^2 M x_r lies below the rounding of the
 stiffness terms, and inverse iteration returns a mix of x_r and the mode (the 3-disk chain
 with a shaft damper of 1e16: the rigid rotation instead of the mode) with a residual of
 round-off size. Such a shape is recomputed by the two-pass impedance sweep
-(``_shape_kernels.null_vector``), which never forms k + s c where it cancels, and kept
+(``_balance_kernels.null_vector``), which never forms k + s c where it cancels, and kept
 only if it balances; a root whose shape cannot be made to balance is refused.
 """
 from __future__ import annotations
@@ -31,7 +31,8 @@ def balance_shapes(cm, s, mult, vec, res):
     its damper) keeps the m - 1 combinations of its block with no rigid part and adds the
     sweep's shape (the one with the hub moving). Raises RotortrainError naming the root
     where no shape balances to REFUSE_TOL."""
-    from . import _shape_kernels as _kernels
+    from . import _balance_kernels as _kernels
+    from ._shape_kernels import residual
 
     treated = []
     if not cm.n_rigid:
@@ -53,7 +54,7 @@ def balance_shapes(cm, s, mult, vec, res):
             if after < before and np.all(np.isfinite(new)):
                 vec[:, col:col + m] = new
                 for q in range(m):
-                    res[col + q] = _kernels.residual(tree, damp, root,
+                    res[col + q] = residual(tree, damp, root,
                                                      np.ascontiguousarray(new[:, q]))
             if min(before, after) > REFUSE_TOL:
                 raise RotortrainError(
@@ -104,7 +105,7 @@ def _balanced_block(tree, damp, root, block):
     (``_blades_apart``) or else the block's columns with the rigid part taken out (m - 1
     combinations where the form x_r^T (s M + C) x vanishes), orthonormal in the
     kinetic-energy inner product sum J conj(x) y as inverse iteration leaves them."""
-    from . import _shape_kernels as _kernels
+    from . import _balance_kernels as _kernels
 
     n, m = block.shape
     x = np.zeros(n, complex)

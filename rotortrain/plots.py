@@ -26,8 +26,8 @@ def pole_free_function(model, f_hz, rpm=0.0, rotor=None):
     f_hz = np.asarray(f_hz, dtype=float)
     sign, log_mag, n_all, n_clamped = rotortrain.tmm.frequency_function(model, 2 * math.pi * f_hz,
                                                                        rpm=rpm, rotor=rotor)
-    # from half the lowest frequency asked for (tmm.poles does not return from omega_lo = 0);
-    # a pole below it keeps one sign of its factor over the whole grid
+    # from half the lowest frequency asked for: a pole below it keeps one sign of its factor
+    # over the whole grid, so it needs no factor
     low = 0.5 * float(np.min(f_hz[f_hz > 0])) if np.any(f_hz > 0) else 1.0
     omega, size = rotortrain.tmm.poles(model, 2 * math.pi * low,
                                        2 * math.pi * float(np.max(f_hz)) * 1.001,

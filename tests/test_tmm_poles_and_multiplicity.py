@@ -106,3 +106,23 @@ def test_damped_identical_branches_give_a_double_complex_root():
     cert = res.diagnostics["winding_certificate"]
     assert any(c["multiplicity"] == 2 and c["winding"] == 2 for c in cert)
     assert res.diagnostics["certificate_ok"]
+
+
+def test_poles_from_zero_end():
+    """tmm.poles from omega_lo = 0 (the bisection's geometric mean sqrt(0 b) = 0 split
+    (0, b] into itself and never returned): the closed-form pole sqrt(k / J2), in a
+    subprocess so that a hang fails the test instead of the suite."""
+    import subprocess
+    import sys
+
+    code = ("import math, rotortrain; from rotortrain.common import from_dict; "
+            "m = from_dict({'schema': 1, 'name': 'two', 'disk': [{'id': 'a', 'inertia': 2.0}, "
+            "{'id': 'b', 'inertia': 0.5}], 'shaft': [{'id': 's', 'between': ['a', 'b'], "
+            "'stiffness': 1.0e4}]}); w, n = rotortrain.tmm.poles(m, 0.0, 1000.0); "
+            "print(repr(float(w[0])), int(n[0]), len(w))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=120)
+    assert out.returncode == 0, out.stderr
+    w, n, count = out.stdout.split()
+    assert (int(n), int(count)) == (1, 1)
+    assert abs(float(w) / math.sqrt(1.0e4 / 0.5) - 1.0) <= 1e-10

@@ -144,7 +144,8 @@ def frequency_function(tree, omegas):
 def clamped_jumps(tree, lo, hi, rtol):
     """Poles of the frequency function in (lo, hi] rad/s: jumps of the clamped count.
 
-    Returns (omega, size) arrays, omega located by bisection to ``rtol`` relative.
+    Returns (omega, size) arrays, omega located by bisection to ``rtol`` relative (from
+    lo = 0 the first splits halve (0, hi]; a jump at 0 itself ends after ~1075 halvings, at 0).
     """
     nf = tree.kind.shape[0]
     acc = np.zeros(nf)
@@ -164,7 +165,9 @@ def clamped_jumps(tree, lo, hi, rtol):
             size[found] = cb - ca
             found += 1
             continue
-        m = math.sqrt(a * b) if b > 4.0 * a else 0.5 * (a + b)
+        # geometric mean, or halving from a = 0 (sqrt(0 b) = 0 would split (0, b] into
+        # itself and bisect forever: tmm.poles(model, 0.0, ...) hung)
+        m = (math.sqrt(a * b) if a > 0.0 else 0.5 * b) if b > 4.0 * a else 0.5 * (a + b)
         cm = count_real(tree, m * m, acc, tops)[1]
         stack.append((m, b, cm, cb))
         stack.append((a, m, ca, cm))

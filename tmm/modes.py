@@ -350,8 +350,14 @@ def _damped(model, cm, rpm, count, fmax):
     if not (model.damped or np.any(cm.damping.c_disk > 0)) and not cm.cyclic_damped:
         return _undamped_gyroscopic(model, cm, rpm, count, fmax)
     from . import _cyclic_kernels
-    # only the kernels this path calls; two calls, not a wrapper kernel (see above)
-    _coldstart.notice(_damped_kernels.damped_modes, _cyclic_kernels.cyclic_modes)
+    # only the kernels this path calls; two calls, not a wrapper kernel (see above), and the
+    # momentum check of the shapes of a free model (slow_shapes)
+    if cm.n_rigid:
+        from . import _balance_kernels
+        _coldstart.notice(_damped_kernels.damped_modes, _cyclic_kernels.cyclic_modes,
+                          _balance_kernels.rigid_defect)
+    else:
+        _coldstart.notice(_damped_kernels.damped_modes, _cyclic_kernels.cyclic_modes)
     tree_out = _damped_kernels.damped_modes(
         cm.tree, cm.damping, cm.skeleton, cm.n_dof, cm.n_rigid, cm.n_zero_roots, cm.omega_lo,
         cm.omega_hi, RTOL_BISECT, MAX_SWEEPS)

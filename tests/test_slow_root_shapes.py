@@ -21,6 +21,8 @@ from scipy.linalg import subspace_angles
 import rotortrain
 from rotortrain import fem, tmm
 from rotortrain.common.errors import RotortrainError
+# the rotor on a 3-disk chain of the huge-damper tests (lag damper 1e12, shafts 1e6 / 4e6)
+from test_tmm_large_dampers import ROTOR, chain, toml_text
 
 J = (1.0, 2.0, 3.0)
 K = (1.0e5, 2.0e5)
@@ -154,48 +156,13 @@ def test_an_unbalanced_shape_is_refused_naming_the_root(tmp_path, monkeypatch):
         tmm.modes(_chain(tmp_path, 1e16))
 
 
-ROTOR_ON_A_CHAIN = """schema = 1
-name = "rotor_on_a_chain"
-[[disk]]
-id = "d1"
-inertia = 1.0
-[[disk]]
-id = "d2"
-inertia = 2.0
-[[disk]]
-id = "hub"
-inertia = 3.0
-[[shaft]]
-id = "s1"
-between = ["d1", "d2"]
-stiffness = 1.0e6
-[[shaft]]
-id = "s2"
-between = ["d2", "hub"]
-stiffness = 4.0e6
-[[rotor]]
-id = "r1"
-hub = "hub"
-blades = 3
-root = "hinged"
-root_radius = 0.3
-lag_spring = 2.0e5
-lag_damper = 1.0e12
-[rotor.rigid_blade]
-J_xixi = 256.0
-J_xipsi = 284.8
-J_psipsi = 317.0
-S_xi = 96.0
-"""
-
-
 def test_slow_lag_damper_root_far_from_the_top_equals_the_fem(tmp_path):
     """The locked hinge two shafts below the tree's top: the blade pivot's rounding makes
     the whole subtree under the top unknown, so the angles down to the hub come from the
     parents' side (the whole train turning together) and the blade's from the hub's
     balance; the FEM (certified pencil) agrees to 1e-9 on every shape."""
     path = tmp_path / "rotor_on_a_chain.toml"
-    path.write_text(ROTOR_ON_A_CHAIN)
+    path.write_text(toml_text(chain(0.0, last="hub")) + ROTOR)
     model = rotortrain.load(str(path))
     t, f = tmm.modes(model), fem.modes(model)
     assert np.allclose(t.eigenvalues, f.eigenvalues, rtol=1e-12, atol=0)

@@ -185,14 +185,13 @@ def null_vector(tree, damp, s, x):
     impedance is nearest zero relative to its rounding carries the mode (the others 0).
     """
     nf = tree.kind.shape[0]
-    eps = 2.220446049250313e-16
     zd = np.zeros(nf, np.complex128)
     ed = np.zeros(nf)
     ct = np.zeros(nf, np.complex128)      # term of station i in its parent's zd
     ce = np.zeros(nf)
     for i in range(nf):
         zd[i] = local_impedance(tree, damp, i, s)
-        ed[i] = eps * (tree.k_ground[i] + abs(s) * (damp.c_ground[i] + damp.c_disk[i])
+        ed[i] = EPS * (tree.k_ground[i] + abs(s) * (damp.c_ground[i] + damp.c_disk[i])
                        + abs(s) ** 2 * tree.inertia[i])
     for i in range(nf - 1, -1, -1):
         kd = tree.kind[i]
@@ -242,7 +241,7 @@ def null_vector(tree, damp, s, x):
             else:
                 up[p], eu[p] = _through_blade(tree, p, s, zr[p], er[p])
         base = local_impedance(tree, damp, p, s) + up[p]
-        base_e = (eps * (tree.k_ground[p] + abs(s) * (damp.c_ground[p] + damp.c_disk[p])
+        base_e = (EPS * (tree.k_ground[p] + abs(s) * (damp.c_ground[p] + damp.c_disk[p])
                          + abs(s) ** 2 * tree.inertia[p]) + eu[p])
         tot = 0j
         tot_e = 0.0
@@ -293,7 +292,7 @@ def null_vector(tree, damp, s, x):
             x[i] = tree.n_par[i] * x[p]
         elif kd == SHAFT:
             kap = tree.k_par[i] + s * damp.c_par[i]
-            ek = eps * (tree.k_par[i] + abs(s) * damp.c_par[i])
+            ek = EPS * (tree.k_par[i] + abs(s) * damp.c_par[i])
             d = _nonzero(kap + zd[i])
             dr = _nonzero(kap + zr[i])
             err_child = ek / abs(kap) + (ek + ed[i]) / abs(d)

@@ -6,8 +6,8 @@ from .parameters import get_parameter, parameter_keys, with_parameters
 from .errors import ModelError, RotortrainError
 from .results import ModalResult, Mode
 from .schema import from_dict, load_file, loads, loads_json
-from .topology import KinematicGroup, kinematic_groups, rigid_body_shape
+from .topology import KinematicGroup, Spring, kinematic_groups, rigid_body_shape, springs
 
 __all__ = ["BladeSegment", "Disk", "Gear", "Model", "RigidBlade", "Rotor", "Shaft",
            "ModelError", "RotortrainError", "ModalResult", "Mode", "from_dict", "load_file",
-           "loads", "loads_json", "replace_element", "model_to_dict", "get_parameter", "parameter_keys", "with_parameters", "KinematicGroup", "kinematic_groups", "rigid_body_shape"]
+           "loads", "loads_json", "replace_element", "model_to_dict", "get_parameter", "parameter_keys", "with_parameters", "KinematicGroup", "kinematic_groups", "rigid_body_shape", "Spring", "springs"]

@@ -35,15 +35,27 @@ class Shaft:
 
 @dataclass(frozen=True)
 class Gear:
-    """Ideal rigid mesh (seed eq. 2-3): angle of ``between[1]`` = ratio x angle of ``between[0]``.
+    """Gear mesh: ideal rigid (seed eq. 2-3): angle of ``between[1]`` = ratio x angle of
+    ``between[0]``; or elastic when ``mesh_stiffness`` is given.
 
     teeth: (N_first, N_second) when given as teeth, so that ratio = N_first / N_second.
+    mesh_stiffness: N m/rad, referred to the first member ``between[0]`` (None: rigid);
+    mesh_damping: N m s/rad, same reference. An elastic mesh is a torsional spring with
+    potential 1/2 K (theta_2 / ratio - theta_1)^2 (and dissipation 1/2 C (d/dt of the same
+    twist)^2); the speed ratio through it is still ``ratio``.
     """
 
     id: str
     between: tuple[str, str]
     ratio: float
     teeth: tuple[int, int] | None = None
+    mesh_stiffness: float | None = None
+    mesh_damping: float = 0.0
+
+    @property
+    def elastic(self) -> bool:
+        """True for an elastic mesh (a spring, no kinematic constraint)."""
+        return self.mesh_stiffness is not None
 
 
 @dataclass(frozen=True)
@@ -119,6 +131,7 @@ class Model:
 
     @property
     def damped(self) -> bool:
-        """True when any disk, shaft or blade root carries a damper."""
+        """True when any disk, shaft, gear mesh or blade root carries a damper."""
         return (any(d.damping > 0 for d in self.disks) or any(s.damping > 0 for s in self.shafts)
+                or any(g.mesh_damping > 0 for g in self.gears)
                 or any(c > 0 for r in self.rotors for c in r.lag_damper))

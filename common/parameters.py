@@ -1,7 +1,8 @@
 """Named model parameters, keyed element-id.field (SI), for updating and sensitivities.
 
 Keys: ``DISK.inertia``, ``DISK.damping``, ``SHAFT.stiffness``, ``SHAFT.damping``,
-``GEAR.ratio``, ``ROTOR.k_xi`` (lag_spring), ``ROTOR.c_xi`` (lag_damper, every blade),
+``GEAR.ratio``, ``GEAR.mesh_stiffness`` / ``GEAR.mesh_damping`` (elastic meshes only, N m/rad
+and N m s/rad referred to the gear's first member), ``ROTOR.k_xi`` (lag_spring), ``ROTOR.c_xi`` (lag_damper, every blade),
 ``ROTOR.J_xixi`` / ``.J_xipsi`` / ``.J_psipsi`` / ``.S_xi`` (the rigid blade; a rotor given
 by segments gets an equivalent ``rigid_blade`` from eq. 31-34 when one is set) and
 ``ROTOR.root_radius``, and the derived ``ROTOR.coupling`` = J_xipsi / sqrt(J_xixi J_psipsi)
@@ -20,7 +21,8 @@ from .errors import RotortrainError
 
 _DISK = ("inertia", "damping")
 _SHAFT = ("stiffness", "damping")
-_GEAR = ("ratio",)
+_GEAR = ("ratio", "mesh_stiffness", "mesh_damping")
+_MESH = ("mesh_stiffness", "mesh_damping")
 _BLADE = ("J_xixi", "J_xipsi", "J_psipsi", "S_xi")
 _ROTOR = ("k_xi", "c_xi", "root_radius") + _BLADE + ("coupling",)
 _SEGMENT = ("mass", "lag_stiffness")
@@ -74,6 +76,10 @@ def _split(model, key):
                 if field not in allowed:
                     raise RotortrainError(f"{kind[:-1]} '{eid}' has no parameter '{field}' "
                                           f"(parameters: {', '.join(allowed)})")
+                if field in _MESH and not el.elastic:
+                    raise RotortrainError(f"gear '{eid}' is a rigid mesh: it has no parameter "
+                                          f"'{field}' (give mesh_stiffness in the model file "
+                                          "for an elastic mesh)")
                 return kind, el, field
     raise RotortrainError(f"parameter {key!r}: no element '{eid}' in model '{model.name}'")
 
@@ -82,7 +88,7 @@ def parameter_keys(model) -> list[str]:
     """Every parameter of the model, in file order."""
     keys = [f"{d.id}.{f}" for d in model.disks for f in _DISK]
     keys += [f"{s.id}.{f}" for s in model.shafts for f in _SHAFT]
-    keys += [f"{g.id}.{f}" for g in model.gears for f in _GEAR]
+    keys += [f"{g.id}.{f}" for g in model.gears for f in _GEAR if g.elastic or f not in _MESH]
     keys += [f"{r.id}.{f}" for r in model.rotors for f in _ROTOR]
     keys += segment_keys(model)
     return keys
@@ -145,7 +151,7 @@ def with_parameters(model, values: dict):
             segments[index] = dataclasses.replace(segments[index], **{name: value})
             model = replace_element(model, el.id, validate=False, segments=tuple(segments))
             continue
-        allow_zero = field in ("damping", "c_xi", "k_xi", "root_radius")
+        allow_zero = field in ("damping", "c_xi", "k_xi", "root_radius", "mesh_damping")
         if not (value >= 0 if allow_zero else value > 0):
             raise RotortrainError(f"parameter {key} must be {'>= 0' if allow_zero else '> 0'} "
                                   f"(got {value!r})")
@@ -172,7 +178,8 @@ def with_parameters(model, values: dict):
 
 # --- eigen-sensitivity parameters (shared by fem.sensitivity and tmm.sensitivity) ----------
 SENSITIVITY_FIELDS = ("inertia", "damping", "stiffness", "ratio", "J_xixi", "J_xipsi",
-                      "J_psipsi", "S_xi", "k_xi", "c_xi", "speed", "mass", "lag_stiffness")
+                      "J_psipsi", "S_xi", "k_xi", "c_xi", "speed", "mass", "lag_stiffness",
+                      "mesh_stiffness", "mesh_damping")
 _RIGID_ONLY = _BLADE                         # not used by a flexible blade
 
 

@@ -22,7 +22,7 @@ _TOP_KEYS = {"schema", "name", "title", "provenance", "disk", "shaft", "gear", "
              "symmetry"}
 _DISK_KEYS = {"id", "inertia", "damping", "grounded"}
 _SHAFT_KEYS = {"id", "between", "stiffness", "damping"}
-_GEAR_KEYS = {"id", "between", "teeth", "ratio"}
+_GEAR_KEYS = {"id", "between", "teeth", "ratio", "mesh_stiffness", "mesh_damping"}
 _ROTOR_KEYS = {"id", "hub", "blades", "root", "root_radius", "lag_spring", "lag_damper",
                "segment", "rigid_blade"}
 _SEGMENT_KEYS = {"span", "mass", "lag_stiffness"}
@@ -338,8 +338,16 @@ def _gear(ctx, t, seen, disk_ids, number):
     if has_teeth == has_ratio:
         raise ctx.error("give exactly one of 'teeth' = [N1, N2] or 'ratio'", el,
                         "teeth" if has_teeth else "ratio")
+    mesh = {}
+    if "mesh_stiffness" in t:
+        mesh["mesh_stiffness"] = ctx.number(t, "mesh_stiffness", el)
+        mesh["mesh_damping"] = ctx.number(t, "mesh_damping", el, required=False,
+                                          minimum="nonnegative")
+    elif "mesh_damping" in t:
+        raise ctx.error("is given without 'mesh_stiffness': a rigid mesh has no damper (give "
+                        "mesh_stiffness = K, N m/rad, for an elastic mesh)", el, "mesh_damping")
     if has_ratio:
-        return Gear(id=eid, between=between, ratio=ctx.number(t, "ratio", el))
+        return Gear(id=eid, between=between, ratio=ctx.number(t, "ratio", el), **mesh)
     teeth = t["teeth"]
     if (not isinstance(teeth, list) or len(teeth) != 2
             or not all(isinstance(n, int) and not isinstance(n, bool) for n in teeth)):
@@ -347,7 +355,8 @@ def _gear(ctx, t, seen, disk_ids, number):
     if not all(0 < n <= MAX_TEETH for n in teeth):
         raise ctx.error(f"tooth counts must be > 0 and <= {MAX_TEETH} (got {_show(teeth)})", el,
                         "teeth")
-    return Gear(id=eid, between=between, ratio=teeth[0] / teeth[1], teeth=(teeth[0], teeth[1]))
+    return Gear(id=eid, between=between, ratio=teeth[0] / teeth[1], teeth=(teeth[0], teeth[1]),
+                **mesh)
 
 
 def _rotor(ctx, t, seen, disk_ids, number):

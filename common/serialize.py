@@ -22,7 +22,9 @@ def model_to_dict(model) -> dict:
             t["damping"] = s.damping
         out["shaft"].append(t)
     out["gear"] = [{"id": g.id, "between": list(g.between),
-                    **({"teeth": list(g.teeth)} if g.teeth is not None else {"ratio": g.ratio})}
+                    **({"teeth": list(g.teeth)} if g.teeth is not None else {"ratio": g.ratio}),
+                    **({"mesh_stiffness": g.mesh_stiffness} if g.elastic else {}),
+                    **({"mesh_damping": g.mesh_damping} if g.mesh_damping else {})}
                    for g in model.gears]
     out["rotor"] = []
     for r in model.rotors:

@@ -35,6 +35,29 @@ class KinematicGroup:
     grounded: bool
 
 
+@dataclass(frozen=True)
+class Spring:
+    """A torsional spring of the description between disks a = between[0], b = between[1]:
+    potential 1/2 stiffness (weight theta_b - theta_a)^2 (N m/rad) and the damper likewise
+    (N m s/rad). A shaft has weight 1; an elastic gear mesh 1 / ratio (stiffness and damping
+    referred to its first member)."""
+
+    id: str
+    kind: str              # "shaft" or "gear"
+    between: tuple[str, str]
+    stiffness: float
+    damping: float
+    weight: float
+
+
+def springs(model) -> list[Spring]:
+    """Every shaft (model order), then every elastic gear mesh (model order)."""
+    out = [Spring(s.id, "shaft", s.between, s.stiffness, s.damping, 1.0) for s in model.shafts]
+    out += [Spring(g.id, "gear", g.between, g.mesh_stiffness, g.mesh_damping, 1.0 / g.ratio)
+            for g in model.gears if g.elastic]
+    return out
+
+
 def _edges(model):
     """(element id, kind, first disk, second disk, ratio) for every shaft and gear."""
     out = [(s.id, "shaft", s.between[0], s.between[1], 1.0) for s in model.shafts]
@@ -158,7 +181,8 @@ def _path(adj, a, b):
 
 
 def kinematic_groups(model) -> list[KinematicGroup]:
-    """Groups of disks joined by gears, in order of each group's first disk in the file.
+    """Groups of disks joined by rigid gears (an elastic mesh is a spring: its two members
+    move apart), in order of each group's first disk in the file.
 
     A group is grounded if any member disk is grounded (seed: every disk geared to a
     grounded one is fixed too). Computed once per model (a Model is immutable; a derived
@@ -178,6 +202,8 @@ def _kinematic_groups(model) -> list[KinematicGroup]:
     grounded = {d.id for d in model.disks if d.grounded}
     gear_adj = {d.id: [] for d in model.disks}
     for g in model.gears:
+        if g.elastic:
+            continue
         a, b = g.between
         gear_adj[a].append((b, g.ratio))
         gear_adj[b].append((a, 1.0 / g.ratio))
@@ -202,7 +228,7 @@ def _kinematic_groups(model) -> list[KinematicGroup]:
 def rigid_body_shape(model) -> dict[str, float] | None:
     """The rigid-body rotation of a free model (angles, first disk = 1), or None if grounded.
 
-    Shafts carry no twist and gears scale the angle by their ratio. The model is a
+    Shafts and elastic meshes carry no twist and gears scale the angle by their ratio. The model is a
     connected tree, so there is at most one rigid-body degree of freedom.
     """
     if any(d.grounded for d in model.disks):

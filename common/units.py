@@ -23,6 +23,8 @@ SI_UNITS = {
     "inertia": ("kg*m^2", "kg m^2"),              # disk
     "stiffness": ("N*m/rad", "N m/rad"),          # shaft
     "damping": ("N*m*s/rad", "N m s/rad"),        # disk (to ground) and shaft
+    "mesh_stiffness": ("N*m/rad", "N m/rad"),     # elastic gear, referred to between[0]
+    "mesh_damping": ("N*m*s/rad", "N m s/rad"),   # elastic gear, referred to between[0]
     "root_radius": ("m", "m"),                    # rotor
     "lag_spring": ("N*m/rad", "N m/rad"),         # rotor, per blade
     "lag_damper": ("N*m*s/rad", "N m s/rad"),     # rotor, per blade

@@ -49,7 +49,13 @@ def gear_text(g) -> str:
         how = f"{b} turns {number(1 / m)} x slower than {a}{turn} ({number(1 / m)}:1 reduction)"
     else:
         how = f"{b} turns {number(m)} x as fast as {a}{turn} (1:{number(m)} step-up)"
-    return f"{g.id}  {a} -> {b}  ratio {number(r)}{teeth}: {how}"
+    mesh = ""
+    if g.elastic:
+        mesh = f"; elastic mesh {number(g.mesh_stiffness)} N m/rad"
+        if g.mesh_damping:
+            mesh += f", {number(g.mesh_damping)} N m s/rad"
+        mesh += f" (referred to {a})"
+    return f"{g.id}  {a} -> {b}  ratio {number(r)}{teeth}: {how}{mesh}"
 
 
 def summary(model, refer_to=None) -> str:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from rotortrain.common import RotortrainError
+from rotortrain.common import RotortrainError, springs
 from rotortrain.common.blade import rotor_coordinate_names
 from rotortrain.common.limits import MAX_FLEXIBLE_COORDINATES
 
@@ -60,8 +60,9 @@ def physical_matrices(model, omega=0.0, representation="collective", blades="rig
     """Inertia M (kg m^2), damping C (N m s/rad) and stiffness K (N m/rad).
 
     Disks give diagonal inertia and damping to ground; each shaft adds k [[1, -1], [-1, 1]]
-    (and its damper likewise) between its two disks. Gears add nothing here: they are
-    constraints (see constraints.py). Each rotor adds its local matrices (fem.rotor, or
+    (and its damper likewise) between its two disks, each elastic gear mesh K [[1, -1/n],
+    [-1/n, 1/n^2]] (n its ratio, K referred to its first member). Rigid gears add nothing
+    here: they are constraints (see constraints.py). Each rotor adds its local matrices (fem.rotor, or
     fem.beam for flexible blades) on its hub disk and its own blade coordinates; omega is the
     rotor speed in rad/s.
     """
@@ -72,8 +73,10 @@ def physical_matrices(model, omega=0.0, representation="collective", blades="rig
 
 
 def base_matrices(model, n):
-    """(M, C, K) [n, n] of the disks and shafts alone (the speed-independent part of
-    :func:`physical_matrices`; the rotors' blocks are added by :func:`add_rotors`)."""
+    """(M, C, K) [n, n] of the disks, shafts and elastic gear meshes alone (the
+    speed-independent part of :func:`physical_matrices`; the rotors' blocks are added by
+    :func:`add_rotors`). A spring of weight w (``common.springs``: 1 for a shaft, 1 / ratio
+    for a mesh) adds k v v^T with v = w e_b - e_a."""
     idx = disk_index(model)
     n_disks = len(model.disks)
     M = np.zeros((n, n))
@@ -81,13 +84,14 @@ def base_matrices(model, n):
     K = np.zeros((n, n))
     M[:n_disks, :n_disks] = np.diag([d.inertia for d in model.disks])
     C[:n_disks, :n_disks] = np.diag([d.damping for d in model.disks])
-    for s in model.shafts:
+    for s in springs(model):
         a, b = idx[s.between[0]], idx[s.between[1]]
+        w = s.weight
         for mat, value in ((K, s.stiffness), (C, s.damping)):
             mat[a, a] += value
-            mat[b, b] += value
-            mat[a, b] -= value
-            mat[b, a] -= value
+            mat[b, b] += value * w * w             # (w = 1: exact, the shaft's numbers)
+            mat[a, b] -= value * w
+            mat[b, a] -= value * w
     return M, C, K
 
 

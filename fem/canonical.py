@@ -56,6 +56,9 @@ def _edge_label(kind, el, forward):
         return (0, el.stiffness, el.damping, 0.0, ())
     ratio = el.ratio if forward else 1.0 / el.ratio
     teeth = () if el.teeth is None else (tuple(el.teeth) if forward else tuple(el.teeth[::-1]))
+    if el.elastic:       # the mesh referred to the parent: K / ratio^2 from the second member
+        scale = 1.0 if forward else 1.0 / el.ratio ** 2
+        return (2, el.mesh_stiffness * scale, el.mesh_damping * scale, ratio, teeth)
     return (1, 0.0, 0.0, ratio, teeth)
 
 
@@ -77,8 +80,8 @@ def _build(model):
     shafts, gears = [], []
     for i in order[1:]:
         p, kind, el, forward = parent_edge[i]          # forward: between = [parent, child]
-        if not forward:
-            if kind == "shaft":
+        if not forward and not (kind == "gear" and el.elastic):   # (an elastic mesh keeps its
+            if kind == "shaft":                                   # file reference side)
                 el = dataclasses.replace(el, between=el.between[::-1])
             elif el.teeth is not None:
                 el = dataclasses.replace(el, between=el.between[::-1], teeth=el.teeth[::-1],

@@ -2,9 +2,10 @@
 
 * Minimal coordinate set (MCS, seed eq. 4-7): one coordinate per free kinematic group,
   physical angles X = T psi with T built from the gear ratios.
-* Redundant coordinate set (RCS, seed eq. 8-9): every disk keeps its angle, each gear adds
-  one constraint row phi_/X X = 0 (N_2 psi_2 - N_1 psi_1 = 0 with teeth, else
-  psi_2 - n psi_1 = 0), each grounded disk psi = 0; the constrained eigenproblem is solved on
+* Redundant coordinate set (RCS, seed eq. 8-9): every disk keeps its angle, each rigid gear
+  adds one constraint row phi_/X X = 0 (N_2 psi_2 - N_1 psi_1 = 0 with teeth, else
+  psi_2 - n psi_1 = 0), each grounded disk psi = 0 (an elastic mesh is a spring of
+  fem.assemble: no row, no multiplier); the constrained eigenproblem is solved on
   the null space of phi_/X, which is what the Lagrange multipliers of eq. 9c enforce.
 
 Blade coordinates of rotors (after the disks) are unconstrained in both.
@@ -39,6 +40,8 @@ def rcs_jacobian(model, n_extra=0) -> np.ndarray:
     n = len(model.disks) + n_extra
     rows = []
     for g in model.gears:
+        if g.elastic:                    # a spring (fem.assemble), no multiplier
+            continue
         row = np.zeros(n)
         first, second = idx[g.between[0]], idx[g.between[1]]
         if g.teeth is not None:

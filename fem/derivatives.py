@@ -143,8 +143,11 @@ def physical_derivatives(model, key, rpm=0.0, representation="collective", blade
             mat[a, a] = mat[b, b] = 1.0
             mat[a, b] = mat[b, a] = -1.0
             return dM, dC, dK
-    if any(g.id == eid for g in model.gears):
-        return dM, dC, dK                     # gears act through T only (see reduced_derivatives)
+    for g in model.gears:
+        if g.id == eid:
+            if g.elastic:                     # the mesh spring K v v^T, v = e_b / n - e_a
+                _mesh_derivative(g, field, idx, dC, dK)
+            return dM, dC, dK                 # a rigid gear acts through T only (see below)
     start = len(model.disks)
     for r, size in zip(model.rotors, sizes):
         if r.id == eid:
@@ -159,6 +162,24 @@ def physical_derivatives(model, key, rpm=0.0, representation="collective", blade
             return dM, dC, dK
         start += size
     raise RotortrainError(f"no parameter {key!r} in model '{model.name}'")
+
+
+def _mesh_derivative(g, field, idx, dC, dK):
+    """d(C, K)/dp of an elastic mesh (fem.assemble: K v v^T, C v v^T, v = e_b / n - e_a) for
+    p = mesh_stiffness, mesh_damping or ratio n (dv/dn = -e_b / n^2), in place."""
+    a, b = idx[g.between[0]], idx[g.between[1]]
+    v = {a: -1.0, b: 1.0 / g.ratio}
+    if field == "ratio":
+        dv = {b: -1.0 / g.ratio ** 2}
+        for mat, value in ((dK, g.mesh_stiffness), (dC, g.mesh_damping)):
+            for i, vi in v.items():
+                mat[i, b] += value * vi * dv[b]
+                mat[b, i] += value * vi * dv[b]
+        return
+    mat = dK if field == "mesh_stiffness" else dC
+    for i, vi in v.items():
+        for j, vj in v.items():
+            mat[i, j] += vi * vj
 
 
 def _projection_derivative(model, gear_id, n_extra):
@@ -198,7 +219,7 @@ def reduced_derivatives(model, key, rpm=0.0, representation="collective", blades
     n_extra = sum(_rotor_sizes(model, representation, blades, elements))
     dM, dC, dK = physical_derivatives(model, key, rpm, representation, blades, elements)
     eid, field = key.split(".")[0], key.split(".")[-1]
-    if field == "ratio":
+    if field == "ratio" and not any(g.id == eid and g.elastic for g in model.gears):
         T, dT = _projection_derivative(model, eid, n_extra)
         M, C, K = physical_matrices(model, rpm_to_rad_s(rpm), representation, blades, elements)
         return tuple(dT.T @ X @ T + T.T @ X @ dT for X in (M, C, K))

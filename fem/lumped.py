@@ -28,7 +28,7 @@ import math
 import numpy as np
 import scipy.linalg
 
-from rotortrain.common import kinematic_groups, rigid_body_shape
+from rotortrain.common import kinematic_groups, rigid_body_shape, springs
 
 from .constraints import mcs_projection
 from .eigen import svd_factor, undamped_svd
@@ -43,8 +43,9 @@ _ATTR = "_rotortrain_fem_lumped"
 
 def minimal_factor(model):
     """(diag M [n], rows): the minimal coordinates' inertia (J f^2 summed per free group,
-    kg m^2) and the rows of F (K = F^T F), each a dict column -> sqrt(k) (+-f), shafts
-    between two grounded groups dropped; O(n), no dense matrix."""
+    kg m^2) and the rows of F (K = F^T F), each a dict column -> sqrt(k) (w f_b, -f_a) per
+    shaft (w = 1) or elastic gear mesh (w = 1 / ratio), springs between two grounded groups
+    dropped; O(n), no dense matrix."""
     free, col, group_of, factor = group_columns(model)
     m = np.zeros(len(free))
     for dsk in model.disks:
@@ -52,10 +53,10 @@ def minimal_factor(model):
         if g in col:
             m[col[g]] += dsk.inertia * factor[dsk.id] ** 2
     rows = []
-    for sh in model.shafts:
+    for sh in springs(model):                 # shafts, then elastic gear meshes
         row = {}
         root_k = math.sqrt(sh.stiffness)
-        for disk_id, sign in ((sh.between[1], 1.0), (sh.between[0], -1.0)):
+        for disk_id, sign in ((sh.between[1], sh.weight), (sh.between[0], -1.0)):
             g = group_of[disk_id]
             if g in col:
                 row[col[g]] = row.get(col[g], 0.0) + sign * root_k * factor[disk_id]

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rotortrain.common import rigid_body_shape
+from rotortrain.common import rigid_body_shape, springs
 
 from .twist import group_columns, twist_basis
 
@@ -175,19 +175,20 @@ def lumped_pencil(model) -> LumpedPencil:
         if g in col:
             m[col[g]] += d.inertia * factor[d.id] ** 2
             cd[col[g]] += d.damping * factor[d.id] ** 2
-    k = np.array([sh.stiffness for sh in model.shafts], float)
-    c = np.array([sh.damping for sh in model.shafts], float)
+    links = springs(model)                   # shafts, then elastic gear meshes
+    k = np.array([sh.stiffness for sh in links], float)
+    c = np.array([sh.damping for sh in links], float)
     basis = twist_basis(model, 0)
     shape = rigid_body_shape(model)
-    V = np.zeros((len(model.shafts), n))
-    for j, sh in enumerate(model.shafts):
-        for disk_id, sign in ((sh.between[1], 1.0), (sh.between[0], -1.0)):
+    V = np.zeros((len(links), n))
+    for j, sh in enumerate(links):
+        for disk_id, sign in ((sh.between[1], sh.weight), (sh.between[0], -1.0)):
             g = group_of[disk_id]
             if g in col:
                 V[j, col[g]] += sign * factor[disk_id]
     if basis is not None:
-        W = np.zeros((len(model.shafts), basis.L.shape[1]))
-        W[np.arange(len(model.shafts)), basis.shaft_slots] = 1.0
+        W = np.zeros((len(links), basis.L.shape[1]))
+        W[np.arange(len(links)), basis.shaft_slots] = 1.0
         rigid = None
         if basis.free_root:
             rigid = np.zeros(basis.L.shape[1])

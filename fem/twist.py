@@ -1,8 +1,8 @@
 """Shaft-twist coordinates for the minimal coordinate set of a tree.
 
 With q the MCS coordinates (one angle per free kinematic group, then blade coordinates),
-q = L t where t = (root angle of a free model, one twist per shaft psi_b - psi_a, blade
-coordinates). In t the stiffness is diagonal and exact -- k_s on each twist, the rotors' own
+q = L t where t = (root angle of a free model, one twist per shaft psi_b - psi_a and per
+elastic gear mesh psi_b / ratio - psi_a (``common.springs``), blade coordinates). In t the stiffness is diagonal and exact -- k_s on each twist, the rotors' own
 blocks on their coordinates, nothing on the root angle -- so the rigid-body motion separates
 exactly and a stiffness ratio of 1e12 or more loses nothing to cancellation.
 Only defined when at most one kinematic group is grounded (otherwise the shaft twists are
@@ -15,14 +15,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rotortrain.common import kinematic_groups
+from rotortrain.common import kinematic_groups, springs
 
 
 @dataclass
 class TwistBasis:
     L: np.ndarray          # q = L t
     free_root: bool        # t[0] is the rigid-body angle of the root group
-    shaft_slots: list      # index in t of each shaft (model.shafts order)
+    shaft_slots: list      # index in t of each spring (common.springs order: shafts, meshes)
     extra: slice           # blade coordinates in t
 
 
@@ -40,13 +40,14 @@ def twist_basis(model, n_extra: int) -> TwistBasis | None:
     n_q = len(free) + n_extra
     root = grounded[0] if grounded else free[0]
     free_root = not grounded
-    n_t = (1 if free_root else 0) + len(model.shafts) + n_extra
-    slot = {s.id: (1 if free_root else 0) + j for j, s in enumerate(model.shafts)}
+    links = springs(model)
+    n_t = (1 if free_root else 0) + len(links) + n_extra
+    slot = {s.id: (1 if free_root else 0) + j for j, s in enumerate(links)}
     rows = {root: np.zeros(n_t)}                      # q_group as a row over t
     if free_root:
         rows[root][0] = 1.0
     adj = {i: [] for i in range(len(groups))}
-    for s in model.shafts:
+    for s in links:
         a, b = s.between
         adj[group_of[a]].append((s, a, b))
         adj[group_of[b]].append((s, a, b))
@@ -58,16 +59,18 @@ def twist_basis(model, n_extra: int) -> TwistBasis | None:
             c = group_of[child_disk]
             if c in rows:
                 continue
-            # twist t_s = f_b q_B - f_a q_A, solved for the child group
-            row = factor[parent_disk] * rows[p]
+            # twist t_s = w f_b q_B - f_a q_A (w: 1 for a shaft, 1 / ratio for a mesh),
+            # solved for the child group
+            w_parent, w_child = (1.0, s.weight) if sign > 0 else (s.weight, 1.0)
+            row = (w_parent * factor[parent_disk]) * rows[p]
             row[slot[s.id]] += sign
-            rows[c] = row / factor[child_disk]
+            rows[c] = row / (w_child * factor[child_disk])
             todo.append(c)
     L = np.zeros((n_q, n_t))
     for g, j in qpos.items():
         L[j] = rows[g]
     L[len(free):, n_t - n_extra:] = np.eye(n_extra)
-    return TwistBasis(L=L, free_root=free_root, shaft_slots=[slot[s.id] for s in model.shafts],
+    return TwistBasis(L=L, free_root=free_root, shaft_slots=[slot[s.id] for s in links],
                       extra=slice(n_t - n_extra, n_t))
 
 
@@ -75,7 +78,7 @@ def twist_stiffness(model, basis: TwistBasis, K_q: np.ndarray) -> np.ndarray:
     """K in twist coordinates, assembled exactly: k_s on each twist, the blade block of K_q."""
     n_t = basis.L.shape[1]
     K = np.zeros((n_t, n_t))
-    for s, j in zip(model.shafts, basis.shaft_slots):
+    for s, j in zip(springs(model), basis.shaft_slots):
         K[j, j] = s.stiffness
     n_extra = basis.extra.stop - basis.extra.start
     if n_extra:
@@ -110,10 +113,10 @@ def shaft_factor_rows(model, n_extra: int) -> tuple[list, int]:
     free, col, group_of, factor = group_columns(model)
     n_q = len(free) + n_extra
     rows = []
-    for s in model.shafts:
+    for s in springs(model):
         row = np.zeros(n_q)
         root_k = np.sqrt(s.stiffness)
-        for disk_id, sign in ((s.between[1], 1.0), (s.between[0], -1.0)):
+        for disk_id, sign in ((s.between[1], s.weight), (s.between[0], -1.0)):
             g = group_of[disk_id]
             if g in col:
                 row[col[g]] += sign * root_k * factor[disk_id]
@@ -143,9 +146,9 @@ def physical_shaft_rows(model, n_extra: int) -> tuple[list, int]:
     n = len(model.disks) + n_extra
     index = {d.id: i for i, d in enumerate(model.disks)}
     rows = []
-    for s in model.shafts:
+    for s in springs(model):
         row = np.zeros(n)
-        row[index[s.between[1]]] += np.sqrt(s.stiffness)
+        row[index[s.between[1]]] += s.weight * np.sqrt(s.stiffness)
         row[index[s.between[0]]] -= np.sqrt(s.stiffness)
         rows.append(row)
     return rows, n

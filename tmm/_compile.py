@@ -13,6 +13,12 @@ Layout (all arrays C-contiguous, index ``i`` = station in breadth-first order, s
   to ``parent[i]`` with angle(i) = ``n_par[i]`` x angle(parent) (seed eq. 2-3), 3 = a blade
   coordinate xi on the hub ``parent[i]``, coupled to it by the inertia ``-m_par[i]``
   (the off-diagonal -J_xipsi of eq. 35 / 41 / 47);
+* an elastic gear mesh (potential 1/2 K (theta_2 / ratio - theta_1)^2) is two rows: a
+  massless station (inertia 0, not in ``real``) hanging from the parent disk by a shaft row
+  with the mesh referred to the parent (K and C from the first member, K / ratio^2 and
+  C / ratio^2 from the second), then the child disk geared to it (angle x n_par): the
+  spring and gear cases of every kernel, nothing new. The massless station reports in its
+  child's column of ``disk_of`` (written before it: the child's angle wins);
 * ``inertia`` (kg m^2), ``c_disk`` (N m s/rad, disk damper to ground; a blade: its lag
   damper); ``k_ground`` / ``c_ground``: shafts from the station to a disk at rest act as a
   spring and damper to ground (N m/rad, N m s/rad); a blade: k~ = k_xi + e_r Omega0^2 S_xi;
@@ -45,6 +51,7 @@ from rotortrain.common.blade import (choose_representation, rigid_blade,
                                      rotor_coordinate_names, rpm_to_rad_s)
 
 TOP, SHAFT, GEAR, BLADE = 0, 1, 2, 3
+MESH = 4            # (an elastic gear mesh while flattening: becomes a SHAFT then a GEAR row)
 # cyclic rows: J_xixi, c, k~, k Omega0, N/2, column xi_kc, column xi_ks
 CYC_J, CYC_C, CYC_K, CYC_W, CYC_HALF, CYC_COS, CYC_SIN = range(7)
 
@@ -91,6 +98,8 @@ class Compiled(NamedTuple):
     deps: dict                     # key -> [(array, index, derivative)]
     omega0: float                  # rotor speed, rad/s
     free_blades: np.ndarray        # int64: blade stations with k~ = 0 (a zero-frequency mode each)
+    real: np.ndarray = None        # int64: the stations that are disks or blade coordinates
+    #                                (not the massless station of an elastic mesh)
     ints: np.ndarray = None        # int64[4, nf]: parent, kind, comp, tops (padded with -1)
     flts: np.ndarray = None        # float64[8, nf]: k_par, n_par, inertia, k_ground, m_par,
     #                                c_par, c_disk, c_ground (tree and damping are views of
@@ -157,9 +166,21 @@ def _compile(model, omega0, representation) -> Compiled:
                                     (f"{s.id}.damping", "c_ground", 1.0)]
     for g in model.gears:
         a, b = g.between
-        if a in adj:  # both free (a gear never joins a free disk to a grounded one)
-            adj[a].append((b, GEAR, (g, False)))
-            adj[b].append((a, GEAR, (g, True)))
+        if g.elastic and (a in adj) != (b in adj):     # a mesh to a disk at rest: a spring
+            free = a if a in adj else b                # to ground, referred to the free side
+            scale = 1.0 if free == a else 1.0 / g.ratio ** 2
+            local[free]["k_ground"] += g.mesh_stiffness * scale
+            local[free]["c_ground"] += g.mesh_damping * scale
+            local[free]["deps"] += [(f"{g.id}.mesh_stiffness", "k_ground", scale),
+                                    (f"{g.id}.mesh_damping", "c_ground", scale)]
+            if free == b:
+                d_scale = -2.0 / g.ratio ** 3
+                local[free]["deps"] += [(f"{g.id}.ratio", "k_ground", g.mesh_stiffness * d_scale),
+                                        (f"{g.id}.ratio", "c_ground", g.mesh_damping * d_scale)]
+        elif a in adj:  # both free (a rigid gear never joins a free disk to a grounded one)
+            kind = MESH if g.elastic else GEAR
+            adj[a].append((b, kind, (g, False)))
+            adj[b].append((a, kind, (g, True)))
 
     cyclic, cyclic_damped = [], False
     for r in model.rotors:
@@ -221,10 +242,14 @@ def _compile(model, omega0, representation) -> Compiled:
         head = len(rows) - 1
         while head < len(rows):
             me = rows[head][0]
-            for other, kind, el in adj[me]:
+            for other, kind, el in adj.get(me, ()):        # (None: a mesh station)
                 if other not in seen:
                     seen.add(other)
-                    rows.append((other, head, kind, el, True, comp))
+                    if kind == MESH:     # the mesh spring on a massless station, then the gear
+                        rows.append((None, head, SHAFT, el, True, comp))
+                        rows.append((other, len(rows) - 1, GEAR, el, True, comp))
+                    else:
+                        rows.append((other, head, kind, el, True, comp))
             head += 1
 
     nf = len(rows)
@@ -238,6 +263,16 @@ def _compile(model, omega0, representation) -> Compiled:
             deps.setdefault(key, []).append((array, index, float(value)))
 
     for i, (name, _, kind, el, _, _) in enumerate(rows):
+        if name is None:                          # the massless station of an elastic mesh
+            g, inverse = el
+            scale = 1.0 / g.ratio ** 2 if inverse else 1.0      # K referred to the parent
+            arrays["k_par"][i], arrays["c_par"][i] = g.mesh_stiffness * scale, g.mesh_damping * scale
+            dep(f"{g.id}.mesh_stiffness", "k_par", i, scale)
+            dep(f"{g.id}.mesh_damping", "c_par", i, scale)
+            if inverse:
+                dep(f"{g.id}.ratio", "k_par", i, -2.0 * g.mesh_stiffness / g.ratio ** 3)
+                dep(f"{g.id}.ratio", "c_par", i, -2.0 * g.mesh_damping / g.ratio ** 3)
+            continue
         loc = local[name]
         for field in ("inertia", "c_disk", "k_ground", "c_ground", "m_par"):
             arrays[field][i] = loc[field]
@@ -261,7 +296,8 @@ def _compile(model, omega0, representation) -> Compiled:
         dep(f"{rid}.speed", "cyc_K", j, 2.0 * er * omega0 * blade.S_xi)
         dep(f"{rid}.speed", "cyc_W", j, float(k))
 
-    ids = [r[0] for r in rows]
+    # a mesh station reports in its gear station's column (the next row), written after it
+    ids = [r[0] if r[0] is not None else rows[i + 1][0] for i, r in enumerate(rows)]
     i64 = lambda xs: np.ascontiguousarray(xs, dtype=np.int64)    # noqa: E731
     ints = np.full((4, nf), -1, np.int64)
     ints[0] = [r[1] for r in rows]
@@ -285,8 +321,20 @@ def _compile(model, omega0, representation) -> Compiled:
                     n_zero_roots=n_zero, omega_lo=lo, omega_hi=hi, damped=damped,
                     names=names, representation=representation, cyclic=cyc,
                     cyclic_damped=bool(cyclic_damped), deps=deps, omega0=omega0,
-                    free_blades=i64([i for i, r in enumerate(rows)
-                                     if local[r[0]].get("blade") and tree.k_ground[i] == 0.0]))
+                    free_blades=i64([i for i, r in enumerate(rows) if r[0] is not None
+                                     and local[r[0]].get("blade") and tree.k_ground[i] == 0.0]),
+                    real=i64([i for i, r in enumerate(rows) if r[0] is not None]))
+
+
+def station_values(cm: Compiled, X):
+    """X [nf, m] gathered over ``disk_of`` (a mesh station holds its child's angle) with every
+    mesh station's own angle: theta_child / n_par[child] (its child is the next row, geared
+    to it); contiguous complex, as the kernels take it."""
+    X = np.array(X, dtype=complex, order="C")
+    mesh = np.setdiff1d(np.arange(len(cm.disk_of)), cm.real)
+    if mesh.size:
+        X[mesh] = X[mesh + 1] / cm.tree.n_par[mesh + 1][:, None]
+    return X
 
 
 def _check_positive_mass(model, tree):
@@ -337,7 +385,7 @@ def _omega_guesses(tree: FlatTree) -> tuple[float, float]:
     scale = max(float(np.max(n)), float(np.max(1.0 / n)))
     j_total = float(np.sum(tree.inertia)) * scale ** 2
     lo = math.sqrt(float(np.min(k)) / j_total)
-    j_min = float(np.min(tree.inertia))
+    j_min = float(np.min(tree.inertia[tree.inertia > 0.0]))     # (a mesh station has none)
     blade = tree.kind == BLADE
     if np.any(blade):   # the effective inertia of a blade on its hub can be far smaller
         eff = tree.inertia[blade] - tree.m_par[blade] ** 2 / np.maximum(

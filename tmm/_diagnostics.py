@@ -10,7 +10,8 @@ def static_conditioning(cm):
     k = np.concatenate([t.k_par[t.kind == 1], t.k_ground[t.k_ground > 0]])
     return {
         "stiffness_ratio": float(k.max() / k.min()) if k.size else 1.0,
-        "inertia_ratio": float(t.inertia.max() / t.inertia.min()) if t.inertia.size else 1.0,
+        "inertia_ratio": (float(t.inertia.max() / t.inertia[t.inertia > 0].min())  # (mesh stations
+                          if t.inertia.size else 1.0),                             # have none)
     }
 
 

@@ -27,8 +27,10 @@ DEFAULT_LAG_MODES = 5   # count=None: the drive-train modes plus 5 lag modes per
 
 
 def effectively_damped(model) -> bool:
-    """True when a damper acts: a disk or shaft damper, or a lag damper on a hinged root."""
+    """True when a damper acts: a disk, shaft or gear-mesh damper, or a lag damper on a hinged
+    root."""
     return (any(d.damping > 0 for d in model.disks) or any(s.damping > 0 for s in model.shafts)
+            or any(g.mesh_damping > 0 for g in model.gears)
             or any(c > 0 for r in model.rotors if r.root == "hinged" for c in r.lag_damper))
 
 
@@ -38,6 +40,7 @@ def undamped(model):
         model,
         disks=tuple(dataclasses.replace(d, damping=0.0) for d in model.disks),
         shafts=tuple(dataclasses.replace(s, damping=0.0) for s in model.shafts),
+        gears=tuple(dataclasses.replace(g, mesh_damping=0.0) for g in model.gears),
         rotors=tuple(dataclasses.replace(r, lag_damper=(0.0,) * len(r.lag_damper))
                      for r in model.rotors))
 
@@ -75,7 +78,7 @@ def setup(model, rpm, representation, steps):
     if len(t.kind):
         k = np.concatenate([t.k_par[t.kind == SHAFT], t.k_ground[t.k_ground > 0]])
         if k.size:
-            scale = max(scale, float(k.max() / t.inertia.min()))
+            scale = max(scale, float(k.max() / t.inertia[t.inertia > 0].min()))
     return Setup(cm=cm, hubs=np.asarray(hubs, np.int64), wz=np.asarray(wz),
                  wc=np.asarray(wc, np.int64), ncoord=ncoord, scale=scale or 1.0,
                  omega0=rpm_to_rad_s(float(rpm)), steps=steps)

@@ -286,7 +286,8 @@ def lam_guesses(tree):
         n = tree.n_par[i]
         scale = max(scale, n, 1.0 / n)
         j_total += tree.inertia[i]
-        j_min = min(j_min, tree.inertia[i])
+        if tree.inertia[i] > 0.0:                 # (the massless station of an elastic mesh)
+            j_min = min(j_min, tree.inertia[i])
     if k_max == 0.0:
         return 1.0, 4.0
     lo = k_min / (j_total * scale * scale)

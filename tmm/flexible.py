@@ -172,7 +172,7 @@ def _shapes(model, st, arrs, packed, a, b, lam, m, names, offsets):
         q = sc * v[:, j]
         ang = T @ q
         x = np.zeros(n_names)
-        x[cm.disk_of] = ang
+        x[cm.disk_of[cm.real]] = ang[cm.real]
         for r in range(len(model.rotors)):
             if st.hubs[r] >= 0:
                 x[offsets[r]:offsets[r + 1]] = np.tile(forced[r] * ang[st.hubs[r]],

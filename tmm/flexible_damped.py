@@ -444,7 +444,7 @@ def _coupled_shapes(k, model, cm, groups, data, arrs, s, mult, names, offsets, r
         q = sc * vh[-j].conj()
         ang = T @ q
         x = np.zeros(len(names), dtype=complex)
-        x[cm.disk_of] = ang
+        x[cm.disk_of[cm.real]] = ang[cm.real]
         for g, gr in enumerate(groups):
             if gr.hub < 0:
                 continue

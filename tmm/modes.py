@@ -179,7 +179,8 @@ class _Rows:
         k = len(s)
         i = self.n
         self.s[i:i + k] = s
-        self.x[i:i + k][:, cm.disk_of] = vec.T if self.x.dtype == complex else vec.T.real
+        vec = vec[cm.real] if len(cm.real) < len(cm.disk_of) else vec     # (mesh stations)
+        self.x[i:i + k][:, cm.disk_of[cm.real]] = vec.T if self.x.dtype == complex else vec.T.real
         self.damped[i:i + k] = damped
         self.n = i + k
 

@@ -30,7 +30,7 @@ from rotortrain.common.parameters import (parameter_value, resolve_params, segme
                                           split_segment_key)
 
 from . import _coldstart
-from ._compile import compile_model, tangent
+from ._compile import compile_model, station_values, tangent
 from ._diagnostics import clusters
 from .modes import modes as tmm_modes
 
@@ -169,7 +169,7 @@ def _balanced_roots(cm, result, tree_idx, D, ds):
         s = complex(result.eigenvalues[i])
         if s not in roots:
             continue
-        X = np.ascontiguousarray(result.shapes[i][take].astype(complex).reshape(-1, 1))
+        X = station_values(cm, result.shapes[i][take].astype(complex).reshape(-1, 1))
         qs, qp = _kernels.cluster_forms(cm.tree, cm.damping, D, s, X)
         ds[i] = -qp[:, 0, 0] / qs[0, 0]
     result.diagnostics["sensitivity_balanced_roots"] = (
@@ -192,6 +192,7 @@ def _branches(cm, modes, group, source, ds, D, nkeys):
         X = np.zeros((cm.tree.kind.shape[0], len(tree_members)), complex)
         for col, i in enumerate(tree_members):
             X[:, col] = [complex(modes[i].shape[cm.names[c]]) for c in cm.disk_of]
+        X = station_values(cm, X)
         if s_mean == 0:
             raise RotortrainError("sensitivity of a repeated zero-frequency root is not defined")
         qs, qp = _kernels.cluster_forms(cm.tree, cm.damping, D, s_mean, np.ascontiguousarray(X))

@@ -1,0 +1,271 @@
+"""Elastic gear meshes (issue #16 item 1): ``[[gear]] mesh_stiffness`` / ``mesh_damping``.
+
+The mesh is a torsional spring between the first member and the second referred by the
+ratio: potential 1/2 K (theta_2 / n - theta_1)^2 (K, C referred to ``between[0]``).
+Truth: closed forms derived here (two disks through a mesh; the proportional damper), the
+first-order perturbation of a rigid gear by a compliance 1 / K, the other back-end (FEM MCS
+and RCS against the TMM on random trees with elastic meshes), central differences for the
+sensitivities, and the schema's messages for bad input (CLI exit 2).
+"""
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+import rotortrain
+from rotortrain.cli import main
+from rotortrain.common import (ModelError, from_dict, get_parameter, kinematic_groups, loads,
+                               model_to_dict, with_parameters)
+from rotortrain.common.topology import speed_ratios
+
+from conftest import toml_model
+from test_tmm_random_trees import random_tree
+
+TWO = """
+[[disk]]
+id = "a"
+inertia = 2.0
+{ground}
+[[disk]]
+id = "b"
+inertia = 0.5
+[[gear]]
+id = "g"
+between = ["a", "b"]
+ratio = 3.0
+mesh_stiffness = 1.0e5
+{mesh}
+"""
+
+
+def two(mesh="", ground=""):
+    return loads(toml_model(TWO.format(mesh=mesh, ground=ground)))
+
+
+def elastic_s(result):
+    return np.array([s for s, rb in zip(result.s, result.rigid_body) if not rb])
+
+
+SOLVERS = [("fem", dict(method="mcs")), ("fem", dict(method="rcs")), ("tmm", {})]
+
+
+def modes(solver, model, **kw):
+    return getattr(rotortrain, solver).modes(model, **kw)
+
+
+@pytest.mark.parametrize("solver,kw", SOLVERS)
+def test_two_disks_closed_form(solver, kw):
+    """Two free disks J1, J2 through a mesh K of ratio n: M = diag(J1, J2), K v v^T with
+    v = (-1, 1/n); one rigid mode (1, n) and omega^2 = K (1/J1 + 1/(n^2 J2)), shape
+    theta_1 / theta_2 = -(1/n) J2 / J1 (momentum J1 th1 + n J2 th2 = 0)."""
+    J1, J2, n, K = 2.0, 0.5, 3.0, 1e5
+    r = modes(solver, two(), **kw)
+    assert list(r.rigid_body) == [True, False]
+    w = math.sqrt(K * (1 / J1 + 1 / (n * n * J2)))
+    assert abs(r.s[1].imag - w) <= 1e-13 * w and r.s[1].real == 0.0
+    a, b = r.shapes[1]
+    assert abs(a / b - (-n * J2 / J1)) <= 1e-13 * n * J2 / J1
+    assert abs(r.shapes[0][0] / r.shapes[0][1] - 1 / n) <= 1e-15
+
+
+@pytest.mark.parametrize("solver,kw", SOLVERS)
+def test_two_disks_damped_closed_form(solver, kw):
+    """With a mesh damper C the damping is proportional (C v v^T): s^2 + (C/K) w0^2 s + w0^2
+    = 0 for the elastic mode, s = 0 twice for the rigid one (no damper acts on it)."""
+    J1, J2, n, K, C = 2.0, 0.5, 3.0, 1e5, 40.0
+    r = modes(solver, two("mesh_damping = 40.0"), **kw)
+    w2 = K * (1 / J1 + 1 / (n * n * J2))
+    b = C / K * w2
+    s = complex(-b / 2, math.sqrt(w2 - b * b / 4))
+    got = [z for z in elastic_s(r) if z.imag > 0]
+    assert len(got) == 1 and abs(got[0] - s) <= 1e-12 * abs(s), (got, s)
+
+
+@pytest.mark.parametrize("solver,kw", SOLVERS)
+def test_mesh_to_a_grounded_disk(solver, kw):
+    """A mesh to a disk at rest is a spring to ground on the free one: K / n^2 referred to
+    b, so omega^2 = K / (n^2 J2) (the rigid gear would hold b at rest)."""
+    J2, n, K = 0.5, 3.0, 1e5
+    r = modes(solver, two(ground="grounded = true"), **kw)
+    assert not any(r.rigid_body) and len(r.s) == 1
+    w = math.sqrt(K / (n * n * J2))
+    assert abs(r.s[0].imag - w) <= 1e-13 * w
+
+
+def test_topology_speed_ratio_and_summary(capsys, model_file):
+    m = two()
+    assert len(kinematic_groups(m)) == 2                  # a mesh does not lock a and b
+    assert speed_ratios(m, "a") == {"a": 1.0, "b": 3.0}   # but the speed ratio is n
+    assert from_dict(model_to_dict(m)) == m
+    damped = two("mesh_damping = 40.0")
+    assert damped.damped and from_dict(model_to_dict(damped)) == damped
+    path = model_file(toml_model(TWO.format(mesh="mesh_damping = 40.0", ground="")))
+    assert main(["validate", path]) == 0
+    out = capsys.readouterr().out
+    assert "elastic mesh 100000 N m/rad, 40 N m s/rad (referred to a)" in out
+    assert "2 drive-train degrees of freedom" in out
+
+
+BAD = {
+    "zero stiffness": ("mesh_stiffness = 0.0", "must be > 0"),
+    "negative stiffness": ("mesh_stiffness = -1.0e5", "must be > 0"),
+    "infinite stiffness": ("mesh_stiffness = inf", "must be finite"),
+    "nan stiffness": ("mesh_stiffness = nan", "must be finite"),
+    "negative damping": ("mesh_stiffness = 1.0e5\nmesh_damping = -1.0", "must be >= 0"),
+    "damping alone": ("mesh_damping = 1.0", "without 'mesh_stiffness'"),
+    "text": ('mesh_stiffness = "stiff"', "mesh_stiffness"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD))
+def test_bad_mesh_fields_exit_2(case, model_file, capsys):
+    line, needle = BAD[case]
+    body = TWO.replace("mesh_stiffness = 1.0e5\n{mesh}\n", line + "\n").format(ground="")
+    assert main(["modes", model_file(toml_model(body))]) == 2
+    out, err = capsys.readouterr()
+    field = "mesh_damping" if "damping" in case else "mesh_stiffness"
+    assert out == "" and "Traceback" not in err
+    assert "gear 'g'" in err and f"'{field}'" in err and needle in err, err
+
+
+def test_mesh_loop_still_refused():
+    body = TWO.format(mesh="", ground="") + """
+[[shaft]]
+id = "s"
+between = ["a", "b"]
+stiffness = 1.0e4
+"""
+    with pytest.raises(ModelError, match="gear loop"):
+        loads(toml_model(body))
+
+
+CHAIN = """
+[[disk]]
+id = "d1"
+inertia = 1.0
+[[disk]]
+id = "d2"
+inertia = 0.3
+[[disk]]
+id = "d3"
+inertia = 0.2
+[[disk]]
+id = "d4"
+inertia = 4.0
+[[shaft]]
+id = "s1"
+between = ["d1", "d2"]
+stiffness = 2.0e4
+[[shaft]]
+id = "s2"
+between = ["d3", "d4"]
+stiffness = 5.0e4
+[[gear]]
+id = "g"
+between = ["d2", "d3"]
+ratio = 2.5
+{mesh}
+"""
+
+
+@pytest.mark.parametrize("solver", ["fem", "tmm"])
+def test_stiff_mesh_recovers_rigid_gear_at_first_order(solver):
+    """As K -> oo the rigid-gear frequencies are recovered with an error linear in 1/K:
+    a compliance 1/K in series with the constraint lowers each eigenvalue by
+    T^2 / (K x^T M x) to first order, T the mesh torque on d2 in the rigid-gear mode x
+    (the d'Alembert torque of the first side: T = -w^2 (J1 x1 + J2 x2))."""
+    rigid = loads(toml_model(CHAIN.format(mesh="")))
+    ref = modes(solver, rigid)
+    J = np.array([1.0, 0.3, 0.2, 4.0])
+    for k in (1, 2):                                   # both elastic modes of the rigid gear
+        w_r = ref.s[k].imag
+        x = ref.shapes[k]
+        T = -w_r ** 2 * (J[0] * x[0] + J[1] * x[1])
+        coef = T * T / float(x @ (J * x))              # K (w_r^2 - w^2) -> coef
+        errs = []
+        for K in (1e8, 1e9, 1e10):
+            m = loads(toml_model(CHAIN.format(mesh=f"mesh_stiffness = {K:e}")))
+            w = modes(solver, m).s[k].imag
+            errs.append(w_r ** 2 - w ** 2)
+            assert abs(K * errs[-1] / coef - 1.0) <= 30.0 * coef / (K * w_r ** 2) + 1e-5
+        assert 9.9 < errs[0] / errs[1] < 10.1 and 9.9 < errs[1] / errs[2] < 10.1
+
+
+def with_elastic_meshes(model, rng, damped):
+    """The tree with about half its gears made elastic (K comparable to its shafts, referred
+    to the first member; a mesh damper on some when damped)."""
+    gears = []
+    for g in model.gears:
+        if rng.random() < 0.5:
+            c = float(10 ** rng.uniform(-2, 2)) if damped and rng.random() < 0.5 else 0.0
+            g = dataclasses.replace(g, mesh_stiffness=float(10 ** rng.uniform(2, 8)),
+                                    mesh_damping=c)
+        gears.append(g)
+    return from_dict(model_to_dict(dataclasses.replace(model, gears=tuple(gears))))
+
+
+def assert_same_roots(a, b, rtol):
+    sa, sb = np.sort_complex(a.s), np.sort_complex(b.s)
+    assert len(sa) == len(sb)
+    assert list(a.rigid_body).count(True) == list(b.rigid_body).count(True)
+    for x, y in zip(sa, sb):
+        assert abs(x - y) <= rtol * max(abs(y), 1e-300), (x, y)
+
+
+@pytest.mark.parametrize("damped", [False, True])
+def test_random_trees_fem_equals_tmm(damped):
+    """Random geared trees (shafts, rigid gears, grounded disks, identical branches) with
+    elastic meshes: FEM (MCS and RCS) = TMM to 1e-9, root by root (|s| relative)."""
+    rng = np.random.default_rng(16)
+    checked = 0
+    for _ in range(40 if not damped else 25):
+        model = random_tree(rng, n_max=12, damped=damped, decades=3.0)
+        if not model.gears:
+            continue
+        model = with_elastic_meshes(model, rng, damped)
+        if not any(g.elastic for g in model.gears):
+            continue
+        t = rotortrain.tmm.modes(model)
+        for method in ("mcs", "rcs"):
+            assert_same_roots(rotortrain.fem.modes(model, method=method), t, 1e-9)
+        checked += 1
+    assert checked >= 10
+
+
+SENS = CHAIN.replace('id = "d4"\ninertia = 4.0', 'id = "d4"\ninertia = 4.0\ndamping = 3.0')
+
+
+@pytest.mark.parametrize("damped", [False, True])
+@pytest.mark.parametrize("layout", ["forward", "reversed", "grounded"])
+def test_sensitivities_fem_tmm_central_differences(damped, layout):
+    """ds/dp for GEAR.mesh_stiffness, GEAR.mesh_damping and GEAR.ratio of an elastic mesh:
+    FEM (analytic) = TMM (forward mode) = central differences (h = 1e-6 relative). Reversed
+    (between = [d3, d2], ratio 0.4, the same physics with K referred to d3) the TMM hangs the
+    mesh from its second member (K / n^2, which the ratio moves too); grounded: d1 and d2
+    held, the mesh a spring to ground on d3."""
+    mesh = "mesh_stiffness = 3.0e4" + ("\nmesh_damping = 2.0" if damped else "")
+    text = (SENS if damped else CHAIN).format(mesh=mesh)
+    if layout == "reversed":
+        text = text.replace('between = ["d2", "d3"]\nratio = 2.5', 'between = ["d3", "d2"]\n'
+                            'ratio = 0.4')
+    elif layout == "grounded":
+        text = text.replace('inertia = 0.3', 'inertia = 0.3\ngrounded = true')
+    model = loads(toml_model(text))
+    keys = ["g.mesh_stiffness", "g.ratio"] + (["g.mesh_damping"] if damped else [])
+    f = rotortrain.fem.sensitivity(model, params=keys)
+    t = rotortrain.tmm.sensitivity(model, params=keys)
+    assert list(f.sensitivity_parameters) == keys == list(t.sensitivity_parameters)
+    base = rotortrain.fem.modes(model)
+    for j, key in enumerate(keys):
+        p = get_parameter(model, key)
+        h = 1e-6 * p
+        up = rotortrain.fem.modes(with_parameters(model, {key: p + h})).s
+        dn = rotortrain.fem.modes(with_parameters(model, {key: p - h})).s
+        for i, s in enumerate(base.s):
+            if base.rigid_body[i] or (damped and s.imag < 0):
+                continue
+            fd = (up[i] - dn[i]) / (2 * h)
+            scale = abs(s) / p
+            assert abs(f.ds[i, j] - fd) <= 1e-6 * scale, (key, i, f.ds[i, j], fd)
+            assert abs(t.ds[i, j] - f.ds[i, j]) <= 1e-9 * scale, (key, i, t.ds[i, j], f.ds[i, j])

@@ -85,7 +85,8 @@ class Mode:
         return out
 
 
-DAMPING_FIELDS = ("damping", "c_xi")      # the damper parameters (disk / shaft, rotor c_xi)
+DAMPING_FIELDS = ("damping", "c_xi", "mesh_damping")   # the damper parameters (disk / shaft,
+#                                                          rotor c_xi, elastic gear mesh)
 _DAMPING_FIELDS = DAMPING_FIELDS
 
 # |Re s| / |s| at or below this, on a model without dampers, is eigen-solver round-off and is

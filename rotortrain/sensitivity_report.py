@@ -228,7 +228,9 @@ KINDS = {"inertia": ("inertia", "kg m²"), "stiffness": ("stiffness", "N m/rad")
          "J_xixi": ("blade inertias J", "kg m²"), "J_xipsi": ("blade inertias J", "kg m²"),
          "J_psipsi": ("blade inertias J", "kg m²"), "S_xi": ("blade first moment S_ξ", "kg m"),
          "speed": ("rotor speed Ω", "rad/s"), "mass": ("blade mass per length", "kg/m"),
-         "lag_stiffness": ("blade lag stiffness EI", "N m²")}
+         "lag_stiffness": ("blade lag stiffness EI", "N m²"),
+         "mesh_stiffness": ("gear mesh stiffness", "N m/rad"),
+         "mesh_damping": ("gear mesh damping", "N m s/rad")}
 NEGLIGIBLE = 1e-9      # a kind whose every |(p/λ) dλ/dp| is below this draws no panel
 
 

@@ -12,6 +12,7 @@ import math
 
 import numpy as np
 import pytest
+from scipy.optimize import linear_sum_assignment
 
 import rotortrain
 from rotortrain.cli import main
@@ -206,11 +207,15 @@ def with_elastic_meshes(model, rng, damped):
 
 
 def assert_same_roots(a, b, rtol):
-    sa, sb = np.sort_complex(a.s), np.sort_complex(b.s)
+    """Same number of roots and of rigid-body modes; each root of a within rtol |s| of its
+    partner in b (the best one-to-one matching)."""
+    sa, sb = np.asarray(a.s), np.asarray(b.s)
     assert len(sa) == len(sb)
     assert list(a.rigid_body).count(True) == list(b.rigid_body).count(True)
-    for x, y in zip(sa, sb):
-        assert abs(x - y) <= rtol * max(abs(y), 1e-300), (x, y)
+    gap = np.abs(sa[:, None] - sb[None, :]) / np.maximum(np.abs(sb), 1e-300)[None, :]
+    rows, cols = linear_sum_assignment(gap)
+    for i, j in zip(rows, cols):
+        assert abs(sa[i] - sb[j]) <= rtol * max(abs(sb[j]), 1e-300), (sa[i], sb[j])
 
 
 @pytest.mark.parametrize("damped", [False, True])
@@ -269,3 +274,141 @@ def test_sensitivities_fem_tmm_central_differences(damped, layout):
             scale = abs(s) / p
             assert abs(f.ds[i, j] - fd) <= 1e-6 * scale, (key, i, f.ds[i, j], fd)
             assert abs(t.ds[i, j] - f.ds[i, j]) <= 1e-9 * scale, (key, i, t.ds[i, j], f.ds[i, j])
+
+
+def xv15_with_mesh(damper=0.0, mesh_damping=0.0):
+    """xv15_config1 with its shaft KPG1 (PG1 - H1) replaced by an elastic 2:1 reduction
+    (K referred to PG1; the rotor then turns at half the pinion speed)."""
+    m = rotortrain.load("xv15_config1")
+    shafts = tuple(s for s in m.shafts if s.id != "KPG1")
+    gear = rotortrain.common.Gear(id="GM1", between=("PG1", "H1"), ratio=0.5,
+                                  mesh_stiffness=2.0e5, mesh_damping=mesh_damping)
+    m = from_dict(model_to_dict(dataclasses.replace(m, shafts=shafts, gears=(gear,))))
+    if damper:
+        m = with_parameters(m, {f"{r.id}.c_xi": damper for r in m.rotors})
+    return m
+
+
+@pytest.mark.parametrize("rep", ["collective", "blades", "mbc"])
+@pytest.mark.parametrize("rpm,damper,c_mesh", [(0.0, 0.0, 0.0), (458.0, 0.0, 0.0),
+                                                (458.0, 1000.0, 50.0)])
+def test_rotor_model_with_mesh_fem_equals_tmm(rep, rpm, damper, c_mesh):
+    """A rotor on an elastic mesh, rigid blades in every representation, at rest and
+    spinning, with lag and mesh dampers: FEM = TMM root by root to 1e-9."""
+    model = xv15_with_mesh(damper, c_mesh)
+    t = rotortrain.tmm.modes(model, rpm=rpm, rotor=rep)
+    f = rotortrain.fem.modes(model, rpm=rpm, rotor=rep)
+    assert_same_roots(f, t, 1e-9)
+
+
+FLEX = """
+[[disk]]
+id = "E"
+inertia = 20.0
+[[disk]]
+id = "PG"
+inertia = 2.0
+[[disk]]
+id = "hub"
+inertia = 30.0
+[[shaft]]
+id = "KE"
+between = ["E", "PG"]
+stiffness = 3.0e6
+[[gear]]
+id = "GM"
+between = ["PG", "hub"]
+ratio = 0.1
+mesh_stiffness = 5.0e7
+[[rotor]]
+id = "r1"
+hub = "hub"
+blades = 3
+root = "hingeless"
+root_radius = 0.4
+lag_spring = 0.0
+lag_damper = 0.0
+[[rotor.segment]]
+span = [0.4, 1.6]
+mass = 30.0
+lag_stiffness = 4.0e6
+[[rotor.segment]]
+span = [1.6, 5.6]
+mass = 10.0
+lag_stiffness = 1.0e6
+"""
+
+
+@pytest.mark.parametrize("rep,c_mesh", [("collective", 0.0), ("blades", 0.0),
+                                         ("collective", 300.0)])
+def test_flexible_blades_on_a_mesh_tmm_equals_converged_fem(rep, c_mesh):
+    """Flexible blades on a hub driven through an elastic 10:1 reduction, at 565 rpm (and
+    with a mesh damper: tmm/flexible_damped.py): the TMM's exact blade against the FEM
+    Richardson-extrapolated from 32 and 64 elements (h^4), as tests/test_tmm_flexible.py
+    holds the models without meshes: 1e-6."""
+    from test_tmm_flexible import assert_close, fem_converged
+
+    model = loads(toml_model(FLEX.replace("mesh_stiffness = 5.0e7", "mesh_stiffness = 5.0e7\n"
+                                          f"mesh_damping = {c_mesh}")))
+    t = rotortrain.tmm.modes(model, rpm=565.0, count=8, blades="flexible", rotor=rep)
+    assert_close(t.frequencies_hz, fem_converged(model, 565.0, 8, rotor=rep))
+
+
+def test_flexible_blade_sensitivities_on_a_mesh():
+    """Flexible blades, undamped (tmm/flexible_sensitivity.py, energy forms: the mesh's
+    twist w theta_b - theta_a, w = 1 / ratio): GEAR.mesh_stiffness and GEAR.ratio of the
+    mesh, against central differences of the TMM's own exact frequencies (h = 1e-6) to
+    1e-6 and against the FEM's analytic ones (96 elements) to 1e-5 (its discretisation)."""
+    model = loads(toml_model(FLEX))
+    keys = ["GM.mesh_stiffness", "GM.ratio"]
+    kw = dict(rpm=565.0, count=6, blades="flexible")
+    t = rotortrain.tmm.sensitivity(model, params=keys, **kw)
+    f = rotortrain.fem.sensitivity(model, params=keys, **kw)
+    base = t.s
+    for j, key in enumerate(keys):
+        p = get_parameter(model, key)
+        h = 1e-6 * p
+        up = rotortrain.tmm.modes(with_parameters(model, {key: p + h}), **kw).s
+        dn = rotortrain.tmm.modes(with_parameters(model, {key: p - h}), **kw).s
+        for i, s in enumerate(base):
+            if t.rigid_body[i]:
+                continue
+            scale = abs(s) / p
+            fd = (up[i] - dn[i]) / (2 * h)
+            assert abs(t.ds[i, j] - fd) <= 1e-6 * scale, (key, i, t.ds[i, j], fd)
+            assert abs(t.ds[i, j] - f.ds[i, j]) <= 1e-5 * scale, (key, i, t.ds[i, j], f.ds[i, j])
+
+
+def mesh_chain(n, every, grounded=False, seed=3):
+    """A chain of n disks (kg m^2 0.1 .. 10), shafts (1e4 .. 1e6 N m/rad) with every
+    ``every``-th link an elastic mesh of ratio 0.5 .. 2 (and one rigid gear)."""
+    rng = np.random.default_rng(seed)
+    disks = [{"id": f"d{i}", "inertia": float(10 ** rng.uniform(-1, 1))} for i in range(n)]
+    if grounded:
+        disks[0]["grounded"] = True
+    shafts, gears = [], []
+    for i in range(n - 1):
+        pair = [f"d{i}", f"d{i + 1}"]
+        k = float(10 ** rng.uniform(4, 6))
+        if i % every == every - 1:
+            gears.append({"id": f"g{i}", "between": pair, "ratio": float(rng.uniform(0.5, 2)),
+                          "mesh_stiffness": k})
+        elif i == 1:
+            gears.append({"id": f"g{i}", "between": pair, "ratio": 1.5})
+        else:
+            shafts.append({"id": f"s{i}", "between": pair, "stiffness": k})
+    return from_dict({"schema": 1, "name": "chain", "disk": disks, "shaft": shafts,
+                      "gear": gears})
+
+
+@pytest.mark.parametrize("n,grounded", [(60, False), (260, True)])
+def test_long_chains_every_fem_path_equals_tmm(n, grounded):
+    """Chains past fem.lumped.JACOBI_MAX (tridiagonal path) and fem.large.SELECT_MIN (the
+    O(n) selected path), the frequencies-only paths of both back-ends: FEM = TMM to 1e-9."""
+    model = mesh_chain(n, 4, grounded)
+    t = rotortrain.tmm.modes(model, count=12)
+    for f in (rotortrain.fem.modes(model, count=12), rotortrain.fem.modes(model).truncate(12)):
+        assert_same_roots(f, t, 1e-9)
+    ft, ff = rotortrain.tmm.frequencies(model, count=12), rotortrain.fem.frequencies(model, count=12)
+    np.testing.assert_allclose(ft, t.frequencies_hz, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(ff, t.frequencies_hz, rtol=1e-9, atol=1e-12)

@@ -36,7 +36,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.linalg
 
-from rotortrain.common import RotortrainError
+from rotortrain.common import RotortrainError, springs
 from rotortrain.common.blade import (check_blade_model, choose_representation,
                                      flexible_station_names, rpm_to_rad_s)
 from rotortrain.common.parameters import (extended_selection, parameter_value, resolve_params,
@@ -182,9 +182,10 @@ def _forms(model, A, B, blades, representation, omega, keys, sides):
     """T(A, B) and, per key, (dU - lam-free parts): returns (T, {key: (dU, dT, dC)})."""
     th_a, th_b = A.theta, B.theta
     T_dt = sum(d.inertia * th_a[d.id] * th_b[d.id] for d in model.disks)
-    twist = {s.id: ((th_a[s.between[1]] - th_a[s.between[0]]) *
-                    (th_b[s.between[1]] - th_b[s.between[0]])) for s in model.shafts}
-    U_dt = sum(s.stiffness * twist[s.id] for s in model.shafts)
+    links = springs(model)         # shafts, then elastic meshes: twist w theta_b - theta_a
+    twist = {s.id: ((s.weight * th_a[s.between[1]] - th_a[s.between[0]]) *
+                    (s.weight * th_b[s.between[1]] - th_b[s.between[0]])) for s in links}
+    U_dt = sum(s.stiffness * twist[s.id] for s in links)
     rotor_forms = []
     for r, bl, fa_list, fb_list in zip(model.rotors, blades, A.blades, B.blades):
         weight = r.blades if representation == "collective" else 1
@@ -217,10 +218,21 @@ def _forms(model, A, B, blades, representation, omega, keys, sides):
                 dU = twist[eid]
             else:
                 dC = twist[eid]
+        elif any(g.id == eid and g.elastic for g in model.gears):
+            g = next(g for g in model.gears if g.id == eid)
+            a, b = g.between
+            if field == "ratio":         # d(w) / dn = -1 / n^2 in both twists
+                w = 1.0 / g.ratio
+                d = -(th_a[b] * (w * th_b[b] - th_b[a]) + (w * th_a[b] - th_a[a]) * th_b[b])
+                dU, dC = g.mesh_stiffness * d / g.ratio ** 2, g.mesh_damping * d / g.ratio ** 2
+            elif field == "mesh_stiffness":
+                dU = twist[eid]
+            else:
+                dC = twist[eid]
         elif any(g.id == eid for g in model.gears):
             g = next(g for g in model.gears if g.id == eid)
             side = sides[eid]
-            U2 = sum(s.stiffness * twist[s.id] for s in model.shafts if s.between[0] in side)
+            U2 = sum(s.stiffness * twist[s.id] for s in links if s.between[0] in side)
             T2 = sum(d.inertia * th_a[d.id] * th_b[d.id] for d in model.disks if d.id in side)
             for r, f in zip(model.rotors, rotor_forms):
                 if r.hub in side:

@@ -17,8 +17,10 @@ disks' c), shaft i becomes ``si`` (k, c), a child gear becomes a gear between it
 and its own node with ratio R_parent / R_child (``teeth`` when both are whole numbers).
 openTorsion's constraint is R_p theta_p + R_c theta_c = 0 (an external mesh reverses the
 sense); rotortrain's is theta_c = ratio theta_p: the frequencies are the same and the
-child's mode-shape entries change sign. Refused, naming the element: elastic gears
-(rotortrain has no gear-mesh stiffness yet, issue #16), shafts with inertia (openTorsion's
+child's mode-shape entries change sign. An elastic child gear (k, c) becomes an elastic mesh
+with mesh_stiffness = k and mesh_damping = c referred to the parent's node (openTorsion's
+ElasticGear.K is k u u^T, u = (1, R_child / R_parent)). Refused, naming the element: shafts
+with inertia (openTorsion's
 consistent-mass shaft; rotortrain shafts are massless), a disk's stiffness to ground ``k``,
 a node without inertia. Export refuses rotors and grounded disks (no openTorsion
 counterpart).
@@ -110,12 +112,7 @@ def from_assembly_dict(data, source=None):
     if extra:
         raise ModelError(f"unknown key(s) {', '.join(map(repr, extra[:10]))}; allowed: "
                          f"{', '.join(sorted(_ASSEMBLY_KEYS))}", source=source)
-    elastic = list(enumerate(_items(data, "elastic_gears"), start=1))
-    for i, g in [e for e in elastic if e[1].get("parent") is not None] or elastic:
-        raise ModelError(f"openTorsion elastic gear #{i} (node {g.get('node')!r}, mesh "
-                         f"stiffness k = {g.get('k')!r} N m/rad): rotortrain has no elastic "
-                         "gear mesh yet (issue #16 adds mesh_stiffness); refused, not "
-                         "converted to a rigid mesh", source=source)
+    elastic = _items(data, "elastic_gears")
     inertia, damping = {}, {}
     for i, d in enumerate(_items(data, "disks"), start=1):
         el = f"openTorsion disk #{i}"
@@ -129,6 +126,10 @@ def from_assembly_dict(data, source=None):
     for i, g in enumerate(gears, start=1):
         node = _node(g, "node", f"openTorsion gear #{i}")
         inertia[node] = inertia.get(node, 0.0) + _num(g, "I", f"openTorsion gear #{i}", 0.0)
+    for i, g in enumerate(elastic, start=1):
+        el = f"openTorsion elastic gear #{i}"
+        node = _node(g, "node", el)
+        inertia[node] = inertia.get(node, 0.0) + _num(g, "I", el, 0.0)
     shafts = []
     for i, s in enumerate(_items(data, "shafts"), start=1):
         el = f"openTorsion shaft #{i}"
@@ -151,11 +152,9 @@ def from_assembly_dict(data, source=None):
             raise ModelError(f"must be the index of another gear, 0 ... {len(gears) - 1}, or "
                              f"null (got {str(p)[:40]!r})", element=el, field="parent")
         rp, rc = _num(gears[p], "R", f"openTorsion gear #{p + 1}"), _num(g, "R", el)
-        gear = {"id": f"g{i}", "between": [f"n{gears[p]['node']}", f"n{g['node']}"]}
-        whole = all(float(r).is_integer() and 0 < r < 1e9 for r in (rp, rc))
-        gear.update({"teeth": [int(rp), int(rc)]} if whole else
-                    {"ratio": rp / rc if rc else math.inf})
-        out_gears.append(gear)
+        out_gears.append({"id": f"g{i}", "between": [f"n{gears[p]['node']}", f"n{g['node']}"],
+                          **_ratio(rp, rc)})
+    out_gears += _elastic_meshes(elastic, gears)
     for node, value in sorted(inertia.items()):
         if value == 0:
             raise ModelError("has no inertia (no disk or gear I on it); rotortrain needs an "
@@ -170,6 +169,40 @@ def from_assembly_dict(data, source=None):
              "disk": disks, "shaft": [{k: v for k, v in s.items() if k != "damping" or v}
                                       for s in shafts], "gear": out_gears}
     return from_dict(model, source=source)
+
+
+def _ratio(rp, rc):
+    whole = all(float(r).is_integer() and 0 < r < 1e9 for r in (rp, rc))
+    return {"teeth": [int(rp), int(rc)]} if whole else {"ratio": rp / rc if rc else math.inf}
+
+
+def _elastic_meshes(elastic, gears):
+    """The schema-1 gears of openTorsion's elastic child gears: ElasticGear.K is
+    k [[1, R], [R, R^2]] on (parent node, child node) with R = R_child / R_parent, the
+    potential 1/2 k (theta_p + theta_c R_c / R_p)^2; with the child's angle reversed as for a
+    rigid gear (module docstring) that is rotortrain's 1/2 K (theta_c / ratio - theta_p)^2
+    with K = k, ratio = R_p / R_c and mesh_damping = c, referred to the parent (between[0]).
+    ``parent`` indexes elastic_gears + gears (the order ``assembly_dict`` writes)."""
+    pool = list(elastic) + list(gears)
+    out = []
+    for i, g in enumerate(elastic, start=1):
+        p = g.get("parent")
+        if p is None:
+            continue                              # a driving gear: its inertia only
+        el = f"openTorsion elastic gear #{i}"
+        if isinstance(p, bool) or not isinstance(p, int) or not 0 <= p < len(pool):
+            raise ModelError(f"must be the index of another gear, 0 ... {len(pool) - 1} "
+                             f"(elastic gears, then gears), or null (got {str(p)[:40]!r})",
+                             element=el, field="parent")
+        parent = pool[p]
+        rp, rc = _num(parent, "R", "openTorsion parent gear"), _num(g, "R", el)
+        if g.get("k") is None:
+            raise ModelError("has a parent but no mesh stiffness k (N m/rad)", element=el,
+                             field="k")
+        out.append({"id": f"e{i}", "between": [f"n{parent['node']}", f"n{g['node']}"],
+                    **_ratio(rp, rc), "mesh_stiffness": _num(g, "k", el),
+                    **({"mesh_damping": _num(g, "c", el, 0.0)} if g.get("c") else {})})
+    return out
 
 
 def read_opentorsion(path):
@@ -207,9 +240,16 @@ def to_assembly_dict(model) -> dict:
             raise ModelError("is grounded, which openTorsion cannot describe (no fixed "
                              "node)", element=f"disk '{d.id}'", field="grounded")
     node = {d.id: i for i, d in enumerate(model.disks)}
-    gears = []
+    gears, elastic = [], []
     for g in model.gears:
         rp, rc = g.teeth if g.teeth is not None else (g.ratio, 1.0)
+        if g.elastic:                     # K referred to the parent: openTorsion's k (above)
+            elastic.append({"node": node[g.between[0]], "I": 0.0, "R": rp, "k": None,
+                            "c": None, "parent": None})
+            elastic.append({"node": node[g.between[1]], "I": 0.0, "R": rc,
+                            "k": g.mesh_stiffness, "c": g.mesh_damping,
+                            "parent": len(elastic) - 1})
+            continue
         gears.append({"node": node[g.between[0]], "I": 0.0, "R": rp, "parent": None})
         gears.append({"node": node[g.between[1]], "I": 0.0, "R": rc, "parent": len(gears) - 1})
     return {"format": ASSEMBLY_FORMAT, "name": model.name, "title": model.title,
@@ -217,7 +257,7 @@ def to_assembly_dict(model) -> dict:
                       for i, d in enumerate(model.disks)],
             "shafts": [{"nl": node[s.between[0]], "nr": node[s.between[1]], "k": s.stiffness,
                         "c": s.damping, "I": 0.0} for s in model.shafts],
-            "gears": gears, "elastic_gears": []}
+            "gears": gears, "elastic_gears": elastic}
 
 
 def to_assembly(model_or_dict):
@@ -231,7 +271,13 @@ def to_assembly(model_or_dict):
     for g in data["gears"]:
         parent = None if g["parent"] is None else gears[g["parent"]]
         gears.append(ot.Gear(g["node"], g["I"], g["R"], parent=parent))
-    return ot.Assembly(shafts, disk_elements=disks, gear_elements=gears or None)
+    elastic = []                      # (parents among the elastic gears: to_assembly_dict's)
+    for g in data.get("elastic_gears") or []:
+        parent = None if g["parent"] is None else elastic[g["parent"]]
+        elastic.append(ot.ElasticGear(g["node"], g["I"], g["R"], k=g["k"], c=g["c"],
+                                      parent=parent))
+    return ot.Assembly(shafts, disk_elements=disks, gear_elements=gears or None,
+                       elastic_gear_elements=elastic or None)
 
 
 # ---------------------------------------------------------------- schema 1 as text

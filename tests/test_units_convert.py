@@ -222,8 +222,12 @@ def test_opentorsion_tors_file_and_refusals(tmp_path, capsys):
     ours = rotortrain.fem.frequencies(model)
     np.testing.assert_allclose(theirs[ours > 0], ours[ours > 0], rtol=1e-10)
     data = convert.to_assembly_dict(rotortrain.load("wang_xia_2022"))
-    refusals = [({**data, "elastic_gears": [{"node": 2, "I": 0.0, "R": 20, "k": 1e8}]},
-                 "elastic gear #1 .*issue #16"),
+    refusals = [({**data, "elastic_gears": [{"node": 2, "I": 0.0, "R": 20},
+                                            {"node": 3, "I": 0.0, "R": 40, "parent": 0}]},
+                 "elastic gear #2: field 'k'.*no mesh stiffness"),
+                ({**data, "elastic_gears": [{"node": 2, "I": 0.0, "R": 40, "k": 1e8,
+                                             "parent": 99}]},
+                 "elastic gear #1: field 'parent'"),
                 ({**data, "shafts": [{**data["shafts"][0], "I": 1.0}] + data["shafts"][1:]},
                  "shaft #1: field 'I'.*massless"),
                 ({**data, "disks": [{**data["disks"][0], "k": 5.0}] + data["disks"][1:]},
@@ -239,9 +243,12 @@ def test_opentorsion_tors_file_and_refusals(tmp_path, capsys):
     meshed = ot.Assembly([ot.Shaft(0, 1, k=1e5, I=0.0)], disk_elements=[
         ot.Disk(0, 1.0), ot.Disk(1, 1.0), ot.Disk(2, 1.0)], elastic_gear_elements=[
         parent, ot.ElasticGear(2, 0.1, 40, k=1e8, c=0.0, parent=parent)])
-    with pytest.raises(ModelError, match=r"elastic gear #2 \(node 2, mesh stiffness k = 1"
-                                         r"00000000.0 N m/rad\).*issue #16"):
-        convert.from_assembly(meshed)
+    model = convert.from_assembly(meshed)          # an elastic mesh, K = k on the parent
+    assert [(g.between, g.ratio, g.mesh_stiffness) for g in model.gears] == [
+        (("n1", "n2"), 0.5, 1e8)]
+    for assembly in (meshed, convert.to_assembly(model)):    # import, and export back
+        theirs, ours = _ot_frequencies(assembly), rotortrain.fem.frequencies(model)
+        np.testing.assert_allclose(theirs[ours > 0], ours[ours > 0], rtol=1e-10)
     assert main(["convert", "xv15_config2", "--to", "opentorsion"]) == 2
     assert "rotor 'r1'" in capsys.readouterr().err
 

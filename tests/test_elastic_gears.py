@@ -212,7 +212,8 @@ def assert_same_roots(a, b, rtol):
     sa, sb = np.asarray(a.s), np.asarray(b.s)
     assert len(sa) == len(sb)
     assert list(a.rigid_body).count(True) == list(b.rigid_body).count(True)
-    gap = np.abs(sa[:, None] - sb[None, :]) / np.maximum(np.abs(sb), 1e-300)[None, :]
+    diff = np.abs(sa[:, None] - sb[None, :])
+    gap = diff / np.maximum(np.maximum(np.abs(sb), 1e-300)[None, :], diff * 1e-200)
     rows, cols = linear_sum_assignment(gap)
     for i, j in zip(rows, cols):
         assert abs(sa[i] - sb[j]) <= rtol * max(abs(sb[j]), 1e-300), (sa[i], sb[j])
@@ -412,3 +413,34 @@ def test_long_chains_every_fem_path_equals_tmm(n, grounded):
     ft, ff = rotortrain.tmm.frequencies(model, count=12), rotortrain.fem.frequencies(model, count=12)
     np.testing.assert_allclose(ft, t.frequencies_hz, rtol=1e-9, atol=1e-12)
     np.testing.assert_allclose(ff, t.frequencies_hz, rtol=1e-9, atol=1e-12)
+
+
+@pytest.mark.parametrize("key,values", [("g.mesh_stiffness", [1e4, 3e4, 1e5, 1e7]),
+                                        ("g.ratio", [0.3, 0.4, 2.0])])
+@pytest.mark.parametrize("reversed_", [False, True])
+def test_frequencies_grid_over_mesh_parameters(key, values, reversed_):
+    """tmm.frequencies_grid over GEAR.mesh_stiffness and the mesh's ratio (the mesh hung
+    from its first or its second member) equals tmm.frequencies of each edited model."""
+    text = CHAIN.format(mesh="mesh_stiffness = 3.0e4")
+    if reversed_:
+        text = text.replace('between = ["d2", "d3"]', 'between = ["d3", "d2"]')
+    model = loads(toml_model(text))
+    grid = rotortrain.tmm.frequencies_grid(model, key, np.array(values))
+    for row, v in zip(grid, values):
+        ref = rotortrain.tmm.frequencies(with_parameters(model, {key: v}))
+        np.testing.assert_allclose(row, ref, rtol=1e-14, atol=0.0)
+
+
+@pytest.mark.parametrize("K", [1e-30, 1e-10, 1e10, 1e30])
+@pytest.mark.parametrize("reversed_", [False, True])
+@pytest.mark.parametrize("c_mesh", [0.0, 1e-3])
+def test_mesh_stiffness_range_fem_equals_tmm(K, reversed_, c_mesh):
+    """The README's range: mesh stiffnesses 1e-30 ... 1e30 N m/rad on the four-disk chain
+    (shafts 2e4, 5e4 N m/rad), hung from either disk, undamped and damped: FEM = TMM to 1e-12
+    root by root (measured: 6e-16 at worst)."""
+    text = CHAIN.format(mesh=f"mesh_stiffness = {K:e}\nmesh_damping = {c_mesh}")
+    if reversed_:
+        text = text.replace('between = ["d2", "d3"]\nratio = 2.5', 'between = ["d3", "d2"]\n'
+                            'ratio = 0.4')
+    model = loads(toml_model(text))
+    assert_same_roots(rotortrain.fem.modes(model), rotortrain.tmm.modes(model), 1e-12)

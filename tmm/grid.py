@@ -9,7 +9,8 @@ grounded disks; models with rotors or dampers are refused). The grid kernel
 How a point's arrays are made (the packed rows ``flts`` of :mod:`rotortrain.tmm._compile`,
 the one flattening; where a key acts is read from the compiled ``deps``):
 
-* ``SHAFT.stiffness``, ``DISK.inertia`` and ``GEAR.ratio`` change one entry: k_par (a tree
+* ``SHAFT.stiffness``, ``DISK.inertia``, ``GEAR.ratio`` and ``GEAR.mesh_stiffness`` (an
+  elastic mesh: its station's k_par, K or K / ratio^2) change one entry: k_par (a tree
   shaft), k_ground (a shaft to a grounded disk: the sum over that station's grounding shafts
   in file order, as ``_compile`` adds them), the inertia of a free disk's station, or n_par
   (the ratio, or 1 / ratio on the second side of the gear). The entries of every point are
@@ -37,7 +38,7 @@ from . import fast
 from ._compile import FLTS, compile_model
 
 _TWO_PI = 2.0 * math.pi
-_FIELDS = ("stiffness", "inertia", "ratio")
+_FIELDS = ("stiffness", "inertia", "ratio", "mesh_stiffness")
 _BLOCK_FLOATS = 1 << 23     # 64 MB of per-point arrays per kernel call (the exact path)
 
 
@@ -59,6 +60,8 @@ def _edit(model, key, element, field, values):
         inverse = deps[0][2] != 1.0         # d(1 / ratio) / d ratio on the second side
         return row, col, 1.0 / values if inverse else values.copy()
     if array in ("k_par", "inertia"):
+        if field == "mesh_stiffness":    # K referred to the parent: x 1 or x 1 / ratio^2
+            return row, col, values * deps[0][2]
         return row, col, values.copy()
     # k_ground: the station's grounding shafts in file order, as _compile adds them
     cm = compile_model(model)

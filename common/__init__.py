@@ -10,4 +10,5 @@ from .topology import KinematicGroup, Spring, kinematic_groups, rigid_body_shape
 
 __all__ = ["BladeSegment", "Disk", "Gear", "Model", "RigidBlade", "Rotor", "Shaft",
            "ModelError", "RotortrainError", "ModalResult", "Mode", "from_dict", "load_file",
-           "loads", "loads_json", "replace_element", "model_to_dict", "get_parameter", "parameter_keys", "with_parameters", "KinematicGroup", "kinematic_groups", "rigid_body_shape", "Spring", "springs"]
+           "loads", "loads_json", "replace_element", "model_to_dict", "get_parameter", "parameter_keys", "with_parameters", "KinematicGroup", "kinematic_groups", "rigid_body_shape",
+           "Spring", "springs"]

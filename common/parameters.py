@@ -2,7 +2,8 @@
 
 Keys: ``DISK.inertia``, ``DISK.damping``, ``SHAFT.stiffness``, ``SHAFT.damping``,
 ``GEAR.ratio``, ``GEAR.mesh_stiffness`` / ``GEAR.mesh_damping`` (elastic meshes only, N m/rad
-and N m s/rad referred to the gear's first member), ``ROTOR.k_xi`` (lag_spring), ``ROTOR.c_xi`` (lag_damper, every blade),
+and N m s/rad referred to the gear's first member), ``ROTOR.k_xi`` (lag_spring),
+``ROTOR.c_xi`` (lag_damper, every blade),
 ``ROTOR.J_xixi`` / ``.J_xipsi`` / ``.J_psipsi`` / ``.S_xi`` (the rigid blade; a rotor given
 by segments gets an equivalent ``rigid_blade`` from eq. 31-34 when one is set) and
 ``ROTOR.root_radius``, and the derived ``ROTOR.coupling`` = J_xipsi / sqrt(J_xixi J_psipsi)

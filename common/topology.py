@@ -228,8 +228,8 @@ def _kinematic_groups(model) -> list[KinematicGroup]:
 def rigid_body_shape(model) -> dict[str, float] | None:
     """The rigid-body rotation of a free model (angles, first disk = 1), or None if grounded.
 
-    Shafts and elastic meshes carry no twist and gears scale the angle by their ratio. The model is a
-    connected tree, so there is at most one rigid-body degree of freedom.
+    Shafts and elastic meshes carry no twist and gears scale the angle by their ratio. The
+    model is a connected tree, so there is at most one rigid-body degree of freedom.
     """
     if any(d.grounded for d in model.disks):
         return None

@@ -62,9 +62,9 @@ def physical_matrices(model, omega=0.0, representation="collective", blades="rig
     Disks give diagonal inertia and damping to ground; each shaft adds k [[1, -1], [-1, 1]]
     (and its damper likewise) between its two disks, each elastic gear mesh K [[1, -1/n],
     [-1/n, 1/n^2]] (n its ratio, K referred to its first member). Rigid gears add nothing
-    here: they are constraints (see constraints.py). Each rotor adds its local matrices (fem.rotor, or
-    fem.beam for flexible blades) on its hub disk and its own blade coordinates; omega is the
-    rotor speed in rad/s.
+    here: they are constraints (see constraints.py). Each rotor adds its local matrices
+    (fem.rotor, or fem.beam for flexible blades) on its hub disk and its own blade
+    coordinates; omega is the rotor speed in rad/s.
     """
     n = len(coordinate_names(model, representation, blades, elements))   # checks the size
     M, C, K = base_matrices(model, n)

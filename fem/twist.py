@@ -2,9 +2,10 @@
 
 With q the MCS coordinates (one angle per free kinematic group, then blade coordinates),
 q = L t where t = (root angle of a free model, one twist per shaft psi_b - psi_a and per
-elastic gear mesh psi_b / ratio - psi_a (``common.springs``), blade coordinates). In t the stiffness is diagonal and exact -- k_s on each twist, the rotors' own
-blocks on their coordinates, nothing on the root angle -- so the rigid-body motion separates
-exactly and a stiffness ratio of 1e12 or more loses nothing to cancellation.
+elastic gear mesh psi_b / ratio - psi_a (``common.springs``), blade coordinates). In t the
+stiffness is diagonal and exact -- k_s on each twist, the rotors' own blocks on their
+coordinates, nothing on the root angle -- so the rigid-body motion separates exactly and a
+stiffness ratio of 1e12 or more loses nothing to cancellation.
 Only defined when at most one kinematic group is grounded (otherwise the shaft twists are
 not independent and ``twist_basis`` returns None).
 """

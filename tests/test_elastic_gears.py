@@ -410,7 +410,8 @@ def test_long_chains_every_fem_path_equals_tmm(n, grounded):
     t = rotortrain.tmm.modes(model, count=12)
     for f in (rotortrain.fem.modes(model, count=12), rotortrain.fem.modes(model).truncate(12)):
         assert_same_roots(f, t, 1e-9)
-    ft, ff = rotortrain.tmm.frequencies(model, count=12), rotortrain.fem.frequencies(model, count=12)
+    ft = rotortrain.tmm.frequencies(model, count=12)
+    ff = rotortrain.fem.frequencies(model, count=12)
     np.testing.assert_allclose(ft, t.frequencies_hz, rtol=1e-9, atol=1e-12)
     np.testing.assert_allclose(ff, t.frequencies_hz, rtol=1e-9, atol=1e-12)
 
@@ -444,3 +445,47 @@ def test_mesh_stiffness_range_fem_equals_tmm(K, reversed_, c_mesh):
                             'ratio = 0.4')
     model = loads(toml_model(text))
     assert_same_roots(rotortrain.fem.modes(model), rotortrain.tmm.modes(model), 1e-12)
+
+
+def test_campbell_and_sweep_through_a_mesh():
+    """The speed ratio through an elastic mesh is its ratio: an order line of the pinion PG
+    (driving the hub through the 10:1 mesh) is 10/rev of the rotor; the Campbell sweeps of
+    both back-ends track the same frequencies (1e-9), and a sweep over GEAR.mesh_stiffness
+    equals the modes of each edited model."""
+    from rotortrain.campbell import campbell
+    from rotortrain.sweep import sweep
+
+    model = loads(toml_model(FLEX))
+    rpm = [0.0, 300.0, 600.0]
+    runs = [campbell(model, rpm, solver=s, count=4, orders=["PG:1"]) for s in ("fem", "tmm")]
+    assert [(o.member, o.speed_ratio) for o in runs[0].orders] == [("PG", 10.0)]
+    np.testing.assert_allclose(runs[1].sweep.eigenvalues, runs[0].sweep.eigenvalues,
+                               rtol=1e-9, atol=1e-9)
+    values = [1e6, 5e7, 1e9]
+    sw = sweep(model, values, parameter="GM.mesh_stiffness", solver="tmm", count=4, rpm=300.0)
+    for p, v in enumerate(values):
+        ref = rotortrain.fem.modes(with_parameters(model, {"GM.mesh_stiffness": v}), rpm=300.0,
+                                   count=4)
+        np.testing.assert_allclose(np.sort_complex(sw.eigenvalues[p]), np.sort_complex(ref.s),
+                                   rtol=1e-9, atol=1e-9)
+
+
+def test_file_order_does_not_matter_with_meshes():
+    """Shuffled elements (disks, shafts, gears) of a tree with elastic meshes, rigid gears
+    and dampers: the FEM (canonical order) gives the same roots bit for bit, the TMM to 1e-13
+    (README: file order does not matter)."""
+    rng = np.random.default_rng(7)
+    checked = 0
+    while checked < 5:
+        model = random_tree(rng, n_max=14, damped=True, decades=3.0)
+        model = with_elastic_meshes(model, rng, True)
+        if not any(g.elastic for g in model.gears):
+            continue
+        data = model_to_dict(model)
+        for key in ("disk", "shaft", "gear"):
+            data[key] = [data[key][i] for i in rng.permutation(len(data[key]))]
+        shuffled = from_dict(data)
+        a, b = rotortrain.fem.modes(model), rotortrain.fem.modes(shuffled)
+        assert np.array_equal(np.sort_complex(a.s), np.sort_complex(b.s))
+        assert_same_roots(rotortrain.tmm.modes(shuffled), rotortrain.tmm.modes(model), 1e-13)
+        checked += 1

@@ -266,7 +266,8 @@ def _compile(model, omega0, representation) -> Compiled:
         if name is None:                          # the massless station of an elastic mesh
             g, inverse = el
             scale = 1.0 / g.ratio ** 2 if inverse else 1.0      # K referred to the parent
-            arrays["k_par"][i], arrays["c_par"][i] = g.mesh_stiffness * scale, g.mesh_damping * scale
+            arrays["k_par"][i] = g.mesh_stiffness * scale
+            arrays["c_par"][i] = g.mesh_damping * scale
             dep(f"{g.id}.mesh_stiffness", "k_par", i, scale)
             dep(f"{g.id}.mesh_damping", "c_par", i, scale)
             if inverse:

@@ -489,3 +489,46 @@ def test_file_order_does_not_matter_with_meshes():
         assert np.array_equal(np.sort_complex(a.s), np.sort_complex(b.s))
         assert_same_roots(rotortrain.tmm.modes(shuffled), rotortrain.tmm.modes(model), 1e-13)
         checked += 1
+
+
+CASES_50 = 8      # trees with meshes per kind (undamped, damped): ~3 s warm in all
+
+
+def test_random_trees_with_meshes_match_a_50_digit_reference():
+    """Random trees with elastic meshes against the 50-digit reference built from the
+    description alone (tests/test_tmm_random_trees.py::reference_matrices: a mesh adds
+    K v v^T, v = (f_b / n) e_b - f_a e_a, and locks no group): undamped, every mode of both
+    back-ends to 1e-12 of its own frequency; damped, the TMM to 1e-12 and the FEM to the 1e-9
+    it certifies (relative to |s|); rigid modes exact. Measured worst: undamped TMM 2.0e-16,
+    FEM 6.1e-16; damped TMM 2.1e-16, FEM 7.4e-16."""
+    from test_tmm_random_trees import (RTOL_DAMPED, RTOL_UNDAMPED, assert_rigid_modes,
+                                       matched_relative_errors, reference_eigenvalues,
+                                       reference_omegas)
+
+    rng = np.random.default_rng(1616)
+    done = {False: 0, True: 0}
+    while min(done.values()) < CASES_50:
+        damped = done[False] >= CASES_50
+        model = random_tree(rng, n_max=8, damped=damped, decades=3.0)
+        if not model.gears:
+            continue
+        model = with_elastic_meshes(model, rng, damped)
+        if not any(g.elastic for g in model.gears):
+            continue
+        if damped:
+            ref, free = reference_eigenvalues(model)
+        else:
+            ref, free = reference_omegas(model)
+        for solver in (rotortrain.tmm, rotortrain.fem):
+            res = solver.modes(model)
+            assert_rigid_modes(res, free, done)
+            if damped:
+                err = matched_relative_errors(np.asarray(res.eigenvalues, complex), ref)
+                tol = RTOL_DAMPED[solver.__name__]
+            else:
+                got = np.array([m.omega_rad_s for m in res])
+                assert len(got) == len(ref)
+                err = np.abs(got[ref > 0] - ref[ref > 0]) / ref[ref > 0]
+                tol = RTOL_UNDAMPED
+            assert np.all(err <= tol), (solver.__name__, damped, err.max())
+        done[damped] += 1

@@ -95,10 +95,15 @@ def reference_matrices(model):
     of the group's first disk) with angle(disk) = f q, f the product of the ratios on the
     way (the column of T); a group with any grounded disk has no coordinate. Then
     M = sum J f^2 (diagonal), a disk damper adds c f^2 to C, and a shaft [a, b] adds k v v^T
-    to K (c v v^T to C) with v = f_b e_(group b) - f_a e_(group a) (its twist).
+    to K (c v v^T to C) with v = f_b e_(group b) - f_a e_(group a) (its twist). An elastic
+    gear mesh (issue #16) locks nothing: it adds K v v^T and C v v^T with
+    v = (f_b / ratio) e_(group b) - f_a e_(group a) (potential 1/2 K (angle_b / ratio -
+    angle_a)^2, K and C referred to a).
     """
     gear_adj = {d.id: [] for d in model.disks}
     for g in model.gears:
+        if g.elastic:
+            continue
         a, b = g.between
         gear_adj[a].append((b, mpmath.mpf(g.ratio)))
         gear_adj[b].append((a, 1 / mpmath.mpf(g.ratio)))
@@ -128,16 +133,19 @@ def reference_matrices(model):
         if gi in coord:
             M[coord[gi]] += mpmath.mpf(d.inertia) * f ** 2
             C[coord[gi], coord[gi]] += mpmath.mpf(d.damping) * f ** 2
-    for s in model.shafts:
+    springs = [(s.between, s.stiffness, s.damping, 1) for s in model.shafts]
+    springs += [(g.between, g.mesh_stiffness, g.mesh_damping, 1 / mpmath.mpf(g.ratio))
+                for g in model.gears if g.elastic]
+    for between, stiffness, damping, weight in springs:
         v = {}
-        for sign, x in ((-1, s.between[0]), (1, s.between[1])):
+        for sign, x in ((-1, between[0]), (weight, between[1])):
             gi, f = group[x]
             if gi in coord:
                 v[coord[gi]] = v.get(coord[gi], 0) + sign * f
         for i, a in v.items():
             for j, b in v.items():
-                K[i, j] += mpmath.mpf(s.stiffness) * a * b
-                C[i, j] += mpmath.mpf(s.damping) * a * b
+                K[i, j] += mpmath.mpf(stiffness) * a * b
+                C[i, j] += mpmath.mpf(damping) * a * b
     return M, C, K, not grounded
 
 

@@ -532,3 +532,18 @@ def test_random_trees_with_meshes_match_a_50_digit_reference():
                 tol = RTOL_UNDAMPED
             assert np.all(err <= tol), (solver.__name__, damped, err.max())
         done[damped] += 1
+
+
+@pytest.mark.parametrize("rep", ["collective", "blades", "mbc"])
+def test_rotor_model_mesh_sensitivities_fem_equals_tmm(rep):
+    """A damped rotor model on an elastic mesh at 458 rpm: GEAR.mesh_stiffness,
+    GEAR.mesh_damping and GEAR.ratio (with a lag damper and a disk inertia beside them), FEM
+    = TMM as tests/test_tmm_sensitivity.py holds the bundled rotor models (1e-6 on
+    (p/s) ds/dp)."""
+    from test_tmm_sensitivity import assert_same_sensitivities
+
+    model = xv15_with_mesh(1000.0, 50.0)
+    keys = ["GM1.mesh_stiffness", "GM1.mesh_damping", "GM1.ratio", "r1.c_xi", "E.inertia"]
+    t = rotortrain.tmm.sensitivity(model, rpm=458.0, rotor=rep, params=keys)
+    f = rotortrain.fem.sensitivity(model, rpm=458.0, rotor=rep, params=keys)
+    assert assert_same_sensitivities(t, f) >= 30

@@ -106,6 +106,9 @@ def test_topology_speed_ratio_and_summary(capsys, model_file):
     out = capsys.readouterr().out
     assert "elastic mesh 100000 N m/rad, 40 N m s/rad (referred to a)" in out
     assert "2 drive-train degrees of freedom" in out
+    for solver in ("fem", "tmm"):     # referred to b (angle / speed ratio 3): rigid mode flat
+        rigid = modes(solver, m, refer_to="b").shapes[0]
+        assert abs(rigid[0] - rigid[1]) <= 1e-15 * abs(rigid[1])
 
 
 BAD = {

@@ -20,7 +20,7 @@ from rotortrain.common import (ModelError, from_dict, get_parameter, kinematic_g
                                model_to_dict, with_parameters)
 from rotortrain.common.topology import speed_ratios
 
-from conftest import toml_model
+from conftest import toml_model, uniform_blade_rotor
 from test_tmm_random_trees import random_tree
 
 TWO = """
@@ -324,23 +324,18 @@ id = "GM"
 between = ["PG", "hub"]
 ratio = 0.1
 mesh_stiffness = 5.0e7
-[[rotor]]
-id = "r1"
-hub = "hub"
-blades = 3
-root = "hingeless"
-root_radius = 0.4
-lag_spring = 0.0
-lag_damper = 0.0
-[[rotor.segment]]
-span = [0.4, 1.6]
-mass = 30.0
-lag_stiffness = 4.0e6
-[[rotor.segment]]
-span = [1.6, 5.6]
-mass = 10.0
-lag_stiffness = 1.0e6
+mesh_damping = {c}
 """
+
+
+def flex_model(mesh_damping=0.0):
+    """Three uniform flexible blades (conftest.uniform_blade_rotor: 0.4 ... 5.6 m, EI 1e6
+    N m^2, 10 kg/m, two segments) on a hub driven through an elastic 10:1 reduction."""
+    rotor = dataclasses.replace(
+        uniform_blade_rotor(e=0.4, length=5.2, ei=1.0e6, m=10.0, segments=2), hub="hub",
+        blades=3, lag_damper=(0.0,) * 3)
+    model = loads(toml_model(FLEX.format(c=mesh_damping)))
+    return from_dict(model_to_dict(dataclasses.replace(model, rotors=(rotor,))))
 
 
 @pytest.mark.parametrize("rep,c_mesh", [("collective", 0.0), ("blades", 0.0),
@@ -352,8 +347,7 @@ def test_flexible_blades_on_a_mesh_tmm_equals_converged_fem(rep, c_mesh):
     holds the models without meshes: 1e-6."""
     from test_tmm_flexible import assert_close, fem_converged
 
-    model = loads(toml_model(FLEX.replace("mesh_stiffness = 5.0e7", "mesh_stiffness = 5.0e7\n"
-                                          f"mesh_damping = {c_mesh}")))
+    model = flex_model(c_mesh)
     t = rotortrain.tmm.modes(model, rpm=565.0, count=8, blades="flexible", rotor=rep)
     assert_close(t.frequencies_hz, fem_converged(model, 565.0, 8, rotor=rep))
 
@@ -363,7 +357,7 @@ def test_flexible_blade_sensitivities_on_a_mesh():
     twist w theta_b - theta_a, w = 1 / ratio): GEAR.mesh_stiffness and GEAR.ratio of the
     mesh, against central differences of the TMM's own exact frequencies (h = 1e-6) to
     1e-6 and against the FEM's analytic ones (96 elements) to 1e-5 (its discretisation)."""
-    model = loads(toml_model(FLEX))
+    model = flex_model()
     keys = ["GM.mesh_stiffness", "GM.ratio"]
     kw = dict(rpm=565.0, count=6, blades="flexible")
     t = rotortrain.tmm.sensitivity(model, params=keys, **kw)
@@ -458,7 +452,7 @@ def test_campbell_and_sweep_through_a_mesh():
     from rotortrain.campbell import campbell
     from rotortrain.sweep import sweep
 
-    model = loads(toml_model(FLEX))
+    model = flex_model()
     rpm = [0.0, 300.0, 600.0]
     runs = [campbell(model, rpm, solver=s, count=4, orders=["PG:1"]) for s in ("fem", "tmm")]
     assert [(o.member, o.speed_ratio) for o in runs[0].orders] == [("PG", 10.0)]

@@ -19,10 +19,12 @@ from ._tree_kernels import local_impedance
 
 
 kernel = njit(cache=True, error_model="numpy")   # x/0 gives inf/nan, guarded where it matters
+inner = njit(cache=True, error_model="numpy", no_cpython_wrapper=True,
+             no_cfunc_wrapper=True)   # called from kernels only: no Python wrapper
 EPS = 2.220446049250313e-16
 
 
-@kernel
+@inner
 def _rigid_parts(tree, damp, s, x, q, w, free):
     """Per free component c: q[c] = x_r^T (s M + C) x, w[c] the sum of |terms|, free[c]."""
     nf = tree.kind.shape[0]
@@ -99,13 +101,13 @@ def rigid_moment(tree, damp, s, x):
     return 0j
 
 
-@kernel
+@inner
 def _nonzero(z):
     """z, or a complex 1e-300 where z is exactly 0 (a complex division by 0 raises)."""
     return z if z != 0 else complex(1e-300, 0.0)
 
 
-@kernel
+@inner
 def _through_shaft(tree, damp, i, s, z, e):
     """(kappa z / (kappa + z), its rounding) for an impedance z (rounding e) seen through the
     shaft of station i, kappa = k + s c; infinite rounding (unknown) where the rounding of
@@ -120,7 +122,7 @@ def _through_shaft(tree, damp, i, s, z, e):
     return term, err
 
 
-@kernel
+@inner
 def _through_blade(tree, i, s, z, e):
     """(-b^2 / z, its rounding) through the blade-hub coupling b = -s^2 m of station i;
     unknown where z is within twice its rounding (a blade pivot that is rounding)."""
@@ -135,7 +137,7 @@ def _through_blade(tree, i, s, z, e):
 POLE = 1e-6     # a blade pivot within 1e-6 of its rounding: at its own zero
 
 
-@kernel
+@inner
 def _pole_blades(tree, damp, s, p, nch, kids, ct, zd, up_p, pole, done, x):
     """Angles of the blades of hub p that sit at their own pivot's zero (two or more):
     their mutual ratios from their rows (theta_c proportional to -b_c / zd_c, exact ratios

@@ -34,6 +34,8 @@ import numpy as np
 from rotortrain.common.numba_cache import njit
 
 kernel = njit(cache=True, error_model="numpy")
+inner = njit(cache=True, error_model="numpy", no_cpython_wrapper=True,
+             no_cfunc_wrapper=True)   # called from kernels only: no Python wrapper
 
 HINGELESS, HINGED = 0, 1
 TINY = 1e-300
@@ -54,7 +56,7 @@ def workspace(lam):
     return np.full((NSLOTS, 4, 4), 0.0 * lam)
 
 
-@kernel
+@inner
 def _mm4(a, b, out):
     for i in range(4):
         for k in range(4):
@@ -221,12 +223,12 @@ def blocks(phi):
             (phi[3, 3], -phi[3, 2], -phi[2, 3], phi[2, 2]))
 
 
-@kernel
+@inner
 def det2(a):
     return a[0] * a[3] - a[1] * a[2]
 
 
-@kernel
+@inner
 def inv2(a):
     dt = det2(a)
     if dt == 0.0:
@@ -234,34 +236,34 @@ def inv2(a):
     return (a[3] / dt, -a[1] / dt, -a[2] / dt, a[0] / dt)
 
 
-@kernel
+@inner
 def mm2(a, b):
     return (a[0] * b[0] + a[1] * b[2], a[0] * b[1] + a[1] * b[3],
             a[2] * b[0] + a[3] * b[2], a[2] * b[1] + a[3] * b[3])
 
 
-@kernel
+@inner
 def add2(a, b):
     return (a[0] + b[0], a[1] + b[1], a[2] + b[2], a[3] + b[3])
 
 
-@kernel
+@inner
 def sub2(a, b):
     return (a[0] - b[0], a[1] - b[1], a[2] - b[2], a[3] - b[3])
 
 
-@kernel
+@inner
 def mv2(a, v):
     return (a[0] * v[0] + a[1] * v[1], a[2] * v[0] + a[3] * v[1])
 
 
-@kernel
+@inner
 def sym2(a):
     o = 0.5 * (a[1] + a[2])
     return (a[0], o, o, a[3])
 
 
-@kernel
+@inner
 def put2(arr, j, a):
     """arr[j] (2x2) = a."""
     arr[j, 0, 0] = a[0]
@@ -270,12 +272,12 @@ def put2(arr, j, a):
     arr[j, 1, 1] = a[3]
 
 
-@kernel
+@inner
 def get2(arr, j):
     return (arr[j, 0, 0], arr[j, 0, 1], arr[j, 1, 0], arr[j, 1, 1])
 
 
-@kernel
+@inner
 def neg_from(det_p, p00):
     """Negative eigenvalues of a symmetric 2x2 with this determinant and (0,0) entry."""
     if det_p < 0.0:
@@ -285,7 +287,7 @@ def neg_from(det_p, p00):
     return 0
 
 
-@kernel
+@inner
 def times(mant, ex, f):
     """(mant, ex) x f, renormalised so that 1/2 <= |mant| < 1 (value mant 2^ex)."""
     mant = mant * f
@@ -296,7 +298,7 @@ def times(mant, ex, f):
     return mant * math.ldexp(1.0, -e), ex + e
 
 
-@kernel
+@inner
 def log_abs(mant, ex):
     """log |mant 2^ex| (-inf for a zero mantissa)."""
     a = abs(mant)
@@ -354,7 +356,7 @@ def eliminate(lam, kroot, xa, h, m, ei, pc, om2, root, order, w, fwd):
     return e * (q_w + pe) - moment, th, n_c, mant, ex
 
 
-@kernel
+@inner
 def hub_shape(fwd, e, th, xa, h, shape):
     """(V, theta) of the blade per unit hub angle at every step end into shape (nsteps, 2),
     from the outward maps ``fwd`` of ``eliminate`` and its root slope theta_0 = th."""

@@ -68,11 +68,13 @@ from ._blade_algebra import (HINGED, HINGELESS, NSLOTS, TINY, add2, blocks, det2
 from ._search_kernels import zeroin_sides, zeroin_step
 
 kernel = njit(cache=True, error_model="numpy")
+inner = njit(cache=True, error_model="numpy", no_cpython_wrapper=True,
+             no_cfunc_wrapper=True)   # called from kernels only: no Python wrapper
 
 KAPPA_MAX = 125.0        # h^4 m (lam + sigma Omega^2) / EI per step: J0 = 0 with margin 4
 
 
-@kernel
+@inner
 def _root_w(a, b, c, d, root, kroot):
     """W, Z (u_1 = W c, g_1 = Z c) of the first step for the root parameters c:
     hingeless c = g_0; hinged c = (theta_0, g_0[0]) with u_0 = (0, theta_0),
@@ -143,7 +145,7 @@ def frequency_function(lams, xa, h, m, ei, pc, om2, sigma, root, kroot, order, r
 # ---------------------------------------------------------------------------------------
 # certified root search
 # ---------------------------------------------------------------------------------------
-@kernel
+@inner
 def _split(lo, hi):
     if lo > 0.0 and hi > 4.0 * lo:
         return math.sqrt(lo * hi)

@@ -14,9 +14,11 @@ from rotortrain.common.numba_cache import njit
 
 
 kernel = njit(cache=True, error_model="numpy")   # x/0 gives inf/nan, guarded where it matters
+inner = njit(cache=True, error_model="numpy", no_cpython_wrapper=True,
+             no_cfunc_wrapper=True)   # called from kernels only: no Python wrapper
 
 
-@kernel
+@inner
 def _pair_det(row, s):
     """det of the cyclic pair's dynamic stiffness over (xi_kc, xi_ks), from the mbc matrices
     (eq. 46): (N/2)^2 (a^2 + b^2), a = J s^2 + c s + k~ - J w^2, b = w (2 J s + c), w = k W."""
@@ -26,7 +28,7 @@ def _pair_det(row, s):
     return half * half * (a * a + b * b)
 
 
-@kernel
+@inner
 def _pair_winding(row, center, radius, points):
     """Zeros of the pair determinant inside |s - center| = radius (argument principle)."""
     total = 0.0
@@ -41,7 +43,7 @@ def _pair_winding(row, center, radius, points):
     return int(round(total / (2.0 * math.pi)))
 
 
-@kernel
+@inner
 def blade_roots(jx, c, kt):
     """The two roots (1/s) of the clamped blade J s^2 + c s + k~ = 0 (no cancellation)."""
     disc = complex(c * c - 4.0 * jx * kt, 0.0)
@@ -117,7 +119,7 @@ def cyclic_modes(cyc):
     return (s_out[:k], r_out[:k], x_out[:k], w_out[:k], rad_out[:k], res_out[:k], stats)
 
 
-@kernel
+@inner
 def pair_partials(row, drow, s):
     """(dF/ds, dF/dp) of the cyclic pair determinant (N/2)^2 (a^2 + b^2), forward mode."""
     jx, c, kt, w, half = row[0], row[1], row[2], row[3], row[4]

@@ -1,6 +1,7 @@
 """Damped driver of the lumped TMM kernels: complex roots of det(s^2 M + s C + K) (eq. 4-7).
 
-Continuation from the undamped skeleton (``_undamped_kernels.undamped_modes``), Ehrlich-Aberth
+Continuation from the undamped skeleton (``_undamped_kernels.undamped_result``, called by the
+driver first: its roots and station vectors are this kernel's input), Ehrlich-Aberth
 corrector on the tree's log-derivative, argument-principle certificate (``winding``), shapes
 by inverse iteration (the driver adds the 'mbc' cyclic pairs,
 ``_cyclic_kernels.cyclic_modes``).
@@ -17,15 +18,16 @@ from ._cyclic_kernels import blade_roots
 from ._search_kernels import aberth_collapsed, aberth_sweep
 from ._shape_kernels import eigenvectors
 from ._tree_kernels import EPS, log_derivative, winding
-from ._undamped_kernels import WITH_SHAPES, undamped_modes
 
 
 kernel = njit(cache=True, error_model="numpy")   # x/0 gives inf/nan, guarded where it matters
+inner = njit(cache=True, error_model="numpy", no_cpython_wrapper=True,
+             no_cfunc_wrapper=True)   # called from kernels only: no Python wrapper
 NOISE_FLOOR = 1e-12  # damped: a stalled Aberth correction below this is rounding noise
 CLUSTER = 1e-11     # damped: approximations closer than this (relative) are one multiple root
 
 
-@kernel
+@inner
 def _rigid_vector(tree):
     """Rigid rotation on the stations: tops 1, shafts carry no twist, gears scale by n."""
     nf = tree.kind.shape[0]
@@ -40,7 +42,7 @@ def _rigid_vector(tree):
     return x
 
 
-@kernel
+@inner
 def _modal_coefficients(tree, damp, x):
     """(m, c) = kinetic-energy and dissipation quadratic forms of a real shape x."""
     m = 0.0
@@ -57,11 +59,13 @@ def _modal_coefficients(tree, damp, x):
 
 
 @kernel
-def damped_modes(tree, damp, skel, n_dof, n_rigid, n_zero, omega_lo, omega_hi, rtol_bisect,
-                 max_sweeps):
+def damped_modes(tree, damp, n_dof, n_zero, roots, mult, vec0, max_sweeps):
     """Complex roots s (1/s) of det(s^2 M + s C + K), kept with Im s >= 0, and their shapes.
 
-    1. undamped skeleton: all roots and shapes (undamped_modes);
+    1. undamped skeleton: all roots (rad/s) with multiplicities and station vectors
+       vec0[nf, entries] (``_undamped_kernels.undamped_result`` on the same tree, called
+       by the driver: a second entry over the search layers here would have LLVM optimise
+       them once more, issue 12 item 5);
     2. continuation predictor: each undamped mode gives m s^2 + c s + k = 0 with its modal
        mass, damping and stiffness (two starting points; a free model with a disk damper
        adds the real root -c/m of the rigid rotation);
@@ -75,13 +79,10 @@ def damped_modes(tree, damp, skel, n_dof, n_rigid, n_zero, omega_lo, omega_hi, r
     6. shapes by block inverse iteration, residuals.
 
     Returns (s[k], mult[k], wind[k], radius[k], vectors[nf, entries], residual[entries],
-    skeleton_stats, stats) with stats = [sweeps, converged, evaluations, winding_zero,
+    stats) with stats = [sweeps, converged, evaluations, winding_zero,
     conjugates_ok, total_winding, max_correction].
     """
     nf = tree.kind.shape[0]
-    und = undamped_modes(tree, skel, n_dof, n_rigid, omega_lo, omega_hi, -1.0, n_dof,
-                         rtol_bisect, WITH_SHAPES)
-    roots, mult, vec0 = und[0], und[1], und[10]
     n_app = 2 * n_dof - n_zero
     app = np.zeros(n_app, np.complex128)
     k = 0
@@ -215,4 +216,4 @@ def damped_modes(tree, damp, skel, n_dof, n_rigid, n_zero, omega_lo, omega_hi, r
     stats[0], stats[1], stats[2], stats[3] = sweeps, converged, n_eval, w_zero
     stats[4] = 1.0 if upper == lower else 0.0
     stats[5], stats[6] = total_wind, max(worst, np.max(last) if n_app else 0.0)
-    return s_out, m_out, w_out, r_out, vec, res, und[9], stats
+    return s_out, m_out, w_out, r_out, vec, res, stats

@@ -37,6 +37,8 @@ from ._flex_kernels import tree_count
 from ._search_kernels import zeroin_sides, zeroin_step
 
 kernel = njit(cache=True, error_model="numpy")
+inner = njit(cache=True, error_model="numpy", no_cpython_wrapper=True,
+             no_cfunc_wrapper=True)   # called from kernels only: no Python wrapper
 MAX_POINTS = 4000        # evaluated points kept per speed
 MAX_BRENT = 200
 OK, BAD_LOW, BAD_HIGH, TOO_MANY = 0, 1, 2, 3
@@ -78,7 +80,7 @@ def evaluate(lam, om2, tree, hubs, wz, wc, rep, seg, xa, h, m, ei, pc, roots, kr
     return n_all + n_tree, logdet + ld_tree
 
 
-@kernel
+@inner
 def _keep(k, x, px, pn, pl, nl):
     """Kept point k of a speed: x (rad^2/s^2) and its (N, log|det|) nl; returns nl."""
     px[k] = x
@@ -87,7 +89,7 @@ def _keep(k, x, px, pn, pl, nl):
     return nl
 
 
-@kernel
+@inner
 def _brent_value(n, ld, j, ref):
     """f = (-1)^(n - j) exp(ld - ref): positive left of the (j+1)-th root, negative right."""
     v = math.exp(ld - ref) if ld > -math.inf else 0.0
@@ -115,13 +117,14 @@ def solve_speed(om2, want, lam_lo, lam_hi, guess, width, rtol, atol, tree, hubs,
     px = np.empty(MAX_POINTS)
     pn = np.empty(MAX_POINTS, np.int64)
     pl = np.empty(MAX_POINTS)
-    n0, l0 = _keep(0, lam_lo, px, pn, pl, evaluate(
+    # np.int64 indices, not literals: one compiled ``_keep`` (was four: 0, 1, 2, int64)
+    n0, l0 = _keep(np.int64(0), lam_lo, px, pn, pl, evaluate(
         lam_lo, om2, tree, hubs, wz, wc, rep, seg, xa, h, m, ei, pc, roots, kroots, order,
         acc, zb, nb, lb, w))
-    n1, l1 = _keep(1, lam_hi, px, pn, pl, evaluate(
+    n1, l1 = _keep(np.int64(1), lam_hi, px, pn, pl, evaluate(
         lam_hi, om2, tree, hubs, wz, wc, rep, seg, xa, h, m, ei, pc, roots, kroots, order,
         acc, zb, nb, lb, w))
-    npt = 2
+    npt = np.int64(2)
     if n0 != 0:
         return BAD_LOW, npt
     if n1 < want:
@@ -260,7 +263,7 @@ def solve_speed(om2, want, lam_lo, lam_hi, guess, width, rtol, atol, tree, hubs,
     return OK, npt
 
 
-@kernel
+@inner
 def _predict(lam, i, start, j, guess, width, floor):
     """Start value for root j at point i from the points start..i-1 of the chunk
     (constant, linear, then quadratic extrapolation; speeds equally spaced or not: the

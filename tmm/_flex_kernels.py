@@ -22,9 +22,11 @@ from ._blade_kernels import sweep
 from ._tree_kernels import station_pivot
 
 kernel = njit(cache=True, error_model="numpy")
+inner = njit(cache=True, error_model="numpy", no_cpython_wrapper=True,
+             no_cfunc_wrapper=True)   # called from kernels only: no Python wrapper
 
 
-@kernel
+@inner
 def tree_count(lam, tree, acc):
     """(negative pivots, log|det|) of the drive-train tree's dynamic stiffness at lam
     (rad^2/s^2), eliminated leaf first by :func:`rotortrain.tmm._tree_kernels.station_pivot`

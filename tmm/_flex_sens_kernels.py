@@ -27,24 +27,26 @@ from ._blade_algebra import (HINGELESS, NSLOTS, add2, blocks, get2, inv2, magnus
                              mv2, put2, sym2)
 
 kernel = njit(cache=True, error_model="numpy")
+inner = njit(cache=True, error_model="numpy", no_cpython_wrapper=True,
+             no_cfunc_wrapper=True)   # called from kernels only: no Python wrapper
 
 
-@kernel
+@inner
 def _vadd(a, b):
     return (a[0] + b[0], a[1] + b[1])
 
 
-@kernel
+@inner
 def _vsub(a, b):
     return (a[0] - b[0], a[1] - b[1])
 
 
-@kernel
+@inner
 def _vscale(a, c):
     return (a[0] * c, a[1] * c)
 
 
-@kernel
+@inner
 def _root_maps(a, b, c, d, root, kroot, e):
     """(W, w, Z, z): u_1 = W c + w psi, g_1 = Z c + z psi after step 0, and the root maps
     (U, u_psi, G, g_psi): u_0 = U c + u_psi psi, g_0 = G c + g_psi psi (2x2 and 2-vector
@@ -66,7 +68,7 @@ def _root_maps(a, b, c, d, root, kroot, e):
     return W, w, Z, z, U, up, G, gp
 
 
-@kernel
+@inner
 def _physical(u, g):
     """(V, theta, M, Q) from (u, g) = (V, theta, -Q, M)."""
     y = np.empty(4)

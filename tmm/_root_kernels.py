@@ -45,6 +45,8 @@ from rotortrain.common.numba_cache import njit
 from ._tree_kernels import count_real, lam_eval
 
 kernel = njit(cache=True, error_model="numpy")
+inner = njit(cache=True, error_model="numpy", no_cpython_wrapper=True,
+             no_cfunc_wrapper=True)   # called from kernels only: no Python wrapper
 
 CERT = 2e-12          # certificate width, relative in lam (1e-12 in omega)
 STEP_TOL = 1e-13      # a Laguerre step below this (relative) has converged
@@ -62,13 +64,13 @@ LAGUERRE, CLUSTER = 0, 1
 PH_DOWN, PH_START, PH_INNER, PH_EXPAND, PH_CLUSTER = 0, 1, 2, 3, 4
 
 
-@kernel
+@inner
 def scratch_size(n_dof, nf, n_comp):
     """Floats of a scratch buffer holding roots, ring, rec and the tree's work arrays."""
     return (n_dof + 1) + 4 * RING + (n_dof + 1) * REC + 4 * nf + n_comp
 
 
-@kernel
+@inner
 def _deflate(x, g, h, roots, found):
     """G and H with the found roots (entries, ascending) removed."""
     for j in range(found):
@@ -78,7 +80,7 @@ def _deflate(x, g, h, roots, found):
     return g, h
 
 
-@kernel
+@inner
 def laguerre_search(tree, n_dof, n_zero, want, lam_hi, mult_tol, x_down, left, right, n_eval0,
                     roots, ring, rec, work, acc, tops):
     """Run the search for the first ``want`` entries (the ``n_zero`` zero roots included).
@@ -306,7 +308,7 @@ def laguerre_search(tree, n_dof, n_zero, want, lam_hi, mult_tol, x_down, left, r
     return found, n_rec, n_eval, n_bis, n_cert, n_bad
 
 
-@kernel
+@inner
 def search_views(scr, n_dof, nf, n_comp):
     """(roots, ring, rec, work, acc, tops) of ``laguerre_search`` as views of a scratch
     buffer of ``scratch_size(n_dof, nf, n_comp)`` zeros (``work`` is returned to zeros)."""

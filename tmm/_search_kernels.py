@@ -18,9 +18,11 @@ import math
 from rotortrain.common.numba_cache import njit
 
 kernel = njit(cache=True, error_model="numpy")
+inner = njit(cache=True, error_model="numpy", no_cpython_wrapper=True,
+             no_cfunc_wrapper=True)   # called from kernels only: no Python wrapper
 
 
-@kernel
+@inner
 def zeroin_sides(a, fa, b, fb, c, fc, d, e):
     """Brent's (zeroin) bookkeeping before a step on the bracket [b, c] of f (Brent 1973,
     ch. 4): c becomes the previous point a when b and c lie on one side (sides: f > 0 and
@@ -41,7 +43,7 @@ def zeroin_sides(a, fa, b, fb, c, fc, d, e):
     return a, fa, b, fb, c, fc, d, e
 
 
-@kernel
+@inner
 def zeroin_step(a, fa, b, fb, c, fc, d, e, tol, xm):
     """One zeroin step from b (xm = (c - b) / 2, tol the caller's tolerance at b): inverse
     quadratic interpolation (secant when a = c) if it stays inside the bracket and shrinks
@@ -78,7 +80,7 @@ def zeroin_step(a, fa, b, fb, c, fc, d, e, tol, xm):
     return a, fa, b, d, e
 
 
-@kernel
+@inner
 def aberth_collapsed(app, done, n_zero):
     """Before a sweep: an approximation that collapsed onto the deflated root s = 0 (n_zero
     > 0; e.g. a slow root -k/c below the resolution of the function near 0) is left there
@@ -90,7 +92,7 @@ def aberth_collapsed(app, done, n_zero):
                 done[j] = True
 
 
-@kernel
+@inner
 def aberth_sweep(app, ld, done, last, n_zero, floor, done_tol, noise_tol, stall):
     """One Gauss-Seidel sweep of the Ehrlich-Aberth iteration (simultaneous Newton with
     implicit deflation) on the roots s (1/s) of an entire function F.

@@ -17,6 +17,8 @@ from ._tree_kernels import GUARD, local_impedance
 
 
 kernel = njit(cache=True, error_model="numpy")   # x/0 gives inf/nan, guarded where it matters
+inner = njit(cache=True, error_model="numpy", no_cpython_wrapper=True,
+             no_cfunc_wrapper=True)   # called from kernels only: no Python wrapper
 # tangent stack D[f, key, station], f = the fields below (d field / dp)
 T_KPAR, T_NPAR, T_J, T_KG, T_M, T_CPAR, T_CD, T_CG = 0, 1, 2, 3, 4, 5, 6, 7
 MEAN_POINTS = 16
@@ -83,7 +85,7 @@ def log_derivatives(tree, damp, D, key, s, z, zs, zp):
     return lds, ldp
 
 
-@kernel
+@inner
 def _bilinear(tree, damp, D, key, s, x, y, what):
     """x^T A y over the stations (bilinear, no conjugate) with A = D(s) (what 0), dD/ds
     (what 1) or dD/dp at fixed station angles (what 2; the gear part is added apart)."""

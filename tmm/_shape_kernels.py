@@ -17,10 +17,12 @@ from ._tree_kernels import GUARD, local_impedance
 
 
 kernel = njit(cache=True, error_model="numpy")   # x/0 gives inf/nan, guarded where it matters
+inner = njit(cache=True, error_model="numpy", no_cpython_wrapper=True,
+             no_cfunc_wrapper=True)   # called from kernels only: no Python wrapper
 WIDE = 32       # a root of higher multiplicity: one LAPACK QR after the block iteration
 
 
-@kernel
+@inner
 def tree_solve(tree, damp, s, b, x, z, f, piv, mag):
     """Solve D(s) x = b on the tree: b torques (N m) on the stations, x angles (rad).
 
@@ -80,7 +82,7 @@ def tree_solve(tree, damp, s, b, x, z, f, piv, mag):
             x[i] = tree.n_par[i] * x[tree.parent[i]]
 
 
-@kernel
+@inner
 def _mass_times(tree, x, b):
     """b = M x on the stations (inertias and the blade-hub couplings -J_xipsi)."""
     nf = tree.kind.shape[0]
@@ -93,7 +95,7 @@ def _mass_times(tree, x, b):
             b[p] -= tree.m_par[i] * x[i]
 
 
-@kernel
+@inner
 def inverse_iteration(tree, damp, s, m, iters, out, col):
     """m independent eigenvectors at the (possibly multiple) root s into out[:, col:col+m].
 
@@ -149,7 +151,7 @@ def inverse_iteration(tree, damp, s, m, iters, out, col):
             out[i, col + j] = blk[i, j]
 
 
-@kernel
+@inner
 def _orthonormalise_wide(tree, blk):
     """blk <- blk R^-1 with sqrt(J) blk = Q R (LAPACK QR): the columns orthonormal in the
     kinetic-energy inner product, as the Gram-Schmidt of ``inverse_iteration``, in O(n m^2)
@@ -161,10 +163,13 @@ def _orthonormalise_wide(tree, blk):
         for j in range(m):
             w[i, j] = r * blk[i, j]
     R = np.linalg.qr(w)[1]
-    blk[:, :] = blk @ np.linalg.inv(R)
+    t = blk @ np.linalg.inv(R)
+    for i in range(nf):         # element loops, not blk[:, :] = t: a slice assignment from
+        for j in range(m):      # an array compiles Numba's formatted shape-mismatch error
+            blk[i, j] = t[i, j]  # (str/repr/join, ~3 s cold) into every caller
 
 
-@kernel
+@inner
 def eigenvectors(tree, damp, s, m, out, col):
     """m eigenvectors at the root s into out[:, col:col+m]; returns their worst residual.
 
@@ -184,7 +189,9 @@ def eigenvectors(tree, damp, s, m, out, col):
             worst = max(worst, residual(tree, damp, s, trial[:, q]))
         if worst < best:
             best = worst
-            out[:, col:col + m] = trial
+            for q in range(m):          # element loops (see _orthonormalise_wide)
+                for i in range(nf):
+                    out[i, col + q] = trial[i, q]
         if best <= 1e-12:
             break
     return best
@@ -239,7 +246,7 @@ def residual(tree, damp, s, x):
     return worst / scale if scale > 0.0 else 0.0
 
 
-@kernel
+@inner
 def real_rows(x, first, ends, k, torque):
     """Normalise the rows first.. of x [m, n] in place as ``common.results.linf_normalise``
     does for a real vector (largest |entry| 1, the first entry tied with it within 1e-10

@@ -47,11 +47,13 @@ from ._compile import BLADE, GEAR, SHAFT, TOP, FlatDamping, FlatTree
 
 
 kernel = njit(cache=True, error_model="numpy")   # x/0 gives inf/nan, guarded where it matters
+inner = njit(cache=True, error_model="numpy", no_cpython_wrapper=True,
+             no_cfunc_wrapper=True)   # called from kernels only: no Python wrapper
 EPS = 2.220446049250313e-16
 GUARD = 1e-30          # a pivot smaller than GUARD x its scale is replaced by +-GUARD x scale
 
 
-@kernel
+@inner
 def station_pivot(tree, i, lam, acc):
     """One leaf-first elimination step of K - lam M at station i (lam = omega^2, rad^2/s^2).
 
@@ -87,7 +89,7 @@ def station_pivot(tree, i, lam, acc):
     return z, True
 
 
-@kernel
+@inner
 def count_real(tree, lam, acc, tops):
     """Negative pivots of K - lam M (lam = omega^2, rad^2/s^2), by ``station_pivot``.
 
@@ -174,7 +176,7 @@ def clamped_jumps(tree, lo, hi, rtol):
     return where[:found], size[:found]
 
 
-@kernel
+@inner
 def lam_eval(tree, lam, work):
     """(N, C, G, H) at lam = omega^2 (rad^2/s^2) for the Laguerre search (undamped tree).
 
@@ -245,14 +247,14 @@ def lam_eval(tree, lam, work):
     return n_all, n_all - n_top, g_sum, h_sum
 
 
-@kernel
+@inner
 def local_impedance(tree, damp, i, s):
     """Impedance of station i alone (N m/rad): ground spring/damper, disk inertia/damper."""
     return (tree.k_ground[i] + s * damp.c_ground[i] + s * s * tree.inertia[i]
             + s * damp.c_disk[i])
 
 
-@kernel
+@inner
 def log_derivative(tree, damp, s, z, dz):
     """(d/ds log det D(s), arg det D(s) mod 2 pi) from the pivots and their derivatives."""
     nf = tree.kind.shape[0]
@@ -316,7 +318,7 @@ def winding(tree, damp, center, radius, points, z, dz):
     return int(round(total / (2.0 * math.pi)))
 
 
-@kernel
+@inner
 def unpack(ints, flts):
     """(FlatTree, FlatDamping) from the packed rows of ``Compiled.ints`` / ``flts`` (an
     entry kernel takes two arrays: a NamedTuple of nine costs ~5 us to dispatch)."""

@@ -2,11 +2,12 @@
 
 ``tree_roots`` runs the Laguerre search of ``_root_kernels`` (on the tree's ``lam_eval``:
 count, d log|det| / dlam, d2 log|det| / dlam2) and certifies every root by fresh counts;
-``undamped_modes`` adds the shapes (``_shape_kernels.eigenvectors``); ``undamped_result``
-is the entry of ``tmm.modes`` (packed arrays in, the listing out; the gyroscopic 'mbc' path
-calls ``undamped_modes`` and ``_cyclic_kernels.cyclic_modes``); ``tree_frequencies`` the
-entry of ``tmm.frequencies`` and of every ``tmm.frequencies_grid`` point (the same search,
-no shapes).
+``undamped_result`` adds the shapes (``_shape_kernels.eigenvectors``) and is the one entry
+of every undamped tree solve (packed arrays in, the listing and the station vectors out:
+``tmm.modes``, ``tmm.natural_frequencies``, the skeleton of the damped path and the
+gyroscopic 'mbc' path, which calls ``_cyclic_kernels.cyclic_modes`` beside it);
+``tree_frequencies`` the entry of ``tmm.frequencies`` and of every ``tmm.frequencies_grid``
+point (the same search, no shapes).
 """
 from __future__ import annotations
 
@@ -22,17 +23,17 @@ from ._tree_kernels import count_real, lam_eval, unpack
 
 
 kernel = njit(cache=True, error_model="numpy")   # x/0 gives inf/nan, guarded where it matters
+inner = njit(cache=True, error_model="numpy", no_cpython_wrapper=True,
+             no_cfunc_wrapper=True)   # called from kernels only: no Python wrapper
 # A literal argument (0, True) in a call from one kernel to another compiles the callee for
 # Literal[int](0) / Literal[bool](True) besides int64 / bool (Numba types the first pass with
-# the literal): kernels pass np.int64(0) / these flags instead, so each callee compiles once.
-NO_SHAPES = np.bool_(False)
-WITH_SHAPES = np.bool_(True)
+# the literal): kernels pass np.int64(0) instead, so each callee compiles once.
 BRENT, BISECTION, LAGUERRE_ROOT = 0, 1, 2   # per-root method codes (BRENT: no longer made)
 LAM_MAX = 1e300      # rad^2/s^2: the search never counts beyond (a huge fmax: see tree_roots)
 HEAD = 8            # header of the ``tree_frequencies`` scratch: n_dof, n_zero, 4 statistics
 
 
-@kernel
+@inner
 def tree_roots(tree, n_dof, n_zero, omega_lo, omega_hi, omega_cap, want, rtol_mult):
     """Natural frequencies (rad/s) of the undamped tree, certified by the count.
 
@@ -154,36 +155,17 @@ def tree_roots(tree, n_dof, n_zero, omega_lo, omega_hi, omega_cap, want, rtol_mu
 
 
 @kernel
-def undamped_modes(tree, skel, n_dof, n_rigid, omega_lo, omega_hi, omega_cap, want,
-                   rtol_bisect, shapes):
-    """Roots (search_roots) plus, if ``shapes``, one eigenvector column per entry.
-
-    Returns search_roots(...) + (vectors[nf, entries] complex, residual[entries]).
-    """
-    out = tree_roots(tree, n_dof, n_rigid, omega_lo, omega_hi, omega_cap, want, rtol_bisect)
-    roots, mult = out[0], out[1]
-    nf = tree.kind.shape[0]
-    entries = 0
-    for j in range(mult.shape[0]):
-        entries += mult[j]
-    vec = np.zeros((nf, entries if shapes else 0), np.complex128)
-    res = np.zeros(entries if shapes else 0)
-    if shapes:
-        col = np.int64(0)                 # not the literal 0: one signature of eigenvectors
-        for j in range(roots.shape[0]):
-            worst = eigenvectors(tree, skel, complex(0.0, roots[j]), mult[j], vec, col)
-            res[col:col + mult[j]] = worst
-            col += mult[j]
-    return out + (vec, res)
-
-
-@kernel
 def undamped_result(ints, flts, n_dof, n_zero, omega_lo, omega_hi, omega_cap, want,
                     rtol_bisect, lead, n_rigid, disk_of, n_names, ends, k, keep_max, fmax,
                     max_entries):
     """One undamped solve mapped to the listing: (x[keep, n_names], torque[keep, h],
     omega[keep - len(lead)] rad/s, table[roots, 9], stats, residual[shaped entries], total,
-    refused).
+    refused, vectors[nf, shaped entries] complex).
+
+    The one entry of every undamped tree solve: ``tmm.modes`` (undamped), the gyroscopic
+    'mbc' path and the skeleton of the damped path (keep_max = all, the station vectors
+    taken), ``tmm.natural_frequencies`` (keep_max = 0: the table and stats only, no shape);
+    one entry so that LLVM optimises the search and shape layers once (issue 12 item 5).
 
     The rows are the zero-frequency ``lead`` rows (exact shapes: the first ``n_rigid``
     rigid), then every root entry in ascending order, its station vector on the
@@ -205,11 +187,11 @@ def undamped_result(ints, flts, n_dof, n_zero, omega_lo, omega_hi, omega_cap, wa
         below = min(max(below, n_lead), keep_max)
         if below * n_names > max_entries:
             return (np.zeros((0, n_names)), np.zeros((0, ends.shape[0])), np.zeros(0),
-                    np.zeros((0, 9)), np.zeros(9), np.zeros(0), below, below)
+                    np.zeros((0, 9)), np.zeros(9), np.zeros(0), below, below,
+                    np.zeros((nf, 0), np.complex128))
     zero = np.zeros(nf)
     skel = FlatDamping(zero, zero, zero)
-    out = undamped_modes(tree, skel, n_dof, n_zero, omega_lo, omega_hi, omega_cap, want,
-                         rtol_bisect, NO_SHAPES)
+    out = tree_roots(tree, n_dof, n_zero, omega_lo, omega_hi, omega_cap, want, rtol_bisect)
     roots, mult = out[0], out[1]
     entries = 0
     for j in range(mult.shape[0]):
@@ -234,7 +216,7 @@ def undamped_result(ints, flts, n_dof, n_zero, omega_lo, omega_hi, omega_cap, wa
         table[j, 8] = out[8][j]
     if keep * n_names > max_entries:
         return (np.zeros((0, n_names)), np.zeros((0, ends.shape[0])), np.zeros(0), table,
-                out[9], np.zeros(0), total, keep)
+                out[9], np.zeros(0), total, keep, np.zeros((nf, 0), np.complex128))
     shaped = max(keep - n_lead, 0)
     vec = np.zeros((nf, shaped), np.complex128)
     res = np.zeros(shaped)
@@ -255,7 +237,7 @@ def undamped_result(ints, flts, n_dof, n_zero, omega_lo, omega_hi, omega_cap, wa
             x[r, disk_of[i]] = vec[i, r - n_lead].real
     torque = np.empty((keep, ends.shape[0]))
     real_rows(x, n_rigid, ends, k, torque)
-    return x, torque, om[:max(keep - n_lead, 0)], table, out[9], res, total, 0
+    return x, torque, om[:max(keep - n_lead, 0)], table, out[9], res, total, 0, vec
 
 
 @kernel
@@ -267,7 +249,7 @@ def frequencies_scratch(n_dof, n_zero, nf):
     return scr
 
 
-@kernel
+@inner
 def lam_guesses(tree):
     """Rough bounds (lam_lo, lam_hi) of the spectrum, rad^2/s^2, from the arrays alone (the
     search checks them with the count): the squares of ``_compile._omega_guesses`` without

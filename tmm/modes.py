@@ -126,11 +126,12 @@ def natural_frequencies(model, count=None, fmax=None, rpm=0.0, rotor=None) -> np
                               "rpm > 0; use modes()")
     want = cm.n_dof if count is None else min(int(count), cm.n_dof)
     cap = _cap(fmax)
-    out = _run_undamped(cm, want, cap, shapes=False)
-    if not (out[9][6] and np.array_equal(out[8], out[1])):
+    table, stats = _run_undamped(model, cm, want, cap, 0, None)[3:5]   # no rows, no shapes
+    mult = table[:, 1].astype(np.int64)
+    if not (stats[6] and np.array_equal(table[:, 8], table[:, 1])):
         check_certificate({"certificate_ok": False, "search_range_hz": [
-            out[9][7] / _TWO_PI, out[9][8] / _TWO_PI]}, f"{model.name}: natural_frequencies")
-    omega = np.repeat(out[0], out[1])
+            stats[7] / _TWO_PI, stats[8] / _TWO_PI]}, f"{model.name}: natural_frequencies")
+    omega = np.repeat(table[:, 0], mult)
     omega = np.concatenate([np.zeros(_n_zero_modes(cm)), omega])
     if count is not None:
         omega = omega[:int(count)]
@@ -151,12 +152,22 @@ def _cap(fmax):
     return _TWO_PI * fmax * (1.0 + 1e-12)
 
 
-def _run_undamped(cm, want, cap, shapes):
+def _run_undamped(model, cm, want, cap, keep_max, fmax, *also):
+    """``_undamped_kernels.undamped_result``, the one entry of every undamped tree solve:
+    (x, torque, omega, table, stats, residual, total, refused, station vectors); ``also``:
+    the other entries of the caller's path, named in the cold-start notice."""
     from . import _undamped_kernels as _kernels
-    _coldstart.notice(_kernels.undamped_modes)
+    _coldstart.notice(_kernels.undamped_result, *also)
 
-    return _kernels.undamped_modes(cm.tree, cm.skeleton, cm.n_dof, _n_zero_modes(cm), cm.omega_lo,
-                                   cm.omega_hi, cap, want, RTOL_BISECT, shapes)
+    plan = _plan(model, cm)
+    ids, k, c, ends = plan.shafts
+    out = _kernels.undamped_result(
+        cm.ints, cm.flts, cm.n_dof, _n_zero_modes(cm), cm.omega_lo, cm.omega_hi, cap, want,
+        RTOL_BISECT, plan.lead, cm.n_rigid, cm.disk_of, len(cm.names), ends, k, keep_max,
+        -1.0 if fmax is None else float(fmax), MAX_SHAPE_ENTRIES)
+    if out[7]:
+        check_listing(out[7], len(cm.names), "tmm.modes")
+    return out
 
 
 class _Rows:
@@ -262,18 +273,10 @@ def _plan(model, cm):
 def _undamped(model, cm, rpm, want, cap, count, fmax):
     """Real modes in one kernel call: roots, station vectors mapped to the coordinates, rows
     normalised, torques; the listing is already in order (zero-frequency rows, ascending)."""
-    from . import _undamped_kernels as _kernels
-    _coldstart.notice(_kernels.undamped_result)
-
     plan = _plan(model, cm)
-    ids, k, c, ends = plan.shafts
-    x, torque, omega, table, stats, res, total, refused = _kernels.undamped_result(
-        cm.ints, cm.flts, cm.n_dof, _n_zero_modes(cm), cm.omega_lo, cm.omega_hi, cap, want,
-        RTOL_BISECT, plan.lead, cm.n_rigid, cm.disk_of, len(cm.names), ends, k,
-        _BIG if count is None else int(count), -1.0 if fmax is None else float(fmax),
-        MAX_SHAPE_ENTRIES)
-    if refused:
-        check_listing(refused, len(cm.names), "tmm.modes")
+    ids = plan.shafts[0]
+    x, torque, omega, table, stats, res, total = _run_undamped(
+        model, cm, want, cap, _BIG if count is None else int(count), fmax)[:7]
     keep = x.shape[0]
     s = np.zeros(keep, complex)
     s.imag[plan.n_lead:] = omega
@@ -287,30 +290,20 @@ def _undamped(model, cm, rpm, want, cap, count, fmax):
                        rigid_body=rigid)
 
 
-def _table(roots, mult, method, evals, br_lo, br_hi, c_lo, c_hi, c_jump):
-    """The per-root columns of ``undamped_result`` from the separate arrays."""
-    return np.column_stack([roots, mult, method, evals, br_lo, br_hi, c_lo, c_hi, c_jump])
-
-
 def _undamped_gyroscopic(model, cm, rpm, count, fmax):
     """'mbc' at rpm > 0 without dampers: the tree's undamped roots as s = i w with complex
     shapes (as FEM's first-order form gives them), plus the cyclic pairs."""
     from . import _cyclic_kernels
-    from . import _undamped_kernels as _kernels
-    _coldstart.notice(_kernels.undamped_modes, _cyclic_kernels.cyclic_modes)
 
     # two compiled calls, not one wrapper kernel: a kernel calling both would have LLVM
     # optimise their whole call graphs once more (issue 12 item 5, cold compile time)
-    tree_out = _kernels.undamped_modes(
-        cm.tree, cm.skeleton, cm.n_dof, cm.n_rigid, cm.omega_lo, cm.omega_hi, -1.0, cm.n_dof,
-        RTOL_BISECT, True)
+    table, stats, res, vec = _skeleton(model, cm, _cyclic_kernels.cyclic_modes)
     cyc_out = _cyclic_kernels.cyclic_modes(cm.cyclic)
-    roots, mult, method, evals, br_lo, br_hi, c_lo, c_hi, c_jump, stats, vec, res = tree_out
+    roots, mult = table[:, 0], table[:, 1].astype(np.int64)
     rows = _Rows(cm, cm.n_rigid + int(np.sum(mult)) + len(cyc_out[0]), complex)
     _rigid_row(model, cm, rows, True)
     rows.stations(cm, 1j * np.repeat(roots, mult), vec.real.astype(complex), True)
-    diag = _search_diagnostics(cm, _table(roots, mult, method, evals, br_lo, br_hi, c_lo,
-                                          c_hi, c_jump), stats, res)
+    diag = _search_diagnostics(cm, table, stats, res)
     diag["method"] += "; gyroscopic 'mbc' cyclic pairs apart (argument principle)"
     cyc_diag = _cyclic(cm, cyc_out, rows)
     diag["cyclic_pairs"] = cyc_diag
@@ -350,19 +343,18 @@ def _damped(model, cm, rpm, count, fmax):
     if not (model.damped or np.any(cm.damping.c_disk > 0)) and not cm.cyclic_damped:
         return _undamped_gyroscopic(model, cm, rpm, count, fmax)
     from . import _cyclic_kernels
-    # only the kernels this path calls; two calls, not a wrapper kernel (see above), and the
-    # momentum check of the shapes of a free model (slow_shapes)
+    # only the kernels this path calls; separate calls, not a wrapper kernel (see above), and
+    # the momentum check of the shapes of a free model (slow_shapes)
+    also = [_damped_kernels.damped_modes, _cyclic_kernels.cyclic_modes]
     if cm.n_rigid:
         from . import _balance_kernels
-        _coldstart.notice(_damped_kernels.damped_modes, _cyclic_kernels.cyclic_modes,
-                          _balance_kernels.rigid_defect)
-    else:
-        _coldstart.notice(_damped_kernels.damped_modes, _cyclic_kernels.cyclic_modes)
+        also.append(_balance_kernels.rigid_defect)
+    table, skel_stats, _, vec0 = _skeleton(model, cm, *also)
     tree_out = _damped_kernels.damped_modes(
-        cm.tree, cm.damping, cm.skeleton, cm.n_dof, cm.n_rigid, cm.n_zero_roots, cm.omega_lo,
-        cm.omega_hi, RTOL_BISECT, MAX_SWEEPS)
+        cm.tree, cm.damping, cm.n_dof, cm.n_zero_roots, np.ascontiguousarray(table[:, 0]),
+        table[:, 1].astype(np.int64), vec0, MAX_SWEEPS)
     cyc_out = _cyclic_kernels.cyclic_modes(cm.cyclic)
-    s, mult, wind, radius, vec, res, skel_stats, stats = tree_out
+    s, mult, wind, radius, vec, res, stats = tree_out
     s, n_moved, moved_rel, n_wrong = project_passive(cm, s)   # Re s <= 0 exactly (passive)
     balanced = balance_shapes(cm, s, mult, vec, res)     # slow roots: the rigid rotation kept out
     rows = _Rows(cm, cm.n_rigid + int(np.sum(mult)) + len(cyc_out[0]), complex)
@@ -412,6 +404,13 @@ def _damped(model, cm, rpm, count, fmax):
     diag["modes_total"] = rows.n
     diag["rotor"] = cm.representation
     return _result(model, cm, rpm, rows, count, fmax, diag)
+
+
+def _skeleton(model, cm, *also):
+    """(table, stats, residuals, station vectors [nf, entries]) of every undamped root of
+    the tree with its shapes (the gyroscopic path's tree modes, the damped path's start)."""
+    out = _run_undamped(model, cm, cm.n_dof, -1.0, _BIG, None, *also)
+    return out[3], out[4], out[5], out[8]
 
 
 def _search_diagnostics(cm, table, stats, res, cond=None):

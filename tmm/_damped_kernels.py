@@ -16,7 +16,6 @@ from rotortrain.common.numba_cache import njit
 from ._compile import BLADE, GEAR, SHAFT, TOP
 from ._cyclic_kernels import blade_roots
 from ._search_kernels import aberth_collapsed, aberth_sweep
-from ._shape_kernels import eigenvectors
 from ._tree_kernels import EPS, log_derivative, winding
 
 
@@ -76,11 +75,12 @@ def damped_modes(tree, damp, n_dof, n_zero, roots, mult, vec0, max_sweeps):
     5. argument principle on a circle around every kept root and around s = 0: the
        winding numbers certify the multiplicities and, summed with the conjugates, the
        degree 2 n_dof (no root missed);
-    6. shapes by block inverse iteration, residuals.
+    6. shapes: the driver's, by ``_shape_kernels.eigenvectors`` (block inverse iteration,
+       residuals) called per root, compiled once with ``undamped_result`` (a call here
+       would have LLVM optimise the shape layer once more, issue 12 item 5).
 
-    Returns (s[k], mult[k], wind[k], radius[k], vectors[nf, entries], residual[entries],
-    stats) with stats = [sweeps, converged, evaluations, winding_zero,
-    conjugates_ok, total_winding, max_correction].
+    Returns (s[k], mult[k], wind[k], radius[k], stats) with stats = [sweeps, converged,
+    evaluations, winding_zero, conjugates_ok, total_winding, max_correction].
     """
     nf = tree.kind.shape[0]
     n_app = 2 * n_dof - n_zero
@@ -203,17 +203,8 @@ def damped_modes(tree, damp, n_dof, n_zero, roots, mult, vec0, max_sweeps):
         w_zero = winding(tree, damp, 0j, 0.25 * smallest, 64, z, dz)
         n_eval += 64
         total_wind += w_zero
-    entries = 0
-    for j in range(nk):
-        entries += m_out[j]
-    vec = np.zeros((nf, entries), np.complex128)
-    res = np.zeros(entries)
-    col = np.int64(0)                     # not the literal 0 (one eigenvectors signature)
-    for j in range(nk):
-        res[col:col + m_out[j]] = eigenvectors(tree, damp, s_out[j], m_out[j], vec, col)
-        col += m_out[j]
     stats = np.zeros(7)
     stats[0], stats[1], stats[2], stats[3] = sweeps, converged, n_eval, w_zero
     stats[4] = 1.0 if upper == lower else 0.0
     stats[5], stats[6] = total_wind, max(worst, np.max(last) if n_app else 0.0)
-    return s_out, m_out, w_out, r_out, vec, res, stats
+    return s_out, m_out, w_out, r_out, stats

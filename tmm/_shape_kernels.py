@@ -169,7 +169,7 @@ def _orthonormalise_wide(tree, blk):
             blk[i, j] = t[i, j]  # (str/repr/join, ~3 s cold) into every caller
 
 
-@inner
+@kernel
 def eigenvectors(tree, damp, s, m, out, col):
     """m eigenvectors at the root s into out[:, col:col+m]; returns their worst residual.
 

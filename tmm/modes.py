@@ -345,16 +345,23 @@ def _damped(model, cm, rpm, count, fmax):
     from . import _cyclic_kernels
     # only the kernels this path calls; separate calls, not a wrapper kernel (see above), and
     # the momentum check of the shapes of a free model (slow_shapes)
-    also = [_damped_kernels.damped_modes, _cyclic_kernels.cyclic_modes]
+    from ._shape_kernels import eigenvectors
+    also = [_damped_kernels.damped_modes, eigenvectors, _cyclic_kernels.cyclic_modes]
     if cm.n_rigid:
         from . import _balance_kernels
         also.append(_balance_kernels.rigid_defect)
     table, skel_stats, _, vec0 = _skeleton(model, cm, *also)
-    tree_out = _damped_kernels.damped_modes(
+    s, mult, wind, radius, stats = _damped_kernels.damped_modes(
         cm.tree, cm.damping, cm.n_dof, cm.n_zero_roots, np.ascontiguousarray(table[:, 0]),
         table[:, 1].astype(np.int64), vec0, MAX_SWEEPS)
+    # the shapes by the shape layer's entry, root by root (compiled with undamped_result)
+    vec = np.zeros((len(cm.tree.kind), int(np.sum(mult))), complex)
+    res = np.zeros(vec.shape[1])
+    col = 0
+    for z, m in zip(s.tolist(), mult.tolist()):
+        res[col:col + m] = eigenvectors(cm.tree, cm.damping, z, m, vec, col)
+        col += m
     cyc_out = _cyclic_kernels.cyclic_modes(cm.cyclic)
-    s, mult, wind, radius, vec, res, stats = tree_out
     s, n_moved, moved_rel, n_wrong = project_passive(cm, s)   # Re s <= 0 exactly (passive)
     balanced = balance_shapes(cm, s, mult, vec, res)     # slow roots: the rigid rotation kept out
     rows = _Rows(cm, cm.n_rigid + int(np.sum(mult)) + len(cyc_out[0]), complex)

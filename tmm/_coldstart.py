@@ -22,8 +22,10 @@ does a module with any fresh index (hence entries where a module is shared by pa
 the private cache API is missing (another Numba) or jitting is disabled, nothing is
 printed.
 
-The estimate is the module's source lines times :data:`SECONDS_PER_LINE`, the cold compile
-of all TMM kernels divided by their lines (``benchmarks/bench_compile.py`` prints both the
+The estimate is the source lines about to compile (a cold module: all of it; a cold
+entry: its own function and, transitively, the kernels it calls that have no fresh index and
+are not compiled yet) times :data:`SECONDS_PER_LINE`, the cold compile of all TMM kernels
+divided by their lines (``benchmarks/bench_compile.py`` prints both the
 measured time and this estimate, so the rate can be checked after a refactor). Only the
 standard library is imported here; Numba is already loaded by the kernel modules.
 """
@@ -32,9 +34,12 @@ from __future__ import annotations
 import importlib
 import sys
 
-# s per source line of a kernel module: ~66 s cold for the ~3 600 lines of tmm/_*kernels.py
-# on the 2-core machine (issue 12); benchmarks/bench_compile.py prints the current ratio
-SECONDS_PER_LINE = 66.0 / 3600.0
+# s per source line of a kernel: ~51 s cold (idle-machine equivalent of the 58 s measured at
+# load average 7 by benchmarks/bench_compile.py, branch h-compile) for the ~3 070 lines of
+# the kernel functions of tmm/_*kernels.py and _blade_algebra.py on the 2-core machine
+# (issue 12; was 66 s for ~3 600 module lines before the cold-compile cuts); a module
+# argument counts its whole file; bench_compile.py prints the estimate beside the time
+SECONDS_PER_LINE = 51.0 / 3070.0
 
 _looked_at: set[str] = set()        # kernel modules looked at in this process
 _calls: set[tuple] = set()          # notice() arguments seen in this process
@@ -109,6 +114,31 @@ def _module(kernels):
     return sys.modules[kernels.__module__]
 
 
+def _closure_lines(entries) -> int:
+    """Source lines of the kernels a cold compile of ``entries`` compiles: the entries and,
+    transitively, the dispatchers their functions name (module globals), less those with
+    a fresh cache index or already compiled in this process (they load or link)."""
+    import inspect
+    from numba.core.dispatcher import Dispatcher
+
+    seen, todo, total = set(), list(entries), 0
+    while todo:
+        d = todo.pop()
+        fn = getattr(d, "py_func", None)
+        if fn is None or id(d) in seen:
+            continue
+        seen.add(id(d))
+        if d not in entries and (d.signatures or _index(d)[0]):
+            continue
+        try:
+            total += len(inspect.getsourcelines(fn)[0])
+        except (OSError, TypeError):
+            pass
+        todo += [g for g in (fn.__globals__.get(n) for n in fn.__code__.co_names)
+                 if isinstance(g, Dispatcher)]
+    return total
+
+
 def _entry_cold(dispatcher):
     """The cache directory of one entry dispatcher if it has no fresh index, else None (its
     callees compile with it and load from its cache entry with it)."""
@@ -138,8 +168,11 @@ def notice(*kernels, stream=None) -> bool:
     found = [(name, mod, folder) for name, mod, folder in found if folder is not None]
     if not found:
         return False
+    cold_names = {name for name, _, _ in found}
+    seconds = (estimate(list({id(m): m for n, m, _ in found if n == m.__name__}.values()))
+               + SECONDS_PER_LINE * _closure_lines([k for k in entries if
+                                                    f"{k.__module__}.{k.__name__}" in cold_names]))
     names = ", ".join(name.split(".", 2)[-1] for name, _, _ in found)
-    seconds = estimate(list({id(m): m for _, m, _ in found}.values()))
     rough = f"about {5 * round(seconds / 5):.0f} s" if seconds >= 7.5 else "a few seconds"
     print(f"rotortrain: compiling the TMM kernels ({names}) once, {rough}; cache in "
           f"{found[0][2]}", file=stream or sys.stderr, flush=True)

@@ -5,9 +5,9 @@ environment), unless OPENBLAS_NUM_THREADS is set already: numpy's and scipy's wh
 bundle an OpenBLAS that starts a pool per core, and on the 2 shared cores the 4 spinning
 threads made the dense FEM solves of the flexible-blade tests 4-15x slower (measured:
 tests/test_tmm_flexible_damped.py 177 s -> 44 s warm; one damped flexible fem.modes 107 s ->
-6.8 s). Set here, before any test imports numpy. No tolerance depends on it; the goldens
-do (their last digits follow the BLAS blocking), so tests/test_golden.py runs at the
-thread count recorded with them (:func:`blas_threads`).
+6.8 s). Set here, before any test imports numpy (with the threads' idle spin cut, below). No
+tolerance depends on it; the goldens do (their last digits follow the BLAS blocking), so
+tests/test_golden.py runs at the thread count recorded with them (:func:`blas_threads`).
 """
 import contextlib
 import ctypes
@@ -15,6 +15,11 @@ import os
 import textwrap
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+# OpenBLAS threads spin 2**28 cycles (~0.1 s) after each threaded call before they sleep
+# (THREAD_TIMEOUT, read at load): the golden test's 2-thread BLAS then burned a core per
+# worker -- tests/test_golden.py alone 37.7 s -> 20.3 s CPU (49 s -> 34 s wall, load 4) with
+# 2**4. Only the idle wait changes: the thread count, hence the blocking and every digit, not.
+os.environ.setdefault("OPENBLAS_THREAD_TIMEOUT", "4")
 
 import pytest  # noqa: E402
 

@@ -17,8 +17,11 @@ $(STAMP): pyproject.toml
 # the suite's kernels are serial and the machine is shared); PYTEST_JOBS=0 runs serially
 PYTEST_JOBS ?= $(shell n=$$(nproc 2>/dev/null || echo 1); [ $$n -gt 2 ] && n=2; echo $$n)
 
+# --dist loadgroup: a module marked xdist_group (its tests share an expensive module-level
+# computation: tests/test_damped_property.py, test_segment_sensitivity.py, ...) runs on one
+# worker, so it is not computed once per worker; every other test is spread as with `load`
 test: $(STAMP)
-	$(BIN)/pytest -q -n $(PYTEST_JOBS)
+	$(BIN)/pytest -q -n $(PYTEST_JOBS) --dist loadgroup
 
 reproduce: $(STAMP)
 	$(BIN)/rotortrain reproduce --out out/report

@@ -31,6 +31,10 @@ import rotortrain
 from rotortrain.common import RotortrainError, from_dict
 from test_tmm_random_trees import reference_matrices
 
+# one xdist worker for the whole module (`make test`: --dist loadgroup): the 1 200 trees' solves
+# (rows()) are made once per worker
+pytestmark = pytest.mark.xdist_group("test_damped_property")
+
 TREES = 1200
 SEEDS = (1301, 1302, 1303)             # TREES / len(SEEDS) trees each
 RTOL = 1e-9                            # the issue's figure: every eigenvalue, relative to |s|

@@ -18,6 +18,10 @@ from rotortrain.xv15 import (REALISABLE_START, ROTORS, identify_xv15_realisable,
                              realisable_report, realisable_summary, realisable_unknowns,
                              table13_measurements)
 
+# one xdist worker for the whole module (`make test`: --dist loadgroup): the constrained fit
+# (summary, ~3 s) is shared by its tests
+pytestmark = pytest.mark.xdist_group("test_realisable_blade")
+
 BLADE = ("J_xixi", "J_xipsi", "J_psipsi", "S_xi")
 README = Path(__file__).resolve().parents[1] / "README.md"
 

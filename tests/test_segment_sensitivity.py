@@ -23,6 +23,10 @@ from rotortrain.common.parameters import (parameter_value, resolve_params, segme
 
 from conftest import toml_model
 
+# one xdist worker for the whole module (`make test`: --dist loadgroup): the lru-cached FEM / TMM
+# flexible sensitivities are shared by its tests
+pytestmark = pytest.mark.xdist_group("test_segment_sensitivity")
+
 MODELS = {"table7_blade_hinged": 5, "table7_blade_hingeless": 5, "leadlag_validation": 7,
           "xv15_config2_table7": 14}       # modes compared: the 5 first lag modes at least
 RPMS = (0.0, 565.0)

@@ -22,6 +22,10 @@ from pathlib import Path
 
 import pytest
 
+# one xdist worker for the whole module (`make test`: --dist loadgroup): the cold-cache run
+# (cold_run, a compile on an empty cache) is shared by two tests
+pytestmark = pytest.mark.xdist_group("test_startup")
+
 KERNELS = sorted(p.stem for p in (Path(__file__).resolve().parents[1] / "tmm").glob("_*kernels.py"))
 
 

@@ -117,10 +117,25 @@ def test_readme_shell_block_in_real_processes():
 
 
 @pytest.mark.parametrize("block", blocks("python"), ids=lambda b: b.splitlines()[1][:40])
-def test_readme_python_block_runs_as_written(block):
-    proc = subprocess.run([sys.executable, "-c", block], cwd=ROOT, capture_output=True,
-                          text=True, timeout=300)   # a cold Numba cache compiles here
-    assert proc.returncode == 0, proc.stderr
+def test_readme_python_block_runs_as_written(block, monkeypatch, capsys):
+    """Each Python block as a script in the checkout. A block with an ``if __name__ ==
+    "__main__":`` guard (it starts worker processes, which re-import the main module) runs
+    as ``python -c``, a real process; the others run in this process (exec in a fresh
+    namespace: the interpreter start and imports cost ~1 s of CPU a block)."""
+    if '__name__ == "__main__"' in block:
+        proc = subprocess.run([sys.executable, "-c", block], cwd=ROOT, capture_output=True,
+                              text=True, timeout=300)   # a cold Numba cache compiles here
+        assert proc.returncode == 0, proc.stderr
+        return
+    monkeypatch.chdir(ROOT)
+    exec(compile(block, "<README block>", "exec"), {"__name__": "__readme__"})
+    assert capsys.readouterr().out          # every such block prints what it computes
+
+
+def test_one_readme_python_block_spawns_workers_in_a_real_process():
+    """The guarded block (the process-pool sweep) is among the README's blocks, so the real
+    process path of test_readme_python_block_runs_as_written runs."""
+    assert sum('__name__ == "__main__"' in b for b in blocks("python")) >= 1
 
 
 def test_readme_toml_example_is_a_valid_model_fragment():

@@ -20,8 +20,11 @@ PYTEST_JOBS ?= $(shell n=$$(nproc 2>/dev/null || echo 1); [ $$n -gt 2 ] && n=2; 
 # --dist loadgroup: a module marked xdist_group (its tests share an expensive module-level
 # computation: tests/test_damped_property.py, test_segment_sensitivity.py, ...) runs on one
 # worker, so it is not computed once per worker; every other test is spread as with `load`
+# PYTHONDONTWRITEBYTECODE emptied for the run: set (as in some shells and sandboxes), every
+# worker re-parsed and assertion-rewrote every test module (pytest --collect-only 3.7 s ->
+# 1.8 s CPU a process with the cache); the caches go to the ignored __pycache__/ folders
 test: $(STAMP)
-	$(BIN)/pytest -q -n $(PYTEST_JOBS) --dist loadgroup
+	PYTHONDONTWRITEBYTECODE= $(BIN)/pytest -q -n $(PYTEST_JOBS) --dist loadgroup
 
 reproduce: $(STAMP)
 	$(BIN)/rotortrain reproduce --out out/report

@@ -16,7 +16,6 @@ fingerprint of each tree, and every 12th tree's (100) is recomputed live and hel
 are held to it eigenvalue by eigenvalue, relative to each eigenvalue's own |s|, and to
 each other; Re s <= 0 on every mode of both (a passive tree: no mode may read as unstable).
 """
-import hashlib
 import json
 import math
 import warnings
@@ -29,6 +28,7 @@ from scipy.optimize import linear_sum_assignment
 
 import rotortrain
 from rotortrain.common import RotortrainError, from_dict
+from stored_reference import EPS, fingerprint
 from test_tmm_random_trees import reference_matrices
 
 # one xdist worker for the whole module (`make test`: --dist loadgroup): the 1 200 trees' solves
@@ -39,7 +39,6 @@ TREES = 1200
 SEEDS = (1301, 1302, 1303)             # TREES / len(SEEDS) trees each
 RTOL = 1e-9                            # the issue's figure: every eigenvalue, relative to |s|
 DPS = 40
-EPS = 2.220446049250313e-16
 
 
 def damped_tree(rng):
@@ -232,14 +231,6 @@ TMM_POSITIVE_RE = ("1301/36", "1301/38", "1301/54", "1301/102", "1301/145", "130
 
 REFERENCE = Path(__file__).resolve().parent / "reference" / "damped_property.json"
 SPOT_EVERY = 12                        # every 12th tree's reference recomputed live (100)
-
-
-def fingerprint(model) -> str:
-    """A short hash of everything of the tree that the reference depends on."""
-    parts = ([(d.id, d.inertia, d.damping, d.grounded) for d in model.disks]
-             + [(s.id, tuple(s.between), s.stiffness, s.damping) for s in model.shafts]
-             + [(g.id, tuple(g.between), g.ratio) for g in model.gears])
-    return hashlib.sha256(repr(parts).encode()).hexdigest()[:16]
 
 
 def _solve(model):

@@ -21,7 +21,7 @@ from rotortrain.common.serialize import model_to_dict
 from rotortrain.fem import lumped
 
 sys.path.insert(0, str(Path(__file__).parent))
-from test_tmm_random_trees import random_tree, reference_omegas  # noqa: E402
+from test_tmm_random_trees import random_tree, stored_omegas  # noqa: E402
 
 TRIDIAGONAL = "tridiagonal divide and conquer (dstevd), Rayleigh quotients certified by dqds"
 DENSE = "dense eigh (dsyevr) + Rayleigh quotients"
@@ -162,7 +162,7 @@ def test_graded_trees_through_the_new_paths_match_mpmath(monkeypatch):
     paths = set()
     for case in range(60):
         model = random_tree(rng, n_max=12, decades=6.0)
-        ref, free = reference_omegas(model)
+        ref, free = stored_omegas(model)   # the 50-digit reference, stored
         res = rotortrain.fem.modes(model)
         paths.add(res.diagnostics["eigen_solver"])
         el = ref > 0

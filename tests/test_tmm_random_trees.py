@@ -2,7 +2,8 @@
 
 Truth is a 50-digit reference built here from the description alone (``reference_matrices``:
 minimal coordinates, one per kinematic group of gear-locked disks, seed eq. 4-7, in mpmath;
-no back-end code), so both back-ends are held to it mode by mode, relative to each mode's
+no back-end code; stored for the 230 reference trees in tests/reference/random_trees.json by
+tests/reference/make_random_trees.py, a tenth to a fifth recomputed live each run), so both back-ends are held to it mode by mode, relative to each mode's
 own frequency (|s| when damped), with no allowance scaled by the largest mode: the lowest
 mode of a graded tree is held as tightly as the highest. Rigid-body modes are asserted
 apart (exactly s = 0, flagged ``rigid_body``, one per free tree). The large trees (up to
@@ -17,6 +18,8 @@ from scipy.optimize import linear_sum_assignment
 import rotortrain
 from rotortrain.common import ModelError, from_dict
 from rotortrain.fem import reduced_matrices
+
+from stored_reference import EPS, decode, lookup
 
 CASES = 300
 
@@ -188,6 +191,49 @@ def reference_eigenvalues(model):
         return np.array([complex(x) for x in s if mpmath.im(x) >= 0]), free
 
 
+STORED = "random_trees"
+SCRIPT = "tests/reference/make_random_trees.py"
+
+
+def stored_omegas(model):
+    """``reference_omegas(model)`` as stored in tests/reference/random_trees.json."""
+    entry = lookup(STORED, "undamped", model, SCRIPT)
+    return decode(entry["ref"], float), entry["free"]
+
+
+def stored_eigenvalues(model):
+    """``reference_eigenvalues(model)`` as stored in tests/reference/random_trees.json."""
+    entry = lookup(STORED, "damped", model, SCRIPT)
+    return decode(entry["ref"]), entry["free"]
+
+
+def reference_trees():
+    """(table, models) of the 50-digit reference tests below (their seeds and sizes)."""
+    rng = np.random.default_rng(20240601)
+    undamped = [random_tree(rng, n_max=12, decades=6.0) for _ in range(REFERENCE_CASES)]
+    rng = np.random.default_rng(7)
+    damped = [random_tree(rng, n_max=8, damped=True, decades=float(rng.choice([2.0, 4.0])))
+              for _ in range(DAMPED_REFERENCE_CASES)]
+    return {"undamped": undamped, "damped": damped}
+
+
+SPOT = {"undamped": 10, "damped": 5}      # every 10th / 5th stored reference recomputed live
+
+
+def test_the_stored_references_are_the_live_ones():
+    """Every 10th undamped (20 of 200) and every 5th damped (6 of 30) reference tree: the
+    50-digit reference recomputed here equals the stored one (4 eps: the same 50-digit
+    values rounded to float64), the rigid-body flag too."""
+    live = {"undamped": reference_omegas, "damped": reference_eigenvalues}
+    stored = {"undamped": stored_omegas, "damped": stored_eigenvalues}
+    for table, models in reference_trees().items():
+        for model in models[::SPOT[table]]:
+            ref, free = live[table](model)
+            got, got_free = stored[table](model)
+            assert got_free == free and got.shape == ref.shape
+            assert np.all(np.abs(got - ref) <= 4 * EPS * np.abs(ref))
+
+
 def assert_rigid_modes(result, free, case):
     """Exactly one rigid-body mode per free tree, reported as s = 0 exactly."""
     rigid = [m for m in result if m.rigid_body]
@@ -223,7 +269,7 @@ def test_random_trees_match_a_50_digit_reference():
     spread = []
     for case in range(REFERENCE_CASES):
         model = random_tree(rng, n_max=12, decades=6.0)
-        ref, free = reference_omegas(model)
+        ref, free = stored_omegas(model)
         elastic = ref > 0
         for solver in (rotortrain.tmm, rotortrain.fem):
             res = solver.modes(model)
@@ -258,7 +304,7 @@ def test_random_damped_trees_match_a_50_digit_reference():
     rng = np.random.default_rng(7)
     for case in range(DAMPED_REFERENCE_CASES):
         model = random_tree(rng, n_max=8, damped=True, decades=float(rng.choice([2.0, 4.0])))
-        ref, free = reference_eigenvalues(model)
+        ref, free = stored_eigenvalues(model)
         for solver in (rotortrain.tmm, rotortrain.fem):
             res = solver.modes(model)
             got = np.asarray(res.eigenvalues, complex)

@@ -68,6 +68,7 @@ Re-record (`.venv/bin/python tests/golden/record.py`) only when a change of numb
 intended, and say so in the commit.
 """
 import copy
+import functools
 import importlib.util
 import json
 import math
@@ -221,9 +222,15 @@ def case_rtol(case) -> float:
         return RTOL_LOOSE
     if case["exit"] == 0 and case["json"].get("diagnostics", {}).get("first_order"):
         return RTOL_LOOSE
+    return RTOL_LOOSE if _damped(case["argv"][1]) else RTOL
+
+
+@functools.lru_cache(maxsize=None)
+def _damped(name) -> bool:
+    """Whether bundled model ``name`` is damped (parsed once per model, not per case)."""
     from rotortrain.models import load_bundled
 
-    return RTOL_LOOSE if load_bundled(case["argv"][1]).damped else RTOL
+    return load_bundled(name).damped
 
 
 _RECORDER = None

@@ -188,7 +188,10 @@ def test_sensitivity_of_a_huge_model_is_refused_before_allocating():
     assert res.ds.shape == (2, 1)
 
 
-def test_cli_refuses_every_mode_with_exit_2(tmp_path):
+def test_cli_refuses_every_mode_with_exit_2(tmp_path, capsys):
+    """In this process (the CLI's real-process exits are tests/test_validation_cli.py's)."""
+    from rotortrain.cli import main
+
     n = math.isqrt(MAX_SHAPE_ENTRIES) + 1
     lines = ['schema = 1', 'name = "big"']
     lines += [f'[[disk]]\nid = "c{i}"\ninertia = 2.0' for i in range(n)]
@@ -197,10 +200,9 @@ def test_cli_refuses_every_mode_with_exit_2(tmp_path):
     path = tmp_path / "big.toml"
     path.write_text("\n".join(lines) + "\n")
     for solver in ("fem", "tmm"):
-        out = subprocess.run([sys.executable, "-m", "rotortrain.cli", "modes", str(path),
-                              "--solver", solver], capture_output=True, text=True, timeout=300)
-        assert out.returncode == 2, out.stderr
-        assert "--count" in out.stderr and "Traceback" not in out.stderr
+        assert main(["modes", str(path), "--solver", solver]) == 2
+        err = capsys.readouterr().err
+        assert "--count" in err and "Traceback" not in err
 
 
 _PROBE = r"""

@@ -9,7 +9,6 @@ a forged failed certificate (no known model fails it any more). Cost: ~5 s warm.
 """
 import importlib
 import json
-import subprocess
 import sys
 
 import numpy as np
@@ -82,12 +81,13 @@ def test_fast_frequencies_huge_fmax_no_overflow():
     np.testing.assert_allclose(cut, ref[ref <= 50.0], rtol=1e-9, atol=0)
 
 
-def test_cli_huge_fmax_lists_every_mode():
-    out = subprocess.run([sys.executable, "-m", "rotortrain.cli", "modes", "wang_xia_2022",
-                          "--solver", "tmm", "--fmax", "1e300", "--json"],
-                         capture_output=True, text=True)
-    assert out.returncode == 0, out.stderr
-    data = json.loads(out.stdout)
+def test_cli_huge_fmax_lists_every_mode(capsys):
+    from rotortrain.cli import main
+
+    # in this process (the CLI's real-process exits are tests/test_validation_cli.py's)
+    assert main(["modes", "wang_xia_2022", "--solver", "tmm", "--fmax", "1e300",
+                 "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
     assert len(data["modes"]) == 7 and data["diagnostics"]["certificate_ok"]
     hz = [m["frequency_hz"] for m in data["modes"]]
     np.testing.assert_allclose(hz, fem.frequencies(rotortrain.load("wang_xia_2022")),

@@ -3,9 +3,10 @@
 Truth is a 50-digit reference built here from the description alone (``reference_matrices``:
 minimal coordinates, one per kinematic group of gear-locked disks, seed eq. 4-7, in mpmath;
 no back-end code; stored for the 230 reference trees in tests/reference/random_trees.json by
-tests/reference/make_random_trees.py, a tenth to a fifth recomputed live each run), so both back-ends are held to it mode by mode, relative to each mode's
-own frequency (|s| when damped), with no allowance scaled by the largest mode: the lowest
-mode of a graded tree is held as tightly as the highest. Rigid-body modes are asserted
+tests/reference/make_random_trees.py, a tenth to a fifth recomputed live each run), so both
+back-ends are held to it mode by mode, relative to each mode's own frequency (|s| when
+damped), with no allowance scaled by the largest mode: the lowest mode of a graded tree is
+held as tightly as the highest. Rigid-body modes are asserted
 apart (exactly s = 0, flagged ``rigid_body``, one per free tree). The large trees (up to
 40 disks, too big for a quick mpmath solve) are compared TMM against FEM: count, the count
 certificate, the TMM shapes in the FEM matrices, frequencies mode by mode.

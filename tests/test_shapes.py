@@ -268,14 +268,11 @@ def test_the_readme_shape_commands_run_as_written_and_show_the_referral(capsys, 
     assert "wrote out/wang_xia_modes.csv" in outputs[3]
 
 
-def test_the_readme_shape_python_block_prints_what_it_says():
-    import subprocess
-
+def test_the_readme_shape_python_block_prints_what_it_says(monkeypatch, capsys):
     block = _readme_block("python", "refer_to=\"H1\"")
-    proc = subprocess.run([sys.executable, "-c", block], cwd=ROOT, capture_output=True,
-                          text=True, timeout=300)
-    assert proc.returncode == 0, proc.stderr
-    out = proc.stdout.splitlines()
+    monkeypatch.chdir(ROOT)          # in this process, as a script in the checkout
+    exec(compile(block, "<README block>", "exec"), {"__name__": "__readme__"})
+    out = capsys.readouterr().out.splitlines()
     assert out[0] == "mode 2 0.0720" and out[1] == "1.0000 (4, 8)"
     assert out[2].startswith("mode,frequency_hz,omega_rad_s,damping_ratio,rigid_body,shape")
 

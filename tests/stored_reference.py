@@ -53,3 +53,15 @@ def lookup(name: str, table: str, model, script: str):
         f"no stored reference for this model in tests/reference/{name}.json ({table}): the "
         f"generator changed? regenerate it with {script}")
     return entry
+
+
+def write(name: str, doc: dict, summary: str, started: float) -> Path:
+    """Write tests/reference/NAME.json (compact; floats exactly) and print one line:
+    ``summary``, its size and the seconds since ``started`` (time.perf_counter())."""
+    import time
+
+    path = FOLDER / f"{name}.json"
+    path.write_text(json.dumps(doc, separators=(",", ":"), allow_nan=False) + "\n")
+    print(f"{summary}, {path.stat().st_size / 1024:.0f} kB, "
+          f"{time.perf_counter() - started:.1f} s")
+    return path

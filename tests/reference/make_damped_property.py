@@ -19,7 +19,6 @@ a back-end failure go away: the reference does not depend on the back-ends' numb
 """
 from __future__ import annotations
 
-import json
 import pathlib
 import sys
 import time
@@ -28,21 +27,18 @@ HERE = pathlib.Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
 
 import test_damped_property as tdp  # noqa: E402
+from stored_reference import encode, fingerprint, write  # noqa: E402
 
 
 def main() -> int:
     t0 = time.perf_counter()
     trees = {}
     for name, model, ref, free in tdp.live_references(tdp.trees()):
-        trees[name] = {"model": tdp.fingerprint(model), "free": bool(free),
-                       "roots": [[float(z.real), float(z.imag)] for z in ref]}
+        trees[name] = {"model": fingerprint(model), "free": bool(free), "roots": encode(ref)}
     doc = {"what": "40-digit reference eigenvalues of tests/test_damped_property.py's trees "
                    "(see tests/reference/make_damped_property.py)",
            "dps": tdp.DPS, "seeds": list(tdp.SEEDS), "trees": trees}
-    path = HERE / "damped_property.json"
-    path.write_text(json.dumps(doc, separators=(",", ":")) + "\n")
-    print(f"{len(trees)} trees, {path.stat().st_size / 1024:.0f} kB, "
-          f"{time.perf_counter() - t0:.1f} s")
+    write("damped_property", doc, f"{len(trees)} trees", t0)
     return 0
 
 

@@ -12,7 +12,6 @@ tree; ``free`` is the rigid-body flag. The tests recompute a tenth (undamped) an
 """
 from __future__ import annotations
 
-import json
 import pathlib
 import sys
 import time
@@ -21,7 +20,7 @@ HERE = pathlib.Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
 
 import test_tmm_random_trees as trt  # noqa: E402
-from stored_reference import encode, fingerprint  # noqa: E402
+from stored_reference import encode, fingerprint, write  # noqa: E402
 
 
 def main() -> int:
@@ -34,10 +33,7 @@ def main() -> int:
         for model in models:
             ref, free = live[table](model)
             doc[table][fingerprint(model)] = {"free": bool(free), "ref": encode(ref)}
-    path = HERE / "random_trees.json"
-    path.write_text(json.dumps(doc, separators=(",", ":")) + "\n")
-    print(f"{len(doc['undamped'])} + {len(doc['damped'])} trees, "
-          f"{path.stat().st_size / 1024:.0f} kB, {time.perf_counter() - t0:.1f} s")
+    write("random_trees", doc, f"{len(doc['undamped'])} + {len(doc['damped'])} trees", t0)
     return 0
 
 

@@ -96,8 +96,8 @@ def test_readme_shell_block_runs_as_written(block, tmp_path, monkeypatch):
         code, out, err = _run_in_process(argv)
         assert code == 0, ("rotortrain " + " ".join(argv), err)
         assert "Traceback" not in err
-        if not target.startswith(("pipe:", "socket:", "/dev/")):
-            with open(target, "a") as fh:            # bash opened (or truncated) it already
+        if os.path.isfile(target):          # `> file`: bash opened (or truncated) it already
+            with open(target, "a") as fh:
                 fh.write(out)
 
 

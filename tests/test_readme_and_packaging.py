@@ -7,6 +7,8 @@ from pathlib import Path
 
 import pytest
 
+from readme_blocks import SHAPE_BLOCK, SHAPE_GROUP, run_block
+
 ROOT = Path(__file__).resolve().parents[1]
 README = (ROOT / "README.md").read_text()
 VENV_BIN = Path(sys.executable).parent
@@ -23,82 +25,28 @@ def test_readme_opens_with_make_reproduce_and_make_test():
     assert README.index("make reproduce") < README.index("## Quick start")
 
 
-# the shim: bash runs each block as written (sourcing the venv, heredocs, continuation lines,
-# comments, redirections); the `rotortrain` command itself is this function, which records
-# its arguments and where its stdout goes, and the test runs them in this process, in order
-# (a process per command cost ~1 s of CPU each in start-up, imports and kernel loading:
-# ~35 commands). test_readme_shell_block_in_real_processes runs one block with the real
-# `rotortrain` script of the venv, so the entry point itself stays covered.
-_SHIM = r"""rotortrain() {
-  printf '%s\037' "$(readlink /proc/$$/fd/1)" "$@" >> "$RT_README_LOG"
-  printf '\036' >> "$RT_README_LOG"
-}
-"""
+def _shell_params():
+    """The README's shell blocks after the first; the shape block (which
+    tests/test_shapes.py checks line by line from the same cached run) in its xdist group."""
+    return [pytest.param(b, marks=pytest.mark.xdist_group(SHAPE_GROUP)) if SHAPE_BLOCK in b
+            else b for b in blocks("bash")[1:]]
 
 
-def _bash_commands(block, tmp_path):
-    """[(stdout target, argv)] of every `rotortrain` command of the block, as bash parsed
-    them; the block's other commands (mkdir, cat > file <<...) have run for real."""
-    log = tmp_path / "rotortrain_calls"
-    log.write_text("")
-    env = dict(os.environ, RT_README_LOG=str(log))
-    proc = subprocess.run(["bash", "-e", "-c", _SHIM + block], cwd=ROOT, capture_output=True,
-                          text=True, timeout=120, env=env)
-    assert proc.returncode == 0, proc.stderr
-    calls = []
-    for record in log.read_text().split("\036")[:-1]:
-        target, *argv = record.split("\037")[:-1]
-        calls.append((target, argv))
-    return calls
-
-
-def _run_in_process(argv):
-    """(exit code, stdout, stderr) of `rotortrain ARGV` run through rotortrain.cli.main; the
-    environment and BLAS thread counts it changes (`bench` sets them) are restored."""
-    import contextlib
-    import io
-
-    from conftest import _openblas_libraries
-    from rotortrain import cli
-
-    libs = _openblas_libraries()
-    threads = [get() for get, _ in libs]
-    environ = dict(os.environ)
-    out, err = io.StringIO(), io.StringIO()
-    try:
-        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-            try:
-                code = cli.main(argv)
-            except SystemExit as exc:                 # argparse: --help, refusals
-                code = exc.code
-    finally:
-        os.environ.clear()
-        os.environ.update(environ)
-        for (_, put), n in zip(libs, threads):
-            put(int(n))
-    return code, out.getvalue(), err.getvalue()
-
-
-@pytest.mark.parametrize("block", blocks("bash")[1:], ids=lambda b: b.splitlines()[0][:40])
-def test_readme_shell_block_runs_as_written(block, tmp_path, monkeypatch):
+@pytest.mark.parametrize("block", _shell_params(), ids=lambda b: b.splitlines()[0][:40])
+def test_readme_shell_block_runs_as_written(block):
     """The quick-start shell lines, run in the checkout with bash -e; each `rotortrain`
     command (exit 0, no traceback) in this process, its stdout written where the block
-    redirects it."""
+    redirects it (tests/readme_blocks.py)."""
     if not (ROOT / ".venv" / "bin" / "activate").exists():
         # CI (CI=true) runs `make test`, which builds .venv first: missing there is a failure
         if os.environ.get("CI") == "true":
             pytest.fail("CI=true but no .venv in the checkout: `make test` should have built it")
         pytest.skip("no .venv in the checkout (the README assumes `make` built it)")
-    calls = _bash_commands(block, tmp_path)
-    assert calls, "a README shell block without a rotortrain command"
-    monkeypatch.chdir(ROOT)
-    for target, argv in calls:
-        code, out, err = _run_in_process(argv)
+    runs = run_block(block)
+    assert runs, "a README shell block without a rotortrain command"
+    for argv, code, _, err in runs:
         assert code == 0, ("rotortrain " + " ".join(argv), err)
         assert "Traceback" not in err
-        if os.path.isfile(target):          # `> file`: bash opened (or truncated) it already
-            with open(target, "a") as fh:
-                fh.write(out)
 
 
 def test_readme_shell_block_in_real_processes():

@@ -19,6 +19,8 @@ from rotortrain.cli import main
 from rotortrain.common import RotortrainError, from_dict, model_to_dict
 from rotortrain.common.topology import branches
 
+from readme_blocks import SHAPE_BLOCK, SHAPE_GROUP, run_block
+
 ROOT = Path(__file__).resolve().parents[1]
 GEARED = ROOT / "examples" / "xv15_config2_geared.toml"
 
@@ -244,20 +246,16 @@ def _readme_block(lang, needle):
     return found[0]
 
 
-def test_the_readme_shape_commands_run_as_written_and_show_the_referral(capsys, monkeypatch):
-    """Each command of the README's shape block, in process (test_readme_and_packaging runs
-    the block in bash too): the referral moves the largest entries from engines to hubs."""
-    import shlex
-
-    monkeypatch.chdir(ROOT)
-    block = _readme_block("bash", "--refer-to H1 --plot out/shapes.png")
+@pytest.mark.xdist_group(SHAPE_GROUP)
+def test_the_readme_shape_commands_run_as_written_and_show_the_referral():
+    """Each command of the README's shape block, parsed by bash and run in process (the run
+    that tests/test_readme_and_packaging.py checks for exit 0, shared: readme_blocks.py):
+    the referral moves the largest entries from engines to hubs."""
+    block = _readme_block("bash", SHAPE_BLOCK)
     outputs = []
-    for line in block.splitlines():
-        argv = shlex.split(line, comments=True)
-        if not argv or argv[0] != "rotortrain":
-            continue
-        assert main(argv[1:]) == 0, line
-        outputs.append(capsys.readouterr().out)
+    for argv, code, out, err in run_block(block):
+        assert code == 0, (argv, err)
+        outputs.append(out)
     first, second = ([x for x in out.splitlines() if x.startswith("   2  asymmetric")][0]
                      for out in outputs[:2])
     assert "E2 -1" in first and "E1 1" in first                   # unreferred: the engines

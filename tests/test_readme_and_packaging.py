@@ -7,6 +7,8 @@ from pathlib import Path
 
 import pytest
 
+from readme_blocks import SHAPE_BLOCK, SHAPE_GROUP, run_block
+
 ROOT = Path(__file__).resolve().parents[1]
 README = (ROOT / "README.md").read_text()
 VENV_BIN = Path(sys.executable).parent
@@ -23,25 +25,65 @@ def test_readme_opens_with_make_reproduce_and_make_test():
     assert README.index("make reproduce") < README.index("## Quick start")
 
 
-@pytest.mark.parametrize("block", blocks("bash")[1:], ids=lambda b: b.splitlines()[0][:40])
+def _shell_params():
+    """The README's shell blocks after the first; the shape block (which
+    tests/test_shapes.py checks line by line from the same cached run) in its xdist group."""
+    return [pytest.param(b, marks=pytest.mark.xdist_group(SHAPE_GROUP)) if SHAPE_BLOCK in b
+            else b for b in blocks("bash")[1:]]
+
+
+@pytest.mark.parametrize("block", _shell_params(), ids=lambda b: b.splitlines()[0][:40])
 def test_readme_shell_block_runs_as_written(block):
-    """The quick-start shell lines, run in the checkout with bash -e."""
+    """The quick-start shell lines, run in the checkout with bash -e; each `rotortrain`
+    command (exit 0, no traceback) in this process, its stdout written where the block
+    redirects it (tests/readme_blocks.py)."""
     if not (ROOT / ".venv" / "bin" / "activate").exists():
         # CI (CI=true) runs `make test`, which builds .venv first: missing there is a failure
         if os.environ.get("CI") == "true":
             pytest.fail("CI=true but no .venv in the checkout: `make test` should have built it")
         pytest.skip("no .venv in the checkout (the README assumes `make` built it)")
+    runs = run_block(block)
+    assert runs, "a README shell block without a rotortrain command"
+    for argv, code, _, err in runs:
+        assert code == 0, ("rotortrain " + " ".join(argv), err)
+        assert "Traceback" not in err
+
+
+def test_readme_shell_block_in_real_processes():
+    """One README block (the units example: a heredoc, `convert`, two `modes`) exactly as a
+    user runs it: bash -e and the venv's real `rotortrain` script."""
+    if not (ROOT / ".venv" / "bin" / "activate").exists():
+        if os.environ.get("CI") == "true":
+            pytest.fail("CI=true but no .venv in the checkout: `make test` should have built it")
+        pytest.skip("no .venv in the checkout (the README assumes `make` built it)")
+    block = next(b for b in blocks("bash") if "out/units.toml" in b)
     proc = subprocess.run(["bash", "-e", "-c", block], cwd=ROOT, capture_output=True, text=True,
                           timeout=300)
     assert proc.returncode == 0, proc.stderr
     assert "Traceback" not in proc.stderr
+    assert "rpm" in proc.stdout and (ROOT / "out" / "units.json").stat().st_size > 100
 
 
 @pytest.mark.parametrize("block", blocks("python"), ids=lambda b: b.splitlines()[1][:40])
-def test_readme_python_block_runs_as_written(block):
-    proc = subprocess.run([sys.executable, "-c", block], cwd=ROOT, capture_output=True,
-                          text=True, timeout=300)   # a cold Numba cache compiles here
-    assert proc.returncode == 0, proc.stderr
+def test_readme_python_block_runs_as_written(block, monkeypatch, capsys):
+    """Each Python block as a script in the checkout. A block with an ``if __name__ ==
+    "__main__":`` guard (it starts worker processes, which re-import the main module) runs
+    as ``python -c``, a real process; the others run in this process (exec in a fresh
+    namespace: the interpreter start and imports cost ~1 s of CPU a block)."""
+    if '__name__ == "__main__"' in block:
+        proc = subprocess.run([sys.executable, "-c", block], cwd=ROOT, capture_output=True,
+                              text=True, timeout=300)   # a cold Numba cache compiles here
+        assert proc.returncode == 0, proc.stderr
+        return
+    monkeypatch.chdir(ROOT)
+    exec(compile(block, "<README block>", "exec"), {"__name__": "__readme__"})
+    assert capsys.readouterr().out          # every such block prints what it computes
+
+
+def test_one_readme_python_block_spawns_workers_in_a_real_process():
+    """The guarded block (the process-pool sweep) is among the README's blocks, so the real
+    process path of test_readme_python_block_runs_as_written runs."""
+    assert sum('__name__ == "__main__"' in b for b in blocks("python")) >= 1
 
 
 def test_readme_toml_example_is_a_valid_model_fragment():

@@ -47,6 +47,9 @@ from ._compile import BLADE, GEAR, SHAFT, TOP, FlatDamping, FlatTree
 
 
 kernel = njit(cache=True, error_model="numpy")   # x/0 gives inf/nan, guarded where it matters
+# inlined by Numba into its callers: a call passes the tree by value (nine arrays, ~70
+# words pushed on the stack per call, a quarter of the Laguerre search's time)
+inlined = njit(cache=True, error_model="numpy", inline="always")
 EPS = 2.220446049250313e-16
 GUARD = 1e-30          # a pivot smaller than GUARD x its scale is replaced by +-GUARD x scale
 
@@ -174,7 +177,7 @@ def clamped_jumps(tree, lo, hi, rtol):
     return where[:found], size[:found]
 
 
-@kernel
+@inlined
 def lam_eval(tree, lam, work):
     """(N, C, G, H) at lam = omega^2 (rad^2/s^2) for the Laguerre search (undamped tree).
 

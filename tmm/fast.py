@@ -30,13 +30,27 @@ _TWO_PI = 2.0 * math.pi
 class _Compiled:
     """The compiled model, its degrees of freedom and the statistics of the last solve."""
 
-    __slots__ = ("ints", "flts", "n_dof", "n_rigid", "scr", "kernel")
+    __slots__ = ("ints", "flts", "n_dof", "n_rigid", "scr", "kernel", "stats")
 
     def __init__(self, cm, kernel, scratch):
         self.ints, self.flts, self.kernel = cm.ints, cm.flts, kernel
         self.n_dof, self.n_rigid = cm.n_dof, cm.n_rigid
         # the kernel holds the GIL: one model is never solved twice at once
         self.scr = scratch(cm.n_dof, cm.n_rigid, cm.ints.shape[1])
+        self.stats = memoryview(self.scr)     # scr[5] as a Python float (no NumPy scalar)
+
+
+def _entry(kernel, c):
+    """The compiled entry of ``kernel`` for the argument types of ``c``: called directly it
+    skips the dispatcher's type resolution (~0.2 us of a ~4 us solve); the dispatcher
+    itself if Numba does not expose it."""
+    out = np.empty(c.n_dof)
+    kernel(c.ints, c.flts, c.scr, out, -1.0)      # compiles or loads it from the cache
+    try:
+        sig = tuple(kernel.typeof_pyval(a) for a in (c.ints, c.flts, c.scr, out, -1.0))
+        return kernel.overloads[sig].entry_point
+    except (AttributeError, KeyError, TypeError):
+        return kernel
 
 
 def _refuse(model):
@@ -60,6 +74,7 @@ def compiled(model) -> _Compiled:
 
         cm = compile_model(model)
         c = _Compiled(cm, tree_frequencies, frequencies_scratch)
+        c.kernel = _entry(tree_frequencies, c)
         object.__setattr__(model, _ATTR, c)
     return c
 
@@ -82,28 +97,30 @@ def frequencies(model, rpm=0.0, count=None, fmax=None) -> np.ndarray:
     if count is None and fmax is None:
         out = np.empty(c.n_dof)
         c.kernel(c.ints, c.flts, c.scr, out, -1.0)
-        _check_certified(model, c)
+        if c.stats[5]:
+            _uncertified(model, c)
         return out
     check_selection(count, fmax)
     if count is not None or not math.isfinite(fmax):
         out = np.empty(c.n_dof if count is None else min(int(count), c.n_dof))
         c.kernel(c.ints, c.flts, c.scr, out, -1.0)
-        _check_certified(model, c)
+        if c.stats[5]:
+            _uncertified(model, c)
         return out
     out = np.empty(c.n_dof)
     w_cap = _TWO_PI * fmax * (1.0 + 1e-12)
     found = c.kernel(c.ints, c.flts, c.scr, out, w_cap * w_cap)   # inf past 1e154 Hz: all modes
+    if c.stats[5]:
+        _uncertified(model, c)
     out = out[:found]
-    _check_certified(model, c)
     return out[out <= fmax * (1.0 + 1e-12)]
 
 
-def _check_certified(model, c):
-    """RotortrainError if the last solve accepted a root without its count certificate."""
-    if c.scr[5] > 0:
-        raise RotortrainError(f"{model.name}: tmm.frequencies: {int(c.scr[5])} root(s) "
-                              "without a count certificate; no result given (use tmm.modes "
-                              "or the FEM)")
+def _uncertified(model, c):
+    """RotortrainError: the last solve accepted a root without its count certificate."""
+    raise RotortrainError(f"{model.name}: tmm.frequencies: {int(c.scr[5])} root(s) "
+                          "without a count certificate; no result given (use tmm.modes "
+                          "or the FEM)")
 
 
 def evaluations(model) -> dict:

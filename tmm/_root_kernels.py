@@ -27,7 +27,15 @@ N(hi) = found + m with hi - lo <= CERT hi (1e-12 relative in omega); a cluster (
 bisected on the count to ``mult_tol`` relative in lam and reported at the midpoint (a multiple
 root has no cubic Laguerre convergence). Every evaluated point is kept in a small ring; the
 next root starts from the largest kept point left of it that is far enough from the deflated
-roots. A root then costs about four evaluations.
+roots. A root then costs about four evaluations. A step from a start far left of the root
+(its G and H then carry the deflation's cancellation) can overshoot it by rounding (N > found
+at the step); then, once per root, one Laguerre step leftwards from that right point (its
+G and H from the ring) gives the root, certified by two counts SIDE relative either side of
+it (instead of bisecting the wide bracket and stepping again: two evaluations less, the
+root as accurate). The frequencies-only path takes these steps (``RIGHT_STEPS``); ``tmm.modes``
+does not (``NO_RIGHT_STEPS``): the roots agree to rounding (~1e-14), but its recorded goldens
+hold derived figures to the last bit (the relative gap of a near-double pair, sensitivities of
+round-off size), which a root moved by 1e-15 changes.
 
 Arrays: ``roots`` (float64[n_dof + 1], lam entries ascending, the zero roots first), ``ring``
 (float64[4, RING]: x, g, h, n; g = NaN for a count-only point), ``rec`` (float64[n_dof + 1,
@@ -40,6 +48,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from rotortrain.common.numba_cache import njit
 
 from ._tree_kernels import count_real, lam_eval
@@ -50,6 +59,7 @@ CERT = 2e-12          # certificate width, relative in lam (1e-12 in omega)
 STEP_TOL = 1e-13      # a Laguerre step below this (relative) has converged
 FAR = 1e-3            # a start point this close (relative) to a deflated root is not used
 NEAR = 1e-4           # an overshoot this close to lo: certify from the left of hi
+SIDE = 0.45 * CERT    # a two-sided certificate: counts this far (relative) either side
 RING = 16             # evaluated points kept for starting later roots
 MAX_LAGUERRE = 30     # Laguerre steps per root before bisection only
 MAX_BISECT = 300      # bisection steps per root (a finite bracket needs < 120)
@@ -58,6 +68,9 @@ MAX_UP = 2000         # doublings looking for a right point
 REC = 7
 
 DONE, FULL, COUNT = 0, 1, 2
+# flags as np.bool_ (a literal True / False would compile the search once more for it)
+RIGHT_STEPS = np.bool_(True)
+NO_RIGHT_STEPS = np.bool_(False)
 LAGUERRE, CLUSTER = 0, 1
 PH_DOWN, PH_START, PH_INNER, PH_EXPAND, PH_CLUSTER = 0, 1, 2, 3, 4
 
@@ -80,14 +93,16 @@ def _deflate(x, g, h, roots, found):
 
 @kernel
 def laguerre_search(tree, n_dof, n_zero, want, lam_hi, mult_tol, x_down, left, right, n_eval0,
-                    roots, ring, rec, work, acc, tops):
+                    right_steps, roots, ring, rec, work, acc, tops):
     """Run the search for the first ``want`` entries (the ``n_zero`` zero roots included).
 
     x_down: the first point to evaluate (x 1e-3 until the count is <= n_zero); left =
     (x, n, g, h): a point already evaluated in full, taken first (n < 0: none); right =
     (x, n): a known right point (n < 0: none; n caps ``want``, e.g. the search cap lam_cap);
     lam_hi: where to look for a right point if none is known (x 2 until the count says so).
-    n_eval0: evaluations the caller spent already (charged to the first root).
+    n_eval0: evaluations the caller spent already (charged to the first root). right_steps
+    (``RIGHT_STEPS`` / ``NO_RIGHT_STEPS``): after an overshoot, the leftward step from the
+    right point (see the module docstring) or the bisection.
     Returns (found entries, records, evaluations, bisection steps, certified, uncertified);
     evaluations include n_eval0 and the ``left`` point.
     """
@@ -98,6 +113,8 @@ def laguerre_search(tree, n_dof, n_zero, want, lam_hi, mult_tol, x_down, left, r
     lo_x = lo_n = gd = hd = 0.0
     hi_x, hi_n = math.inf, -1.0
     pend = -1.0
+    rpend = -1.0
+    rtried = not right_steps
     steps = nb = moves = 0
     m = 1
     x = x_down
@@ -169,11 +186,12 @@ def laguerre_search(tree, n_dof, n_zero, want, lam_hi, mult_tol, x_down, left, r
                     if ring[3, q] > found and ring[0, q] < hi_x:
                         hi_x, hi_n = ring[0, q], ring[3, q]
                 steps = nb = 0
-                pend = -1.0
+                pend = rpend = -1.0
+                rtried = not right_steps
                 phase = PH_INNER
             # the next point of the current root
             nd = n_dof - found
-            if steps < MAX_LAGUERRE and nb < MAX_BISECT:
+            if rpend < 0.0 and steps < MAX_LAGUERRE and nb < MAX_BISECT:
                 s2 = (nd - 1.0) * (nd * hd - gd * gd)
                 den = math.sqrt(s2 if s2 > 0.0 else 0.0) - gd
                 if den > 0.0:           # den = inf: lo_x is an exact zero of a pivot
@@ -192,6 +210,28 @@ def laguerre_search(tree, n_dof, n_zero, want, lam_hi, mult_tol, x_down, left, r
                         xe = hi_x * (1.0 - 0.5 * CERT)
                         if xe > lo_x:
                             x, req = xe, COUNT
+                    elif cand >= hi_x and hi_n == found + 1 and not rtried:
+                        # overshoot from far left: a Laguerre step leftwards from hi (its
+                        # derivatives from the ring), certified by two counts
+                        rtried = True
+                        for q in range(n_ring):
+                            if ring[0, q] == hi_x and not math.isnan(ring[1, q]):
+                                gr, hr = _deflate(hi_x, ring[1, q], ring[2, q], roots, found)
+                                s2 = (nd - 1.0) * (nd * hr - gr * gr)
+                                den = math.sqrt(s2 if s2 > 0.0 else 0.0) + gr
+                                if den > 0.0:
+                                    cl = hi_x - nd / den
+                                    if cl > lo_x and hi_x - cl <= NEAR * hi_x:
+                                        rpend = pend = cl
+                                break
+            if rpend > 0.0:             # the estimate from the right: a count either side
+                xe = rpend * (1.0 + SIDE)
+                if xe < hi_x:
+                    x, req = xe, COUNT
+                else:
+                    xe = rpend * (1.0 - SIDE)
+                    if xe > lo_x:
+                        x, req = xe, COUNT
             if req == DONE:
                 if hi_n < 0:            # no right point yet: find one
                     phase = PH_EXPAND
@@ -200,7 +240,7 @@ def laguerre_search(tree, n_dof, n_zero, want, lam_hi, mult_tol, x_down, left, r
                 elif not (lo_n == found and hi_x - lo_x <= CERT * hi_x) and nb < MAX_BISECT:
                     n_bis += 1
                     nb += 1
-                    pend = -1.0
+                    pend = rpend = -1.0
                     req = FULL
                     x = math.sqrt(lo_x * hi_x) if lo_x > 0.0 and hi_x > 4.0 * lo_x else (
                         0.5 * (lo_x + hi_x))
@@ -258,11 +298,14 @@ def laguerre_search(tree, n_dof, n_zero, want, lam_hi, mult_tol, x_down, left, r
                 if req == COUNT:
                     if n > found:
                         hi_x, hi_n = x, n
-                    elif n == found and pend == hi_x:
+                        if rpend > 0.0 and x < rpend:   # the estimate was right of the root
+                            rpend = pend = -1.0
+                    elif n == found and (pend == hi_x or (rpend > 0.0 and x < rpend)):
                         lo_x, lo_n = x, n   # left certificate: no Laguerre step needed
                     else:
                         refull = True       # a new left point: the derivatives too
                         check = False
+                        rpend = pend = -1.0
                 elif n > found:
                     hi_x, hi_n = x, n
                 else:

@@ -16,7 +16,8 @@ import numpy as np
 from rotortrain.common.numba_cache import njit
 
 from ._compile import SHAFT, FlatDamping
-from ._root_kernels import CERT, LAGUERRE, laguerre_search, scratch_size, search_views
+from ._root_kernels import (CERT, LAGUERRE, NO_RIGHT_STEPS, RIGHT_STEPS, laguerre_search,
+                            scratch_size, search_views)
 from ._shape_kernels import eigenvectors, real_rows
 from ._tree_kernels import count_real, lam_eval, unpack
 
@@ -90,7 +91,7 @@ def tree_roots(tree, n_dof, n_zero, omega_lo, omega_hi, omega_cap, want, rtol_mu
     if want > n_zero and wh > wl:
         out = laguerre_search(tree, n_dof, n_zero, want, wh * wh, 2.0 * rtol_mult, wl * wl,
                               (wl * wl, float(nl), gl, hl), (wh * wh, float(nh)), np.int64(0),
-                              lam_roots, ring, rec, work, acc, tops)
+                              NO_RIGHT_STEPS, lam_roots, ring, rec, work, acc, tops)
         # np.int64(0), not 0: a literal 0 would compile the search a second time (~3 s)
         nroot, n_search, n_bad = out[1], out[2], out[5]
         n_eval += n_search - 1      # the point wl was counted above
@@ -327,7 +328,7 @@ def tree_frequencies(ints, flts, scr, out, lam_cap):
         n_eval += 1
     res = laguerre_search(tree, n_dof, n_zero, want, lam_hi, CERT,
                           0.0 if n_zero == 0 else lam_lo, (0.0, -1.0, 0.0, 0.0), right, n_eval,
-                          roots, ring, rec, work, acc, tops)
+                          RIGHT_STEPS, roots, ring, rec, work, acc, tops)
     found = res[0]
     for j in range(found):
         out[j] = math.sqrt(roots[j]) / (2.0 * math.pi)

@@ -47,15 +47,16 @@ import math
 import numpy as np
 from rotortrain.common.numba_cache import njit
 
-from ._blade_algebra import NSLOTS, TINY, eliminate, hub_shape, times
+from ._blade_algebra import NSLOTS, eliminate, hub_shape, times
+from ._compile import GEAR
 from ._search_kernels import aberth_collapsed, aberth_sweep
-from ._tree_kernels import local_impedance
+from ._shape_kernels import eliminate as eliminate_tree
+from ._shape_kernels import impedances
 
 kernel = njit(cache=True, error_model="numpy")
 # thin wrappers: inlined into their callers by Numba (no compiled function of their own,
 # so no extra copy of the blade elimination for LLVM to generate code for)
 wrapper = njit(cache=True, error_model="numpy", inline="always")
-SHAFT, GEAR = 1, 2
 DONE_TOL = 1e-12        # Aberth: relative correction below which an approximation is a root
 NOISE_TOL = 1e-8        # ... or below this when the corrections stop shrinking (noise floor)
 CLUSTER = 1e-9          # approximations closer than this (relative) are one multiple root
@@ -93,32 +94,24 @@ def value(which, s, tree, damp, gseg, ghub, gw, gz0, gk, gc, groot, xa, h, m, ei
         return mant, ex
     nf = tree.kind.shape[0]
     zz = np.empty(nf, np.complex128)
-    for i in range(nf):
-        zz[i] = local_impedance(tree, damp, i, s)
+    mag = np.empty(nf)
+    impedances(tree, damp, s, zz, mag)
     mant = complex(1.0, 0.0)
     ex = np.int64(0)       # not the literal 0: one compiled ``times`` per dtype
     for g in range(ghub.shape[0]):
         if ghub[g] < 0:
             continue
         z, dm, de = group_value(s, g, gseg, gk, gc, groot, xa, h, m, ei, pc, om2, order)
-        zz[ghub[g]] += gw[g] * (z - gz0[g])
+        zg = gw[g] * (z - gz0[g])
+        zz[ghub[g]] += zg
+        mag[ghub[g]] += abs(zg)
         mant, ex = times(mant, ex, dm)
         ex += de
+    piv = np.empty(nf, np.complex128)
+    eliminate_tree(tree, damp, s, zz, np.zeros(nf, np.complex128), piv, mag)
     for i in range(nf - 1, -1, -1):
-        kd = tree.kind[i]
-        p = tree.parent[i]
-        if kd == GEAR:
-            n = tree.n_par[i]
-            zz[p] += n * n * zz[i]
-        elif kd == SHAFT:
-            kap = tree.k_par[i] + s * damp.c_par[i]
-            d = kap + zz[i]
-            mant, ex = times(mant, ex, d)
-            if d == 0.0:
-                d = complex(TINY, 0.0)
-            zz[p] += kap * zz[i] / d
-        else:
-            mant, ex = times(mant, ex, zz[i])
+        if tree.kind[i] != GEAR:
+            mant, ex = times(mant, ex, piv[i])
     return mant, ex
 
 

@@ -1,6 +1,7 @@
 """Shape layer of the lumped TMM kernels: solves with D(s) on the tree (seed eq. 4-7).
 
-``tree_solve`` (leaf-to-top elimination in impedance form, then back-substitution),
+``tree_solve`` (leaf-to-top elimination in impedance form, ``eliminate``, then
+back-substitution),
 ``inverse_iteration`` / ``eigenvectors`` (block inverse iteration x <- D(s)^-1 M x through the
 same solve, m independent columns for a root of multiplicity m), ``residual`` (relative
 backward error of a mode) and ``real_rows`` (L-infinity rows and shaft torques of real modes).
@@ -17,24 +18,29 @@ from ._tree_kernels import GUARD, local_impedance
 
 
 kernel = njit(cache=True, error_model="numpy")   # x/0 gives inf/nan, guarded where it matters
+inlined = njit(cache=True, error_model="numpy", inline="always")   # no tree passed by value
 WIDE = 32       # a root of higher multiplicity: one LAPACK QR after the block iteration
 
 
-@kernel
-def tree_solve(tree, damp, s, b, x, z, f, piv, mag):
-    """Solve D(s) x = b on the tree: b torques (N m) on the stations, x angles (rad).
-
-    Leaf-to-top elimination in impedance form, then back-substitution top-to-leaves
-    (theta_child = (F + kappa theta_parent) / d_child, or n theta_parent across a gear).
-    z, f, piv, mag are complex/complex/complex/float work arrays of station length.
-    """
-    nf = tree.kind.shape[0]
-    for i in range(nf):
+@inlined
+def impedances(tree, damp, s, z, mag):
+    """z[i] <- the impedance of station i alone (N m/rad, ``local_impedance``), mag[i] <- its
+    scale k_ground + |s| (c_ground + c_disk) + |s|^2 J (the guards' reference)."""
+    for i in range(tree.kind.shape[0]):
         z[i] = local_impedance(tree, damp, i, s)
         mag[i] = (tree.k_ground[i] + abs(s) * (damp.c_ground[i] + damp.c_disk[i])
                   + abs(s) ** 2 * tree.inertia[i])
-        f[i] = b[i]
-    for i in range(nf - 1, -1, -1):
+
+
+@inlined
+def eliminate(tree, damp, s, z, f, piv, mag):
+    """Leaf-to-top elimination of D(s) in impedance form: every station's impedance z[i],
+    scale mag[i] and torque f[i] (as the caller set them) condensed onto its parent, piv[i]
+    <- the pivot of every station but a gear (a shaft-hung one kappa + Z, a blade and a top
+    Z; smaller than GUARD x its scale: GUARD x scale). det D(s) = the product of the pivots.
+    The one elimination of ``tree_solve`` and of the flexible-blade characteristic function
+    (``_flex_damped_kernels.value``)."""
+    for i in range(tree.kind.shape[0] - 1, -1, -1):
         kd = tree.kind[i]
         p = tree.parent[i]
         if kd == GEAR:
@@ -67,6 +73,21 @@ def tree_solve(tree, damp, s, b, x, z, f, piv, mag):
             if abs(d) < GUARD * mag[i]:
                 d = GUARD * mag[i]
             piv[i] = d
+
+
+@kernel
+def tree_solve(tree, damp, s, b, x, z, f, piv, mag):
+    """Solve D(s) x = b on the tree: b torques (N m) on the stations, x angles (rad).
+
+    Leaf-to-top elimination in impedance form (``eliminate``), then back-substitution
+    top-to-leaves (theta_child = (F + kappa theta_parent) / d_child, or n theta_parent across
+    a gear). z, f, piv, mag are complex/complex/complex/float work arrays of station length.
+    """
+    nf = tree.kind.shape[0]
+    impedances(tree, damp, s, z, mag)
+    for i in range(nf):
+        f[i] = b[i]
+    eliminate(tree, damp, s, z, f, piv, mag)
     for i in range(nf):
         kd = tree.kind[i]
         if kd == TOP:

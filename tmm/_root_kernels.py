@@ -54,6 +54,9 @@ from rotortrain.common.numba_cache import njit
 from ._tree_kernels import count_real, lam_eval
 
 kernel = njit(cache=True, error_model="numpy")
+# inlined by Numba into their callers (no arrays passed by value, views made and released
+# once: ~0.45 us of a 2.8 us tmm.frequencies solve on wang_xia_2022)
+inlined = njit(cache=True, error_model="numpy", inline="always")
 
 CERT = 2e-12          # certificate width, relative in lam (1e-12 in omega)
 STEP_TOL = 1e-13      # a Laguerre step below this (relative) has converged
@@ -81,7 +84,7 @@ def scratch_size(n_dof, nf, n_comp):
     return (n_dof + 1) + 4 * RING + (n_dof + 1) * REC + 4 * nf + n_comp
 
 
-@kernel
+@inlined
 def _deflate(x, g, h, roots, found):
     """G and H with the found roots (entries, ascending) removed."""
     for j in range(found):
@@ -349,7 +352,7 @@ def laguerre_search(tree, n_dof, n_zero, want, lam_hi, mult_tol, x_down, left, r
     return found, n_rec, n_eval, n_bis, n_cert, n_bad
 
 
-@kernel
+@inlined
 def search_views(scr, n_dof, nf, n_comp):
     """(roots, ring, rec, work, acc, tops) of ``laguerre_search`` as views of a scratch
     buffer of ``scratch_size(n_dof, nf, n_comp)`` zeros (``work`` is returned to zeros)."""

@@ -48,7 +48,7 @@ from ._compile import BLADE, GEAR, SHAFT, TOP, FlatDamping, FlatTree
 
 kernel = njit(cache=True, error_model="numpy")   # x/0 gives inf/nan, guarded where it matters
 # inlined by Numba into its callers: a call passes the tree by value (nine arrays, ~70
-# words pushed on the stack per call, a quarter of the Laguerre search's time)
+# words pushed on the stack per call: a quarter of the Laguerre search's time for lam_eval)
 inlined = njit(cache=True, error_model="numpy", inline="always")
 EPS = 2.220446049250313e-16
 GUARD = 1e-30          # a pivot smaller than GUARD x its scale is replaced by +-GUARD x scale
@@ -319,10 +319,11 @@ def winding(tree, damp, center, radius, points, z, dz):
     return int(round(total / (2.0 * math.pi)))
 
 
-@kernel
+@inlined
 def unpack(ints, flts):
     """(FlatTree, FlatDamping) from the packed rows of ``Compiled.ints`` / ``flts`` (an
-    entry kernel takes two arrays: a NamedTuple of nine costs ~5 us to dispatch)."""
+    entry kernel takes two arrays: a NamedTuple of nine costs ~5 us to dispatch). Inlined:
+    a call of its own made and released the twelve views (~0.15 us of a 2.5 us solve)."""
     nf = ints.shape[1]
     ncomp = 0
     for i in range(nf):

@@ -92,7 +92,7 @@ def frequencies(model, rpm=0.0, count=None, fmax=None) -> np.ndarray:
     c = model.__dict__.get(_ATTR)
     if c is None:
         c = compiled(model)
-    if rpm != 0.0 or rpm.__class__ not in (float, int):
+    if rpm.__class__ is not float or rpm != 0.0:
         check_rpm(rpm)
     if count is None and fmax is None:
         out = np.empty(c.n_dof)

@@ -19,8 +19,8 @@ largest difference is in the note. Peak memory (not in --quick): each solve once
 fresh interpreter (benchmarks/_memprobe.py): RSS MB = that process's peak resident set
 during the solve (Linux VmHWM reset before the solve; libraries included), +RSS MB = what
 the solve added to the resident set, solve MB = tracemalloc peak of the solve (Python /
-NumPy allocations). Targets (issue 8): tmm >= 5x eigh on wang_xia_2022 (stretch 10x); on the
-1000-disk chain tmm >= 100x and fem >= 10x dense eigh.
+NumPy allocations). Targets: tmm >= 10x eigh on wang_xia_2022 (issue 12; issue 8 asked 5x,
+stretch 10x); on the 1000-disk chain (issue 8) tmm >= 100x and fem >= 10x dense eigh.
 """
 from __future__ import annotations
 
@@ -39,7 +39,7 @@ SECTION = "frequencies"
 CHAIN_MODES = 10
 DENSE_LIMIT = 2000          # coordinates: dense eigh above this is skipped
 AGREE = 1e-8
-TARGETS = {("wang_xia_2022", "tmm"): ">= 5x (stretch 10x)",
+TARGETS = {("wang_xia_2022", "tmm"): ">= 10x (issue 12; issue 8: >= 5x)",
            ("chain_1000", "tmm"): ">= 100x", ("chain_1000", "fem"): ">= 10x"}
 
 

@@ -51,7 +51,7 @@ def test_quick_bench_prints_header_and_sections(tmp_path):
     cases = {r["case"] for r in freq}
     assert {"wang_xia_2022", "chain_10", "tree_10", "chain_100", "tree_100"} <= cases
     wx = next(r for r in freq if r["case"] == "wang_xia_2022" and r["what"] == "tmm.frequencies")
-    assert wx["target"].startswith(">= 5x") and wx["ratio"] > 0 and "evaluations/root" in wx["note"]
+    assert wx["target"].startswith(">= 10x") and wx["ratio"] > 0 and "evaluations/root" in wx["note"]
     assert {r["section"] for r in rows} >= {"frequencies", "modes", "start-up", "compile",
                                            "campbell"}
     startup = {r["what"]: r for r in rows if r["section"] == "start-up"}

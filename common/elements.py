@@ -22,15 +22,18 @@ class Disk:
 
 @dataclass(frozen=True)
 class Shaft:
-    """Massless torsional spring (and optional damper) between two disks.
+    """Torsional shaft (and optional damper) between two disks.
 
-    stiffness: N m/rad; damping: N m s/rad.
+    stiffness: N m/rad (GJ/L); damping: N m s/rad; inertia: kg m^2, the shaft's total polar
+    inertia, uniform along it (0: massless, a spring; > 0: the distributed shaft of the
+    torsional wave equation, exact field transfer in the TMM, shaft elements in the FEM).
     """
 
     id: str
     between: tuple[str, str]
     stiffness: float
     damping: float = 0.0
+    inertia: float = 0.0
 
 
 @dataclass(frozen=True)

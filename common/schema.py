@@ -21,7 +21,7 @@ SCHEMA_VERSION = 1
 _TOP_KEYS = {"schema", "name", "title", "provenance", "disk", "shaft", "gear", "rotor",
              "symmetry"}
 _DISK_KEYS = {"id", "inertia", "damping", "grounded"}
-_SHAFT_KEYS = {"id", "between", "stiffness", "damping"}
+_SHAFT_KEYS = {"id", "between", "stiffness", "damping", "inertia"}
 _GEAR_KEYS = {"id", "between", "teeth", "ratio"}
 _ROTOR_KEYS = {"id", "hub", "blades", "root", "root_radius", "lag_spring", "lag_damper",
                "segment", "rigid_blade"}
@@ -94,6 +94,7 @@ def from_dict(data: dict, source: str | None = None) -> Model:
     disk_ids = {d.id for d in disks}
     shafts = tuple(_shaft(ctx, s, seen, disk_ids, i)
                    for i, s in enumerate(ctx.table_list(data, "shaft", None), start=1))
+    _check_massless_disks(ctx, disks, shafts)
     gears = tuple(_gear(ctx, g, seen, disk_ids, i)
                   for i, g in enumerate(ctx.table_list(data, "gear", None), start=1))
     rotors = tuple(_rotor(ctx, r, seen, disk_ids, i)
@@ -315,9 +316,19 @@ def _disk(ctx, t, seen, number):
     if not isinstance(grounded, bool):
         raise ctx.error(f"must be true or false (got {_show(grounded)})", el, "grounded")
     return Disk(id=eid,
-                inertia=ctx.number(t, "inertia", el),
+                inertia=ctx.number(t, "inertia", el, minimum="nonnegative"),
                 damping=ctx.number(t, "damping", el, required=False, minimum="nonnegative"),
                 grounded=grounded)
+
+
+def _check_massless_disks(ctx, disks, shafts):
+    """A disk of inertia 0 is allowed only where a shaft with inertia joins it (its mass is
+    then the shaft's); elsewhere inertia must be > 0, as before."""
+    carried = {e for s in shafts if s.inertia > 0 for e in s.between}
+    for d in disks:
+        if d.inertia == 0 and d.id not in carried:
+            raise ctx.error("must be > 0 (got 0): inertia 0 is allowed only at a disk joined "
+                            "by a shaft with inertia", f"disk '{d.id}'", "inertia")
 
 
 def _shaft(ctx, t, seen, disk_ids, number):
@@ -326,7 +337,8 @@ def _shaft(ctx, t, seen, disk_ids, number):
     ctx.extra_keys(t, _SHAFT_KEYS, el)
     return Shaft(id=eid, between=ctx.between(t, el, disk_ids),
                  stiffness=ctx.number(t, "stiffness", el),
-                 damping=ctx.number(t, "damping", el, required=False, minimum="nonnegative"))
+                 damping=ctx.number(t, "damping", el, required=False, minimum="nonnegative"),
+                 inertia=ctx.number(t, "inertia", el, required=False, minimum="nonnegative"))
 
 
 def _gear(ctx, t, seen, disk_ids, number):

@@ -20,6 +20,8 @@ def model_to_dict(model) -> dict:
         t = {"id": s.id, "between": list(s.between), "stiffness": s.stiffness}
         if s.damping:
             t["damping"] = s.damping
+        if s.inertia:
+            t["inertia"] = s.inertia
         out["shaft"].append(t)
     out["gear"] = [{"id": g.id, "between": list(g.between),
                     **({"teeth": list(g.teeth)} if g.teeth is not None else {"ratio": g.ratio})}

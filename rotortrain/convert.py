@@ -17,10 +17,13 @@ disks' c), shaft i becomes ``si`` (k, c), a child gear becomes a gear between it
 and its own node with ratio R_parent / R_child (``teeth`` when both are whole numbers).
 openTorsion's constraint is R_p theta_p + R_c theta_c = 0 (an external mesh reverses the
 sense); rotortrain's is theta_c = ratio theta_p: the frequencies are the same and the
-child's mode-shape entries change sign. Refused, naming the element: elastic gears
-(rotortrain has no gear-mesh stiffness yet, issue #16), shafts with inertia (openTorsion's
-consistent-mass shaft; rotortrain shafts are massless), a disk's stiffness to ground ``k``,
-a node without inertia. Export refuses rotors and grounded disks (no openTorsion
+child's mode-shape entries change sign. A shaft's I (kg m^2) maps to the shaft's
+``inertia`` both ways: the same uniform shaft (openTorsion discretises it as one
+consistent-mass element, rotortrain solves the torsional wave equation exactly in the TMM
+and with ``shaft_elements`` elements in the FEM, so the frequencies differ by openTorsion's
+discretisation error). Refused, naming the element: elastic gears (rotortrain has no
+gear-mesh stiffness yet, issue #16), a disk's stiffness to ground ``k``, a node without
+inertia (unless a shaft with I joins it). Export refuses rotors and grounded disks (no openTorsion
 counterpart).
 """
 from __future__ import annotations
@@ -129,18 +132,18 @@ def from_assembly_dict(data, source=None):
     for i, g in enumerate(gears, start=1):
         node = _node(g, "node", f"openTorsion gear #{i}")
         inertia[node] = inertia.get(node, 0.0) + _num(g, "I", f"openTorsion gear #{i}", 0.0)
-    shafts = []
+    shafts, carried = [], set()
     for i, s in enumerate(_items(data, "shafts"), start=1):
         el = f"openTorsion shaft #{i}"
         ends = (_node(s, "nl", el), _node(s, "nr", el))
-        if _num(s, "I", el, 0.0) != 0:
-            raise ModelError(f"has inertia {s['I']!r} kg m^2 (openTorsion's consistent-mass "
-                             "shaft, e.g. a ShaftContinuous); rotortrain shafts are massless: "
-                             "lump it into the end disks", element=el, field="I")
+        shaft_inertia = _num(s, "I", el, 0.0)
         for n in ends:
             inertia.setdefault(n, 0.0)
+            if shaft_inertia > 0:
+                carried.add(n)
         shafts.append({"id": f"s{i}", "between": [f"n{n}" for n in ends],
-                       "stiffness": _num(s, "k", el), "damping": _num(s, "c", el, 0.0)})
+                       "stiffness": _num(s, "k", el), "damping": _num(s, "c", el, 0.0),
+                       "inertia": shaft_inertia})
     out_gears = []
     for i, g in enumerate(gears, start=1):
         p = g.get("parent")
@@ -157,7 +160,7 @@ def from_assembly_dict(data, source=None):
                     {"ratio": rp / rc if rc else math.inf})
         out_gears.append(gear)
     for node, value in sorted(inertia.items()):
-        if value == 0:
+        if value == 0 and node not in carried:
             raise ModelError("has no inertia (no disk or gear I on it); rotortrain needs an "
                              "inertia > 0 at every node", element=f"openTorsion node {node}",
                              field="I")
@@ -167,7 +170,7 @@ def from_assembly_dict(data, source=None):
     name = re.sub(r"[^A-Za-z0-9_\-]", "_", str(name))[:80] or "opentorsion_model"
     model = {"schema": 1, "name": name, "title": str(data.get("title") or ""),
              "provenance": "converted from openTorsion by rotortrain convert",
-             "disk": disks, "shaft": [{k: v for k, v in s.items() if k != "damping" or v}
+             "disk": disks, "shaft": [{k: v for k, v in s.items() if k not in ("damping", "inertia") or v}
                                       for s in shafts], "gear": out_gears}
     return from_dict(model, source=source)
 
@@ -216,7 +219,7 @@ def to_assembly_dict(model) -> dict:
             "disks": [{"node": i, "I": d.inertia, "c": d.damping, "k": 0.0}
                       for i, d in enumerate(model.disks)],
             "shafts": [{"nl": node[s.between[0]], "nr": node[s.between[1]], "k": s.stiffness,
-                        "c": s.damping, "I": 0.0} for s in model.shafts],
+                        "c": s.damping, "I": s.inertia} for s in model.shafts],
             "gears": gears, "elastic_gears": []}
 
 

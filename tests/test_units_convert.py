@@ -224,8 +224,8 @@ def test_opentorsion_tors_file_and_refusals(tmp_path, capsys):
     data = convert.to_assembly_dict(rotortrain.load("wang_xia_2022"))
     refusals = [({**data, "elastic_gears": [{"node": 2, "I": 0.0, "R": 20, "k": 1e8}]},
                  "elastic gear #1 .*issue #16"),
-                ({**data, "shafts": [{**data["shafts"][0], "I": 1.0}] + data["shafts"][1:]},
-                 "shaft #1: field 'I'.*massless"),
+                ({**data, "shafts": [{**data["shafts"][0], "I": -1.0}] + data["shafts"][1:]},
+                 "shaft 's1': field 'inertia': must be >= 0"),
                 ({**data, "disks": [{**data["disks"][0], "k": 5.0}] + data["disks"][1:]},
                  "disk #1: field 'k'"),
                 ({**data, "disks": data["disks"][1:]}, "node 0: field 'I'.*no inertia")]

@@ -16,7 +16,12 @@ Layout (all arrays C-contiguous, index ``i`` = station in breadth-first order, s
 * ``inertia`` (kg m^2), ``c_disk`` (N m s/rad, disk damper to ground; a blade: its lag
   damper); ``k_ground`` / ``c_ground``: shafts from the station to a disk at rest act as a
   spring and damper to ground (N m/rad, N m s/rad); a blade: k~ = k_xi + e_r Omega0^2 S_xi;
-* ``comp[i]``: index of the free component, ``tops[c]`` its top station.
+* ``comp[i]``: index of the free component, ``tops[c]`` its top station;
+* kind 5 (DSHAFT): hangs from ``parent[i]`` by a shaft with inertia (the exact field
+  transfer of ``_wave_kernels``): stiffness ``k_par[i]``, damping ``c_par[i]``, its total
+  polar inertia in ``m_par[i]`` (kg m^2); kind 6 (DGROUND): a leaf standing for a shaft with
+  inertia from ``parent[i]`` to a disk at rest (angle 0, no degree of freedom): k_par, c_par,
+  m_par as for kind 5. Massless shafts keep kinds 1 and k_ground as before.
 
 Rotor representations (seed eq. 41-47, the matrices of ``rotortrain.fem.rotor`` derived
 independently here): the hub station carries N J_psipsi on top of the hub disk;
@@ -45,6 +50,8 @@ from rotortrain.common.blade import (choose_representation, rigid_blade,
                                      rotor_coordinate_names, rpm_to_rad_s)
 
 TOP, SHAFT, GEAR, BLADE = 0, 1, 2, 3
+DSHAFT, DGROUND = 5, 6      # shafts with inertia: to the parent / to a disk at rest
+DISTRIBUTED_MODES = 5       # modes per shaft with inertia listed when neither count nor fmax
 # cyclic rows: J_xixi, c, k~, k Omega0, N/2, column xi_kc, column xi_ks
 CYC_J, CYC_C, CYC_K, CYC_W, CYC_HALF, CYC_COS, CYC_SIN = range(7)
 
@@ -96,6 +103,8 @@ class Compiled(NamedTuple):
     #                                c_par, c_disk, c_ground (tree and damping are views of
     #                                these rows: the packed form the entry kernels take, one
     #                                array argument each instead of a NamedTuple of nine)
+    distributed: bool = False      # shafts with inertia (kinds DSHAFT / DGROUND)
+    dshafts: tuple = ()            # (station, index in model.shafts, first end is the parent)
 
 
 FLTS = ("k_par", "n_par", "inertia", "k_ground", "m_par", "c_par", "c_disk", "c_ground")
@@ -113,9 +122,12 @@ def views(ints, flts):
 _CACHE: dict[tuple, tuple] = {}
 
 
-def compile_model(model, rpm=0.0, rotor=None) -> Compiled:
+def compile_model(model, rpm=0.0, rotor=None, distributed=False) -> Compiled:
     """The flat arrays of ``model`` at ``rpm`` in the rotor representation ``rotor``
-    (cached per model object, speed and representation)."""
+    (cached per model object, speed and representation). distributed: the caller handles
+    shafts with inertia (kinds DSHAFT, DGROUND); otherwise such a model is refused here."""
+    if not distributed:
+        refuse_distributed(model, "this TMM analysis")
     representation = choose_representation(model, rotor) if model.rotors else None
     omega0 = rpm_to_rad_s(float(rpm)) if model.rotors else 0.0
     key = (id(model), omega0, representation)
@@ -125,6 +137,16 @@ def compile_model(model, rpm=0.0, rotor=None) -> Compiled:
     out = _compile(model, omega0, representation)
     _CACHE[key] = (weakref.ref(model, lambda _r, k=key: _CACHE.pop(k, None)), out)
     return out
+
+
+def refuse_distributed(model, what):
+    """RotortrainError naming the first shaft with inertia, for an analysis without them."""
+    for s in model.shafts:
+        if s.inertia > 0:
+            raise RotortrainError(
+                f"shaft '{s.id}': field 'inertia': shafts with inertia are not available in "
+                f"{what} (TMM: modes and frequencies of models without rotors' flexible "
+                "blades, undamped; use --solver fem for the rest)")
 
 
 def _compile(model, omega0, representation) -> Compiled:
@@ -146,7 +168,18 @@ def _compile(model, omega0, representation) -> Compiled:
     adj = {n: [] for n in local}
     for s in model.shafts:
         a, b = s.between
-        if a in adj and b in adj:
+        if s.inertia > 0:
+            if a in adj and b in adj:
+                adj[a].append((b, DSHAFT, s))
+                adj[b].append((a, DSHAFT, s))
+            elif a in adj or b in adj:
+                free = a if a in adj else b
+                adj[free].append(((b if free == a else a, s.id), DGROUND, s))
+            else:
+                raise RotortrainError(
+                    f"shaft '{s.id}': field 'inertia': a shaft with inertia between two disks "
+                    "at rest has modes of its own, not available in the TMM (use --solver fem)")
+        elif a in adj and b in adj:
             adj[a].append((b, SHAFT, s))
             adj[b].append((a, SHAFT, s))
         elif a in adj or b in adj:
@@ -221,7 +254,7 @@ def _compile(model, omega0, representation) -> Compiled:
         head = len(rows) - 1
         while head < len(rows):
             me = rows[head][0]
-            for other, kind, el in adj[me]:
+            for other, kind, el in (adj[me] if rows[head][2] != DGROUND else ()):
                 if other not in seen:
                     seen.add(other)
                     rows.append((other, head, kind, el, True, comp))
@@ -237,13 +270,23 @@ def _compile(model, omega0, representation) -> Compiled:
         if value != 0.0:
             deps.setdefault(key, []).append((array, index, float(value)))
 
+    shaft_index = {sh.id: q for q, sh in enumerate(model.shafts)}
+    dshafts = []
     for i, (name, _, kind, el, _, _) in enumerate(rows):
-        loc = local[name]
-        for field in ("inertia", "c_disk", "k_ground", "c_ground", "m_par"):
-            arrays[field][i] = loc[field]
-        for key, field, value in loc["deps"]:
-            dep(key, field, i, value)
-        if kind == SHAFT:
+        if kind != DGROUND:
+            loc = local[name]
+            for field in ("inertia", "c_disk", "k_ground", "c_ground", "m_par"):
+                arrays[field][i] = loc[field]
+            for key, field, value in loc["deps"]:
+                dep(key, field, i, value)
+        if kind in (DSHAFT, DGROUND):
+            dshafts.append((i, shaft_index[el.id], el.between[0] == rows[rows[i][1]][0]))
+            arrays["k_par"][i], arrays["c_par"][i] = el.stiffness, el.damping
+            arrays["m_par"][i] = el.inertia
+            dep(f"{el.id}.stiffness", "k_par", i, 1.0)
+            dep(f"{el.id}.damping", "c_par", i, 1.0)
+            dep(f"{el.id}.inertia", "m_par", i, 1.0)
+        elif kind == SHAFT:
             arrays["k_par"][i], arrays["c_par"][i] = el.stiffness, el.damping
             dep(f"{el.id}.stiffness", "k_par", i, 1.0)
             dep(f"{el.id}.damping", "c_par", i, 1.0)
@@ -261,7 +304,7 @@ def _compile(model, omega0, representation) -> Compiled:
         dep(f"{rid}.speed", "cyc_K", j, 2.0 * er * omega0 * blade.S_xi)
         dep(f"{rid}.speed", "cyc_W", j, float(k))
 
-    ids = [r[0] for r in rows]
+    ids = [r[0][0] if r[2] == DGROUND else r[0] for r in rows]
     i64 = lambda xs: np.ascontiguousarray(xs, dtype=np.int64)    # noqa: E731
     ints = np.full((4, nf), -1, np.int64)
     ints[0] = [r[1] for r in rows]
@@ -274,7 +317,9 @@ def _compile(model, omega0, representation) -> Compiled:
     tree, damping = views(ints, flts)
     _check_positive_mass(model, tree)
     skeleton = FlatDamping(*(np.zeros(nf) for _ in range(3)))
-    n_dof = int(np.count_nonzero(tree.kind != GEAR))
+    n_dof = int(np.count_nonzero((tree.kind != GEAR) & (tree.kind != DGROUND)))
+    n_distributed = int(np.count_nonzero(tree.kind >= DSHAFT))
+    n_dof += DISTRIBUTED_MODES * n_distributed      # a nominal size: the spectrum is infinite
     n_rigid = 0 if rigid_body_shape(model) is None else 1
     disk_damped = any(d.damping > 0 for d in model.disks)
     n_zero = 0 if not n_rigid else (1 if disk_damped else 2)
@@ -285,14 +330,20 @@ def _compile(model, omega0, representation) -> Compiled:
                     n_zero_roots=n_zero, omega_lo=lo, omega_hi=hi, damped=damped,
                     names=names, representation=representation, cyclic=cyc,
                     cyclic_damped=bool(cyclic_damped), deps=deps, omega0=omega0,
+                    distributed=n_distributed > 0, dshafts=tuple(dshafts),
                     free_blades=i64([i for i, r in enumerate(rows)
-                                     if local[r[0]].get("blade") and tree.k_ground[i] == 0.0]))
+                                     if r[2] != DGROUND and local[r[0]].get("blade")
+                                     and tree.k_ground[i] == 0.0]))
 
 
 def _check_positive_mass(model, tree):
     """Kinetic energy must be positive: the leaf-first Cholesky pivots of the inertia."""
     nf = tree.kind.shape[0]
     acc = np.zeros(nf)
+    for i in range(nf):         # a shaft with inertia: half of it on each end, for this check
+        if tree.kind[i] in (DSHAFT, DGROUND):
+            acc[tree.parent[i]] += 0.5 * tree.m_par[i]
+            acc[i] += 0.5 * tree.m_par[i] if tree.kind[i] == DSHAFT else 1.0
     for i in range(nf - 1, -1, -1):
         z = tree.inertia[i] + acc[i]
         p = tree.parent[i]
@@ -330,14 +381,20 @@ def tangent(cm: Compiled, key: str):
 
 def _omega_guesses(tree: FlatTree) -> tuple[float, float]:
     """Rough bounds of the spectrum, rad/s; the kernels widen them until the count agrees."""
-    k = np.concatenate([tree.k_par[tree.kind == SHAFT], tree.k_ground[tree.k_ground > 0]])
+    shafts = (tree.kind == SHAFT) | (tree.kind >= DSHAFT)
+    k = np.concatenate([tree.k_par[shafts], tree.k_ground[tree.k_ground > 0]])
     if k.size == 0:
         return 1.0, 2.0
     n = tree.n_par
     scale = max(float(np.max(n)), float(np.max(1.0 / n)))
-    j_total = float(np.sum(tree.inertia)) * scale ** 2
+    mass = tree.inertia.copy()        # shafts with inertia: half on each end (a guess only)
+    for i in np.flatnonzero(tree.kind >= DSHAFT):
+        mass[tree.parent[i]] += 0.5 * tree.m_par[i]
+        mass[i] += 0.5 * tree.m_par[i]
+    mass = mass[tree.kind != DGROUND]
+    j_total = float(np.sum(mass)) * scale ** 2
     lo = math.sqrt(float(np.min(k)) / j_total)
-    j_min = float(np.min(tree.inertia))
+    j_min = float(np.min(mass))
     blade = tree.kind == BLADE
     if np.any(blade):   # the effective inertia of a blade on its hub can be far smaller
         eff = tree.inertia[blade] - tree.m_par[blade] ** 2 / np.maximum(

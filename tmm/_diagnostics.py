@@ -7,10 +7,15 @@ import numpy as np
 def static_conditioning(cm):
     """The model part of ``conditioning``: stiffness and inertia ratios of the stations."""
     t = cm.tree
-    k = np.concatenate([t.k_par[t.kind == 1], t.k_ground[t.k_ground > 0]])
+    k = np.concatenate([t.k_par[(t.kind == 1) | (t.kind >= 5)], t.k_ground[t.k_ground > 0]])
+    j = t.inertia
+    if cm.distributed:      # shafts with inertia (kinds 5, 6): half on each end, as a guess
+        from ._shape_kernels import station_weights
+
+        j = station_weights(t)[t.kind != 6]
     return {
         "stiffness_ratio": float(k.max() / k.min()) if k.size else 1.0,
-        "inertia_ratio": float(t.inertia.max() / t.inertia.min()) if t.inertia.size else 1.0,
+        "inertia_ratio": float(j.max() / j.min()) if j.size else 1.0,
     }
 
 

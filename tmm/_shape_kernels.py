@@ -12,8 +12,9 @@ import math
 import numpy as np
 from rotortrain.common.numba_cache import njit
 
-from ._compile import BLADE, GEAR, SHAFT, TOP
+from ._compile import BLADE, DGROUND, DSHAFT, GEAR, SHAFT, TOP
 from ._tree_kernels import GUARD, local_impedance
+from ._wave_kernels import field_complex, ground_term_complex
 
 
 kernel = njit(cache=True, error_model="numpy")   # x/0 gives inf/nan, guarded where it matters
@@ -52,6 +53,23 @@ def tree_solve(tree, damp, s, b, x, z, f, piv, mag):
             z[p] += r
             mag[p] += abs(r)
             f[p] += kap * f[i] / d
+        elif kd == DSHAFT:
+            # e = d sig (pole-free pivot, ``_wave_kernels``): the parent sees
+            # kap (c z - kap u sig) / e and the torque kap f / e; theta = (f sig + kap theta_p) / e
+            kap, _dk, c, _dc, sg, _ds = field_complex(tree.k_par[i], damp.c_par[i],
+                                                      tree.m_par[i], s)
+            e = kap * c + z[i] * sg
+            if abs(e) < GUARD * abs(kap):
+                e = GUARD * abs(kap)
+            piv[i] = e
+            r = kap * (c * z[i] + s * s * tree.m_par[i] * sg) / e
+            z[p] += r
+            mag[p] += abs(r)
+            f[p] += kap * f[i] / e
+        elif kd == DGROUND:
+            a = ground_term_complex(tree.k_par[i], damp.c_par[i], tree.m_par[i], s)[0]
+            z[p] += a
+            mag[p] += abs(a)
         elif kd == BLADE:
             d = z[i]
             if abs(d) < GUARD * mag[i]:
@@ -74,6 +92,12 @@ def tree_solve(tree, damp, s, b, x, z, f, piv, mag):
         elif kd == SHAFT:
             kap = tree.k_par[i] + s * damp.c_par[i]
             x[i] = (f[i] + kap * x[tree.parent[i]]) / piv[i]
+        elif kd == DSHAFT:
+            kap, _dk, _c, _dc, sg, _ds = field_complex(tree.k_par[i], damp.c_par[i],
+                                                       tree.m_par[i], s)
+            x[i] = (f[i] * sg + kap * x[tree.parent[i]]) / piv[i]
+        elif kd == DGROUND:
+            x[i] = 0.0
         elif kd == BLADE:
             x[i] = (f[i] + s * s * tree.m_par[i] * x[tree.parent[i]]) / piv[i]
         else:
@@ -82,7 +106,8 @@ def tree_solve(tree, damp, s, b, x, z, f, piv, mag):
 
 @kernel
 def _mass_times(tree, x, b):
-    """b = M x on the stations (inertias and the blade-hub couplings -J_xipsi)."""
+    """b = M x on the stations (inertias and the blade-hub couplings -J_xipsi; a shaft with
+    inertia J: its static consistent mass (J / 6) [[2, 1], [1, 2]], -dD/dlam at lam = 0)."""
     nf = tree.kind.shape[0]
     for i in range(nf):
         b[i] = tree.inertia[i] * x[i]
@@ -91,6 +116,27 @@ def _mass_times(tree, x, b):
             p = tree.parent[i]
             b[i] -= tree.m_par[i] * x[p]
             b[p] -= tree.m_par[i] * x[i]
+        elif tree.kind[i] >= DSHAFT:
+            p = tree.parent[i]
+            jj = tree.m_par[i]
+            b[p] += jj / 3.0 * x[p]
+            if tree.kind[i] == DSHAFT:
+                b[i] += jj / 3.0 * x[i] + jj / 6.0 * x[p]
+                b[p] += jj / 6.0 * x[i]
+
+
+@kernel
+def station_weights(tree):
+    """Kinetic-energy weights of the stations (kg m^2) for the inner products: the inertia,
+    plus half of every shaft with inertia on each of its ends (a DGROUND station: 0)."""
+    nf = tree.kind.shape[0]
+    w = tree.inertia.copy()
+    for i in range(nf):
+        if tree.kind[i] >= DSHAFT:
+            w[tree.parent[i]] += 0.5 * tree.m_par[i]
+            if tree.kind[i] == DSHAFT:
+                w[i] += 0.5 * tree.m_par[i]
+    return w
 
 
 @kernel
@@ -111,6 +157,7 @@ def inverse_iteration(tree, damp, s, m, iters, out, col):
     mag = np.zeros(nf)
     b = np.zeros(nf, np.complex128)
     x = np.zeros(nf, np.complex128)
+    wt = station_weights(tree)
     blk = np.zeros((nf, m), np.complex128)
     for j in range(m):
         for i in range(nf):
@@ -132,32 +179,32 @@ def inverse_iteration(tree, damp, s, m, iters, out, col):
             for q in range(j):
                 dot = 0j
                 for i in range(nf):
-                    dot += tree.inertia[i] * blk[i, q].conjugate() * blk[i, j]
+                    dot += wt[i] * blk[i, q].conjugate() * blk[i, j]
                 for i in range(nf):
                     blk[i, j] -= dot * blk[i, q]
             nrm = 0.0
             for i in range(nf):
-                nrm += tree.inertia[i] * abs(blk[i, j]) ** 2
+                nrm += wt[i] * abs(blk[i, j]) ** 2
             nrm = math.sqrt(nrm)
             if nrm > 0.0:
                 for i in range(nf):
                     blk[i, j] /= nrm
     if m > WIDE:
-        _orthonormalise_wide(tree, blk)
+        _orthonormalise_wide(wt, blk)
     for j in range(m):
         for i in range(nf):
             out[i, col + j] = blk[i, j]
 
 
 @kernel
-def _orthonormalise_wide(tree, blk):
+def _orthonormalise_wide(wt, blk):
     """blk <- blk R^-1 with sqrt(J) blk = Q R (LAPACK QR): the columns orthonormal in the
     kinetic-energy inner product, as the Gram-Schmidt of ``inverse_iteration``, in O(n m^2)
     BLAS-level work instead of its O(n m^2) scalar loop at every step."""
     nf, m = blk.shape
     w = np.empty((nf, m), np.complex128)
     for i in range(nf):
-        r = math.sqrt(tree.inertia[i])
+        r = math.sqrt(wt[i])
         for j in range(m):
             w[i, j] = r * blk[i, j]
     R = np.linalg.qr(w)[1]
@@ -225,6 +272,21 @@ def residual(tree, damp, s, x):
             e[p] += cpl * x[i]
             w[i] += abs(cpl) * abs(x[p])
             w[p] += abs(cpl) * abs(x[i])
+        elif tree.kind[i] >= DSHAFT:
+            # dynamic stiffness (kap / sig) [[c, -1], [-1, c]] (``_wave_kernels``)
+            p = tree.parent[i]
+            kap, _dk, c, _dc, sg, _ds = field_complex(tree.k_par[i], damp.c_par[i],
+                                                      tree.m_par[i], s)
+            if sg == 0.0:
+                sg = complex(1e-300, 0.0)
+            a = kap * c / sg
+            b = kap / sg
+            xi = x[i] if tree.kind[i] == DSHAFT else 0.0
+            e[p] += a * x[p] - b * xi
+            w[p] += abs(a) * abs(x[p]) + abs(b) * abs(xi)
+            if tree.kind[i] == DSHAFT:
+                e[i] += a * xi - b * x[p]
+                w[i] += abs(a) * abs(xi) + abs(b) * abs(x[p])
     for i in range(nf - 1, -1, -1):
         if tree.kind[i] == GEAR:
             n = tree.n_par[i]

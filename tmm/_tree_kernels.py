@@ -43,7 +43,8 @@ import math
 import numpy as np
 from rotortrain.common.numba_cache import njit
 
-from ._compile import BLADE, GEAR, SHAFT, TOP, FlatDamping, FlatTree
+from ._compile import BLADE, DGROUND, DSHAFT, GEAR, SHAFT, TOP, FlatDamping, FlatTree
+from ._wave_kernels import field_real, ground_term_complex, j0, shaft_step_complex
 
 
 kernel = njit(cache=True, error_model="numpy")   # x/0 gives inf/nan, guarded where it matters
@@ -60,9 +61,26 @@ def station_pivot(tree, i, lam, acc):
     (no pivot, eq. 3), across a shaft as k z / d with the pivot d = k + z, a rigid blade
     as -(lam m)^2 / d with the pivot d = z (the clamped blade's J0); a pivot smaller than
     GUARD x its scale is clamped to +-GUARD x scale. A component top passes nothing on:
-    its pivot is z. Returns (pivot, has_pivot) (has_pivot False on a gear)."""
+    its pivot is z. A shaft with inertia (``_wave_kernels``): the pivot d = (k c + z sig) /
+    sig, passing k (c z - lam J sig) / (k c + z sig); to a disk at rest (DGROUND): k c / sig
+    and no pivot. Returns (pivot, has_pivot) (has_pivot False on a gear and a DGROUND); the
+    Wittrick-Williams J0 of a shaft with inertia is ``shaft_j0``."""
     z = tree.k_ground[i] - lam * tree.inertia[i] + acc[i]
     kd = tree.kind[i]
+    if kd >= DSHAFT:
+        k = tree.k_par[i]
+        jj = tree.m_par[i]
+        c, _c1, _c2, sg, _s1, _s2 = field_real(k, jj, lam)
+        if kd == DGROUND:
+            if sg == 0.0:
+                sg = 1e-300
+            acc[tree.parent[i]] += k * c / sg
+            return 0.0, False
+        e = k * c + z * sg
+        if abs(e) < GUARD * k:
+            e = GUARD * k if e >= 0.0 else -GUARD * k
+        acc[tree.parent[i]] += k * (c * z - lam * jj * sg) / e
+        return e if sg > 0.0 else -e, True     # the sign of d = e / sig
     if kd == GEAR:
         n = tree.n_par[i]
         acc[tree.parent[i]] += n * n * z
@@ -101,6 +119,8 @@ def count_real(tree, lam, acc, tops):
     n_top = 0
     for i in range(nf - 1, -1, -1):
         d, pivot = station_pivot(tree, i, lam, acc)
+        if tree.kind[i] >= DSHAFT:
+            n_all += shaft_j0(tree, i, lam)
         top = tree.kind[i] == TOP
         if pivot and d < 0.0:
             n_all += 1
@@ -109,6 +129,15 @@ def count_real(tree, lam, acc, tops):
         if top:
             tops[tree.comp[i]] = d
     return n_all, n_all - n_top
+
+
+@kernel
+def shaft_j0(tree, i, lam):
+    """The Wittrick-Williams J0 of the shaft with inertia of station i at lam (rad^2/s^2)."""
+    k = tree.k_par[i]
+    jj = tree.m_par[i]
+    sg = field_real(k, jj, lam)[3]
+    return j0(k, jj, lam, sg)
 
 
 @kernel
@@ -206,6 +235,12 @@ def lam_eval(tree, lam, work):
             a1[p] += n2 * z1
             a2[p] += n2 * z2
             continue
+        if kd >= DSHAFT:
+            cnt, g, h = _shaft_lam(tree, i, lam, z, z1, z2, a0, a1, a2)
+            n_all += cnt
+            g_sum += g
+            h_sum += h
+            continue
         if kd == SHAFT:
             k = tree.k_par[i]
             d = k + z
@@ -246,6 +281,52 @@ def lam_eval(tree, lam, work):
 
 
 @kernel
+def _shaft_lam(tree, i, lam, z, z1, z2, a0, a1, a2):
+    """``lam_eval`` through the shaft with inertia of station i (subtree impedance z, z1 =
+    dz/dlam, z2 = d2z/dlam2): passes the parent's share and its derivatives into a0, a1,
+    a2[parent]; returns (negative pivots + J0, g, h) with g = d log|f| / dlam and h =
+    g^2 - f'' / f of its determinant factor f (DSHAFT: e = k c + z sig, the pole-free pivot
+    d sig; DGROUND: sig, the clamped-clamped shaft)."""
+    k = tree.k_par[i]
+    jj = tree.m_par[i]
+    p = tree.parent[i]
+    c, c1, c2, sg, s1, s2 = field_real(k, jj, lam)
+    cnt = j0(k, jj, lam, sg)
+    if tree.kind[i] == DGROUND:          # parent gets k c / sig; factor sig
+        if sg == 0.0:
+            sg = 1e-300
+        r = 1.0 / sg
+        f0 = c * r
+        f1 = (c1 - f0 * s1) * r
+        f2 = (c2 - 2.0 * f1 * s1 - f0 * s2) * r
+        a0[p] += k * f0
+        a1[p] += k * f1
+        a2[p] += k * f2
+        g = s1 * r
+        return cnt, g, g * g - s2 * r
+    e = k * c + z * sg
+    if abs(e) < GUARD * k:
+        e = GUARD * k if e >= 0.0 else -GUARD * k
+    e1 = k * c1 + z1 * sg + z * s1
+    e2 = k * c2 + z2 * sg + 2.0 * z1 * s1 + z * s2
+    if (e < 0.0) != (sg < 0.0):          # d = e / sig < 0
+        cnt += 1
+    # q = N / e, N = k (c z - lam J sig)
+    n0 = k * (c * z - lam * jj * sg)
+    n1 = k * (c1 * z + c * z1 - jj * sg - lam * jj * s1)
+    n2 = k * (c2 * z + 2.0 * c1 * z1 + c * z2 - 2.0 * jj * s1 - lam * jj * s2)
+    r = 1.0 / e
+    q0 = n0 * r
+    q1 = (n1 - q0 * e1) * r
+    q2 = (n2 - 2.0 * q1 * e1 - q0 * e2) * r
+    a0[p] += q0
+    a1[p] += q1
+    a2[p] += q2
+    g = e1 * r
+    return cnt, g, g * g - e2 * r
+
+
+@kernel
 def local_impedance(tree, damp, i, s):
     """Impedance of station i alone (N m/rad): ground spring/damper, disk inertia/damper."""
     return (tree.k_ground[i] + s * damp.c_ground[i] + s * s * tree.inertia[i]
@@ -268,6 +349,19 @@ def log_derivative(tree, damp, s, z, dz):
             n2 = tree.n_par[i] ** 2
             z[p] += n2 * z[i]
             dz[p] += n2 * dz[i]
+        elif kd == DSHAFT:
+            e, de, q, dq, _sg, _kap = shaft_step_complex(tree.k_par[i], damp.c_par[i],
+                                                         tree.m_par[i], s, z[i], dz[i])
+            ld += de / e
+            phase += math.atan2(e.imag, e.real)
+            z[p] += q
+            dz[p] += dq
+        elif kd == DGROUND:
+            a, da, sg, dsg = ground_term_complex(tree.k_par[i], damp.c_par[i], tree.m_par[i], s)
+            ld += dsg / sg
+            phase += math.atan2(sg.imag, sg.real)
+            z[p] += a
+            dz[p] += da
         elif kd == SHAFT:
             c = damp.c_par[i]
             kap = tree.k_par[i] + s * c

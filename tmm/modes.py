@@ -94,13 +94,20 @@ def solve(model, rpm=0.0, count=None, fmax=None, rotor=None, blades="rigid",
         representation = choose_representation(model, rotor)
         if check_blade_model(model, blades, representation) == "flexible":
             from .flexible import result
+            from ._compile import refuse_distributed
 
+            refuse_distributed(model, "the TMM with flexible blades")
             return result(model, rpm, count, fmax, representation, steps)
     elif blades not in (None, "rigid", "flexible"):
         from rotortrain.common.blade import check_blade_model
 
         check_blade_model(model, blades, None)
-    cm = compile_model(model, rpm, rotor)
+    cm = compile_model(model, rpm, rotor, distributed=True)
+    if cm.distributed:
+        from .distributed import undamped_plan
+
+        cm, want = undamped_plan(model, cm, count, fmax)
+        return _undamped(model, cm, rpm, want, _cap(fmax), count, fmax)
     if len(cm.free_blades) and cm.damped:
         raise RotortrainError("a blade without lag stiffness (lag_spring 0 at rest) in a damped "
                               "or gyroscopic analysis is not available in the TMM back-end")
@@ -277,6 +284,10 @@ def _undamped(model, cm, rpm, want, cap, count, fmax):
     keep = x.shape[0]
     s = np.zeros(keep, complex)
     s.imag[plan.n_lead:] = omega
+    if cm.distributed:
+        from .distributed import end_torques
+
+        end_torques(cm, s, x, torque, n_skip=plan.n_lead)
     rigid = np.zeros(keep, bool)
     rigid[:min(cm.n_rigid, keep)] = True
     diag = _search_diagnostics(cm, table, stats, res, plan.cond)

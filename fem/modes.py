@@ -5,7 +5,7 @@ import weakref
 
 import numpy as np
 
-from rotortrain.common import ModalResult, RotortrainError
+from rotortrain.common import ModalResult, RotortrainError, kinematic_groups
 from rotortrain.common.blade import (check_blade_model, choose_representation,
                                      flexible_mechanisms, rpm_to_rad_s)
 from rotortrain.common.results import check_listing, check_rpm, check_selection, select_order
@@ -15,7 +15,7 @@ from .assemble import coordinate_names
 from .canonical import canonical
 from .beam import DEFAULT_ELEMENTS
 from .constraints import mcs_projection
-from . import large, lumped
+from . import distributed, large, lumped
 from . import pencil, pencil_dense, pencil_guesses
 from .eigen import (EigenSolution, _residual, _with_rigid, damped, damped_flexibility,
                     damped_twist, svd_factor, undamped_indefinite, undamped_svd)
@@ -55,7 +55,7 @@ def _check_positive_mass(model, M):
 
 @shape_options
 def modes(model, rpm=0.0, count=None, fmax=None, method="mcs", rotor=None, blades="rigid",
-          elements=DEFAULT_ELEMENTS) -> ModalResult:
+          elements=DEFAULT_ELEMENTS, shaft_elements=None) -> ModalResult:
     """Natural modes by FEM.
 
     rpm: rotor speed, rev/min (every rotor of the model). count: first N modes; fmax: modes
@@ -69,9 +69,24 @@ def modes(model, rpm=0.0, count=None, fmax=None, method="mcs", rotor=None, blade
 
     refer_to (a disk id) and normalise ('linf' | 'mass'), keywords added by
     ``common.shapes.shape_options``: shapes referred to that disk (seed Table 4) and scaled.
+
+    shaft_elements: elements per shaft with inertia (``fem.distributed``; default
+    DEFAULT_SHAFT_ELEMENTS, lumped mass); their interior nodes are internal coordinates
+    (shapes stay at the disks). With neither count nor fmax such a model lists the drive
+    train's modes plus 5 per shaft with inertia.
     """
     check_rpm(rpm)
     check_selection(count, fmax)
+    n_el = distributed.check_elements(shaft_elements)
+    if distributed.has_inertia(model):
+        fine = distributed.meshed(model, n_el)
+        if count is None and fmax is None:
+            rep = choose_representation(model, rotor) if model.rotors else "collective"
+            n_free = sum(1 for g in kinematic_groups(model) if not g.grounded)
+            n_blade = len(coordinate_names(model, rep)) - len(model.disks)
+            count = distributed.default_count(model, n_free + n_blade)
+        return distributed.restrict(model, n_el, modes(fine, rpm, count, fmax, method, rotor,
+                                                       blades, elements))
     file_model, model = model, canonical(model)   # assembled in the canonical order
     if method == "mcs" and not model.rotors and not model.damped:
         check_blade_model(model, blades, choose_representation(model, rotor))  # as below

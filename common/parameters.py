@@ -19,7 +19,7 @@ from .edit import replace_element, validated
 from .errors import RotortrainError
 
 _DISK = ("inertia", "damping")
-_SHAFT = ("stiffness", "damping")
+_SHAFT = ("stiffness", "damping", "inertia")
 _GEAR = ("ratio",)
 _BLADE = ("J_xixi", "J_xipsi", "J_psipsi", "S_xi")
 _ROTOR = ("k_xi", "c_xi", "root_radius") + _BLADE + ("coupling",)
@@ -81,7 +81,8 @@ def _split(model, key):
 def parameter_keys(model) -> list[str]:
     """Every parameter of the model, in file order."""
     keys = [f"{d.id}.{f}" for d in model.disks for f in _DISK]
-    keys += [f"{s.id}.{f}" for s in model.shafts for f in _SHAFT]
+    keys += [f"{s.id}.{f}" for s in model.shafts for f in _SHAFT
+             if f != "inertia" or s.inertia > 0]       # SHAFT.inertia: shafts with inertia
     keys += [f"{g.id}.{f}" for g in model.gears for f in _GEAR]
     keys += [f"{r.id}.{f}" for r in model.rotors for f in _ROTOR]
     keys += segment_keys(model)
@@ -145,7 +146,8 @@ def with_parameters(model, values: dict):
             segments[index] = dataclasses.replace(segments[index], **{name: value})
             model = replace_element(model, el.id, validate=False, segments=tuple(segments))
             continue
-        allow_zero = field in ("damping", "c_xi", "k_xi", "root_radius")
+        allow_zero = (field in ("damping", "c_xi", "k_xi", "root_radius")
+                      or (kind == "shafts" and field == "inertia"))
         if not (value >= 0 if allow_zero else value > 0):
             raise RotortrainError(f"parameter {key} must be {'>= 0' if allow_zero else '> 0'} "
                                   f"(got {value!r})")

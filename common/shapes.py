@@ -229,6 +229,10 @@ def shape_options(modes):
         if normalise not in NORMALISATIONS:
             raise RotortrainError(f"normalise must be one of {', '.join(NORMALISATIONS)} "
                                   f"(got {normalise!r})")
+        if normalise == "mass" and any(s.inertia > 0 for s in model.shafts):
+            raise RotortrainError("normalise='mass' (--normalise mass) takes the disks' "
+                                  "inertia only; a model with shafts with inertia has mass "
+                                  "along them: use 'linf'")
         if refer_to is not None:
             speed_ratios(model, refer_to)             # a bad disk fails before the solve
         result = modes(model, *args, **kwargs)

@@ -158,7 +158,34 @@ def physical_derivatives(model, key, rpm=0.0, representation="collective", blade
                 mat[np.ix_(dofs, dofs)] += loc
             return dM, dC, dK
         start += size
+    meshed = _meshed_shaft_derivative(model, eid, field, idx, (dM, dC, dK))
+    if meshed is not None:
+        return meshed
     raise RotortrainError(f"no parameter {key!r} in model '{model.name}'")
+
+
+def _meshed_shaft_derivative(model, eid, field, idx, mats):
+    """d(M, C, K)/dp of a shaft with inertia ``eid`` meshed by ``fem.distributed`` (elements
+    ``eid#1`` ... ``eid#N``, interior disks ``eid#1`` ... ``eid#N-1``): inertia J: 1/N on
+    every interior node and 1/(2N) on each end; stiffness (damping): N times every element's
+    unit matrix. None when ``model`` has no such elements."""
+    parts = [s for s in model.shafts if s.id.startswith(f"{eid}#")]
+    if not parts:
+        return None
+    dM, dC, dK = mats
+    n = len(parts)
+    for s in parts:
+        a, b = idx[s.between[0]], idx[s.between[1]]
+        if field == "inertia":
+            dM[a, a] += 0.5 / n
+            dM[b, b] += 0.5 / n
+            continue
+        mat = dK if field == "stiffness" else dC
+        mat[a, a] += n
+        mat[b, b] += n
+        mat[a, b] -= n
+        mat[b, a] -= n
+    return dM, dC, dK
 
 
 def _projection_derivative(model, gear_id, n_extra):

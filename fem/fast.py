@@ -219,6 +219,12 @@ def frequencies(model, rpm=0.0, count=None, fmax=None) -> np.ndarray:
     Models with rotors or dampers raise RotortrainError (use ``fem.modes``).
     ``path(model)`` names the LAPACK path the last solve took.
     """
+    from . import distributed
+
+    if distributed.has_inertia(model):    # shafts with inertia: the default mesh
+        if count is None and fmax is None:
+            distributed.refuse(model, "fem.frequencies without count or fmax")
+        model = distributed.meshed(model, distributed.DEFAULT_SHAFT_ELEMENTS)
     c = model.__dict__.get(_ATTR)
     if c is None:                         # assembled in the canonical order, as fem.modes
         c = _compile(canonical(model))

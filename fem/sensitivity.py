@@ -36,6 +36,7 @@ from rotortrain.common.parameters import (SENSITIVITY_FIELDS, parameter_value,  
                                           resolve_params, extended_selection, trim_selection,
                                           sensitivity_keys)
 
+from . import distributed
 from .canonical import canonical
 from .beam import DEFAULT_ELEMENTS
 from .constraints import mcs_projection
@@ -74,8 +75,8 @@ def _check_keys(model, keys):
         if key.endswith(".speed") and key.count(".") == 1:
             if not any(f"{r.id}.speed" == key for r in model.rotors):
                 raise RotortrainError(f"no rotor for parameter {key!r}")
-        else:
-            get_parameter(model, key)
+        elif not any(s.id.startswith(key.split(".")[0] + "#") for s in model.shafts):
+            get_parameter(model, key)    # (a meshed shaft with inertia: its elements)
 
 
 def eigen_sensitivities(model, rpm=0.0, keys=None, rotor=None, count=None, fmax=None,
@@ -350,8 +351,29 @@ def _symmetric(model, result, Mq, Kq, E, names, keys, rpm, representation, eleme
     return out
 
 
+def _meshed_sensitivity(model, rpm, keys, rotor, count, fmax, blades, elements, n_el):
+    """``sensitivity`` of a model with shafts with inertia: on its ``fem.distributed`` mesh
+    (the default number of elements), SHAFT.inertia / .stiffness / .damping of such a shaft
+    through the derivatives of all its elements (``derivatives._meshed_shaft_derivative``)."""
+    fine = distributed.meshed(model, n_el)
+    if count is None and fmax is None:
+        distributed.refuse(model, "fem.sensitivity without count or fmax")
+    n = len(fine.disks)
+    check_work(n * n, "fem.sensitivity", f"the dense matrices of {n} disks and shaft nodes",
+               "the bordered system of eq. 14c is dense; ask for few modes (count)")
+    result, sens = eigen_sensitivities(fine, rpm=rpm, keys=keys, rotor=rotor, count=count,
+                                       fmax=fmax, blades=blades, elements=elements)
+    result = distributed.restrict(model, n_el, result)
+    values = {key: parameter_value(model, key, rpm) for key in keys}
+    result.attach_sensitivities([[se.ds[k] for k in keys] for se in sens], keys, values,
+                                [se.repeated for se in sens])
+    result.diagnostics["sensitivity_method"] = (
+        "bordered system eq. 14c (FEM, analytic dA/dp) on the shaft-element mesh")
+    return result
+
+
 def sensitivity(model, rpm=0.0, params=None, rotor=None, count=None, fmax=None,
-                blades="rigid", elements=None, steps=None):
+                blades="rigid", elements=None, steps=None, shaft_elements=None):
     """The modes of ``fem.modes`` with every mode's eigenvalue sensitivities attached.
 
     Real modes: d lambda/dp with lambda = -s^2 = w^2 (rad^2/s^2 per unit p); damped or
@@ -360,6 +382,9 @@ def sensitivity(model, rpm=0.0, params=None, rotor=None, count=None, fmax=None,
     of the cluster, in ascending order, with a note. blades: 'rigid' or 'flexible'
     (``elements`` Hermite elements per blade, default fem.beam.DEFAULT_ELEMENTS); keys
     ROTOR.segmentN.mass (kg/m) and .lag_stiffness (N m^2) as in common.parameters.
+    shaft_elements: elements per shaft with inertia (``fem.distributed``; SHAFT.inertia,
+    .stiffness and .damping of such a shaft are derivatives through all its elements; count
+    or fmax required).
     ``steps`` (the TMM's blade resolution) is in the signature only so that both back-ends
     share it: the FEM does not use it, and a value is an error (as through the registry).
     """
@@ -369,6 +394,10 @@ def sensitivity(model, rpm=0.0, params=None, rotor=None, count=None, fmax=None,
     blades = blades or "rigid"
     elements = DEFAULT_ELEMENTS if elements is None else elements
     keys = resolve_params(model, params, blades)
+    n_el = distributed.check_elements(shaft_elements)
+    if distributed.has_inertia(model):
+        return _meshed_sensitivity(model, rpm, keys, rotor, count, fmax, blades, elements,
+                                   n_el)
     n = len(model.disks)
     check_work(n * n, "fem.sensitivity", f"the dense matrices of {n} disks",
                "the bordered system of eq. 14c is dense; use --solver tmm with few parameters")

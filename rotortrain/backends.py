@@ -40,6 +40,8 @@ Options (``OPTIONS``): besides the common ones above, each back-end takes
     ============  =======================================  ==========================
     method        'mcs' | 'rcs' (``modes`` only)           --
     elements      Hermite elements per flexible blade      --
+    shaft_        elements per shaft with inertia          -- (exact field transfer)
+    elements      (``fem.distributed``; default 800)
     steps         --                                       Magnus steps per flexible
                                                            blade
     threads       --                                       flexible hooks: Numba
@@ -104,7 +106,7 @@ class Backend:
         given = {k: v for k, v in options.items() if v is not None}
         takes = self.options.get(function, ())
         for name in given:
-            flag = f"--{name}" if cli else f"option {name!r}"
+            flag = f"--{name.replace('_', '-')}" if cli else f"option {name!r}"
             if name not in takes:
                 users = [b.name for b in BACKENDS.values()
                          if any(name in v for v in b.options.values())]
@@ -200,8 +202,8 @@ class _TmmSession:
 
 
 BACKENDS = {
-    "fem": Backend("fem", "FEM", {"modes": ("method", "elements"),
-                                  "sensitivity": ("elements",),
+    "fem": Backend("fem", "FEM", {"modes": ("method", "elements", "shaft_elements"),
+                                  "sensitivity": ("elements", "shaft_elements"),
                                   "frequencies": (),
                                   "flexible": ("elements",)},
                    resolution="elements",

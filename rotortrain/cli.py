@@ -53,6 +53,8 @@ def _parser():
                    help="rigid lead-lag blades (eq. 35-48) or flexible beams (eq. 51-52)")
     m.add_argument("--elements", type=int, default=None,
                    help="FEM Hermite elements per flexible blade (default 96; FEM only)")
+    m.add_argument("--shaft-elements", type=int, default=None,
+                   help="FEM elements per shaft with inertia (default 800; FEM only)")
     m.add_argument("--steps", type=int, default=None,
                    help="TMM integration steps per flexible blade (TMM only)")
     m.add_argument("--refer-to", metavar="DISK",
@@ -261,11 +263,12 @@ def _run(args) -> int:
         return 0
     if args.verb == "modes":
         backend = _backend(args, "modes", method=args.method, elements=args.elements,
-                           steps=args.steps)
+                           steps=args.steps, shaft_elements=args.shaft_elements)
         model = rotortrain.load(args.model)
         result = backend.modes(model, rpm=args.rpm, count=args.count, fmax=args.fmax,
                                rotor=args.rotor, blades=args.blades, method=args.method,
                                elements=args.elements, steps=args.steps,
+                               shaft_elements=args.shaft_elements,
                                refer_to=_disk_flag(model, args.refer_to),
                                normalise=args.normalise)
         return _print_modes(args, model, result)

@@ -316,9 +316,15 @@ def _disk(ctx, t, seen, number):
     if not isinstance(grounded, bool):
         raise ctx.error(f"must be true or false (got {_show(grounded)})", el, "grounded")
     return Disk(id=eid,
-                inertia=ctx.number(t, "inertia", el, minimum="nonnegative"),
+                inertia=ctx.number(t, "inertia", el, minimum="nonnegative"
+                                   if _exact_zero(t.get("inertia")) else "positive"),
                 damping=ctx.number(t, "damping", el, required=False, minimum="nonnegative"),
                 grounded=grounded)
+
+
+def _exact_zero(value) -> bool:
+    """True for a plain number 0 (a disk's inertia 0: see ``_check_massless_disks``)."""
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and value == 0
 
 
 def _check_massless_disks(ctx, disks, shafts):

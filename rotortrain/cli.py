@@ -147,7 +147,9 @@ def _parser():
     c.add_argument("--json", action="store_true", help="print one JSON object")
 
     cv = sub.add_parser("converge", help="flexible blades: FEM error vs elements, TMM error vs "
-                                          "integration steps, both converging to one value")
+                                          "integration steps, both converging to one value; "
+                                          "shafts with inertia: FEM error and cost vs shaft "
+                                          "elements against the exact TMM")
     cv.add_argument("model", metavar="MODEL", help="path to a .toml file or a bundled name")
     cv.add_argument("--rpm", type=float, default=0.0, help="rotor speed, rev/min (default 0)")
     cv.add_argument("--count", type=int, default=5, help="modes of nonzero frequency (default 5)")

@@ -1,4 +1,5 @@
-"""Convergence study of a model with flexible blades: FEM error versus Hermite elements
+"""Convergence study of a model with flexible blades (a model with shafts with inertia and no
+rotor: ``rotortrain.converge_shafts``): FEM error versus Hermite elements
 (h^4 rate expected), TMM error versus Magnus integration steps (order 6: h^6 on rotating
 blades, exact per segment at rest), and the two converging to one value.
 
@@ -161,7 +162,18 @@ def run(model_name, rpm=0.0, plot=None, as_json=False, count=5, rotor=None):
 
     import rotortrain
 
-    study = convergence(rotortrain.load(model_name), rpm=rpm, count=count, rotor=rotor)
+    model = rotortrain.load(model_name)
+    if any(s.inertia > 0 for s in model.shafts) and not model.rotors:
+        from rotortrain.converge_shafts import shaft_convergence
+
+        if plot:
+            raise RotortrainError("converge --plot draws flexible-blade studies only")
+        study = shaft_convergence(model, count=check_size("count", count, MAX_CONVERGE_COUNT,
+                                                          "--count"))
+        text = json.dumps(study.to_dict(), indent=1, allow_nan=False) if as_json else \
+            study.table()
+        return text, study
+    study = convergence(model, rpm=rpm, count=count, rotor=rotor)
     if plot:
         convergence_plot(study, plot)
     text = json.dumps(study.to_dict(), indent=1, allow_nan=False) if as_json else study.table()

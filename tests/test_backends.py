@@ -111,7 +111,7 @@ def test_speed_conversions():
 # -- unused options: API --------------------------------------------------------------
 def _foreign(backend, function):
     """{option: value} of every option some back-end takes and ``backend`` does not."""
-    values = {"method": "rcs", "elements": 8, "steps": 8, "threads": 1}
+    values = {"method": "rcs", "elements": 8, "steps": 8, "threads": 1, "shaft_elements": 8}
     theirs = {o for b in BACKENDS.values() for o in b.options[function]}
     return {o: values[o] for o in sorted(theirs - set(backend.options[function]))}
 
@@ -139,7 +139,7 @@ def test_unused_option_is_an_error_naming_option_and_back_end(name, function):
 
 
 def test_each_back_end_takes_its_own_options():
-    assert BACKENDS["fem"].options["modes"] == ("method", "elements")
+    assert BACKENDS["fem"].options["modes"] == ("method", "elements", "shaft_elements")
     assert BACKENDS["tmm"].options["modes"] == ("steps",)
     model = rotortrain.load("wang_xia_2022")
     for name in SOLVERS:                                 # None counts as not given

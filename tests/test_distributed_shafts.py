@@ -271,3 +271,29 @@ def test_opentorsion_shaft_inertia_round_trip():
     assert data["shafts"][0]["I"] == J
     back = convert.from_assembly_dict(data)
     assert back.shafts[0].inertia == J and back.shafts[0].stiffness == K
+
+
+def test_interconnect_example():
+    """examples/xv15_config1_interconnect.toml: TMM = FEM (default mesh) to 2e-5 on its
+    default listing (drive train + 5 per shaft); the massless limit (J x 1e-9) is the bundled
+    xv15_config1_drivetrain to 1e-10; the shifts its provenance states."""
+    import rotortrain
+
+    model = rotortrain.load("examples/xv15_config1_interconnect.toml")
+    base = tmm.modes(rotortrain.load("xv15_config1_drivetrain")).frequencies_hz
+    a, b = tmm.modes(model), fem.modes(model)
+    assert len(a.s) == len(b.s) == 7 + 2 * 5
+    np.testing.assert_allclose(b.frequencies_hz, a.frequencies_hz, rtol=2e-5)
+    small = with_parameters(model, {"KCG1.inertia": 0.07875e-9, "KCG2.inertia": 0.07875e-9})
+    np.testing.assert_allclose(tmm.modes(small, count=7).frequencies_hz, base, rtol=1e-10)
+    shift = a.frequencies_hz[1:7] / base[1:7] - 1.0
+    assert np.all(np.abs(shift[:4]) < 0.005) and -0.05 < shift[4] < -0.03, shift
+    assert abs(a.frequencies_hz[5] - 129.2) < 0.05
+    clamped = np.sqrt(3.17e4 / 0.07875) / 2.0       # pi sqrt(k / J) / (2 pi), Hz
+    assert np.any(np.abs(a.frequencies_hz / clamped - 1.0) < 0.01)
+
+
+def test_converge_shows_the_fem_rate(capsys):
+    assert main(["converge", "examples/xv15_config1_interconnect.toml", "--count", "3"]) == 0
+    out = capsys.readouterr().out
+    assert "observed rate: h^2.0" in out, out

@@ -79,14 +79,19 @@ def _radius(all_s, s0):
 
 
 def sensitivity(model, rpm=0.0, params=None, rotor=None, count=None, fmax=None,
-                blades="rigid", elements=None, steps=None):
+                blades="rigid", elements=None, steps=None, shaft_elements=None):
     """The modes of ``tmm.modes`` with every mode's eigenvalue sensitivities attached.
 
     Same signature, keys and output as ``rotortrain.fem.sensitivity``; blades='flexible'
     (``steps`` Magnus steps per blade): :func:`rotortrain.tmm.flexible_sensitivity.sensitivity`.
     ``elements`` (the FEM's mesh) is in the signature only so that both back-ends share it:
-    the TMM has no mesh, and a value is an error (as through the registry).
+    the TMM has no mesh, and a value is an error (as through the registry); so is
+    ``shaft_elements`` (the TMM's shafts with inertia are exact).
     """
+    if shaft_elements is not None:
+        raise RotortrainError("option 'shaft_elements' is not used by the tmm back-end's "
+                              "sensitivity (it is an option of fem); the TMM's shafts with "
+                              "inertia are exact, with no mesh")
     if elements is not None:
         raise RotortrainError("option 'elements' is not used by the tmm back-end's sensitivity "
                               "(it is an option of fem); the TMM blade resolution is set by "

@@ -13,7 +13,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from rotortrain.backends import with_resolution
 from rotortrain.common import RotortrainError
+
+MESH = with_resolution("elements")       # the meshed back-end (FEM)
+EXACT = with_resolution("steps")         # the transfer-matrix back-end (TMM)
 
 SHAFT_ELEMENTS = (25, 50, 100, 200, 400, 800)
 
@@ -35,7 +39,7 @@ class ShaftConvergence:
         lst = lambda a: np.asarray(a).tolist()  # noqa: E731
         return {"model": self.model, "count": self.count, "study": "shafts with inertia",
                 "reference_hz": lst(self.reference_hz), "tmm_cpu_s": self.tmm_cpu_s,
-                "fem": {"shaft_elements": lst(self.elements), "frequency_hz": lst(self.fem_hz),
+                MESH.name: {"shaft_elements": lst(self.elements), "frequency_hz": lst(self.fem_hz),
                         "error": lst(self.fem_error), "cpu_s": lst(self.fem_cpu_s),
                         "rate": self.rate}}
 
@@ -69,7 +73,7 @@ def _timed(solve):
 
 def shaft_convergence(model, count=5, elements=SHAFT_ELEMENTS) -> ShaftConvergence:
     """The :class:`ShaftConvergence` of an undamped model with shafts with inertia."""
-    from rotortrain import fem, tmm
+    fem, tmm = MESH, EXACT
 
     if not any(s.inertia > 0 for s in model.shafts):
         raise RotortrainError("this study needs a model with [[shaft]] inertia > 0")

@@ -166,10 +166,10 @@ def physical_derivatives(model, key, rpm=0.0, representation="collective", blade
 
 def _meshed_shaft_derivative(model, eid, field, idx, mats):
     """d(M, C, K)/dp of a shaft with inertia ``eid`` meshed by ``fem.distributed`` (elements
-    ``eid#1`` ... ``eid#N``, interior disks ``eid#1`` ... ``eid#N-1``): inertia J: 1/N on
+    ``eid~1`` ... ``eid~N``, interior disks ``eid~1`` ... ``eid~N-1``): inertia J: 1/N on
     every interior node and 1/(2N) on each end; stiffness (damping): N times every element's
     unit matrix. None when ``model`` has no such elements."""
-    parts = [s for s in model.shafts if s.id.startswith(f"{eid}#")]
+    parts = [s for s in model.shafts if s.id.startswith(f"{eid}~")]
     if not parts:
         return None
     dM, dC, dK = mats

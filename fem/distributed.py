@@ -10,8 +10,9 @@ modes of a uniform shaft (beta <= 3 pi: free-free, clamped-free, with or without
 within 1e-5 of the exact values (measured at N = 800: 5.8e-6 for the free-free 3 pi mode,
 7.9e-6 for the clamped-free 5 pi / 2 mode, the worst of them).
 
-The meshed model is an ordinary lumped model (interior nodes are disks ``SHAFT#j``, element
-springs are shafts ``SHAFT#j``; '#' never appears in a user's id), solved by every FEM path
+The meshed model is an ordinary lumped model (interior nodes are disks ``SHAFT~j``, element
+springs are shafts ``SHAFT~j``; '~' never appears in a user's id, and '#' marks the
+flexible blades' internal DOFs), solved by every FEM path
 as it is. Interior nodes are internal coordinates: the public shapes and coordinates stay
 at the model's disks (rows L-infinity normalised over them), and the torque of a shaft with
 inertia is the torque at the first end of its ``between`` (N m): the first element's torque
@@ -29,7 +30,9 @@ from rotortrain.common.limits import check_size
 from rotortrain.common.results import linf_normalise_rows
 
 DEFAULT_SHAFT_ELEMENTS = 800
+MARK = "~"                  # interior nodes and elements: SHAFT~j (ids are [A-Za-z0-9_-]+)
 MAX_SHAFT_ELEMENTS = 20_000
+MAX_DAMPED_COORDINATES = 500   # meshed models with dampers or rotors (dense every-root solve)
 DISTRIBUTED_MODES = 5       # modes per shaft with inertia when neither count nor fmax (as the TMM)
 _WHY = ("each element adds a coordinate; the FEM's damped and sensitivity paths are dense "
         "(cost grows as the cube of the coordinates); the TMM is exact with no mesh")
@@ -65,9 +68,9 @@ def meshed(model, n):
         a, b = s.between
         extra[a] += s.inertia / (2 * n)
         extra[b] += s.inertia / (2 * n)
-        nodes = [a] + [f"{s.id}#{j}" for j in range(1, n)] + [b]
+        nodes = [a] + [f"{s.id}{MARK}{j}" for j in range(1, n)] + [b]
         disks += [Disk(id=nd, inertia=s.inertia / n) for nd in nodes[1:-1]]
-        shafts += [Shaft(id=f"{s.id}#{j + 1}", between=(nodes[j], nodes[j + 1]),
+        shafts += [Shaft(id=f"{s.id}{MARK}{j + 1}", between=(nodes[j], nodes[j + 1]),
                          stiffness=n * s.stiffness, damping=n * s.damping)
                    for j in range(n)]
     ends = [Disk(id=d.id, inertia=d.inertia + extra[d.id], damping=d.damping,
@@ -77,6 +80,24 @@ def meshed(model, n):
                 provenance=model.provenance, symmetry=model.symmetry)
     _CACHE[key] = (weakref.ref(model, lambda _r, k=key: _CACHE.pop(k, None)), out)
     return out
+
+
+def check_damped_size(model, fine, shaft_elements, n_el):
+    """RotortrainError when a damped (or rotor) model's mesh has more than
+    MAX_DAMPED_COORDINATES coordinates: the FEM solves every root of such a model with dense
+    per-root blocks (memory ~ 16 n^3 bytes), so its mesh must be chosen small, explicitly."""
+    if not (model.damped or model.rotors):
+        return
+    n = len(fine.disks)
+    if n > MAX_DAMPED_COORDINATES:
+        per = max(1, (MAX_DAMPED_COORDINATES - len(model.disks))
+                  // max(1, sum(1 for s in model.shafts if s.inertia > 0)) + 1)
+        given = " (the default)" if shaft_elements is None else ""
+        raise RotortrainError(
+            f"shaft_elements (--shaft-elements) = {n_el}{given}: the FEM "
+            f"mesh of '{model.name}' (dampers or rotors) has {n} coordinates, above the limit "
+            f"of {MAX_DAMPED_COORDINATES} for its dense every-root solve; give "
+            f"--shaft-elements {per} or fewer, or use --solver tmm (exact, no mesh)")
 
 
 def default_count(model, n_dof):
@@ -89,7 +110,7 @@ def default_count(model, n_dof):
 def restrict(model, n, result) -> ModalResult:
     """The result of the meshed model on the model's own coordinates and shafts."""
     names = list(result.coordinates)
-    keep = [i for i, nm in enumerate(names) if "#" not in nm]
+    keep = [i for i, nm in enumerate(names) if MARK not in nm]
     shapes = np.array(result.shapes)[:, keep]
     col = {nm: i for i, nm in enumerate(names)}
     sub = {nm: h for h, nm in enumerate(result.shafts)}
@@ -98,7 +119,7 @@ def restrict(model, n, result) -> ModalResult:
     torque = np.zeros((len(s), len(model.shafts)), dtype=np.asarray(result.shaft_torques).dtype)
     for h, sh in enumerate(model.shafts):
         if sh.inertia > 0:
-            first = np.asarray(result.shaft_torques)[:, sub[f"{sh.id}#1"]]
+            first = np.asarray(result.shaft_torques)[:, sub[f"{sh.id}{MARK}1"]]
             theta0 = full[:, col[sh.between[0]]]
             value = first - s ** 2 * (sh.inertia / (2 * n)) * theta0
             torque[:, h] = value if np.iscomplexobj(torque) else value.real

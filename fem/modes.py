@@ -80,6 +80,7 @@ def modes(model, rpm=0.0, count=None, fmax=None, method="mcs", rotor=None, blade
     n_el = distributed.check_elements(shaft_elements)
     if distributed.has_inertia(model):
         fine = distributed.meshed(model, n_el)
+        distributed.check_damped_size(model, fine, shaft_elements, n_el)
         if count is None and fmax is None:
             rep = choose_representation(model, rotor) if model.rotors else "collective"
             n_free = sum(1 for g in kinematic_groups(model) if not g.grounded)

@@ -75,7 +75,7 @@ def _check_keys(model, keys):
         if key.endswith(".speed") and key.count(".") == 1:
             if not any(f"{r.id}.speed" == key for r in model.rotors):
                 raise RotortrainError(f"no rotor for parameter {key!r}")
-        elif not any(s.id.startswith(key.split(".")[0] + "#") for s in model.shafts):
+        elif not any(s.id.startswith(key.split(".")[0] + "~") for s in model.shafts):
             get_parameter(model, key)    # (a meshed shaft with inertia: its elements)
 
 
@@ -356,6 +356,8 @@ def _meshed_sensitivity(model, rpm, keys, rotor, count, fmax, blades, elements, 
     (the default number of elements), SHAFT.inertia / .stiffness / .damping of such a shaft
     through the derivatives of all its elements (``derivatives._meshed_shaft_derivative``)."""
     fine = distributed.meshed(model, n_el)
+    distributed.check_damped_size(model, fine, n_el if n_el != distributed.DEFAULT_SHAFT_ELEMENTS
+                                  else None, n_el)
     if count is None and fmax is None:
         distributed.refuse(model, "fem.sensitivity without count or fmax")
     n = len(fine.disks)

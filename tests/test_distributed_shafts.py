@@ -166,6 +166,29 @@ stiffness = 5e3
     assert a.diagnostics["certificate_ok"]
 
 
+@pytest.mark.parametrize("kwargs", [dict(ja=1.3, jb=0.7, damping=2.0),
+                                    dict(jb=0.7, grounded=True, damping=5.0)])
+def test_tmm_damped_certified_and_fem_converges_to_it(kwargs):
+    """Kelvin-Voigt shaft (kappa = k + s c): the TMM's damped roots (Newton from the undamped
+    ones, winding 1 around each and around all of them) are the limit of the FEM's complex
+    roots, which approach them at the h^2 rate; shapes and first-end torques agree."""
+    model = shaft_model(**kwargs)
+    a = tmm.modes(model, count=5)
+    assert a.diagnostics["certificate_ok"] and a.diagnostics["max_relative_residual"] < 1e-10
+    osc = a.s[a.s.imag > 0][:3]
+    errs = []
+    for n in (20, 40):
+        b = fem.modes(model, fmax=float(osc[-1].imag) / (2 * np.pi) * 1.01, shaft_elements=n)
+        errs.append(np.abs(b.s[b.s.imag > 0][:3] - osc) / np.abs(osc))
+    np.testing.assert_allclose(np.log2(errs[0] / errs[1]), 2.0, atol=0.1)
+    assert errs[1].max() < 3e-3
+    ia, ib = np.flatnonzero(a.s.imag > 0)[:3], np.flatnonzero(b.s.imag > 0)[:3]
+    np.testing.assert_allclose(b.shapes[ib], a.shapes[ia], atol=2e-3)
+    scale = np.abs(a.shaft_torques[ia]).max()
+    np.testing.assert_allclose(b.shaft_torques[ib] / scale, a.shaft_torques[ia] / scale,
+                               atol=2e-2)
+
+
 def test_fem_sensitivity_equals_central_differences():
     """FEM analytic ds/dp of SHAFT.inertia, SHAFT.stiffness and a disk = central differences
     of the FEM on the same mesh (to 1e-6), and = the TMM's central differences to the mesh
@@ -234,8 +257,9 @@ def test_refusals_name_the_shaft(tmp_path, capsys):
     """What the TMM does not take is refused naming shaft and field (never a massless
     answer); --shaft-elements is FEM-only; a bad element count is refused."""
     damped = shaft_model(1.0, 1.0, damping=1.0)
-    with pytest.raises(RotortrainError, match="shaft 's': field 'inertia'.*damped"):
-        tmm.modes(damped, count=3)
+    with pytest.raises(RotortrainError, match="shaft_elements.*800 \\(the default\\).*"
+                                              "above the limit of 500.*--solver tmm"):
+        fem.modes(damped, count=3)
     with pytest.raises(RotortrainError, match="shaft 's': field 'inertia'"):
         tmm.sensitivity(shaft_model(1.0, 1.0), count=3)
     with pytest.raises(RotortrainError, match="shaft_elements"):

@@ -21,13 +21,15 @@ from ._wave_kernels import csig_complex
 
 
 def undamped_plan(model, cm, count, fmax):
-    """(cm with n_dof sized for the request, want) for an undamped model with shafts with
-    inertia; a damped one is refused (not available in the TMM yet)."""
-    if cm.damped:
+    """(cm with n_dof sized for the request, want) for a model with shafts with inertia; a
+    gyroscopic one ('mbc' cyclic pairs at speed) or one with a blade without lag stiffness
+    and dampers is refused."""
+    if len(cm.cyclic) or (cm.damped and len(cm.free_blades)):
         first = next(s for s in model.shafts if s.inertia > 0)
         raise RotortrainError(
-            f"shaft '{first.id}': field 'inertia': damped or gyroscopic models with shafts "
-            "with inertia are not available in the TMM back-end yet (use --solver fem)")
+            f"shaft '{first.id}': field 'inertia': gyroscopic ('mbc' at rpm > 0) models, and "
+            "damped ones with a blade without lag stiffness, with shafts with inertia are not "
+            "available in the TMM back-end (use --solver fem)")
     n_dof = cm.n_dof
     if count is not None:
         want = int(count)
@@ -45,6 +47,132 @@ def undamped_plan(model, cm, count, fmax):
     if fmax is None:
         check_listing(want, len(cm.names), "tmm.modes")
     return cm._replace(n_dof=n_dof), want
+
+
+NEWTON_STEPS = 60
+NEWTON_TOL = 4e-15       # relative step of the Newton corrector at convergence
+
+
+def _modal(cm, x):
+    """(m, c) = x^T M x and x^T C x of a real station vector (a shaft with inertia: its
+    static consistent mass (J / 6) [[2, 1], [1, 2]]; its damper on the end twist)."""
+    t, dp = cm.tree, cm.damping
+    m = float(np.sum(t.inertia * x * x))
+    c = float(np.sum((dp.c_disk + dp.c_ground) * x * x))
+    for i in range(len(t.kind)):
+        kd, p = t.kind[i], t.parent[i]
+        xi = x[i] if kd != DGROUND else 0.0
+        if kd in (SHAFT, DSHAFT, DGROUND):
+            c += dp.c_par[i] * (xi - x[p]) ** 2
+        if kd in (DSHAFT, DGROUND):
+            m += t.m_par[i] / 3.0 * (xi * xi + xi * x[p] + x[p] * x[p])
+        elif kd == BLADE:
+            m -= 2.0 * t.m_par[i] * xi * x[p]
+    return m, c
+
+
+def _newton(cm, s, z, dz):
+    """A root of det D(s) from s by Newton on the log-derivative; (root, steps, last step)."""
+    from ._tree_kernels import log_derivative
+
+    step = np.inf
+    for n in range(1, NEWTON_STEPS + 1):
+        ld = log_derivative(cm.tree, cm.damping, s, z, dz)[0]
+        if ld == 0 or not np.isfinite(ld):
+            return s, n, step
+        ds = 1.0 / ld
+        s = s - ds
+        step = abs(ds) / max(abs(s), 1e-300)
+        if step < NEWTON_TOL:
+            return s, n, step
+    return s, NEWTON_STEPS, step
+
+
+def damped_modes(model, cm, rpm, want, count, fmax):
+    """Damped modes of a model with shafts with inertia (the spectrum is infinite: no
+    global degree to check, so every root is certified on its own and the listing by one
+    winding around all of them).
+
+    1. undamped skeleton: ``want`` + 1 roots and shapes (the count-certified search);
+    2. predictor: each mode's m s^2 + c s + k = 0 (``_modal``), both roots when overdamped;
+       a free model with a disk damper: the real root -c / m of the rigid rotation;
+    3. corrector: Newton on d log det D / ds (``_tree_kernels.log_derivative``, pole-free);
+    4. certificate: winding 1 on a circle around every root (radius a quarter of the
+       distance to its neighbours, at most 1e-3 |s|), and the winding around |s| = R (R
+       midway between the last listed root and the next undamped one) equal to the number of
+       roots found inside (conjugates and the zero roots counted);
+    5. shapes by inverse iteration (``_shape_kernels.eigenvectors``), first-end torques."""
+    from . import _undamped_kernels as _uk
+    from ._cyclic_kernels import blade_roots
+    from ._shape_kernels import eigenvectors
+    from ._tree_kernels import winding
+    from .modes import RTOL_BISECT, _Rows, _n_zero_modes, _result, _rigid_row
+
+    nf = len(cm.tree.kind)
+    n_zero = _n_zero_modes(cm)
+    n_dof = max(cm.n_dof, want + 1)
+    und = _uk.undamped_modes(cm.tree, cm.skeleton, n_dof, n_zero, cm.omega_lo, cm.omega_hi,
+                             -1.0, want + 1, RTOL_BISECT, True)
+    roots, mult, vec0 = und[0], und[1], und[10]
+    omega = np.repeat(roots, mult)
+    z = np.zeros(nf, complex)
+    dz = np.zeros(nf, complex)
+    guesses = []
+    for q in range(len(omega) - 1 if len(omega) > want - n_zero else len(omega)):
+        mm, cc = _modal(cm, vec0[:, q].real.copy())
+        big, small = blade_roots(mm, cc, omega[q] ** 2 * mm)
+        guesses += [small] if small.imag != 0 else [small, big]
+    if cm.n_zero_roots == 1:
+        from ._damped_kernels import _rigid_vector
+
+        mm, cc = _modal(cm, _rigid_vector(cm.tree))
+        guesses.append(complex(-cc / mm, 0.0))
+    found, steps, worst = [], 0, 0.0
+    for g in guesses:
+        g = complex(g.real, abs(g.imag))
+        r, n, step = _newton(cm, g, z, dz)
+        steps += n
+        worst = max(worst, step)
+        if abs(r.imag) <= 1e-12 * abs(r):
+            r = complex(r.real, 0.0)
+        found.append(r if r.imag >= 0 else r.conjugate())
+    found = np.array(found, complex)
+    certificate, ok = [], bool(worst < 1e-10)
+    for j, c in enumerate(found):
+        near = min([abs(c - o) for i, o in enumerate(found) if i != j] + [abs(c)])
+        if c.imag != 0.0:
+            near = min(near, 2.0 * abs(c.imag))
+        rad = min(0.25 * near, 1e-3 * abs(c))
+        wd = winding(cm.tree, cm.damping, c, rad, 64, z, dz)
+        certificate.append({"s": [float(c.real), float(c.imag)], "multiplicity": 1,
+                            "winding": int(wd), "radius": float(rad)})
+        ok &= wd == 1
+    inside = 2 * int(np.sum(found.imag > 0)) + int(np.sum(found.imag == 0)) + cm.n_zero_roots
+    radius = 0.5 * (float(np.max(np.abs(found))) + float(omega[-1])) if len(found) else 1.0
+    if len(omega) <= want - n_zero or radius <= float(np.max(np.abs(found), initial=0.0)):
+        radius = 1.5 * float(np.max(np.abs(found), initial=1.0))
+    total = winding(cm.tree, cm.damping, 0j, radius, max(4096, 512 * inside), z, dz)
+    ok &= total == inside
+    rows = _Rows(cm, cm.n_rigid + len(found), complex)
+    _rigid_row(model, cm, rows, True)
+    vec = np.zeros((nf, len(found)), complex)
+    res = np.zeros(len(found))
+    for j, c in enumerate(found):
+        res[j] = eigenvectors(cm.tree, cm.damping, c, np.int64(1), vec, np.int64(j))
+    rows.stations(cm, found, vec, True)
+    diag = {"method": "damped, shafts with inertia: continuation from the undamped roots "
+                      "(modal-damping predictor), Newton on det D(s) in pole-free Riccati "
+                      "form, winding certificate per root and around all of them",
+            "dof": cm.n_dof, "rigid_body_modes": cm.n_rigid,
+            "newton_steps": steps, "max_relative_correction": worst,
+            "winding_certificate": certificate,
+            "winding_total": {"radius": radius, "expected": inside, "winding": int(total)},
+            "certificate_ok": bool(ok),
+            "max_relative_residual": float(np.max(res)) if len(res) else 0.0}
+    out = _result(model, cm, rpm, rows, count if count is not None else want, fmax, diag)
+    end_torques(cm, out.s, out.shapes, out.shaft_torques)
+    out.shaft_torques[out.rigid_body] = 0.0
+    return out
 
 
 def _field(k, c, J, s):

@@ -107,6 +107,10 @@ def solve(model, rpm=0.0, count=None, fmax=None, rotor=None, blades="rigid",
         from .distributed import undamped_plan
 
         cm, want = undamped_plan(model, cm, count, fmax)
+        if cm.damped:
+            from .distributed import damped_modes
+
+            return damped_modes(model, cm, rpm, want, count, fmax)
         return _undamped(model, cm, rpm, want, _cap(fmax), count, fmax)
     if len(cm.free_blades) and cm.damped:
         raise RotortrainError("a blade without lag stiffness (lag_spring 0 at rest) in a damped "

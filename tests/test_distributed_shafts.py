@@ -210,6 +210,26 @@ def test_fem_sensitivity_equals_central_differences():
                                    rtol=5e-3)
 
 
+@pytest.mark.parametrize("kwargs", [dict(ja=1.3, jb=0.7), dict(jb=0.7, grounded=True),
+                                    dict(ja=1.3, jb=0.7, damping=2.0)])
+def test_tmm_sensitivity_equals_central_differences(kwargs):
+    """TMM forward mode through the field transfer (d/dk, d/dc, d/dJ of the wave terms):
+    ds/dp = central differences of the TMM's own roots to 1e-7 (undamped and damped)."""
+    model = shaft_model(**kwargs)
+    keys = ["s.inertia", "s.stiffness", "b.inertia"] + (["s.damping"] if kwargs.get("damping")
+                                                        else [])
+    r = tmm.sensitivity(model, count=4, params=keys)
+    moving = ~r.rigid_body
+    h = 1e-6
+    for q, key in enumerate(keys):
+        v = {"s.inertia": J, "s.stiffness": K, "b.inertia": 0.7,
+             "s.damping": kwargs.get("damping")}[key]
+        s = [tmm.modes(with_parameters(model, {key: v * f}), count=4).s for f in (1 + h, 1 - h)]
+        fd = (s[0] - s[1]) / (2 * h * v)
+        np.testing.assert_allclose(r.ds[moving, q], fd[moving], rtol=1e-7,
+                                   atol=1e-9 * np.abs(fd[moving]).max())
+
+
 @pytest.mark.parametrize("value, words", [
     ("-1.0", "shaft 's': field 'inertia': must be >= 0"),
     ("nan", "shaft 's': field 'inertia': must be finite"),
@@ -261,7 +281,7 @@ def test_refusals_name_the_shaft(tmp_path, capsys):
                                               "above the limit of 500.*--solver tmm"):
         fem.modes(damped, count=3)
     with pytest.raises(RotortrainError, match="shaft 's': field 'inertia'"):
-        tmm.sensitivity(shaft_model(1.0, 1.0), count=3)
+        tmm.frequencies(shaft_model(1.0, 1.0), count=3)
     with pytest.raises(RotortrainError, match="shaft_elements"):
         fem.modes(shaft_model(1.0, 1.0), count=3, shaft_elements=0)
     path = tmp_path / "m.toml"

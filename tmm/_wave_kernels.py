@@ -156,3 +156,54 @@ def ground_term_complex(k, cs, J, s):
         sg = complex(1e-300, 0.0)
     a = kap * c / sg
     return a, (dkap * c + kap * dc - a * dsg) / sg, sg, dsg
+
+
+@kernel
+def shaft_step_tangent(k, cd, J, s, z, zs, zp, kp, cdp, Jp):
+    """``shaft_step_complex`` with two tangents, d/ds and d/dp (forward mode; kp, cdp, Jp:
+    d k, d c, d J / dp; zs, zp: the subtree impedance's). Returns (e, e_s, e_p, q, q_s, q_p)
+    with e = kappa c + z sig and q = kappa (c z - w sig) / e, w = kappa u = -s^2 J."""
+    kap = k + s * cd
+    kap_s = cd + 0j
+    kap_p = kp + s * cdp
+    w = -s * s * J
+    w_s = -2.0 * s * J
+    w_p = -s * s * Jp
+    u = w / kap
+    u_s = (w_s * kap - w * kap_s) / (kap * kap)
+    u_p = (w_p * kap - w * kap_p) / (kap * kap)
+    c, c1, _c2, sg, s1, _s2 = csig_complex(u)
+    e = kap * c + z * sg
+    if e == 0.0:
+        e = complex(1e-300, 0.0)
+    e_s = kap_s * c + kap * c1 * u_s + zs * sg + z * s1 * u_s
+    e_p = kap_p * c + kap * c1 * u_p + zp * sg + z * s1 * u_p
+    t = c * z - w * sg
+    t_s = c1 * u_s * z + c * zs - w_s * sg - w * s1 * u_s
+    t_p = c1 * u_p * z + c * zp - w_p * sg - w * s1 * u_p
+    q = kap * t / e
+    q_s = (kap_s * t + kap * t_s - q * e_s) / e
+    q_p = (kap_p * t + kap * t_p - q * e_p) / e
+    return e, e_s, e_p, q, q_s, q_p
+
+
+@kernel
+def ground_term_tangent(k, cd, J, s, kp, cdp, Jp):
+    """(a, a_s, a_p, sig, sig_s, sig_p) of a shaft with inertia to a disk at rest: a =
+    kappa c / sig, its determinant factor sig, with their d/ds and d/dp."""
+    kap = k + s * cd
+    kap_s = cd + 0j
+    kap_p = kp + s * cdp
+    w = -s * s * J
+    u = w / kap
+    u_s = (-2.0 * s * J * kap - w * kap_s) / (kap * kap)
+    u_p = (-s * s * Jp * kap - w * kap_p) / (kap * kap)
+    c, c1, _c2, sg, s1, _s2 = csig_complex(u)
+    if sg == 0.0:
+        sg = complex(1e-300, 0.0)
+    a = kap * c / sg
+    sg_s = s1 * u_s
+    sg_p = s1 * u_p
+    a_s = (kap_s * c + kap * c1 * u_s - a * sg_s) / sg
+    a_p = (kap_p * c + kap * c1 * u_p - a * sg_p) / sg
+    return a, a_s, a_p, sg, sg_s, sg_p

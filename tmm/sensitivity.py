@@ -108,7 +108,7 @@ def sensitivity(model, rpm=0.0, params=None, rotor=None, count=None, fmax=None,
             return flexible_sensitivity(model, rpm=rpm, params=params, rotor=rotor,
                                         count=count, fmax=fmax, steps=steps)
     keys = resolve_params(model, params)
-    cm = compile_model(model, rpm, rotor)
+    cm = compile_model(model, rpm, rotor, distributed=True)
     check_work(len(_FIELDS) * len(keys) * cm.tree.kind.shape[0], "tmm.sensitivity",
                f"the tangent stack of {len(keys)} parameters", "give fewer parameters "
                "(--params / params=)")
@@ -128,6 +128,12 @@ def sensitivity(model, rpm=0.0, params=None, rotor=None, count=None, fmax=None,
     ds = [np.zeros(len(keys), complex) for _ in modes]
     for j, i in enumerate(tree_idx):
         ds[i] = ds_tree[j]
+    if cm.distributed and (result.diagnostics.get("balanced_shapes")
+                           or any(len(g) > 1 for g in clusters(result.eigenvalues,
+                                                               result.rigid_body, CLUSTER))):
+        from ._compile import refuse_distributed
+
+        refuse_distributed(model, "tmm.sensitivity at repeated or slow (balanced) roots")
     _balanced_roots(cm, result, tree_idx, D, ds)
     for j, i in enumerate(cyc_idx):
         ds[i] = ds_cyc[j]

@@ -26,9 +26,10 @@ K, J = 1.0e4, 2.0
 W0 = math.sqrt(K / J)            # omega = beta W0
 
 
-def shaft_model(ja=0.0, jb=0.0, grounded=False, damping=0.0, reverse=False):
+def shaft_text(ja=0.0, jb=0.0, grounded=False, damping=0.0, reverse=False, inertia=J):
+    """TOML of disks a, b joined by the shaft s (``inertia`` as written, e.g. 'nan')."""
     ends = '["b", "a"]' if reverse else '["a", "b"]'
-    return loads(f'''schema = 1
+    return f'''schema = 1
 name = "uniform"
 [[disk]]
 id = "a"
@@ -41,9 +42,13 @@ inertia = {jb}
 id = "s"
 between = {ends}
 stiffness = {K}
-inertia = {J}
+inertia = {inertia}
 damping = {damping}
-''')
+'''
+
+
+def shaft_model(**kwargs):
+    return loads(shaft_text(**kwargs))
 
 
 def _roots(f, n, step=0.05):
@@ -237,20 +242,7 @@ def test_tmm_sensitivity_equals_central_differences(kwargs):
 ])
 def test_bad_inertia_exit_2(tmp_path, capsys, value, words):
     path = tmp_path / "bad.toml"
-    path.write_text(f'''schema = 1
-name = "bad"
-[[disk]]
-id = "a"
-inertia = 1.0
-[[disk]]
-id = "b"
-inertia = 1.0
-[[shaft]]
-id = "s"
-between = ["a", "b"]
-stiffness = 1e4
-inertia = {value}
-''')
+    path.write_text(shaft_text(1.0, 1.0, inertia=value))
     assert main(["modes", str(path)]) == 2
     err = capsys.readouterr().err
     assert words in err and "Traceback" not in err, err
@@ -258,47 +250,22 @@ inertia = {value}
 
 def test_massless_disk_needs_a_shaft_with_inertia():
     with pytest.raises(RotortrainError, match="disk 'b': field 'inertia': must be > 0"):
-        loads('''schema = 1
-name = "m"
-[[disk]]
-id = "a"
-inertia = 1.0
-[[disk]]
-id = "b"
-inertia = 0
-[[shaft]]
-id = "s"
-between = ["a", "b"]
-stiffness = 1e4
-''')
+        loads(shaft_text(1.0, 0, inertia=0))
 
 
 def test_refusals_name_the_shaft(tmp_path, capsys):
     """What the TMM does not take is refused naming shaft and field (never a massless
     answer); --shaft-elements is FEM-only; a bad element count is refused."""
-    damped = shaft_model(1.0, 1.0, damping=1.0)
+    damped = shaft_model(ja=1.0, jb=1.0, damping=1.0)
     with pytest.raises(RotortrainError, match="shaft_elements.*800 \\(the default\\).*"
                                               "above the limit of 500.*--solver tmm"):
         fem.modes(damped, count=3)
     with pytest.raises(RotortrainError, match="shaft 's': field 'inertia'"):
-        tmm.frequencies(shaft_model(1.0, 1.0), count=3)
+        tmm.frequencies(shaft_model(ja=1.0, jb=1.0), count=3)
     with pytest.raises(RotortrainError, match="shaft_elements"):
-        fem.modes(shaft_model(1.0, 1.0), count=3, shaft_elements=0)
+        fem.modes(shaft_model(ja=1.0, jb=1.0), count=3, shaft_elements=0)
     path = tmp_path / "m.toml"
-    path.write_text('''schema = 1
-name = "m"
-[[disk]]
-id = "a"
-inertia = 1.0
-[[disk]]
-id = "b"
-inertia = 1.0
-[[shaft]]
-id = "s"
-between = ["a", "b"]
-stiffness = 1e4
-inertia = 2.0
-''')
+    path.write_text(shaft_text(1.0, 1.0))
     assert main(["modes", str(path), "--solver", "tmm", "--shaft-elements", "10"]) == 2
     err = capsys.readouterr().err
     assert "--shaft-elements is not used by the tmm back-end" in err, err
@@ -310,7 +277,7 @@ inertia = 2.0
 def test_opentorsion_shaft_inertia_round_trip():
     from rotortrain import convert
 
-    model = shaft_model(1.0, 0.5)
+    model = shaft_model(ja=1.0, jb=0.5)
     data = convert.to_assembly_dict(model)
     assert data["shafts"][0]["I"] == J
     back = convert.from_assembly_dict(data)

@@ -74,6 +74,11 @@ def physical_matrices(model, omega=0.0, representation="collective", blades="rig
 def base_matrices(model, n):
     """(M, C, K) [n, n] of the disks and shafts alone (the speed-independent part of
     :func:`physical_matrices`; the rotors' blocks are added by :func:`add_rotors`)."""
+    if any(s.inertia > 0 for s in model.shafts):    # meshed first (fem.distributed)
+        first = next(s for s in model.shafts if s.inertia > 0)
+        raise RotortrainError(f"shaft '{first.id}': field 'inertia': a shaft with inertia has "
+                              "no lumped matrices; mesh the model first "
+                              "(fem.distributed.meshed) or use fem.modes / fem.sensitivity")
     idx = disk_index(model)
     n_disks = len(model.disks)
     M = np.zeros((n, n))

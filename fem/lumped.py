@@ -222,6 +222,10 @@ def compiled(model) -> LumpedTree:
     """The model's LumpedTree, built once and cached on the model (a private attribute)."""
     c = model.__dict__.get(_ATTR)
     if c is None:
+        if any(s.inertia > 0 for s in model.shafts):
+            from .distributed import refuse
+
+            refuse(model, "the FEM's lumped-tree solver (mesh it first: fem.distributed)")
         c = LumpedTree(model)
         object.__setattr__(model, _ATTR, c)
     return c

@@ -264,6 +264,8 @@ def test_refusals_name_the_shaft(tmp_path, capsys):
         tmm.frequencies(shaft_model(ja=1.0, jb=1.0), count=3)
     with pytest.raises(RotortrainError, match="shaft_elements"):
         fem.modes(shaft_model(ja=1.0, jb=1.0), count=3, shaft_elements=0)
+    with pytest.raises(RotortrainError, match="shaft 's': field 'inertia': a shaft with"):
+        fem.physical_matrices(shaft_model(ja=1.0, jb=1.0))
     path = tmp_path / "m.toml"
     path.write_text(shaft_text(1.0, 1.0))
     assert main(["modes", str(path), "--solver", "tmm", "--shaft-elements", "10"]) == 2

@@ -57,6 +57,9 @@ class Setup:
 def setup(model, rpm, representation, steps):
     """Setup of an undamped model with flexible blades at ``rpm`` (rev/min)."""
     _coldstart.notice("_flex_kernels")          # every flexible driver starts here
+    from ._compile import refuse_distributed
+
+    refuse_distributed(model, "the TMM with flexible blades")
     bare = dataclasses.replace(model, rotors=(), symmetry=())
     cm = _compile(bare, 0.0, None)
     if cm.damped or model.damped:

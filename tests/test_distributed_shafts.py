@@ -310,3 +310,17 @@ def test_converge_shows_the_fem_rate(capsys):
     assert main(["converge", "examples/xv15_config1_interconnect.toml", "--count", "3"]) == 0
     out = capsys.readouterr().out
     assert "observed rate: h^2.0" in out, out
+
+
+def test_rotor_model_with_shafts_with_inertia():
+    """xv15_config1 (rotors, collective) with inertia on its interconnect shafts, at rest and
+    at 565 rpm: TMM = FEM (100 elements, below the damped/rotor mesh limit) to its h^2 error."""
+    import rotortrain
+
+    model = with_parameters(rotortrain.load("xv15_config1"),
+                            {"KCG1.inertia": 0.07875, "KCG2.inertia": 0.07875})
+    for rpm in (0.0, 565.0):
+        a = tmm.modes(model, rpm=rpm, count=8)
+        b = fem.modes(model, rpm=rpm, count=8, shaft_elements=100)
+        assert a.diagnostics["certificate_ok"]
+        np.testing.assert_allclose(b.s.imag, a.s.imag, rtol=3e-6)

@@ -140,6 +140,8 @@ def _parser():
                         "the highest tracked frequency)")
     c.add_argument("--workers", type=int, default=1, metavar="N",
                    help="solve the speeds in N processes (default 1: this process)")
+    c.add_argument("--shaft-elements", type=int, default=None,
+                   help="FEM elements per shaft with inertia (default 800; FEM only)")
     c.add_argument("--fast", action="store_true",
                    help="flexible blades: frequencies-only fast paths (no shapes; sorted "
                         "order, near-crossings noted; --count default 10)")
@@ -314,6 +316,10 @@ def _run(args) -> int:
             grid = parse_grid(args.rpm)
         except RotortrainError as exc:
             raise RotortrainError(f"--rpm {args.rpm!r}: {exc}") from None
+        extra = {}
+        if args.shaft_elements is not None:
+            _backend(args, "modes", shaft_elements=args.shaft_elements)   # FEM only
+            extra["shaft_elements"] = args.shaft_elements
         model = rotortrain.load(args.model)
         from rotortrain.campbell import check_operating
         from rotortrain.orders import order_lines
@@ -330,7 +336,7 @@ def _run(args) -> int:
                           count=args.count, blades=args.blades, rotor=args.rotor,
                           progress=(len(grid) >= 100 or args.blades == "flexible")
                           and not args.fast, workers=args.workers, fast=args.fast,
-                          orders=orders, operating=args.operating)
+                          orders=orders, operating=args.operating, **extra)
         if args.json:
             json.dump(result.to_dict(), sys.stdout, indent=1, allow_nan=False)
             print()

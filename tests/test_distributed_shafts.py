@@ -324,3 +324,28 @@ def test_rotor_model_with_shafts_with_inertia():
         b = fem.modes(model, rpm=rpm, count=8, shaft_elements=100)
         assert a.diagnostics["certificate_ok"]
         np.testing.assert_allclose(b.s.imag, a.s.imag, rtol=3e-6)
+
+
+def test_campbell_cli_with_shafts_with_inertia(tmp_path, capsys):
+    """rotortrain campbell on a rotor model with shafts with inertia: TMM (exact) and FEM
+    (--shaft-elements) give the same critical speeds to the FEM's mesh error; the TMM
+    refuses --shaft-elements (exit 2)."""
+    import json
+
+    import rotortrain
+    from rotortrain.common import model_to_dict
+
+    model = with_parameters(rotortrain.load("xv15_config1"),
+                            {"KCG1.inertia": 0.07875, "KCG2.inertia": 0.07875})
+    path = tmp_path / "m.json"
+    path.write_text(json.dumps(model_to_dict(model)))
+    crit = {}
+    for solver, extra in (("tmm", []), ("fem", ["--shaft-elements", "100"])):
+        assert main(["campbell", str(path), "--rpm", "0:600:3", "--count", "5", "--solver",
+                     solver, "--json"] + extra) == 0
+        doc = json.loads(capsys.readouterr().out)
+        crit[solver] = sorted(c["rpm"] for c in doc["critical_speeds"])
+    np.testing.assert_allclose(crit["fem"], crit["tmm"], rtol=1e-5)
+    assert main(["campbell", str(path), "--rpm", "0:600:3", "--solver", "tmm",
+                 "--shaft-elements", "10"]) == 2
+    assert "--shaft-elements is not used by the tmm back-end" in capsys.readouterr().err

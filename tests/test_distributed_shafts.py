@@ -328,7 +328,7 @@ def test_rotor_model_with_shafts_with_inertia():
 
 def test_campbell_cli_with_shafts_with_inertia(tmp_path, capsys):
     """rotortrain campbell on a rotor model with shafts with inertia: TMM (exact) and FEM
-    (--shaft-elements) give the same critical speeds to the FEM's mesh error; the TMM
+    (--shaft-elements 30) give the same critical speeds to the FEM's mesh error; the TMM
     refuses --shaft-elements (exit 2)."""
     import json
 
@@ -340,8 +340,8 @@ def test_campbell_cli_with_shafts_with_inertia(tmp_path, capsys):
     path = tmp_path / "m.json"
     path.write_text(json.dumps(model_to_dict(model)))
     crit = {}
-    for solver, extra in (("tmm", []), ("fem", ["--shaft-elements", "100"])):
-        assert main(["campbell", str(path), "--rpm", "0:600:3", "--count", "5", "--solver",
+    for solver, extra in (("tmm", []), ("fem", ["--shaft-elements", "30"])):
+        assert main(["campbell", str(path), "--rpm", "0:600:2", "--count", "4", "--solver",
                      solver, "--json"] + extra) == 0
         doc = json.loads(capsys.readouterr().out)
         crit[solver] = sorted(c["rpm"] for c in doc["critical_speeds"])

@@ -97,6 +97,8 @@ def _parser():
                     help="rigid lead-lag blades (eq. 35-48) or flexible beams (eq. 51-52)")
     se.add_argument("--elements", type=int, default=None,
                     help="FEM Hermite elements per flexible blade (default 96; FEM only)")
+    se.add_argument("--shaft-elements", type=int, default=None,
+                    help="FEM elements per shaft with inertia (default 800; FEM only)")
     se.add_argument("--steps", type=int, default=None,
                     help="TMM integration steps per flexible blade (TMM only)")
     sel = se.add_mutually_exclusive_group()
@@ -408,7 +410,10 @@ def _sensitivity(args) -> int:
     # --compare runs every back-end: each takes its own of --elements / --steps
     backend = _backend(args, "sensitivity", **({} if args.compare else
                                                {"elements": args.elements,
-                                                "steps": args.steps}))
+                                                "steps": args.steps,
+                                                "shaft_elements": args.shaft_elements}))
+    if args.shaft_elements is not None and not args.compare:
+        options[backend.name] = {**options[backend.name], "shaft_elements": args.shaft_elements}
     result = backend.sensitivity(model, rpm=args.rpm, params=params, rotor=args.rotor,
                                  **options[backend.name])
     if args.json:

@@ -20,8 +20,11 @@ from rotortrain.report import format_zeta
 def roots_report(model, fmax=None, rpm=0.0, rotor=None) -> dict:
     """JSON-ready report: the TMM diagnostics, the modes and the poles (Hz) at ``rpm``
     (rev/min, every rotor) in the rotor representation ``rotor`` (None: the default)."""
+    from rotortrain.tmm._compile import refuse_distributed
     from rotortrain.tmm.modes import solve
 
+    refuse_distributed(model, "rotortrain roots (the search report of lumped trees; "
+                              "tmm.modes certifies such models itself)")
     result = solve(model, rpm=rpm, fmax=fmax, rotor=rotor)   # unchecked: a failure is shown
     diag = result.diagnostics
     report = {"model": model.name, "solver": "tmm", "rpm": float(rpm) + 0.0,

@@ -274,6 +274,9 @@ def test_refusals_name_the_shaft(tmp_path, capsys):
     assert main(["modes", str(path), "--solver", "fem", "--shaft-elements", "40",
                  "--count", "3"]) == 0
     assert main(["modes", str(path), "--solver", "tmm", "--count", "3"]) == 0
+    assert main(["sensitivity", str(path), "--count", "3", "--shaft-elements", "40"]) == 0
+    assert main(["roots", str(path)]) == 2
+    assert "not available in rotortrain roots" in capsys.readouterr().err
 
 
 def test_opentorsion_shaft_inertia_round_trip():

@@ -77,6 +77,11 @@ def base_matrices(model, n):
     speed-independent part of :func:`physical_matrices`; the rotors' blocks are added by
     :func:`add_rotors`). A spring of weight w (``common.springs``: 1 for a shaft, 1 / ratio
     for a mesh) adds k v v^T with v = w e_b - e_a."""
+    if any(s.inertia > 0 for s in model.shafts):    # meshed first (fem.distributed)
+        first = next(s for s in model.shafts if s.inertia > 0)
+        raise RotortrainError(f"shaft '{first.id}': field 'inertia': a shaft with inertia has "
+                              "no lumped matrices; mesh the model first "
+                              "(fem.distributed.meshed) or use fem.modes / fem.sensitivity")
     idx = disk_index(model)
     n_disks = len(model.disks)
     M = np.zeros((n, n))

@@ -53,6 +53,8 @@ def _parser():
                    help="rigid lead-lag blades (eq. 35-48) or flexible beams (eq. 51-52)")
     m.add_argument("--elements", type=int, default=None,
                    help="FEM Hermite elements per flexible blade (default 96; FEM only)")
+    m.add_argument("--shaft-elements", type=int, default=None,
+                   help="FEM elements per shaft with inertia (default 800; FEM only)")
     m.add_argument("--steps", type=int, default=None,
                    help="TMM integration steps per flexible blade (TMM only)")
     m.add_argument("--refer-to", metavar="DISK",
@@ -95,6 +97,8 @@ def _parser():
                     help="rigid lead-lag blades (eq. 35-48) or flexible beams (eq. 51-52)")
     se.add_argument("--elements", type=int, default=None,
                     help="FEM Hermite elements per flexible blade (default 96; FEM only)")
+    se.add_argument("--shaft-elements", type=int, default=None,
+                    help="FEM elements per shaft with inertia (default 800; FEM only)")
     se.add_argument("--steps", type=int, default=None,
                     help="TMM integration steps per flexible blade (TMM only)")
     sel = se.add_mutually_exclusive_group()
@@ -138,6 +142,8 @@ def _parser():
                         "the highest tracked frequency)")
     c.add_argument("--workers", type=int, default=1, metavar="N",
                    help="solve the speeds in N processes (default 1: this process)")
+    c.add_argument("--shaft-elements", type=int, default=None,
+                   help="FEM elements per shaft with inertia (default 800; FEM only)")
     c.add_argument("--fast", action="store_true",
                    help="flexible blades: frequencies-only fast paths (no shapes; sorted "
                         "order, near-crossings noted; --count default 10)")
@@ -145,7 +151,9 @@ def _parser():
     c.add_argument("--json", action="store_true", help="print one JSON object")
 
     cv = sub.add_parser("converge", help="flexible blades: FEM error vs elements, TMM error vs "
-                                          "integration steps, both converging to one value")
+                                          "integration steps, both converging to one value; "
+                                          "shafts with inertia: FEM error and cost vs shaft "
+                                          "elements against the exact TMM")
     cv.add_argument("model", metavar="MODEL", help="path to a .toml file or a bundled name")
     cv.add_argument("--rpm", type=float, default=0.0, help="rotor speed, rev/min (default 0)")
     cv.add_argument("--count", type=int, default=5, help="modes of nonzero frequency (default 5)")
@@ -261,11 +269,12 @@ def _run(args) -> int:
         return 0
     if args.verb == "modes":
         backend = _backend(args, "modes", method=args.method, elements=args.elements,
-                           steps=args.steps)
+                           steps=args.steps, shaft_elements=args.shaft_elements)
         model = rotortrain.load(args.model)
         result = backend.modes(model, rpm=args.rpm, count=args.count, fmax=args.fmax,
                                rotor=args.rotor, blades=args.blades, method=args.method,
                                elements=args.elements, steps=args.steps,
+                               shaft_elements=args.shaft_elements,
                                refer_to=_disk_flag(model, args.refer_to),
                                normalise=args.normalise)
         return _print_modes(args, model, result)
@@ -309,6 +318,10 @@ def _run(args) -> int:
             grid = parse_grid(args.rpm)
         except RotortrainError as exc:
             raise RotortrainError(f"--rpm {args.rpm!r}: {exc}") from None
+        extra = {}
+        if args.shaft_elements is not None:
+            _backend(args, "modes", shaft_elements=args.shaft_elements)   # FEM only
+            extra["shaft_elements"] = args.shaft_elements
         model = rotortrain.load(args.model)
         from rotortrain.campbell import check_operating
         from rotortrain.orders import order_lines
@@ -325,7 +338,7 @@ def _run(args) -> int:
                           count=args.count, blades=args.blades, rotor=args.rotor,
                           progress=(len(grid) >= 100 or args.blades == "flexible")
                           and not args.fast, workers=args.workers, fast=args.fast,
-                          orders=orders, operating=args.operating)
+                          orders=orders, operating=args.operating, **extra)
         if args.json:
             json.dump(result.to_dict(), sys.stdout, indent=1, allow_nan=False)
             print()
@@ -397,7 +410,10 @@ def _sensitivity(args) -> int:
     # --compare runs every back-end: each takes its own of --elements / --steps
     backend = _backend(args, "sensitivity", **({} if args.compare else
                                                {"elements": args.elements,
-                                                "steps": args.steps}))
+                                                "steps": args.steps,
+                                                "shaft_elements": args.shaft_elements}))
+    if args.shaft_elements is not None and not args.compare:
+        options[backend.name] = {**options[backend.name], "shaft_elements": args.shaft_elements}
     result = backend.sensitivity(model, rpm=args.rpm, params=params, rotor=args.rotor,
                                  **options[backend.name])
     if args.json:

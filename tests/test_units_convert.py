@@ -228,8 +228,8 @@ def test_opentorsion_tors_file_and_refusals(tmp_path, capsys):
                 ({**data, "elastic_gears": [{"node": 2, "I": 0.0, "R": 40, "k": 1e8,
                                              "parent": 99}]},
                  "elastic gear #1: field 'parent'"),
-                ({**data, "shafts": [{**data["shafts"][0], "I": 1.0}] + data["shafts"][1:]},
-                 "shaft #1: field 'I'.*massless"),
+                ({**data, "shafts": [{**data["shafts"][0], "I": -1.0}] + data["shafts"][1:]},
+                 "shaft 's1': field 'inertia': must be >= 0"),
                 ({**data, "disks": [{**data["disks"][0], "k": 5.0}] + data["disks"][1:]},
                  "disk #1: field 'k'"),
                 ({**data, "disks": data["disks"][1:]}, "node 0: field 'I'.*no inertia")]

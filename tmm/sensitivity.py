@@ -79,14 +79,19 @@ def _radius(all_s, s0):
 
 
 def sensitivity(model, rpm=0.0, params=None, rotor=None, count=None, fmax=None,
-                blades="rigid", elements=None, steps=None):
+                blades="rigid", elements=None, steps=None, shaft_elements=None):
     """The modes of ``tmm.modes`` with every mode's eigenvalue sensitivities attached.
 
     Same signature, keys and output as ``rotortrain.fem.sensitivity``; blades='flexible'
     (``steps`` Magnus steps per blade): :func:`rotortrain.tmm.flexible_sensitivity.sensitivity`.
     ``elements`` (the FEM's mesh) is in the signature only so that both back-ends share it:
-    the TMM has no mesh, and a value is an error (as through the registry).
+    the TMM has no mesh, and a value is an error (as through the registry); so is
+    ``shaft_elements`` (the TMM's shafts with inertia are exact).
     """
+    if shaft_elements is not None:
+        raise RotortrainError("option 'shaft_elements' is not used by the tmm back-end's "
+                              "sensitivity (it is an option of fem); the TMM's shafts with "
+                              "inertia are exact, with no mesh")
     if elements is not None:
         raise RotortrainError("option 'elements' is not used by the tmm back-end's sensitivity "
                               "(it is an option of fem); the TMM blade resolution is set by "
@@ -103,7 +108,7 @@ def sensitivity(model, rpm=0.0, params=None, rotor=None, count=None, fmax=None,
             return flexible_sensitivity(model, rpm=rpm, params=params, rotor=rotor,
                                         count=count, fmax=fmax, steps=steps)
     keys = resolve_params(model, params)
-    cm = compile_model(model, rpm, rotor)
+    cm = compile_model(model, rpm, rotor, distributed=True)
     check_work(len(_FIELDS) * len(keys) * cm.tree.kind.shape[0], "tmm.sensitivity",
                f"the tangent stack of {len(keys)} parameters", "give fewer parameters "
                "(--params / params=)")
@@ -123,6 +128,12 @@ def sensitivity(model, rpm=0.0, params=None, rotor=None, count=None, fmax=None,
     ds = [np.zeros(len(keys), complex) for _ in modes]
     for j, i in enumerate(tree_idx):
         ds[i] = ds_tree[j]
+    if cm.distributed and (result.diagnostics.get("balanced_shapes")
+                           or any(len(g) > 1 for g in clusters(result.eigenvalues,
+                                                               result.rigid_body, CLUSTER))):
+        from ._compile import refuse_distributed
+
+        refuse_distributed(model, "tmm.sensitivity at repeated or slow (balanced) roots")
     _balanced_roots(cm, result, tree_idx, D, ds)
     for j, i in enumerate(cyc_idx):
         ds[i] = ds_cyc[j]

@@ -43,7 +43,7 @@ def _pair_winding(row, center, radius, points):
     return int(round(total / (2.0 * math.pi)))
 
 
-@inner
+@kernel   # (called from Python by tmm.distributed)
 def blade_roots(jx, c, kt):
     """The two roots (1/s) of the clamped blade J s^2 + c s + k~ = 0 (no cancellation)."""
     disc = complex(c * c - 4.0 * jx * kt, 0.0)

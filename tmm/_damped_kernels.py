@@ -26,7 +26,7 @@ NOISE_FLOOR = 1e-12  # damped: a stalled Aberth correction below this is roundin
 CLUSTER = 1e-11     # damped: approximations closer than this (relative) are one multiple root
 
 
-@inner
+@kernel   # (called from Python by tmm.distributed)
 def _rigid_vector(tree):
     """Rigid rotation on the stations: tops 1, shafts carry no twist, gears scale by n."""
     nf = tree.kind.shape[0]

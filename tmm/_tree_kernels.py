@@ -110,7 +110,7 @@ def station_pivot(tree, i, lam, acc):
     return z, True
 
 
-@inner
+@kernel   # (called from Python by tmm.distributed)
 def count_real(tree, lam, acc, tops):
     """Negative pivots of K - lam M (lam = omega^2, rad^2/s^2), by ``station_pivot``.
 
@@ -338,7 +338,7 @@ def local_impedance(tree, damp, i, s):
             + s * damp.c_disk[i])
 
 
-@inner
+@kernel   # (called from Python by tmm.distributed)
 def log_derivative(tree, damp, s, z, dz):
     """(d/ds log det D(s), arg det D(s) mod 2 pi) from the pivots and their derivatives."""
     nf = tree.kind.shape[0]

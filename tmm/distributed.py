@@ -102,18 +102,18 @@ def damped_modes(model, cm, rpm, want, count, fmax):
        midway between the last listed root and the next undamped one) equal to the number of
        roots found inside (conjugates and the zero roots counted);
     5. shapes by inverse iteration (``_shape_kernels.eigenvectors``), first-end torques."""
-    from . import _undamped_kernels as _uk
     from ._cyclic_kernels import blade_roots
     from ._shape_kernels import eigenvectors
     from ._tree_kernels import winding
-    from .modes import RTOL_BISECT, _Rows, _n_zero_modes, _result, _rigid_row
+    from .modes import _BIG, _Rows, _n_zero_modes, _result, _rigid_row, _run_undamped
 
     nf = len(cm.tree.kind)
     n_zero = _n_zero_modes(cm)
     n_dof = max(cm.n_dof, want + 1)
-    und = _uk.undamped_modes(cm.tree, cm.skeleton, n_dof, n_zero, cm.omega_lo, cm.omega_hi,
-                             -1.0, want + 1, RTOL_BISECT, True)
-    roots, mult, vec0 = und[0], und[1], und[10]
+    # the undamped skeleton by the one undamped entry (every root shaped, station vectors)
+    und = _run_undamped(model, cm._replace(n_dof=n_dof), want + 1, -1.0, _BIG, None)
+    table, vec0 = und[3], und[8]
+    roots, mult = table[:, 0], table[:, 1].astype(np.int64)
     omega = np.repeat(roots, mult)
     z = np.zeros(nf, complex)
     dz = np.zeros(nf, complex)

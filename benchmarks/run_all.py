@@ -46,9 +46,11 @@ THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS",
                "NUMBA_NUM_THREADS", "NUMBA_THREADING_LAYER", "NUMBA_CACHE_DIR")
 
 
-def collect(repeats=7, quick=False, only=None, log=sys.stderr):
+def collect(repeats=7, quick=False, only=None, log=None):
     """(rows, failed): the rows of every listed section (``only``: labels or module names
-    to keep), and whether any section raised."""
+    to keep), and whether any section raised; progress lines on ``log`` (default: the
+    sys.stderr of the call, not of the import)."""
+    log = sys.stderr if log is None else log
     out, failed = [], False
     for module, label in SECTIONS:
         if only and label not in only and module not in only:

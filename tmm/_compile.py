@@ -155,7 +155,8 @@ def refuse_distributed(model, what):
             raise RotortrainError(
                 f"shaft '{s.id}': field 'inertia': shafts with inertia are not available in "
                 f"{what} (the TMM takes them in tmm.modes, damped too, and tmm.sensitivity, "
-                "with rigid blades; use --solver fem for the rest)")
+                "with rigid blades, and in tmm.modes undamped with flexible blades; use "
+                "--solver fem for the rest)")
 
 
 def _compile(model, omega0, representation) -> Compiled:

@@ -19,7 +19,8 @@ from rotortrain.common.numba_cache import njit
 
 from ._blade_algebra import NSLOTS, eliminate
 from ._blade_kernels import sweep
-from ._tree_kernels import station_pivot
+from ._compile import DSHAFT
+from ._tree_kernels import shaft_j0, station_pivot
 
 kernel = njit(cache=True, error_model="numpy")
 inner = njit(cache=True, error_model="numpy", no_cpython_wrapper=True,
@@ -31,11 +32,15 @@ def tree_count(lam, tree, acc):
     """(negative pivots, log|det|) of the drive-train tree's dynamic stiffness at lam
     (rad^2/s^2), eliminated leaf first by :func:`rotortrain.tmm._tree_kernels.station_pivot`
     (gears as constraints); acc (nf) holds the terms already on each station's diagonal
-    (blade impedances, N m/rad) and is consumed."""
+    (blade impedances, N m/rad) and is consumed. A shaft with inertia (kinds DSHAFT /
+    DGROUND) adds its Wittrick-Williams J0 (``shaft_j0``, as ``count_real``); logdet is then
+    that of the pole-free pivots."""
     n_all = 0
     logdet = 0.0
     for i in range(tree.kind.shape[0] - 1, -1, -1):
         d, pivot = station_pivot(tree, i, lam, acc)
+        if tree.kind[i] >= DSHAFT:
+            n_all += shaft_j0(tree, i, lam)
         if pivot:
             if d < 0.0:
                 n_all += 1

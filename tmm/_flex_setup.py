@@ -20,7 +20,7 @@ from rotortrain.common.blade import flexible_station_names, rpm_to_rad_s
 
 from . import _coldstart
 from . import blade as tmm_blade
-from ._compile import GEAR, SHAFT, _compile
+from ._compile import DGROUND, DSHAFT, GEAR, SHAFT, _compile
 
 RTOL = 1e-13            # bracket width on lam (omega: 5e-14 relative)
 DEFAULT_LAG_MODES = 5   # count=None: the drive-train modes plus 5 lag modes per blade coordinate
@@ -57,12 +57,17 @@ class Setup:
     steps: int | None
 
 
-def setup(model, rpm, representation, steps):
-    """Setup of an undamped model with flexible blades at ``rpm`` (rev/min)."""
+def setup(model, rpm, representation, steps, distributed=False,
+          what="the TMM with flexible blades (damped, sweeps, Campbell, sensitivities)"):
+    """Setup of an undamped model with flexible blades at ``rpm`` (rev/min). distributed:
+    the caller takes shafts with inertia (kinds DSHAFT / DGROUND of ``_compile``: the count
+    gains their J0, ``tree_matrix`` their exact dynamic stiffness); otherwise such a model is
+    refused naming ``what``."""
     _coldstart.notice("_flex_kernels")          # every flexible driver starts here
-    from ._compile import refuse_distributed
+    if not distributed:
+        from ._compile import refuse_distributed
 
-    refuse_distributed(model, "the TMM with flexible blades")
+        refuse_distributed(model, what)
     bare = dataclasses.replace(model, rotors=(), symmetry=())
     cm = _compile(bare, 0.0, None)
     if cm.damped or model.damped:
@@ -79,7 +84,8 @@ def setup(model, rpm, representation, steps):
         scale = max(scale, tmm_blade._lam_scale(r))
     t = cm.tree
     if len(t.kind):
-        k = np.concatenate([t.k_par[t.kind == SHAFT], t.k_ground[t.k_ground > 0]])
+        k = np.concatenate([t.k_par[(t.kind == SHAFT) | (t.kind >= DSHAFT)],
+                            t.k_ground[t.k_ground > 0]])
         if k.size:
             scale = max(scale, float(k.max() / t.inertia[t.inertia > 0].min()))
     return Setup(cm=cm, hubs=np.asarray(hubs, np.int64), wz=np.asarray(wz),
@@ -154,28 +160,43 @@ def upper_bound(model, st, want, grow=4.0, tries=80):
     raise RotortrainError("flexible TMM search: no upper bound found")
 
 
-def tree_matrix(tree, diag, k_par, hub_terms):
+def tree_matrix(tree, diag, k_par, hub_terms, lam=None):
     """Condensed dynamic stiffness D over the tree's non-gear stations and the map T from
     those DOFs to every station angle (gears as constraints). diag[i]: station i's own term
     (k_ground - lam J, or with dampers k_ground + s c_ground + s^2 J + s c_disk), k_par[i] its
-    shaft to the parent (k, or k + s c), hub_terms [(station, Z)] the blade impedances."""
+    shaft to the parent (k, or k + s c), hub_terms [(station, Z)] the blade impedances.
+    Shafts with inertia (undamped, at the real ``lam``, rad^2/s^2): their exact dynamic
+    stiffness (k / sig) [[c, -1], [-1, c]] (``_wave_kernels``; DGROUND: k c / sig on the
+    parent, its leaf station no DOF)."""
+    from ._wave_kernels import field_real
+
     nf = tree.kind.shape[0]
-    free = [i for i in range(nf) if tree.kind[i] != GEAR]
+    free = [i for i in range(nf) if tree.kind[i] not in (GEAR, DGROUND)]
     col = {i: j for j, i in enumerate(free)}
     T = np.zeros((nf, len(free)))
     for i in range(nf):
         if tree.kind[i] == GEAR:
             T[i] = tree.n_par[i] * T[tree.parent[i]]
-        else:
+        elif tree.kind[i] != DGROUND:
             T[i, col[i]] = 1.0
-    D = np.diag(diag)
+    D = np.diag(diag).astype(np.result_type(diag, float))
     for i in range(nf):
-        if tree.kind[i] == SHAFT:
-            p, kk = tree.parent[i], k_par[i]
-            D[i, i] += kk
-            D[p, p] += kk
-            D[i, p] -= kk
-            D[p, i] -= kk
+        kd, p = tree.kind[i], tree.parent[i]
+        if kd == SHAFT:
+            a = b = k_par[i]
+        elif kd >= DSHAFT:
+            c, _c1, _c2, sg = field_real(tree.k_par[i], tree.m_par[i], float(lam))[:4]
+            b = tree.k_par[i] / sg
+            a = c * b
+            if kd == DGROUND:
+                D[p, p] += a
+                continue
+        else:
+            continue
+        D[i, i] += a
+        D[p, p] += a
+        D[i, p] -= b
+        D[p, i] -= b
     for h, z in hub_terms:
         D[h, h] += z
     return T.T @ D @ T, T

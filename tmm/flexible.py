@@ -32,7 +32,7 @@ import numpy as np
 from rotortrain.common import RotortrainError, rigid_body_shape
 
 from . import _flex_setup as fs
-from ._compile import GEAR
+from ._compile import DGROUND, DISTRIBUTED_MODES, GEAR
 
 RTOL = fs.RTOL
 DEFAULT_LAG_MODES = fs.DEFAULT_LAG_MODES
@@ -44,9 +44,10 @@ def flexible_modes(model, rpm, count, fmax, representation, steps):
     with flexible blades, unsorted (see the module docstring)."""
     from ._flex_kernels import bisect_roots
 
-    st = fs.setup(model, rpm, representation, steps)
+    st = fs.setup(model, rpm, representation, steps, distributed=True)
     cm = st.cm
-    n_tree = int(np.count_nonzero(cm.tree.kind != GEAR)) if len(cm.tree.kind) else 0
+    n_tree = int(np.count_nonzero((cm.tree.kind != GEAR) & (cm.tree.kind != DGROUND)))
+    n_tree += DISTRIBUTED_MODES * len(cm.dshafts)      # (0 without shafts with inertia)
     om2 = st.omega0 ** 2
     lam_lo = -(om2 + 1e-9 * st.scale)
     if fmax is not None and math.isfinite(fmax):
@@ -152,8 +153,10 @@ def _shapes(model, st, arrs, packed, a, b, lam, m, names, offsets):
             return vecs, rigid
     _, zb = fs.blade_terms(st, packed, lam)
     t = cm.tree
+    _refuse_shaft_pole(model, cm, a, b)
     D, T = fs.tree_matrix(t, t.k_ground - lam * t.inertia, t.k_par,
-                          [(h, st.wz[r] * zb[r]) for r, h in enumerate(st.hubs) if h >= 0])
+                          [(h, st.wz[r] * zb[r]) for r, h in enumerate(st.hubs) if h >= 0],
+                          lam=lam)
     if D.shape[0] == 0:
         raise RotortrainError("flexible TMM: a root with no drive-train degree of freedom")
     sc = 1.0 / np.sqrt(np.maximum(np.abs(np.diag(D)), 1e-300))
@@ -182,6 +185,43 @@ def _shapes(model, st, arrs, packed, a, b, lam, m, names, offsets):
     return vecs, rigid
 
 
+def _refuse_shaft_pole(model, cm, a, b):
+    """RotortrainError when the root bracketed by [a, b] (rad^2/s^2) holds a clamped-clamped
+    mode of a shaft with inertia (its J0 jumps there: the shaft's own mode with its end disks
+    at rest, where its dynamic stiffness has a pole; not shaped here)."""
+    if not cm.dshafts:
+        return
+    from ._tree_kernels import shaft_j0
+
+    for i, h, _first in cm.dshafts:
+        if shaft_j0(cm.tree, i, a) != shaft_j0(cm.tree, i, b):
+            raise RotortrainError(
+                f"shaft '{model.shafts[h].id}': field 'inertia': a mode at "
+                f"{math.sqrt(max(b, 0.0)) / _TWO_PI:.6g} Hz is a clamped-clamped mode of this "
+                "shaft (its ends at rest), not available in the TMM with flexible blades "
+                "(use --solver fem)")
+
+
+def end_torques(model, cm, res):
+    """Overwrite the torque of every shaft with inertia in ``res`` (undamped, shapes over the
+    disks) by the torque at the first end of its ``between`` (N m, as ``tmm.distributed``):
+    (k / sig) (theta_2 - c theta_1), c and sig of ``_wave_kernels`` at u = -s^2 J / k."""
+    from ._wave_kernels import csig_complex
+
+    col = {n: j for j, n in enumerate(res.coordinates)}
+    for _i, h, _first in cm.dshafts:
+        sh = model.shafts[h]
+        a, b = col[sh.between[0]], col[sh.between[1]]
+        for r in range(len(res.s)):
+            if res.rigid_body[r]:
+                continue
+            s = complex(res.s[r])
+            c, _c1, _c2, sg, _s1, _s2 = csig_complex(complex(-s * s * sh.inertia
+                                                             / sh.stiffness))
+            res.shaft_torques[r, h] = (sh.stiffness / sg * (res.shapes[r, b]
+                                                            - c * res.shapes[r, a])).real
+
+
 def result(model, rpm, count, fmax, representation, steps):
     """ModalResult of ``model`` with flexible blades (damped models: flexible_damped)."""
     if model.damped:
@@ -195,5 +235,9 @@ def result(model, rpm, count, fmax, representation, steps):
                                                    steps)
     diag["modes_total"] = len(s)
     diag["rotor"] = representation
-    return fs.build_result(model, rpm, s, shapes, rigid, names, count, fmax, diag,
-                           damped=False)
+    res = fs.build_result(model, rpm, s, shapes, rigid, names, count, fmax, diag,
+                          damped=False)
+    if any(sh.inertia > 0 for sh in model.shafts):
+        end_torques(model, fs.setup(model, rpm, representation, steps, distributed=True).cm,
+                    res)
+    return res

@@ -263,6 +263,9 @@ def sensitivity(model, rpm=0.0, params=None, rotor=None, count=None, fmax=None, 
 
     representation = choose_representation(model, rotor)
     check_blade_model(model, "flexible", representation)
+    from ._compile import refuse_distributed
+
+    refuse_distributed(model, "the TMM's flexible-blade sensitivities")
     if model.damped:
         raise RotortrainError(
             f"model '{model.name}' has dampers: the TMM's flexible-blade sensitivities are "

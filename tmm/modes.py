@@ -94,9 +94,7 @@ def solve(model, rpm=0.0, count=None, fmax=None, rotor=None, blades="rigid",
         representation = choose_representation(model, rotor)
         if check_blade_model(model, blades, representation) == "flexible":
             from .flexible import result
-            from ._compile import refuse_distributed
 
-            refuse_distributed(model, "the TMM with flexible blades")
             return result(model, rpm, count, fmax, representation, steps)
     elif blades not in (None, "rigid", "flexible"):
         from rotortrain.common.blade import check_blade_model

@@ -1,0 +1,103 @@
+"""Shafts with inertia with flexible blades (issue 16): the TMM's flexible-blade tree with the
+exact field transfer of a shaft with inertia (count with its Wittrick-Williams J0, shapes from
+its dynamic stiffness, first-end torques) against the FEM converged in both meshes, the
+massless limit, and the refusals of what the TMM does not take.
+
+FEM truth: Hermite blade elements converge as h^4 (tests/test_fem_beam.py), lumped-mass shaft
+elements as h^2 (tests/test_distributed_shafts.py); the errors add (separable leading terms),
+so from f(nb, ns), f(2 nb, ns), f(nb, 2 ns):
+f* = f(2 nb, ns) - (f(nb, ns) - f(2 nb, ns)) / 15 - (4 / 3) (f(nb, ns) - f(nb, 2 ns)).
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import rotortrain
+from rotortrain import fem, tmm
+from rotortrain.common import RotortrainError, with_parameters
+
+JS = 0.07875      # kg m^2: the interconnect shafts of examples/xv15_config1_interconnect.toml
+COUNT = 10
+
+
+def _model(scale=1.0, name="xv15_config1_table7"):
+    return with_parameters(rotortrain.load(name),
+                           {"KCG1.inertia": JS * scale, "KCG2.inertia": JS * scale})
+
+
+def _fem_converged(model, rpm, nb=32, ns=50):
+    f = {(b, s): fem.modes(model, rpm=rpm, count=COUNT, blades="flexible", elements=b,
+                           shaft_elements=s).frequencies_hz
+         for b, s in ((nb, ns), (2 * nb, ns), (nb, 2 * ns))}
+    base = f[(nb, ns)]
+    return f[(2 * nb, ns)] - (base - f[(2 * nb, ns)]) / 15.0 - 4.0 / 3.0 * (base - f[(nb, 2 * ns)])
+
+
+def test_tmm_flexible_equals_fem_converged_in_both_meshes():
+    """xv15_config1_table7 (two flexible rotors, collective) with inertia on its interconnect
+    shafts at 458 rpm: the first 10 modes (the shafts' own modes near 82 Hz and the
+    interconnect mode at 129 Hz among them) equal the doubly extrapolated FEM to 1e-7
+    (measured: 1.7e-8 worst at 0 and 458 rpm; the unextrapolated (32, 50) mesh is 5.6e-6
+    off)."""
+    model = _model()
+    res = tmm.modes(model, rpm=458.0, blades="flexible", count=COUNT)
+    assert res.diagnostics["certificate_ok"]
+    f = res.frequencies_hz
+    truth = _fem_converged(model, 458.0)
+    assert f[0] == 0.0 and truth[0] < 1e-6
+    np.testing.assert_allclose(f[1:], truth[1:], rtol=1e-7)
+    # the shafts with inertia move the modes (not a massless answer): the shafts' own pair
+    massless = tmm.modes(_model(0.0), rpm=458.0, blades="flexible", count=COUNT)
+    assert np.max(np.abs(f[1:8] / massless.frequencies_hz[1:8] - 1.0)) > 1e-3
+
+
+def test_tmm_flexible_shapes_and_torques_equal_fem():
+    """Shapes at the disks and the first-end torque of each shaft with inertia: TMM = FEM
+    (32 blade elements, 200 shaft elements) to its mesh error: 1e-5 of the largest entry
+    (measured 1.2e-6 shapes, 7.5e-7 torques)."""
+    model = _model()
+    a = tmm.modes(model, rpm=0.0, blades="flexible", count=6)
+    b = fem.modes(model, rpm=0.0, blades="flexible", count=6, elements=32, shaft_elements=200)
+    disks = list(model.disk_ids)
+    ia = [a.coordinates.index(d) for d in disks]
+    ib = [b.coordinates.index(d) for d in disks]
+    for r in range(1, 6):            # the elastic modes (0: the rigid rotation)
+        x, y = a.shapes[r, ia], b.shapes[r, ib]
+        sign = np.sign(x @ y)
+        np.testing.assert_allclose(x, sign * y, atol=1e-5 * np.max(np.abs(x)))
+        ta, tb = a.shaft_torques[r], b.shaft_torques[r]
+        scale = a.shapes[r, ia] @ a.shapes[r, ia] / (b.shapes[r, ib] @ a.shapes[r, ia])
+        np.testing.assert_allclose(ta, scale * tb, atol=1e-5 * np.max(np.abs(ta)))
+
+
+@pytest.mark.parametrize("rpm", [0.0, 458.0])
+def test_massless_limit_reproduces_the_flexible_results(rpm):
+    """inertia -> 0 (J x 1e-9): frequencies and torques of the massless flexible-blade TMM to
+    1e-10 (measured 4e-11, the first-order shift of J x 1e-9)."""
+    a = tmm.modes(_model(1e-9), rpm=rpm, blades="flexible", count=COUNT)
+    b = tmm.modes(rotortrain.load("xv15_config1_table7"), rpm=rpm, blades="flexible",
+                  count=COUNT)
+    np.testing.assert_allclose(a.frequencies_hz[1:], b.frequencies_hz[1:], rtol=1e-10)
+    scale = np.max(np.abs(b.shaft_torques))
+    np.testing.assert_allclose(a.shaft_torques, b.shaft_torques, atol=1e-10 * scale)
+
+
+def test_default_listing_adds_five_modes_per_shaft():
+    """count None, fmax None: the drive train's modes plus 5 lag modes per blade coordinate
+    plus 5 per shaft with inertia (as the FEM's default count)."""
+    res = tmm.modes(_model(), blades="flexible")
+    base = tmm.modes(rotortrain.load("xv15_config1_table7"), blades="flexible")
+    assert len(res.s) == len(base.s) + 2 * 5
+
+
+def test_what_is_not_taken_is_refused_naming_the_shaft():
+    """Damped flexible modes and flexible-blade sensitivities with shafts with inertia are
+    refused naming the shaft and field (never answered as if the shaft were massless)."""
+    model = _model()
+    damped = with_parameters(model, {"KCG1.damping": 1.0})
+    with pytest.raises(RotortrainError, match="shaft 'KCG1': field 'inertia'.*flexible"):
+        tmm.modes(damped, blades="flexible", count=4)
+    with pytest.raises(RotortrainError, match="shaft 'KCG1': field 'inertia'.*flexible-blade "
+                                              "sensitivities"):
+        tmm.sensitivity(model, blades="flexible", count=4)

@@ -91,10 +91,22 @@ def test_default_listing_adds_five_modes_per_shaft():
     assert len(res.s) == len(base.s) + 2 * 5
 
 
-def test_what_is_not_taken_is_refused_naming_the_shaft():
-    """Damped flexible modes and flexible-blade sensitivities with shafts with inertia are
-    refused naming the shaft and field (never answered as if the shaft were massless)."""
+def test_what_is_not_taken_is_refused_naming_the_shaft(tmp_path, capsys):
+    """Damped flexible modes, flexible-blade sensitivities and the flexible Campbell fast path
+    with shafts with inertia are refused naming the shaft and field, exit 2 (never answered
+    as if the shaft were massless)."""
+    import json
+
+    from rotortrain.cli import main
+    from rotortrain.common import model_to_dict
+
     model = _model()
+    path = tmp_path / "m.json"
+    path.write_text(json.dumps(model_to_dict(model)))
+    args = ["campbell", str(path), "--solver", "tmm", "--blades", "flexible", "--rpm",
+            "0:600:3", "--count", "4"]
+    assert main(args + ["--fast"]) == 2
+    assert "shaft 'KCG1': field 'inertia'" in capsys.readouterr().err
     damped = with_parameters(model, {"KCG1.damping": 1.0})
     with pytest.raises(RotortrainError, match="shaft 'KCG1': field 'inertia'.*flexible"):
         tmm.modes(damped, blades="flexible", count=4)

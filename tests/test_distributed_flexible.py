@@ -34,21 +34,22 @@ def _fem_converged(model, rpm, nb=32, ns=50):
     return f[(2 * nb, ns)] - (base - f[(2 * nb, ns)]) / 15.0 - 4.0 / 3.0 * (base - f[(nb, 2 * ns)])
 
 
-def test_tmm_flexible_equals_fem_converged_in_both_meshes():
+@pytest.mark.parametrize("rpm", [0.0, 458.0])
+def test_tmm_flexible_equals_fem_converged_in_both_meshes(rpm):
     """xv15_config1_table7 (two flexible rotors, collective) with inertia on its interconnect
-    shafts at 458 rpm: the first 10 modes (the shafts' own modes near 82 Hz and the
+    shafts at 0 and 458 rpm: the first 10 modes (the shafts' own modes near 82 Hz and the
     interconnect mode at 129 Hz among them) equal the doubly extrapolated FEM to 1e-7
     (measured: 1.7e-8 worst at 0 and 458 rpm; the unextrapolated (32, 50) mesh is 5.6e-6
     off)."""
     model = _model()
-    res = tmm.modes(model, rpm=458.0, blades="flexible", count=COUNT)
+    res = tmm.modes(model, rpm=rpm, blades="flexible", count=COUNT)
     assert res.diagnostics["certificate_ok"]
     f = res.frequencies_hz
-    truth = _fem_converged(model, 458.0)
+    truth = _fem_converged(model, rpm)
     assert f[0] == 0.0 and truth[0] < 1e-6
     np.testing.assert_allclose(f[1:], truth[1:], rtol=1e-7)
     # the shafts with inertia move the modes (not a massless answer): the shafts' own pair
-    massless = tmm.modes(_model(0.0), rpm=458.0, blades="flexible", count=COUNT)
+    massless = tmm.modes(_model(0.0), rpm=rpm, blades="flexible", count=COUNT)
     assert np.max(np.abs(f[1:8] / massless.frequencies_hz[1:8] - 1.0)) > 1e-3
 
 

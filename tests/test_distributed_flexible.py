@@ -93,9 +93,9 @@ def test_default_listing_adds_five_modes_per_shaft():
 
 
 def test_what_is_not_taken_is_refused_naming_the_shaft(tmp_path, capsys):
-    """Damped flexible modes, flexible-blade sensitivities and the flexible Campbell fast path
-    with shafts with inertia are refused naming the shaft and field, exit 2 (never answered
-    as if the shaft were massless)."""
+    """Damped flexible modes and flexible-blade sensitivities with shafts with inertia are
+    refused naming the shaft and field, exit 2 from the CLI (never answered as if the shaft
+    were massless)."""
     import json
 
     from rotortrain.cli import main
@@ -104,9 +104,9 @@ def test_what_is_not_taken_is_refused_naming_the_shaft(tmp_path, capsys):
     model = _model()
     path = tmp_path / "m.json"
     path.write_text(json.dumps(model_to_dict(model)))
-    args = ["campbell", str(path), "--solver", "tmm", "--blades", "flexible", "--rpm",
-            "0:600:3", "--count", "4"]
-    assert main(args + ["--fast"]) == 2
+    args = ["sensitivity", str(path), "--solver", "tmm", "--blades", "flexible", "--count",
+            "3"]
+    assert main(args) == 2
     assert "shaft 'KCG1': field 'inertia'" in capsys.readouterr().err
     damped = with_parameters(model, {"KCG1.damping": 1.0})
     with pytest.raises(RotortrainError, match="shaft 'KCG1': field 'inertia'.*flexible"):
@@ -114,3 +114,46 @@ def test_what_is_not_taken_is_refused_naming_the_shaft(tmp_path, capsys):
     with pytest.raises(RotortrainError, match="shaft 'KCG1': field 'inertia'.*flexible-blade "
                                               "sensitivities"):
         tmm.sensitivity(model, blades="flexible", count=4)
+
+
+def _grounded_mast(inertia=5.0):
+    """leadlag_validation with the engine at rest and inertia on the mast: a shaft with
+    inertia from the hub to a disk at rest (the DGROUND case of the TMM tree)."""
+    import dataclasses
+
+    m = rotortrain.load("leadlag_validation")
+    return dataclasses.replace(
+        m, disks=tuple(dataclasses.replace(d, grounded=True) if d.id == "engine" else d
+                       for d in m.disks),
+        shafts=tuple(dataclasses.replace(s, inertia=inertia) for s in m.shafts))
+
+
+def test_shaft_to_a_disk_at_rest_equals_fem():
+    """The hub on a mast with inertia to a grounded engine, flexible blades at 300 rpm: the
+    first 5 modes = the doubly extrapolated FEM (32/64 blade, 100/200 shaft elements) to 1e-7
+    (measured 1.7e-8; the (32, 100) mesh alone 1.6e-4 off; the 6th mode, 7.5e-8, is limited
+    by the blade extrapolation's next term)."""
+    model = _grounded_mast()
+    res = tmm.modes(model, rpm=300.0, blades="flexible", count=5)
+    assert res.diagnostics["certificate_ok"]
+    f = {(b, s): fem.modes(model, rpm=300.0, count=5, blades="flexible", elements=b,
+                           shaft_elements=s).frequencies_hz
+         for b, s in ((32, 100), (64, 100), (32, 200))}
+    base = f[(32, 100)]
+    truth = f[(64, 100)] - (base - f[(64, 100)]) / 15.0 - 4.0 / 3.0 * (base - f[(32, 200)])
+    np.testing.assert_allclose(res.frequencies_hz, truth, rtol=1e-7)
+
+
+def test_fast_sweep_equals_tmm_modes():
+    """tmm.flexible_frequencies (the Campbell --fast path) with shafts with inertia, both
+    between free disks and to a disk at rest: every point on the fast path, certified, equal
+    to tmm.modes to 1e-10 (measured 3e-14)."""
+    for model, count in ((_model(), COUNT), (_grounded_mast(), 8)):
+        grid = np.linspace(0.0, 600.0, 7)
+        f, info = tmm.flexible_frequencies(model, grid, count, info=True)
+        assert all(p == "fast" for p in info["path"]) and info["certified"].all()
+        for i in (0, 3, 6):
+            ref = tmm.modes(model, rpm=float(grid[i]), count=count,
+                            blades="flexible").frequencies_hz
+            np.testing.assert_allclose(f[i][1:], ref[1:], rtol=1e-10)
+            assert abs(f[i][0] - ref[0]) <= 1e-9 * max(ref[0], 1.0)

@@ -19,8 +19,9 @@ from rotortrain.common.numba_cache import njit
 
 from ._blade_algebra import NSLOTS, eliminate
 from ._blade_kernels import sweep
-from ._compile import DSHAFT
+from ._compile import DGROUND, DSHAFT
 from ._tree_kernels import shaft_j0, station_pivot
+from ._wave_kernels import field_real
 
 kernel = njit(cache=True, error_model="numpy")
 inner = njit(cache=True, error_model="numpy", no_cpython_wrapper=True,
@@ -34,13 +35,17 @@ def tree_count(lam, tree, acc):
     (gears as constraints); acc (nf) holds the terms already on each station's diagonal
     (blade impedances, N m/rad) and is consumed. A shaft with inertia (kinds DSHAFT /
     DGROUND) adds its Wittrick-Williams J0 (``shaft_j0``, as ``count_real``); logdet is then
-    that of the pole-free pivots."""
+    that of the pole-free pivots (e = d sig; a DGROUND adds log|sig|), an entire function
+    of sign (-1)^N."""
     n_all = 0
     logdet = 0.0
     for i in range(tree.kind.shape[0] - 1, -1, -1):
         d, pivot = station_pivot(tree, i, lam, acc)
         if tree.kind[i] >= DSHAFT:
             n_all += shaft_j0(tree, i, lam)
+            if tree.kind[i] == DGROUND:     # its determinant factor sig: the product entire
+                sg = field_real(tree.k_par[i], tree.m_par[i], lam)[3]
+                logdet += math.log(abs(sg)) if sg != 0.0 else -math.inf
         if pivot:
             if d < 0.0:
                 n_all += 1

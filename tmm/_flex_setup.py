@@ -58,8 +58,7 @@ class Setup:
 
 
 def setup(model, rpm, representation, steps, distributed=False,
-          what="the TMM with flexible blades (damped modes, the fast frequencies / Campbell "
-               "--fast path)"):
+          what="the TMM with flexible blades and dampers"):
     """Setup of an undamped model with flexible blades at ``rpm`` (rev/min). distributed:
     the caller takes shafts with inertia (kinds DSHAFT / DGROUND of ``_compile``: the count
     gains their J0, ``tree_matrix`` their exact dynamic stiffness); otherwise such a model is

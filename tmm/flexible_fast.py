@@ -97,7 +97,7 @@ class FlexibleSweep:
         rep = choose_representation(model, representation)
         check_blade_model(model, "flexible", rep)
         self.model, self.want, self.steps, self.rep = model, int(count), steps, rep
-        st = fs.setup(model, 0.0, rep, steps)
+        st = fs.setup(model, 0.0, rep, steps, distributed=True)   # shafts with inertia too
         self.st = st
         top = rpm_to_rad_s(float(rpm_max))
         self.lam_top = max(_upper_bound(model, st, self.want, top),

@@ -157,3 +157,15 @@ def test_fast_sweep_equals_tmm_modes():
                             blades="flexible").frequencies_hz
             np.testing.assert_allclose(f[i][1:], ref[1:], rtol=1e-10)
             assert abs(f[i][0] - ref[0]) <= 1e-9 * max(ref[0], 1.0)
+
+
+def test_torque_of_a_shaft_to_a_disk_at_rest_equals_fem():
+    """First-end torque k theta_hub / sig of the grounded mast (its first end the engine at
+    rest) and the hub angle: TMM = FEM (32 blade, 200 shaft elements) to its mesh error on
+    the first 4 modes at 300 rpm, 5e-4 torque, 1e-4 hub angle (measured 1.4e-4, 5.2e-5)."""
+    model = _grounded_mast()
+    a = tmm.modes(model, rpm=300.0, blades="flexible", count=4)
+    b = fem.modes(model, rpm=300.0, count=4, blades="flexible", elements=32, shaft_elements=200)
+    ha, hb = a.coordinates.index("hub"), b.coordinates.index("hub")
+    np.testing.assert_allclose(a.shapes[:, ha], b.shapes[:, hb], rtol=1e-4)
+    np.testing.assert_allclose(a.shaft_torques, b.shaft_torques, rtol=5e-4)

@@ -92,28 +92,23 @@ def test_default_listing_adds_five_modes_per_shaft():
     assert len(res.s) == len(base.s) + 2 * 5
 
 
-def test_what_is_not_taken_is_refused_naming_the_shaft(tmp_path, capsys):
-    """Damped flexible modes and flexible-blade sensitivities with shafts with inertia are
-    refused naming the shaft and field, exit 2 from the CLI (never answered as if the shaft
-    were massless)."""
+def test_damped_flexible_is_refused_naming_the_shaft(tmp_path, capsys):
+    """Damped flexible-blade modes with shafts with inertia are refused naming the shaft and
+    field, exit 2 from the CLI (never answered as if the shaft were massless)."""
     import json
 
     from rotortrain.cli import main
     from rotortrain.common import model_to_dict
 
-    model = _model()
-    path = tmp_path / "m.json"
-    path.write_text(json.dumps(model_to_dict(model)))
-    args = ["sensitivity", str(path), "--solver", "tmm", "--blades", "flexible", "--count",
-            "3"]
-    assert main(args) == 2
-    assert "shaft 'KCG1': field 'inertia'" in capsys.readouterr().err
-    damped = with_parameters(model, {"KCG1.damping": 1.0})
-    with pytest.raises(RotortrainError, match="shaft 'KCG1': field 'inertia'.*flexible"):
+    damped = with_parameters(_model(), {"KCG1.damping": 1.0})
+    with pytest.raises(RotortrainError, match="shaft 'KCG1': field 'inertia'.*flexible blades "
+                                              "and dampers"):
         tmm.modes(damped, blades="flexible", count=4)
-    with pytest.raises(RotortrainError, match="shaft 'KCG1': field 'inertia'.*flexible-blade "
-                                              "sensitivities"):
-        tmm.sensitivity(model, blades="flexible", count=4)
+    path = tmp_path / "m.json"
+    path.write_text(json.dumps(model_to_dict(damped)))
+    assert main(["modes", str(path), "--solver", "tmm", "--blades", "flexible",
+                 "--count", "3"]) == 2
+    assert "shaft 'KCG1': field 'inertia'" in capsys.readouterr().err
 
 
 def _grounded_mast(inertia=5.0):
@@ -169,3 +164,29 @@ def test_torque_of_a_shaft_to_a_disk_at_rest_equals_fem():
     ha, hb = a.coordinates.index("hub"), b.coordinates.index("hub")
     np.testing.assert_allclose(a.shapes[:, ha], b.shapes[:, hb], rtol=1e-4)
     np.testing.assert_allclose(a.shaft_torques, b.shaft_torques, rtol=5e-4)
+
+
+@pytest.mark.parametrize("which", ["interconnect", "grounded_mast"])
+def test_flexible_sensitivity_equals_central_differences(which):
+    """tmm.sensitivity(..., blades='flexible') with shafts with inertia (the Rayleigh quotient
+    with the shaft's exact wave shape, ``flexible_sensitivity._wave_forms``): SHAFT.inertia,
+    SHAFT.stiffness and neighbouring disks' inertia = central differences of the TMM's own
+    roots (fourth-order central differences, step 1e-3 relative) to 1e-6 of each key's
+    largest derivative over the first 6 modes (measured 8.6e-8)."""
+    from rotortrain.common.parameters import parameter_value
+
+    if which == "interconnect":
+        model, rpm, keys = _model(), 458.0, ["KCG1.inertia", "KCG1.stiffness", "PG1.inertia"]
+    else:
+        model, rpm, keys = _grounded_mast(), 300.0, ["mast.inertia", "mast.stiffness",
+                                                     "hub.inertia"]
+    res = tmm.sensitivity(model, rpm=rpm, blades="flexible", count=6, params=keys)
+    names = list(res.sensitivity_parameters)
+    for key in keys:
+        v = parameter_value(model, key, rpm)
+        h = 1e-3 * v
+        w = [tmm.modes(with_parameters(model, {key: v + d * h}), rpm=rpm, blades="flexible",
+                       count=6).s.imag for d in (2, 1, -1, -2)]
+        cd = (8.0 * (w[1] - w[2]) - (w[0] - w[3])) / (12.0 * h)
+        got = res.ds[:, names.index(key)].imag
+        assert np.max(np.abs(got - cd)) <= 1e-6 * np.max(np.abs(cd)), key

@@ -155,8 +155,8 @@ def refuse_distributed(model, what):
             raise RotortrainError(
                 f"shaft '{s.id}': field 'inertia': shafts with inertia are not available in "
                 f"{what} (the TMM takes them in tmm.modes, damped too, and tmm.sensitivity, "
-                "with rigid blades, and undamped with flexible blades in tmm.modes and "
-                "tmm.flexible_frequencies; use "
+                "with rigid blades, and undamped with flexible blades in tmm.modes, "
+                "tmm.flexible_frequencies and tmm.sensitivity; use "
                 "--solver fem for the rest)")
 
 

@@ -19,6 +19,10 @@ the hub angle times the blade's response to a unit hub rotation. Keys as in FEM:
 and ``ROTOR.V1..Vn`` ('collective') or ``ROTOR.bladeI.VJ`` ('blades'), V in m at each
 segment end, L-infinity normalised over all entries.
 
+Shafts with inertia (kinds DSHAFT / DGROUND of ``_compile``): the count adds their
+Wittrick-Williams J0, D(lam) their exact dynamic stiffness, torques at the first end
+(``end_torques``); a root at a clamped-clamped frequency of such a shaft is refused.
+
 Undamped here; a model with acting dampers (blade root lag dampers of hinged roots, disk or
 shaft dampers) is dispatched by :func:`result` to :mod:`rotortrain.tmm.flexible_damped`
 (complex roots). Setup, count and the condensed tree matrix: :mod:`rotortrain.tmm._flex_setup`.

@@ -16,7 +16,9 @@ P(x) = Omega^2 int_x^R m x' dx', make lam = U / T stationary, so at fixed shape
 with, per blade: dU/dEI_s = int_s V''^2; dU/dm_s = Omega^2 int_{x < b_s} (b_s^2 -
 max(x, a_s)^2)/2 V'^2 dx - Omega^2 int_s V^2 (the axial force inboard of the segment, and
 spin softening), dT/dm_s = int_s W^2; dU/dOmega = 2 Omega int (P/Omega^2) V'^2 - m V^2;
-dU/dk_xi = V'(e)^2 (hinged). Drive train: dT/dJ_d = theta_d^2, dU/dk = dtheta^2, and a gear
+dU/dk_xi = V'(e)^2 (hinged). Drive train: dT/dJ_d = theta_d^2, dU/dk = dtheta^2 (a shaft
+with inertia J: U = k int theta'^2, T = J int theta^2 over its exact wave shape between the
+end angles, ``_wave_forms``; dU/dk, dT/dJ those integrals), and a gear
 ratio n (angle of between[1] = n x angle of between[0]) scales the whole second side of the
 gear: d lam/dn = (2/n)(U_2 - lam T_2) / T (U_2, T_2 that side's energies, its blades
 included). Dampers on these real modes: ds/dc = -D / (2 T), D the dissipation form
@@ -178,13 +180,46 @@ def _blade_forms(bl, fa, fb, omega, weight):
             "mt": weight * d_mt, "om": weight * d_om, "rs": weight * rs}
 
 
-def _forms(model, A, B, blades, representation, omega, keys, sides):
-    """T(A, B) and, per key, (dU - lam-free parts): returns (T, {key: (dU, dT, dC)})."""
+_GL_X, _GL_W = np.polynomial.legendre.leggauss(64)
+_GL_X, _GL_W = 0.5 * (_GL_X + 1.0), 0.5 * _GL_W       # on [0, 1]
+
+
+def _wave_forms(shaft, lam, a, b):
+    """(int theta_A theta_B, int theta_A' theta_B') over xi = x / L in [0, 1] of a shaft with
+    inertia in the modes A, B at lam (rad^2/s^2), end angles a = (theta_A(0), theta_A(1)),
+    b likewise: the exact wave shapes theta = (th0 sin(beta (1 - xi)) + th1 sin(beta xi)) /
+    sin(beta), beta = sqrt(lam J / k) (lam < 0: sinh), by 64-point Gauss-Legendre (exact to
+    rounding for beta up to ~60). The energies (x2) are k x the second and J x the first."""
+    beta = np.sqrt(complex(lam * shaft.inertia / shaft.stiffness))
+    x = _GL_X
+    if abs(beta) < 1e-8:
+        s1, s2 = 1.0 - x, x
+        d1, d2 = -np.ones_like(x), np.ones_like(x)
+    else:
+        sb = np.sin(beta)
+        s1, s2 = np.sin(beta * (1.0 - x)) / sb, np.sin(beta * x) / sb
+        d1, d2 = -beta * np.cos(beta * (1.0 - x)) / sb, beta * np.cos(beta * x) / sb
+    ta, tb = a[0] * s1 + a[1] * s2, b[0] * s1 + b[1] * s2
+    ga, gb = a[0] * d1 + a[1] * d2, b[0] * d1 + b[1] * d2
+    return float(np.sum(_GL_W * ta * tb).real), float(np.sum(_GL_W * ga * gb).real)
+
+
+def _forms(model, A, B, blades, representation, omega, keys, sides, lam=0.0):
+    """T(A, B) and, per key, (dU - lam-free parts): returns (T, {key: (dU, dT, dC)}). A shaft
+    with inertia (at the modes' lam, rad^2/s^2): its exact wave shape between the end angles
+    (``_wave_forms``), U = k int theta'^2, T = J int theta^2 (dimensionless xi)."""
     th_a, th_b = A.theta, B.theta
     T_dt = sum(d.inertia * th_a[d.id] * th_b[d.id] for d in model.disks)
     links = springs(model)         # shafts, then elastic meshes: twist w theta_b - theta_a
     twist = {s.id: ((s.weight * th_a[s.between[1]] - th_a[s.between[0]]) *
                     (s.weight * th_b[s.between[1]] - th_b[s.between[0]])) for s in links}
+    wave_t = {}
+    for sh in model.shafts:
+        if sh.inertia > 0:
+            e0, e1 = sh.between
+            wave_t[sh.id], twist[sh.id] = _wave_forms(sh, lam, (th_a[e0], th_a[e1]),
+                                                      (th_b[e0], th_b[e1]))
+    T_dt += sum(sh.inertia * wave_t[sh.id] for sh in model.shafts if sh.inertia > 0)
     U_dt = sum(s.stiffness * twist[s.id] for s in links)
     rotor_forms = []
     for r, bl, fa_list, fb_list in zip(model.rotors, blades, A.blades, B.blades):
@@ -216,6 +251,8 @@ def _forms(model, A, B, blades, representation, omega, keys, sides):
         elif any(s.id == eid for s in model.shafts):
             if field == "stiffness":
                 dU = twist[eid]
+            elif field == "inertia":
+                dT = wave_t[eid]
             else:
                 dC = twist[eid]
         elif any(g.id == eid and g.elastic for g in model.gears):
@@ -234,6 +271,8 @@ def _forms(model, A, B, blades, representation, omega, keys, sides):
             side = sides[eid]
             U2 = sum(s.stiffness * twist[s.id] for s in links if s.between[0] in side)
             T2 = sum(d.inertia * th_a[d.id] * th_b[d.id] for d in model.disks if d.id in side)
+            T2 += sum(sh.inertia * wave_t[sh.id] for sh in model.shafts
+                      if sh.inertia > 0 and sh.between[0] in side)
             for r, f in zip(model.rotors, rotor_forms):
                 if r.hub in side:
                     U2 += f["U"]
@@ -263,9 +302,6 @@ def sensitivity(model, rpm=0.0, params=None, rotor=None, count=None, fmax=None, 
 
     representation = choose_representation(model, rotor)
     check_blade_model(model, "flexible", representation)
-    from ._compile import refuse_distributed
-
-    refuse_distributed(model, "the TMM's flexible-blade sensitivities")
     if model.damped:
         raise RotortrainError(
             f"model '{model.name}' has dampers: the TMM's flexible-blade sensitivities are "
@@ -310,7 +346,7 @@ def sensitivity(model, rpm=0.0, params=None, rotor=None, count=None, fmax=None, 
         for a in range(n):
             for b in range(a, n):
                 T, parts = _forms(model, fields[group[a]], fields[group[b]], blades,
-                                  representation, omega, keys, sides)
+                                  representation, omega, keys, sides, lam)
                 Tm[a, b] = Tm[b, a] = T
                 for k, (dU, dT, dC) in parts.items():
                     P[k][a, b] = P[k][b, a] = dU - lam * dT

@@ -16,7 +16,7 @@ import math
 import numpy as np
 from rotortrain.common.numba_cache import njit
 
-from ._compile import SHAFT, FlatDamping
+from ._compile import DSHAFT, SHAFT, FlatDamping
 from ._root_kernels import (CERT, LAGUERRE, NO_RIGHT_STEPS, RIGHT_STEPS, laguerre_search,
                             scratch_size, search_views)
 from ._shape_kernels import eigenvectors, real_rows
@@ -254,14 +254,16 @@ def frequencies_scratch(n_dof, n_zero, nf):
 def lam_guesses(tree):
     """Rough bounds (lam_lo, lam_hi) of the spectrum, rad^2/s^2, from the arrays alone (the
     search checks them with the count): the squares of ``_compile._omega_guesses`` without
-    the blade term (the fast path has no rotors)."""
+    the blade term (the fast path has no rotors); a shaft with inertia counts its stiffness
+    and half its inertia on each end, as there."""
     nf = tree.kind.shape[0]
     k_min, k_max = math.inf, 0.0
     scale = 1.0
     j_total = 0.0
     j_min = math.inf
     for i in range(nf):
-        k = tree.k_par[i] if tree.kind[i] == SHAFT else 0.0
+        kd = tree.kind[i]
+        k = tree.k_par[i] if kd == SHAFT or kd >= DSHAFT else 0.0
         for v in (k, tree.k_ground[i]):
             if v > 0.0:
                 k_min = min(k_min, v)
@@ -271,6 +273,9 @@ def lam_guesses(tree):
         j_total += tree.inertia[i]
         if tree.inertia[i] > 0.0:                 # (the massless station of an elastic mesh)
             j_min = min(j_min, tree.inertia[i])
+        if kd >= DSHAFT and tree.m_par[i] > 0.0:  # a shaft with inertia: half on each end
+            j_total += tree.m_par[i]
+            j_min = min(j_min, 0.5 * tree.m_par[i])
     if k_max == 0.0:
         return 1.0, 4.0
     lo = k_min / (j_total * scale * scale)

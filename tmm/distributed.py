@@ -30,23 +30,50 @@ def undamped_plan(model, cm, count, fmax):
             f"shaft '{first.id}': field 'inertia': gyroscopic ('mbc' at rpm > 0) models, and "
             "damped ones with a blade without lag stiffness, with shafts with inertia are not "
             "available in the TMM back-end (use --solver fem)")
-    n_dof = cm.n_dof
-    if count is not None:
-        want = int(count)
-        n_dof = max(n_dof, want)
-    elif fmax is not None:
-        from ._tree_kernels import count_real
-
-        lam = (2.0 * np.pi * float(fmax) * (1.0 + 1e-12)) ** 2
-        below = count_real(cm.tree, min(lam, 1e300), np.zeros(len(cm.tree.kind)),
-                           np.zeros(len(cm.tree.tops)))[0] + cm.n_rigid
-        n_dof = max(n_dof, int(below) + 1)
-        want = n_dof
-    else:
-        want = n_dof
+    want = listing_size(model, cm, count, fmax)
     if fmax is None:
         check_listing(want, len(cm.names), "tmm.modes")
-    return cm._replace(n_dof=n_dof), want
+    return cm._replace(n_dof=max(cm.n_dof, want)), want
+
+
+def listing_size(model, cm, count, fmax):
+    """Entries to compute for a model with shafts with inertia (an infinite spectrum): count
+    given: count; fmax given: the nominal size ``cm.n_dof`` or, when more roots lie below
+    fmax (the count at fmax, the rigid-body mode included), that number + 1; neither: the
+    nominal size (one per degree of freedom of the disks + ``DISTRIBUTED_MODES`` per shaft
+    with inertia). Shared by ``tmm.modes`` and ``tmm.frequencies`` / ``frequencies_grid``."""
+    if count is not None:
+        return _bounded(model, int(count), f"count {int(count)}")
+    if fmax is None:
+        return cm.n_dof
+    if not np.isfinite(fmax):
+        raise RotortrainError(
+            f"{_first(model)}: field 'inertia': fmax = {fmax!r} with a shaft with inertia (its "
+            "spectrum is infinite): give a finite fmax or count")
+    from ._tree_kernels import count_real
+
+    lam = (2.0 * np.pi * float(fmax) * (1.0 + 1e-12)) ** 2
+    below = count_real(cm.tree, min(lam, 1e300), np.zeros(len(cm.tree.kind)),
+                       np.zeros(len(cm.tree.tops)))[0] + cm.n_rigid
+    return _bounded(model, max(cm.n_dof, int(min(below, 1e18)) + 1),
+                    f"fmax {float(fmax):g} Hz ({int(min(below, 1e18))} roots below it)")
+
+
+MAX_ROOTS = 100_000      # roots in one listing of a model with shafts with inertia
+
+
+def _first(model):
+    return next(f"shaft '{s.id}'" for s in model.shafts if s.inertia > 0)
+
+
+def _bounded(model, n, what):
+    """n, or RotortrainError when n > MAX_ROOTS (the spectrum of a shaft with inertia is
+    infinite: a listing is bounded by the request, and the request by MAX_ROOTS)."""
+    if n > MAX_ROOTS:
+        raise RotortrainError(
+            f"{_first(model)}: field 'inertia': {what} asks for {n} roots of a model with shafts "
+            f"with inertia; the TMM lists at most {MAX_ROOTS} (give a lower count or fmax)")
+    return n
 
 
 NEWTON_STEPS = 60

@@ -24,6 +24,7 @@ from . import _coldstart
 from ._compile import compile_model
 
 _ATTR = "_rotortrain_tmm_fast"
+_ATTR_D = "_rotortrain_tmm_fast_distributed"   # models with shafts with inertia
 _TWO_PI = 2.0 * math.pi
 
 
@@ -65,18 +66,69 @@ def _refuse(model):
 
 
 def compiled(model) -> _Compiled:
-    """The cached solve state of ``model`` (built on first use)."""
-    c = model.__dict__.get(_ATTR)
+    """The cached solve state of ``model`` (built on first use). A model with shafts with
+    inertia is kept under its own attribute (``_ATTR_D``), never under ``_ATTR``: the lumped
+    hot path of ``frequencies`` reads ``_ATTR`` and sizes the listing by ``n_dof``, which
+    for an infinite spectrum is the nominal size only (see ``_distributed``)."""
+    c = model.__dict__.get(_ATTR) or model.__dict__.get(_ATTR_D)
     if c is None:
         _refuse(model)
         from ._undamped_kernels import frequencies_scratch, tree_frequencies
         _coldstart.notice(tree_frequencies)
 
-        cm = compile_model(model)
+        cm = compile_model(model, distributed=True)
         c = _Compiled(cm, tree_frequencies, frequencies_scratch)
         c.kernel = _entry(tree_frequencies, c)
-        object.__setattr__(model, _ATTR, c)
+        object.__setattr__(model, _ATTR_D if cm.distributed else _ATTR, c)
     return c
+
+
+def has_inertia(model):
+    """True when a shaft of ``model`` has inertia (an infinite spectrum)."""
+    return any(s.inertia > 0 for s in model.shafts)
+
+
+def sized(model, c, count, fmax):
+    """(solve state, entries) for a model with shafts with inertia: the spectrum is
+    infinite, so the listing follows ``tmm.distributed.listing_size`` (count: count entries;
+    fmax: every root below it, counted first; neither: the nominal size ``c.n_dof``), on a
+    scratch sized for it (the cached one when it is large enough)."""
+    from .distributed import listing_size
+
+    cm = compile_model(model, distributed=True)
+    n = listing_size(model, cm, count, fmax)
+    if n <= c.n_dof:
+        return c, n
+    from ._undamped_kernels import frequencies_scratch
+
+    big = _Compiled(cm._replace(n_dof=n), c.kernel, frequencies_scratch)
+    big.kernel = c.kernel
+    return big, n
+
+
+def _distributed(model, rpm, count, fmax):
+    """``frequencies`` of a model with shafts with inertia (the same kernel; the listing
+    sized by ``sized``); the statistics land in the cached state for ``evaluations``."""
+    c = compiled(model)
+    check_rpm(rpm)
+    check_selection(count, fmax)
+    run, n = sized(model, c, count, fmax)
+    out = np.empty(n)
+    cap = -1.0
+    if count is None and fmax is not None and math.isfinite(fmax):
+        w_cap = _TWO_PI * fmax * (1.0 + 1e-12)
+        cap = w_cap * w_cap
+    found = run.kernel(run.ints, run.flts, run.scr, out, cap)
+    c.scr[2:6] = run.scr[2:6]
+    if c.scr[5]:
+        _uncertified(model, c)
+    if cap > 0.0:
+        out = out[:found]
+        return out[out <= fmax * (1.0 + 1e-12)]
+    if found != n:
+        raise RotortrainError(f"{model.name}: tmm.frequencies: {found} of {n} frequencies "
+                              "found; no result given (use tmm.modes or the FEM)")
+    return out
 
 
 def frequencies(model, rpm=0.0, count=None, fmax=None) -> np.ndarray:
@@ -91,6 +143,8 @@ def frequencies(model, rpm=0.0, count=None, fmax=None) -> np.ndarray:
     """
     c = model.__dict__.get(_ATTR)
     if c is None:
+        if has_inertia(model):
+            return _distributed(model, rpm, count, fmax)
         c = compiled(model)
     if rpm.__class__ is not float or rpm != 0.0:
         check_rpm(rpm)

@@ -44,14 +44,14 @@ _BLOCK_FLOATS = 1 << 23     # 64 MB of per-point arrays per kernel call (the exa
 
 def _point(model, key, value):
     """The packed arrays (ints, flts) of the per-point model."""
-    cm = compile_model(with_parameters(model, {key: float(value)}))
+    cm = compile_model(with_parameters(model, {key: float(value)}), distributed=True)
     return cm.ints, cm.flts
 
 
 def _edit(model, key, element, field, values):
     """(row, col, entry values per point) of the one flts entry the key changes, or None
     when it changes none (an element of a grounded group)."""
-    deps = compile_model(model).deps.get(key, [])
+    deps = compile_model(model, distributed=True).deps.get(key, [])
     if not deps:
         return None
     array, col, _ = deps[0]
@@ -59,12 +59,12 @@ def _edit(model, key, element, field, values):
     if array == "n_par":
         inverse = deps[0][2] != 1.0         # d(1 / ratio) / d ratio on the second side
         return row, col, 1.0 / values if inverse else values.copy()
-    if array in ("k_par", "inertia"):
+    if array in ("k_par", "inertia", "m_par"):     # (m_par: a shaft's inertia)
         if field == "mesh_stiffness":    # K referred to the parent: x 1 or x 1 / ratio^2
             return row, col, values * deps[0][2]
         return row, col, values.copy()
     # k_ground: the station's grounding shafts in file order, as _compile adds them
-    cm = compile_model(model)
+    cm = compile_model(model, distributed=True)
     acc = np.zeros(len(values))
     for s in model.shafts:
         for a2, c2, _ in cm.deps.get(f"{s.id}.stiffness", []):
@@ -157,6 +157,8 @@ def frequencies_grid(model, parameter, values, count=None, fmax=None, threads=No
     element, field, v = _check(model, parameter, values)
     check_selection(count, fmax)
     _check_threads(threads)
+    made = _arrays_edit(model, parameter, element, field, v, c)
+    n_dof = c.n_dof
     if count is not None:
         width, lam_cap = min(int(count), c.n_dof), -1.0
     elif fmax is None or not math.isfinite(fmax):
@@ -164,13 +166,14 @@ def frequencies_grid(model, parameter, values, count=None, fmax=None, threads=No
     else:
         w_cap = _TWO_PI * fmax * (1.0 + 1e-12)
         width, lam_cap = c.n_dof, w_cap * w_cap     # inf past 1e154 Hz (no OverflowError)
+    if fast.has_inertia(model):         # an infinite spectrum: sized as tmm.frequencies
+        width = n_dof = _distributed_width(model, parameter, v, made, c, count, fmax)
     out = np.full((len(v), width), np.nan)
     found = np.zeros(len(v), np.int64)
     work = np.zeros((len(v), 4))
-    made = _arrays_edit(model, parameter, element, field, v, c)
     if made is not None:                # one call for the whole grid
         flts, rows, cols, vals = made
-        _run(c, flts, rows, cols, vals, out, found, work, lam_cap, threads)
+        _run(c, flts, rows, cols, vals, out, found, work, lam_cap, threads, n_dof)
     else:                               # full arrays per point: one call per block of
         none = np.zeros(0, np.int64)    # at most _BLOCK_FLOATS floats of arrays
         step = max(1, _BLOCK_FLOATS // max(1, c.flts.size))
@@ -178,7 +181,7 @@ def frequencies_grid(model, parameter, values, count=None, fmax=None, threads=No
             b = min(a + step, len(v))
             flts = _arrays_exact(model, parameter, v[a:b], c)
             _run(c, flts, none, none, np.zeros((b - a, 0)), out[a:b], found[a:b], work[a:b],
-                 lam_cap, threads)
+                 lam_cap, threads, n_dof)
     if np.any(work[:, 3] > 0):
         bad = int(np.flatnonzero(work[:, 3] > 0)[0])
         raise RotortrainError(f"tmm.frequencies_grid: {parameter} = {v[bad]!r}: a root "
@@ -204,7 +207,29 @@ def _check_threads(threads):
                               f"1..{limit} (NUMBA_NUM_THREADS; got {threads!r})")
 
 
-def _run(c, flts, rows, cols, vals, out, found, work, lam_cap, threads):
+def _distributed_width(model, parameter, v, made, c, count, fmax):
+    """Entries per point for a model with shafts with inertia: ``distributed.listing_size``
+    of every point (count: count; fmax: the most roots below fmax over the points, + 1;
+    neither: the nominal size), as ``tmm.frequencies`` sizes each point's listing."""
+    from ._compile import views
+    from .distributed import listing_size
+
+    cm = compile_model(model, distributed=True)
+    if count is not None or fmax is None:
+        return listing_size(model, cm, count, fmax)
+    width = cm.n_dof
+    for p in range(len(v)):
+        if made is not None:
+            f = made[0][0].copy()
+            f[made[1], made[2]] = made[3][p]
+        else:
+            f = _point(model, parameter, v[p])[1]
+        tree = views(cm.ints, f)[0]
+        width = max(width, listing_size(model, cm._replace(flts=f, tree=tree), None, fmax))
+    return width
+
+
+def _run(c, flts, rows, cols, vals, out, found, work, lam_cap, threads, n_dof):
     import numba
 
     from ._grid_kernels import solve_grid
@@ -215,6 +240,6 @@ def _run(c, flts, rows, cols, vals, out, found, work, lam_cap, threads):
         numba.set_num_threads(threads)
     try:
         solve_grid(c.ints, np.ascontiguousarray(flts), rows, cols, np.ascontiguousarray(vals),
-                   c.n_dof, c.n_rigid, out, found, work, lam_cap)
+                   n_dof, c.n_rigid, out, found, work, lam_cap)
     finally:
         numba.set_num_threads(before)

@@ -20,11 +20,8 @@ from rotortrain.report import format_zeta
 def roots_report(model, fmax=None, rpm=0.0, rotor=None) -> dict:
     """JSON-ready report: the TMM diagnostics, the modes and the poles (Hz) at ``rpm``
     (rev/min, every rotor) in the rotor representation ``rotor`` (None: the default)."""
-    from rotortrain.tmm._compile import refuse_distributed
     from rotortrain.tmm.modes import solve
 
-    refuse_distributed(model, "rotortrain roots (the search report of lumped trees; "
-                              "tmm.modes certifies such models itself)")
     result = solve(model, rpm=rpm, fmax=fmax, rotor=rotor)   # unchecked: a failure is shown
     diag = result.diagnostics
     report = {"model": model.name, "solver": "tmm", "rpm": float(rpm) + 0.0,
@@ -92,11 +89,18 @@ def roots_table(report) -> str:
             lines.append(f"{i:>3}  {re:13.6g}  {im:13.6g}  {im / (2 * math.pi):11.6f}  "
                          f"{format_zeta(zeta, 8, 5)}  {c['multiplicity']:>4}  {c['winding']:>7}  "
                          f"{c['radius']:.3g}")
-        lines.append(f"function evaluations {d['function_evaluations']} (undamped skeleton "
-                     f"{d['undamped_skeleton_evaluations']}); Aberth sweeps {d['aberth_sweeps']}"
-                     f" (converged: {'yes' if d['aberth_converged'] else 'NO'}); roots at s = 0: "
-                     f"{d['roots_at_zero']['winding']} of {d['roots_at_zero']['expected']}; "
-                     f"degree {d['degree']['winding_total']} of {d['degree']['expected']}")
+        if "newton_steps" in d:        # shafts with inertia: Newton from the undamped roots
+            w = d["winding_total"]
+            lines.append(f"Newton steps {d['newton_steps']} (max relative correction "
+                         f"{d['max_relative_correction']:.2g}); winding around all roots "
+                         f"{w['winding']} of {w['expected']} (radius {w['radius']:.6g} 1/s)")
+        else:
+            lines.append(f"function evaluations {d['function_evaluations']} (undamped skeleton "
+                         f"{d['undamped_skeleton_evaluations']}); Aberth sweeps "
+                         f"{d['aberth_sweeps']} (converged: "
+                         f"{'yes' if d['aberth_converged'] else 'NO'}); roots at s = 0: "
+                         f"{d['roots_at_zero']['winding']} of {d['roots_at_zero']['expected']};"
+                         f" degree {d['degree']['winding_total']} of {d['degree']['expected']}")
     else:
         lines.append(f"{'#':>3}  {'f [Hz]':>14}  mult  {'method':<15}  evals  "
                      f"{'bracket [Hz]':<29}  expected  found")

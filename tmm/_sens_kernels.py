@@ -14,7 +14,7 @@ from rotortrain.common.numba_cache import njit
 from ._compile import BLADE, DGROUND, DSHAFT, GEAR, SHAFT
 from ._cyclic_kernels import pair_partials
 from ._tree_kernels import GUARD, local_impedance
-from ._wave_kernels import ground_term_tangent, shaft_step_tangent
+from ._wave_kernels import field_tangent
 
 
 kernel = njit(cache=True, error_model="numpy")   # x/0 gives inf/nan, guarded where it matters
@@ -49,24 +49,16 @@ def log_derivatives(tree, damp, D, key, s, z, zs, zp):
             z[p] += n * n * z[i]
             zs[p] += n * n * zs[i]
             zp[p] += n * n * zp[i] + 2.0 * n * dn * z[i]
-        elif kd == DSHAFT:       # shaft with inertia: the pole-free pivot e (_wave_kernels)
-            e, e_s, e_p, q, q_s, q_p = shaft_step_tangent(
-                tree.k_par[i], damp.c_par[i], tree.m_par[i], s, z[i], zs[i], zp[i],
-                D[T_KPAR, key, i], D[T_CPAR, key, i], D[T_M, key, i])
-            lds += e_s / e
-            ldp += e_p / e
+        elif kd >= DSHAFT:       # shaft with inertia: its factor f, the pole-free pivot e
+            #                      (DSHAFT) or sig (DGROUND), and what it passes up
+            f, f_s, f_p, q, q_s, q_p = field_tangent(
+                kd == DGROUND, tree.k_par[i], damp.c_par[i], tree.m_par[i], s, z[i], zs[i],
+                zp[i], D[T_KPAR, key, i], D[T_CPAR, key, i], D[T_M, key, i])
+            lds += f_s / f
+            ldp += f_p / f
             z[p] += q
             zs[p] += q_s
             zp[p] += q_p
-        elif kd == DGROUND:
-            a, a_s, a_p, sg, sg_s, sg_p = ground_term_tangent(
-                tree.k_par[i], damp.c_par[i], tree.m_par[i], s, D[T_KPAR, key, i],
-                D[T_CPAR, key, i], D[T_M, key, i])
-            lds += sg_s / sg
-            ldp += sg_p / sg
-            z[p] += a
-            zs[p] += a_s
-            zp[p] += a_p
         elif kd == SHAFT:
             c = damp.c_par[i]
             kap = tree.k_par[i] + s * c

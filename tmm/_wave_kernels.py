@@ -207,3 +207,16 @@ def ground_term_tangent(k, cd, J, s, kp, cdp, Jp):
     a_s = (kap_s * c + kap * c1 * u_s - a * sg_s) / sg
     a_p = (kap_p * c + kap * c1 * u_p - a * sg_p) / sg
     return a, a_s, a_p, sg, sg_s, sg_p
+
+
+@kernel
+def field_tangent(ground, k, cd, J, s, z, zs, zp, kp, cdp, Jp):
+    """(f, f_s, f_p, q, q_s, q_p) of the shaft with inertia above a station, for the
+    forward-mode sensitivities: its determinant factor f and the impedance q it passes to
+    the parent, each with d/ds and d/dp. ground False (DSHAFT): ``shaft_step_tangent``, f =
+    e; ground True (DGROUND, to a disk at rest; z unused): ``ground_term_tangent``, f = sig,
+    q = kappa c / sig."""
+    if ground:
+        a, a_s, a_p, sg, sg_s, sg_p = ground_term_tangent(k, cd, J, s, kp, cdp, Jp)
+        return sg, sg_s, sg_p, a, a_s, a_p
+    return shaft_step_tangent(k, cd, J, s, z, zs, zp, kp, cdp, Jp)

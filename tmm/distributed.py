@@ -17,6 +17,7 @@ from rotortrain.common import RotortrainError
 from rotortrain.common.results import check_listing
 
 from ._compile import BLADE, DGROUND, DSHAFT, GEAR, SHAFT
+from ._diagnostics import conditioning
 from ._wave_kernels import csig_complex
 
 
@@ -132,13 +133,13 @@ def damped_modes(model, cm, rpm, want, count, fmax):
     from ._cyclic_kernels import blade_roots
     from ._shape_kernels import eigenvectors
     from ._tree_kernels import winding
-    from .modes import _BIG, _Rows, _n_zero_modes, _result, _rigid_row, _run_undamped
+    from ._driver import BIG, Rows, modal_result, n_zero_modes, rigid_row, run_undamped
 
     nf = len(cm.tree.kind)
-    n_zero = _n_zero_modes(cm)
+    n_zero = n_zero_modes(cm)
     n_dof = max(cm.n_dof, want + 1)
     # the undamped skeleton by the one undamped entry (every root shaped, station vectors)
-    und = _run_undamped(model, cm._replace(n_dof=n_dof), want + 1, -1.0, _BIG, None)
+    und = run_undamped(model, cm._replace(n_dof=n_dof), want + 1, -1.0, BIG, None)
     table, vec0 = und[3], und[8]
     roots, mult = table[:, 0], table[:, 1].astype(np.int64)
     omega = np.repeat(roots, mult)
@@ -180,8 +181,8 @@ def damped_modes(model, cm, rpm, want, count, fmax):
         radius = 1.5 * float(np.max(np.abs(found), initial=1.0))
     total = winding(cm.tree, cm.damping, 0j, radius, max(4096, 512 * inside), z, dz)
     ok &= total == inside
-    rows = _Rows(cm, cm.n_rigid + len(found), complex)
-    _rigid_row(model, cm, rows, True)
+    rows = Rows(cm, cm.n_rigid + len(found), complex)
+    rigid_row(model, cm, rows, True)
     vec = np.zeros((nf, len(found)), complex)
     res = np.zeros(len(found))
     for j, c in enumerate(found):
@@ -191,12 +192,14 @@ def damped_modes(model, cm, rpm, want, count, fmax):
                       "(modal-damping predictor), Newton on det D(s) in pole-free Riccati "
                       "form, winding certificate per root and around all of them",
             "dof": cm.n_dof, "rigid_body_modes": cm.n_rigid,
+            "free_components": int(len(cm.tree.tops)),
+            "conditioning": conditioning(cm, np.abs(found)),
             "newton_steps": steps, "max_relative_correction": worst,
             "winding_certificate": certificate,
             "winding_total": {"radius": radius, "expected": inside, "winding": int(total)},
             "certificate_ok": bool(ok),
             "max_relative_residual": float(np.max(res)) if len(res) else 0.0}
-    out = _result(model, cm, rpm, rows, count if count is not None else want, fmax, diag)
+    out = modal_result(model, cm, rpm, rows, count if count is not None else want, fmax, diag)
     end_torques(cm, out.s, out.shapes, out.shaft_torques)
     out.shaft_torques[out.rigid_body] = 0.0
     return out

@@ -21,23 +21,19 @@ import math
 
 import numpy as np
 
-from rotortrain.common import ModalResult, RotortrainError, rigid_body_shape
+from rotortrain.common import ModalResult, RotortrainError
 from rotortrain.common.shapes import shape_options
-from rotortrain.common.results import (MAX_SHAPE_ENTRIES, check_listing, check_rpm,
-                                       check_selection, linf_normalise)
+from rotortrain.common.results import check_listing, check_rpm, check_selection
 
-from . import _coldstart
 from ._compile import compile_model
+from ._driver import BIG, Rows, modal_result, n_zero_modes, plan_of, rigid_row, run_undamped
 from .slow_shapes import balance_shapes
-from ._diagnostics import (check_certificate, conditioning, project_passive,
-                           static_conditioning)
+from ._diagnostics import check_certificate, conditioning, project_passive
 
-RTOL_BISECT = 1e-13     # count bisection stops at this relative width (pole on a zero, m > 1)
 MAX_SWEEPS = 500        # Aberth sweeps (damped)
 _TWO_PI = 2.0 * math.pi
-_BIG = 1 << 62          # "no count"
 # per-root method codes of the kernel: a simple root polished by Laguerre, a cluster (m > 1)
-# bisected on the count to RTOL_BISECT
+# bisected on the count to _driver.RTOL_BISECT
 _METHODS = {0: "brent", 1: "count-bisection", 2: "laguerre"}
 
 
@@ -137,23 +133,18 @@ def natural_frequencies(model, count=None, fmax=None, rpm=0.0, rotor=None) -> np
                               "rpm > 0; use modes()")
     want = cm.n_dof if count is None else min(int(count), cm.n_dof)
     cap = _cap(fmax)
-    table, stats = _run_undamped(model, cm, want, cap, 0, None)[3:5]   # no rows, no shapes
+    table, stats = run_undamped(model, cm, want, cap, 0, None)[3:5]   # no rows, no shapes
     mult = table[:, 1].astype(np.int64)
     if not (stats[6] and np.array_equal(table[:, 8], table[:, 1])):
         check_certificate({"certificate_ok": False, "search_range_hz": [
             stats[7] / _TWO_PI, stats[8] / _TWO_PI]}, f"{model.name}: natural_frequencies")
     omega = np.repeat(table[:, 0], mult)
-    omega = np.concatenate([np.zeros(_n_zero_modes(cm)), omega])
+    omega = np.concatenate([np.zeros(n_zero_modes(cm)), omega])
     if count is not None:
         omega = omega[:int(count)]
     if fmax is not None:
         omega = omega[omega <= _TWO_PI * fmax]
     return omega
-
-
-def _n_zero_modes(cm):
-    """Zero-frequency entries: the rigid rotation and every blade without stiffness."""
-    return cm.n_rigid + len(cm.free_blades)
 
 
 def _cap(fmax):
@@ -163,132 +154,13 @@ def _cap(fmax):
     return _TWO_PI * fmax * (1.0 + 1e-12)
 
 
-def _run_undamped(model, cm, want, cap, keep_max, fmax, *also):
-    """``_undamped_kernels.undamped_result``, the one entry of every undamped tree solve:
-    (x, torque, omega, table, stats, residual, total, refused, station vectors); ``also``:
-    the other entries of the caller's path, named in the cold-start notice."""
-    from . import _undamped_kernels as _kernels
-    _coldstart.notice(_kernels.undamped_result, *also)
-
-    plan = _plan(model, cm)
-    ids, k, c, ends = plan.shafts
-    out = _kernels.undamped_result(
-        cm.ints, cm.flts, cm.n_dof, _n_zero_modes(cm), cm.omega_lo, cm.omega_hi, cap, want,
-        RTOL_BISECT, plan.lead, cm.n_rigid, cm.disk_of, len(cm.names), ends, k, keep_max,
-        -1.0 if fmax is None else float(fmax), MAX_SHAPE_ENTRIES)
-    if out[7]:
-        check_listing(out[7], len(cm.names), "tmm.modes")
-    return out
-
-
-class _Rows:
-    """Unsorted eigen-solutions collected as arrays (s, shapes over cm.names, flags)."""
-
-    def __init__(self, cm, size, dtype):
-        self.s = np.zeros(size, complex)
-        self.x = np.zeros((size, len(cm.names)), dtype)
-        self.rigid = np.zeros(size, bool)
-        self.damped = np.zeros(size, bool)
-        self.n = 0
-
-    def add(self, s, x, damped, rigid=False):
-        i = self.n
-        self.s[i], self.x[i], self.damped[i], self.rigid[i] = s, x, damped, rigid
-        self.n = i + 1
-
-    def stations(self, cm, s, vec, damped):
-        """Rows for the kernel's station vectors vec[:, k] at roots s[k] (disks at rest 0)."""
-        k = len(s)
-        i = self.n
-        self.s[i:i + k] = s
-        vec = vec[cm.real] if len(cm.real) < len(cm.disk_of) else vec     # (mesh stations)
-        self.x[i:i + k][:, cm.disk_of[cm.real]] = vec.T if self.x.dtype == complex else vec.T.real
-        self.damped[i:i + k] = damped
-        self.n = i + k
-
-
-def _result(model, cm, rpm, rows, count, fmax, diagnostics):
-    """The ModalResult of the collected rows (sorted, selected, normalised, torques)."""
-    n = rows.n
-    ids, k, c, ends = _shafts(model, cm)
-    out = ModalResult.from_arrays(model.name, "tmm", float(rpm) + 0.0, rows.s[:n], rows.x[:n],
-                                  cm.names, ids, k, c, ends, rigid_body=rows.rigid[:n],
-                                  damped=rows.damped[:n], count=count, fmax=fmax,
-                                  diagnostics=diagnostics, no_damping=not model.damped)
-    if out.rigid_body.any():
-        out.shaft_torques[out.rigid_body] = 0.0
-    return out
-
-
-_SHAFTS: dict = {}
-
-
-def _shafts(model, cm):
-    """(ids, stiffness, damping, ends [h, 2] columns of cm.names) of the model's shafts."""
-    key = id(cm)
-    hit = _SHAFTS.get(key)
-    if hit is not None and hit[0] is cm:
-        return hit[1]
-    col = {nm: i for i, nm in enumerate(cm.names)}
-    sh = model.shafts
-    val = (tuple(x.id for x in sh), np.array([x.stiffness for x in sh], float),
-           np.array([x.damping for x in sh], float),
-           np.array([[col[x.between[0]], col[x.between[1]]] for x in sh], int).reshape(-1, 2))
-    if len(_SHAFTS) > 256:
-        _SHAFTS.clear()
-    _SHAFTS[key] = (cm, val)
-    return val
-
-
-def _rigid_row(model, cm, rows, damped):
-    """The rigid-body entry (s = 0 exactly) of a free model, with the shape of
-    ``rigid_body_shape`` (L-inf normalised)."""
-    if cm.n_rigid:
-        rb = rigid_body_shape(model)
-        x = linf_normalise(np.array([rb.get(n, 0.0) for n in cm.names], dtype=float))
-        rows.add(0j, x, damped, rigid=True)
-
-
-class _Plan:
-    """What a solve of one compiled model maps back with (built once per model, speed and
-    representation): the shaft arrays, the exact zero-frequency rows, the static conditioning."""
-
-    __slots__ = ("cm", "shafts", "lead", "n_lead", "cond")
-
-    def __init__(self, model, cm):
-        self.cm = cm
-        self.shafts = _shafts(model, cm)
-        n_lead = cm.n_rigid + len(cm.free_blades)
-        lead = np.zeros((n_lead, len(cm.names)))
-        if cm.n_rigid:
-            rb = rigid_body_shape(model)
-            lead[0] = linf_normalise(np.array([rb.get(n, 0.0) for n in cm.names], dtype=float))
-        for q, i in enumerate(cm.free_blades):   # a blade without stiffness: free lag at s = 0
-            lead[cm.n_rigid + q, cm.disk_of[i]] = 1.0
-        self.lead, self.n_lead = lead, n_lead
-        self.cond = static_conditioning(cm)
-
-
-_PLANS: dict = {}
-
-
-def _plan(model, cm):
-    hit = _PLANS.get(id(cm))
-    if hit is not None and hit.cm is cm:
-        return hit
-    if len(_PLANS) > 256:
-        _PLANS.clear()
-    plan = _PLANS[id(cm)] = _Plan(model, cm)
-    return plan
-
-
 def _undamped(model, cm, rpm, want, cap, count, fmax):
     """Real modes in one kernel call: roots, station vectors mapped to the coordinates, rows
     normalised, torques; the listing is already in order (zero-frequency rows, ascending)."""
-    plan = _plan(model, cm)
+    plan = plan_of(model, cm)
     ids = plan.shafts[0]
-    x, torque, omega, table, stats, res, total = _run_undamped(
-        model, cm, want, cap, _BIG if count is None else int(count), fmax)[:7]
+    x, torque, omega, table, stats, res, total = run_undamped(
+        model, cm, want, cap, BIG if count is None else int(count), fmax)[:7]
     keep = x.shape[0]
     s = np.zeros(keep, complex)
     s.imag[plan.n_lead:] = omega
@@ -316,8 +188,8 @@ def _undamped_gyroscopic(model, cm, rpm, count, fmax):
     table, stats, res, vec = _skeleton(model, cm, _cyclic_kernels.cyclic_modes)
     cyc_out = _cyclic_kernels.cyclic_modes(cm.cyclic)
     roots, mult = table[:, 0], table[:, 1].astype(np.int64)
-    rows = _Rows(cm, cm.n_rigid + int(np.sum(mult)) + len(cyc_out[0]), complex)
-    _rigid_row(model, cm, rows, True)
+    rows = Rows(cm, cm.n_rigid + int(np.sum(mult)) + len(cyc_out[0]), complex)
+    rigid_row(model, cm, rows, True)
     rows.stations(cm, 1j * np.repeat(roots, mult), vec.real.astype(complex), True)
     diag = _search_diagnostics(cm, table, stats, res)
     diag["method"] += "; gyroscopic 'mbc' cyclic pairs apart (argument principle)"
@@ -326,7 +198,7 @@ def _undamped_gyroscopic(model, cm, rpm, count, fmax):
     diag["certificate_ok"] = bool(diag["certificate_ok"] and cyc_diag["certificate_ok"])
     diag["modes_total"] = rows.n
     diag["rotor"] = cm.representation
-    return _result(model, cm, rpm, rows, count, fmax, diag)
+    return modal_result(model, cm, rpm, rows, count, fmax, diag)
 
 
 def _cyclic(cm, cyc_out, rows):
@@ -380,8 +252,8 @@ def _damped(model, cm, rpm, count, fmax):
     cyc_out = _cyclic_kernels.cyclic_modes(cm.cyclic)
     s, n_moved, moved_rel, n_wrong = project_passive(cm, s)   # Re s <= 0 exactly (passive)
     balanced = balance_shapes(cm, s, mult, vec, res)     # slow roots: the rigid rotation kept out
-    rows = _Rows(cm, cm.n_rigid + int(np.sum(mult)) + len(cyc_out[0]), complex)
-    _rigid_row(model, cm, rows, True)
+    rows = Rows(cm, cm.n_rigid + int(np.sum(mult)) + len(cyc_out[0]), complex)
+    rigid_row(model, cm, rows, True)
     rows.stations(cm, np.repeat(s, mult), vec, True)
     expected_total = 2 * cm.n_dof
     certificate = [{"s": [float(z.real), float(z.imag)], "multiplicity": int(m),
@@ -426,13 +298,13 @@ def _damped(model, cm, rpm, count, fmax):
         diag["certificate_ok"] = bool(ok and cyc_diag["certificate_ok"])
     diag["modes_total"] = rows.n
     diag["rotor"] = cm.representation
-    return _result(model, cm, rpm, rows, count, fmax, diag)
+    return modal_result(model, cm, rpm, rows, count, fmax, diag)
 
 
 def _skeleton(model, cm, *also):
     """(table, stats, residuals, station vectors [nf, entries]) of every undamped root of
     the tree with its shapes (the gyroscopic path's tree modes, the damped path's start)."""
-    out = _run_undamped(model, cm, cm.n_dof, -1.0, _BIG, None, *also)
+    out = run_undamped(model, cm, cm.n_dof, -1.0, BIG, None, *also)
     return out[3], out[4], out[5], out[8]
 
 

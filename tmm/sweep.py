@@ -7,7 +7,8 @@ below omega^2) and C (clamped count) tell the two apart: N steps at roots only.
 Rotor models are swept at ``rpm`` (default 0, at rest) in the representation ``rotor``
 (default: ``choose_representation``); a clamped blade is a pole of its hub's impedance. The
 'mbc' cyclic pairs at speed are gyroscopic and not part of the tree (the frequency
-function covers the rest).
+function covers the rest). A shaft with inertia is its exact field (kinds DSHAFT / DGROUND
+of ``_compile``): its clamped-clamped modes are poles, counted by the Wittrick-Williams J0.
 """
 from __future__ import annotations
 
@@ -24,7 +25,7 @@ def frequency_function(model, omega, rpm=0.0, rotor=None):
     _coldstart.notice(_kernels.frequency_function)
 
     omega = np.ascontiguousarray(omega, dtype=np.float64).reshape(-1)
-    return _kernels.frequency_function(compile_model(model, rpm, rotor).tree, omega)
+    return _kernels.frequency_function(compile_model(model, rpm, rotor, distributed=True).tree, omega)
 
 
 def poles(model, omega_lo, omega_hi, rtol=1e-12, rpm=0.0, rotor=None):
@@ -33,5 +34,5 @@ def poles(model, omega_lo, omega_hi, rtol=1e-12, rpm=0.0, rotor=None):
     from . import _tree_kernels as _kernels
     _coldstart.notice(_kernels.clamped_jumps)
 
-    return _kernels.clamped_jumps(compile_model(model, rpm, rotor).tree, float(omega_lo),
+    return _kernels.clamped_jumps(compile_model(model, rpm, rotor, distributed=True).tree, float(omega_lo),
                                   float(omega_hi), float(rtol))

@@ -260,8 +260,8 @@ def test_refusals_name_the_shaft(tmp_path, capsys):
     with pytest.raises(RotortrainError, match="shaft_elements.*800 \\(the default\\).*"
                                               "above the limit of 500.*--solver tmm"):
         fem.modes(damped, count=3)
-    with pytest.raises(RotortrainError, match="shaft 's': field 'inertia'"):
-        tmm.frequencies(shaft_model(ja=1.0, jb=1.0), count=3)
+    with pytest.raises(RotortrainError, match="shaft 's': field 'inertia': fmax = inf"):
+        tmm.frequencies(shaft_model(ja=1.0, jb=1.0), fmax=math.inf)
     with pytest.raises(RotortrainError, match="shaft_elements"):
         fem.modes(shaft_model(ja=1.0, jb=1.0), count=3, shaft_elements=0)
     with pytest.raises(RotortrainError, match="shaft 's': field 'inertia': a shaft with"):
@@ -275,8 +275,8 @@ def test_refusals_name_the_shaft(tmp_path, capsys):
                  "--count", "3"]) == 0
     assert main(["modes", str(path), "--solver", "tmm", "--count", "3"]) == 0
     assert main(["sensitivity", str(path), "--count", "3", "--shaft-elements", "40"]) == 0
-    assert main(["roots", str(path)]) == 2
-    assert "not available in rotortrain roots" in capsys.readouterr().err
+    assert main(["roots", str(path), "--fmax", "1e12"]) == 2
+    assert "the TMM lists at most 100000" in capsys.readouterr().err
 
 
 def test_opentorsion_shaft_inertia_round_trip():

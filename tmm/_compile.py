@@ -154,8 +154,9 @@ def refuse_distributed(model, what):
         if s.inertia > 0:
             raise RotortrainError(
                 f"shaft '{s.id}': field 'inertia': shafts with inertia are not available in "
-                f"{what} (the TMM takes them in tmm.modes, damped too, and tmm.sensitivity, "
-                "with rigid blades; use --solver fem for the rest)")
+                f"{what} (the TMM takes them with rigid blades in tmm.modes, damped too, "
+                "tmm.sensitivity, tmm.frequencies, tmm.frequencies_grid and rotortrain roots; "
+                "use --solver fem for the rest)")
 
 
 def _compile(model, omega0, representation) -> Compiled:

@@ -23,18 +23,23 @@ from ._wave_kernels import csig_complex
 
 def undamped_plan(model, cm, count, fmax):
     """(cm with n_dof sized for the request, want) for a model with shafts with inertia; a
-    gyroscopic one ('mbc' cyclic pairs at speed) or one with a blade without lag stiffness
-    and dampers is refused."""
-    if len(cm.cyclic) or (cm.damped and len(cm.free_blades)):
-        first = next(s for s in model.shafts if s.inertia > 0)
+    gyroscopic one ('mbc' cyclic pairs at speed) with dampers, or a damped or gyroscopic
+    one with a blade without lag stiffness, is refused."""
+    if (len(cm.cyclic) and gyroscopic_damped(model, cm)) or (cm.damped and len(cm.free_blades)):
         raise RotortrainError(
-            f"shaft '{first.id}': field 'inertia': gyroscopic ('mbc' at rpm > 0) models, and "
-            "damped ones with a blade without lag stiffness, with shafts with inertia are not "
-            "available in the TMM back-end (use --solver fem)")
+            f"{_first(model)}: field 'inertia': gyroscopic ('mbc' at rpm > 0) models with "
+            "dampers, and damped or gyroscopic ones with a blade without lag stiffness, with "
+            "shafts with inertia are not available in the TMM back-end (use --solver fem)")
     want = listing_size(model, cm, count, fmax)
     if fmax is None:
         check_listing(want, len(cm.names), "tmm.modes")
     return cm._replace(n_dof=max(cm.n_dof, want)), want
+
+
+def gyroscopic_damped(model, cm):
+    """True when a model with 'mbc' cyclic pairs at speed also has dampers (then its modes
+    are not the undamped tree's plus the pairs')."""
+    return bool(model.damped or np.any(cm.damping.c_disk > 0) or cm.cyclic_damped)
 
 
 def listing_size(model, cm, count, fmax):

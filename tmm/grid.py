@@ -167,7 +167,8 @@ def frequencies_grid(model, parameter, values, count=None, fmax=None, threads=No
         w_cap = _TWO_PI * fmax * (1.0 + 1e-12)
         width, lam_cap = c.n_dof, w_cap * w_cap     # inf past 1e154 Hz (no OverflowError)
     if fast.has_inertia(model):         # an infinite spectrum: sized as tmm.frequencies
-        width = n_dof = _distributed_width(model, parameter, v, made, c, count, fmax)
+        width = _distributed_width(model, parameter, v, made, c, count, fmax)
+        n_dof = max(c.n_dof, width)     # the scratch of tmm.frequencies (fast.sized)
     out = np.full((len(v), width), np.nan)
     found = np.zeros(len(v), np.int64)
     work = np.zeros((len(v), 4))

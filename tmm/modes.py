@@ -103,6 +103,14 @@ def solve(model, rpm=0.0, count=None, fmax=None, rotor=None, blades="rigid",
         from .distributed import undamped_plan
 
         cm, want = undamped_plan(model, cm, count, fmax)
+        if len(cm.cyclic):          # undamped 'mbc' at speed: the tree's roots + the pairs
+            from .distributed import end_torques
+
+            out = _undamped_gyroscopic(model, cm, rpm, count if count is not None else want,
+                                       fmax)
+            end_torques(cm, out.s, out.shapes, out.shaft_torques)
+            out.shaft_torques[out.rigid_body] = 0.0
+            return out
         if cm.damped:
             from .distributed import damped_modes
 
@@ -127,11 +135,17 @@ def natural_frequencies(model, count=None, fmax=None, rpm=0.0, rotor=None) -> np
     Dampers are ignored; a gyroscopic model ('mbc' cyclic pairs at rpm > 0) is refused."""
     check_selection(count, fmax)
     check_rpm(rpm)
-    cm = compile_model(model, rpm, rotor)
+    cm = compile_model(model, rpm, rotor, distributed=True)
     if len(cm.cyclic):
         raise RotortrainError("natural_frequencies: the 'mbc' cyclic pairs are gyroscopic at "
                               "rpm > 0; use modes()")
-    want = cm.n_dof if count is None else min(int(count), cm.n_dof)
+    if cm.distributed:              # an infinite spectrum: sized as tmm.modes sizes it
+        from .distributed import listing_size
+
+        want = listing_size(model, cm, count, fmax)
+        cm = cm._replace(n_dof=max(cm.n_dof, want))
+    else:
+        want = cm.n_dof if count is None else min(int(count), cm.n_dof)
     cap = _cap(fmax)
     table, stats = run_undamped(model, cm, want, cap, 0, None)[3:5]   # no rows, no shapes
     mult = table[:, 1].astype(np.int64)

@@ -16,45 +16,7 @@ from rotortrain.common import RotortrainError, loads
 from rotortrain.tmm import fast
 from rotortrain.tmm.distributed import MAX_ROOTS
 
-from test_distributed_shafts import CASES, K, W0, shaft_model, shaft_text
-
-TREE = '''schema = 1
-name = "tree"
-[[disk]]
-id = "g"
-inertia = 1.0
-grounded = true
-[[disk]]
-id = "a"
-inertia = 0.5
-[[disk]]
-id = "b"
-inertia = 0.8
-[[disk]]
-id = "c"
-inertia = 0.3
-[[disk]]
-id = "d"
-inertia = 0.2
-[[shaft]]
-id = "s1"
-between = ["g", "a"]
-stiffness = 2e4
-inertia = 0.4
-[[shaft]]
-id = "s2"
-between = ["b", "a"]
-stiffness = 1e4
-inertia = 1.1
-[[gear]]
-id = "m"
-between = ["b", "c"]
-ratio = 2.0
-[[shaft]]
-id = "s3"
-between = ["c", "d"]
-stiffness = 5e3
-'''
+from test_distributed_shafts import CASES, K, TREE, W0, shaft_model, shaft_text
 
 
 @pytest.mark.parametrize("case", CASES)
@@ -118,8 +80,8 @@ def test_grid_over_shaft_inertia_and_stiffness():
     g = tmm.frequencies_grid(tree, "s2.inertia", [0.5, 1.1, 3.0], count=4)
     from rotortrain.common import with_parameters
     for row, v in zip(g, (0.5, 1.1, 3.0)):
-        np.testing.assert_allclose(row, tmm.frequencies(with_parameters(tree, {"s2.inertia": v}),
-                                                        count=4), rtol=1e-13)
+        np.testing.assert_array_equal(
+            row, tmm.frequencies(with_parameters(tree, {"s2.inertia": v}), count=4))
 
 
 def test_refusals_of_an_infinite_spectrum():

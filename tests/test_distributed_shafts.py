@@ -120,11 +120,7 @@ def test_fem_converges_at_second_order():
     np.testing.assert_allclose(rates, 2.0, atol=0.02)
 
 
-def test_fem_refined_equals_tmm_shapes_and_torques():
-    """A tree: gear, massless shaft, shafts with inertia in both orientations (child end
-    first and parent end first), to a disk at rest too; FEM at 1600 elements = TMM to the
-    FEM's h^2 error."""
-    model = loads('''schema = 1
+TREE = '''schema = 1
 name = "tree"
 [[disk]]
 id = "g"
@@ -160,7 +156,14 @@ ratio = 2.0
 id = "s3"
 between = ["c", "d"]
 stiffness = 5e3
-''')
+'''
+
+
+def test_fem_refined_equals_tmm_shapes_and_torques():
+    """A tree: gear, massless shaft, shafts with inertia in both orientations (child end
+    first and parent end first), to a disk at rest too; FEM at 1600 elements = TMM to the
+    FEM's h^2 error."""
+    model = loads(TREE)
     a = tmm.modes(model, count=6)
     b = fem.modes(model, count=6, shaft_elements=1600)
     np.testing.assert_allclose(b.s.imag, a.s.imag, rtol=2e-6)

@@ -1,6 +1,7 @@
 """Frequencies-only fast path of the TMM back-end: ``rotortrain.tmm.frequencies``.
 
-For undamped lumped trees (disks, shafts, ideal gears, grounded disks). The model is
+For undamped trees (disks, shafts, ideal gears, elastic meshes, grounded disks; shafts with
+inertia too: their listing sized by ``distributed.listing_size``, see ``sized``). The model is
 flattened once by :mod:`rotortrain.tmm._compile` (the one flattening of every TMM solve), and
 the solve state is cached on the model object itself (a private attribute set with
 ``object.__setattr__`` on the frozen dataclass: the model cannot change, ``==`` / ``hash`` /

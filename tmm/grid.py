@@ -1,7 +1,9 @@
 """Frequencies over a parameter grid in one parallel compiled call: ``tmm.frequencies_grid``.
 
-For the models of ``tmm.frequencies`` (undamped lumped trees: disks, shafts, ideal gears,
-grounded disks; models with rotors or dampers are refused). The grid kernel
+For the models of ``tmm.frequencies`` (undamped trees: disks, shafts, shafts with inertia,
+ideal gears, elastic meshes, grounded disks; models with rotors or dampers are refused; a
+model with shafts with inertia has each row sized as ``tmm.frequencies`` sizes it, and
+``SHAFT.inertia`` edits the shaft's m_par entry). The grid kernel
 (:mod:`rotortrain.tmm._grid_kernels`) solves every point with the per-point kernel of
 ``tmm.frequencies`` in a Numba ``prange`` loop, so row p is what
 ``tmm.frequencies(with_parameters(model, {parameter: values[p]}))`` returns.

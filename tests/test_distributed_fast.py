@@ -51,8 +51,9 @@ def test_frequencies_listing_size_and_fmax():
 
 def test_frequencies_tree_equal_modes_and_fem_richardson():
     """A geared tree with shafts with inertia both ways and to a disk at rest: the fast path
-    equals tmm.modes to 1e-12 and the Richardson extrapolation of the FEM (200 / 400
-    elements per shaft) to 1e-7 (measured ~1e-9: the h^4 term)."""
+    equals tmm.modes to 1e-12 (measured: equal) and the Richardson extrapolation of the FEM
+    (200 / 400 elements per shaft) to 2e-9 (measured 2.5e-10: the h^4 term; 400 elements
+    alone: 1.1e-5)."""
     model = loads(TREE)
     f = tmm.frequencies(model, count=6)
     np.testing.assert_allclose(f, tmm.modes(model, count=6).s.imag / (2 * math.pi),
@@ -60,8 +61,8 @@ def test_frequencies_tree_equal_modes_and_fem_richardson():
     f1, f2 = (fem.modes(model, count=6, shaft_elements=n).s.imag / (2 * math.pi)
               for n in (200, 400))
     rich = (4.0 * f2 - f1) / 3.0
-    assert np.max(np.abs(f2 - f) / f) > 1e-7            # the mesh alone is not there yet
-    np.testing.assert_allclose(rich, f, rtol=1e-7)
+    assert np.max(np.abs(f2 - f) / f) > 1e-6            # the mesh alone is not there yet
+    np.testing.assert_allclose(rich, f, rtol=2e-9)
 
 
 def test_grid_over_shaft_inertia_and_stiffness():

@@ -47,6 +47,10 @@ def test_frequencies_listing_size_and_fmax():
     np.testing.assert_allclose(tmm.natural_frequencies(model, count=30), f * 2 * math.pi,
                                rtol=1e-12)
     assert fast.evaluations(model)["uncertified_roots"] == 0
+    # the back-end contract: fem.frequencies meshes it by default (first three within 1e-5)
+    g = fem.frequencies(model, count=4)
+    np.testing.assert_allclose(g[1:], f[1:4], rtol=1e-5)
+    assert np.max(np.abs(g[1:] - f[1:4]) / f[1:4]) > 1e-9        # a mesh, not the exact field
 
 
 def test_frequencies_tree_equal_modes_and_fem_richardson():
@@ -125,7 +129,8 @@ def test_gyroscopic_mbc_with_shafts_with_inertia():
     xv15_config1: the tree's roots + the pairs, certified; = the FEM Richardson-extrapolated
     from 50 / 100 elements to 3e-9 (measured 4e-10); the first-end torques of the simple
     modes = the FEM's at 100 elements to 1e-5 of the mode's largest (up to the sign of the
-    L-inf normalisation, which ties between the two symmetric rotors)."""
+    L-inf normalisation, which ties between the two symmetric rotors); tmm.sensitivity's
+    d s / d KCG1.inertia = central differences of the TMM's roots to 1e-6."""
     import rotortrain
     from rotortrain.common import with_parameters
 
@@ -146,3 +151,10 @@ def test_gyroscopic_mbc_with_shafts_with_inertia():
         err = min(np.max(np.abs(tb - ta)), np.max(np.abs(tb + ta))) / scale[j]
         assert err < 1e-5, (j, err)
     assert a.diagnostics["cyclic_pairs"]["roots"]
+    # sensitivities through the gyroscopic path: SHAFT.inertia = central differences
+    r = tmm.sensitivity(model, rpm=565.0, count=3, rotor="mbc")
+    ds = r.ds[:, list(r.sensitivity_parameters).index("KCG1.inertia")]
+    h = 1e-5 * 0.07875
+    sp, sm = (tmm.modes(with_parameters(model, {"KCG1.inertia": 0.07875 + e}), rpm=565.0,
+                        count=3, rotor="mbc").s for e in (h, -h))
+    np.testing.assert_allclose(ds[1:].imag, ((sp - sm) / (2 * h))[1:].imag, rtol=1e-6)

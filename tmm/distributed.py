@@ -4,7 +4,11 @@ tree, shape and count layers).
 
 The spectrum of a distributed shaft is infinite: with neither count nor fmax the listing is
 the drive train's modes (one per degree of freedom of the disks) plus
-``_compile.DISTRIBUTED_MODES`` per shaft with inertia. The shaft torque reported for a shaft
+``_compile.DISTRIBUTED_MODES`` per shaft with inertia; a count, or the roots below fmax, is
+bounded by ``MAX_ROOTS`` (``listing_size``, shared by tmm.modes, tmm.natural_frequencies,
+tmm.frequencies and tmm.frequencies_grid). Undamped gyroscopic 'mbc' models at speed go
+through ``tmm.modes``' gyroscopic path (the tree's roots + the cyclic pairs) with the
+first-end torques of ``end_torques``. The shaft torque reported for a shaft
 with inertia is the torque at the first end of ``between`` (N m, the internal torque
 k L dtheta/dx of the wave solution there, positive as k (theta_2 - theta_1) for a massless
 shaft); the FEM reports the same quantity.

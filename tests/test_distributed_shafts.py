@@ -120,11 +120,7 @@ def test_fem_converges_at_second_order():
     np.testing.assert_allclose(rates, 2.0, atol=0.02)
 
 
-def test_fem_refined_equals_tmm_shapes_and_torques():
-    """A tree: gear, massless shaft, shafts with inertia in both orientations (child end
-    first and parent end first), to a disk at rest too; FEM at 1600 elements = TMM to the
-    FEM's h^2 error."""
-    model = loads('''schema = 1
+TREE = '''schema = 1
 name = "tree"
 [[disk]]
 id = "g"
@@ -160,7 +156,14 @@ ratio = 2.0
 id = "s3"
 between = ["c", "d"]
 stiffness = 5e3
-''')
+'''
+
+
+def test_fem_refined_equals_tmm_shapes_and_torques():
+    """A tree: gear, massless shaft, shafts with inertia in both orientations (child end
+    first and parent end first), to a disk at rest too; FEM at 1600 elements = TMM to the
+    FEM's h^2 error."""
+    model = loads(TREE)
     a = tmm.modes(model, count=6)
     b = fem.modes(model, count=6, shaft_elements=1600)
     np.testing.assert_allclose(b.s.imag, a.s.imag, rtol=2e-6)
@@ -260,8 +263,8 @@ def test_refusals_name_the_shaft(tmp_path, capsys):
     with pytest.raises(RotortrainError, match="shaft_elements.*800 \\(the default\\).*"
                                               "above the limit of 500.*--solver tmm"):
         fem.modes(damped, count=3)
-    with pytest.raises(RotortrainError, match="shaft 's': field 'inertia'"):
-        tmm.frequencies(shaft_model(ja=1.0, jb=1.0), count=3)
+    with pytest.raises(RotortrainError, match="shaft 's': field 'inertia': fmax = inf"):
+        tmm.frequencies(shaft_model(ja=1.0, jb=1.0), fmax=math.inf)
     with pytest.raises(RotortrainError, match="shaft_elements"):
         fem.modes(shaft_model(ja=1.0, jb=1.0), count=3, shaft_elements=0)
     with pytest.raises(RotortrainError, match="shaft 's': field 'inertia': a shaft with"):
@@ -275,8 +278,8 @@ def test_refusals_name_the_shaft(tmp_path, capsys):
                  "--count", "3"]) == 0
     assert main(["modes", str(path), "--solver", "tmm", "--count", "3"]) == 0
     assert main(["sensitivity", str(path), "--count", "3", "--shaft-elements", "40"]) == 0
-    assert main(["roots", str(path)]) == 2
-    assert "not available in rotortrain roots" in capsys.readouterr().err
+    assert main(["roots", str(path), "--fmax", "1e12"]) == 2
+    assert "the TMM lists at most 100000" in capsys.readouterr().err
 
 
 def test_opentorsion_shaft_inertia_round_trip():

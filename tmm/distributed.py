@@ -4,7 +4,11 @@ tree, shape and count layers).
 
 The spectrum of a distributed shaft is infinite: with neither count nor fmax the listing is
 the drive train's modes (one per degree of freedom of the disks) plus
-``_compile.DISTRIBUTED_MODES`` per shaft with inertia. The shaft torque reported for a shaft
+``_compile.DISTRIBUTED_MODES`` per shaft with inertia; a count, or the roots below fmax, is
+bounded by ``MAX_ROOTS`` (``listing_size``, shared by tmm.modes, tmm.natural_frequencies,
+tmm.frequencies and tmm.frequencies_grid). Undamped gyroscopic 'mbc' models at speed go
+through ``tmm.modes``' gyroscopic path (the tree's roots + the cyclic pairs) with the
+first-end torques of ``end_torques``. The shaft torque reported for a shaft
 with inertia is the torque at the first end of ``between`` (N m, the internal torque
 k L dtheta/dx of the wave solution there, positive as k (theta_2 - theta_1) for a massless
 shaft); the FEM reports the same quantity.
@@ -17,36 +21,69 @@ from rotortrain.common import RotortrainError
 from rotortrain.common.results import check_listing
 
 from ._compile import BLADE, DGROUND, DSHAFT, GEAR, SHAFT
+from ._diagnostics import conditioning
 from ._wave_kernels import csig_complex
 
 
 def undamped_plan(model, cm, count, fmax):
     """(cm with n_dof sized for the request, want) for a model with shafts with inertia; a
-    gyroscopic one ('mbc' cyclic pairs at speed) or one with a blade without lag stiffness
-    and dampers is refused."""
-    if len(cm.cyclic) or (cm.damped and len(cm.free_blades)):
-        first = next(s for s in model.shafts if s.inertia > 0)
+    gyroscopic one ('mbc' cyclic pairs at speed) with dampers, or a damped or gyroscopic
+    one with a blade without lag stiffness, is refused."""
+    if (len(cm.cyclic) and gyroscopic_damped(model, cm)) or (cm.damped and len(cm.free_blades)):
         raise RotortrainError(
-            f"shaft '{first.id}': field 'inertia': gyroscopic ('mbc' at rpm > 0) models, and "
-            "damped ones with a blade without lag stiffness, with shafts with inertia are not "
-            "available in the TMM back-end (use --solver fem)")
-    n_dof = cm.n_dof
-    if count is not None:
-        want = int(count)
-        n_dof = max(n_dof, want)
-    elif fmax is not None:
-        from ._tree_kernels import count_real
-
-        lam = (2.0 * np.pi * float(fmax) * (1.0 + 1e-12)) ** 2
-        below = count_real(cm.tree, min(lam, 1e300), np.zeros(len(cm.tree.kind)),
-                           np.zeros(len(cm.tree.tops)))[0] + cm.n_rigid
-        n_dof = max(n_dof, int(below) + 1)
-        want = n_dof
-    else:
-        want = n_dof
+            f"{_first(model)}: field 'inertia': gyroscopic ('mbc' at rpm > 0) models with "
+            "dampers, and damped or gyroscopic ones with a blade without lag stiffness, with "
+            "shafts with inertia are not available in the TMM back-end (use --solver fem)")
+    want = listing_size(model, cm, count, fmax)
     if fmax is None:
         check_listing(want, len(cm.names), "tmm.modes")
-    return cm._replace(n_dof=n_dof), want
+    return cm._replace(n_dof=max(cm.n_dof, want)), want
+
+
+def gyroscopic_damped(model, cm):
+    """True when a model with 'mbc' cyclic pairs at speed also has dampers (then its modes
+    are not the undamped tree's plus the pairs')."""
+    return bool(model.damped or np.any(cm.damping.c_disk > 0) or cm.cyclic_damped)
+
+
+def listing_size(model, cm, count, fmax):
+    """Entries to compute for a model with shafts with inertia (an infinite spectrum): count
+    given: count; fmax given: the nominal size ``cm.n_dof`` or, when more roots lie below
+    fmax (the count at fmax, the rigid-body mode included), that number + 1; neither: the
+    nominal size (one per degree of freedom of the disks + ``DISTRIBUTED_MODES`` per shaft
+    with inertia). Shared by ``tmm.modes`` and ``tmm.frequencies`` / ``frequencies_grid``."""
+    if count is not None:
+        return _bounded(model, int(count), f"count {int(count)}")
+    if fmax is None:
+        return cm.n_dof
+    if not np.isfinite(fmax):
+        raise RotortrainError(
+            f"{_first(model)}: field 'inertia': fmax = {fmax!r} with a shaft with inertia (its "
+            "spectrum is infinite): give a finite fmax or count")
+    from ._tree_kernels import count_real
+
+    lam = (2.0 * np.pi * float(fmax) * (1.0 + 1e-12)) ** 2
+    below = count_real(cm.tree, min(lam, 1e300), np.zeros(len(cm.tree.kind)),
+                       np.zeros(len(cm.tree.tops)))[0] + cm.n_rigid
+    return _bounded(model, max(cm.n_dof, int(min(below, 1e18)) + 1),
+                    f"fmax {float(fmax):g} Hz ({int(min(below, 1e18))} roots below it)")
+
+
+MAX_ROOTS = 100_000      # roots in one listing of a model with shafts with inertia
+
+
+def _first(model):
+    return next(f"shaft '{s.id}'" for s in model.shafts if s.inertia > 0)
+
+
+def _bounded(model, n, what):
+    """n, or RotortrainError when n > MAX_ROOTS (the spectrum of a shaft with inertia is
+    infinite: a listing is bounded by the request, and the request by MAX_ROOTS)."""
+    if n > MAX_ROOTS:
+        raise RotortrainError(
+            f"{_first(model)}: field 'inertia': {what} asks for {n} roots of a model with shafts "
+            f"with inertia; the TMM lists at most {MAX_ROOTS} (give a lower count or fmax)")
+    return n
 
 
 NEWTON_STEPS = 60
@@ -105,13 +142,13 @@ def damped_modes(model, cm, rpm, want, count, fmax):
     from ._cyclic_kernels import blade_roots
     from ._shape_kernels import eigenvectors
     from ._tree_kernels import winding
-    from .modes import _BIG, _Rows, _n_zero_modes, _result, _rigid_row, _run_undamped
+    from ._driver import BIG, Rows, modal_result, n_zero_modes, rigid_row, run_undamped
 
     nf = len(cm.tree.kind)
-    n_zero = _n_zero_modes(cm)
+    n_zero = n_zero_modes(cm)
     n_dof = max(cm.n_dof, want + 1)
     # the undamped skeleton by the one undamped entry (every root shaped, station vectors)
-    und = _run_undamped(model, cm._replace(n_dof=n_dof), want + 1, -1.0, _BIG, None)
+    und = run_undamped(model, cm._replace(n_dof=n_dof), want + 1, -1.0, BIG, None)
     table, vec0 = und[3], und[8]
     roots, mult = table[:, 0], table[:, 1].astype(np.int64)
     omega = np.repeat(roots, mult)
@@ -153,8 +190,8 @@ def damped_modes(model, cm, rpm, want, count, fmax):
         radius = 1.5 * float(np.max(np.abs(found), initial=1.0))
     total = winding(cm.tree, cm.damping, 0j, radius, max(4096, 512 * inside), z, dz)
     ok &= total == inside
-    rows = _Rows(cm, cm.n_rigid + len(found), complex)
-    _rigid_row(model, cm, rows, True)
+    rows = Rows(cm, cm.n_rigid + len(found), complex)
+    rigid_row(model, cm, rows, True)
     vec = np.zeros((nf, len(found)), complex)
     res = np.zeros(len(found))
     for j, c in enumerate(found):
@@ -164,12 +201,14 @@ def damped_modes(model, cm, rpm, want, count, fmax):
                       "(modal-damping predictor), Newton on det D(s) in pole-free Riccati "
                       "form, winding certificate per root and around all of them",
             "dof": cm.n_dof, "rigid_body_modes": cm.n_rigid,
+            "free_components": int(len(cm.tree.tops)),
+            "conditioning": conditioning(cm, np.abs(found)),
             "newton_steps": steps, "max_relative_correction": worst,
             "winding_certificate": certificate,
             "winding_total": {"radius": radius, "expected": inside, "winding": int(total)},
             "certificate_ok": bool(ok),
             "max_relative_residual": float(np.max(res)) if len(res) else 0.0}
-    out = _result(model, cm, rpm, rows, count if count is not None else want, fmax, diag)
+    out = modal_result(model, cm, rpm, rows, count if count is not None else want, fmax, diag)
     end_torques(cm, out.s, out.shapes, out.shaft_torques)
     out.shaft_torques[out.rigid_body] = 0.0
     return out

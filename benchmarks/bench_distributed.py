@@ -3,7 +3,7 @@ field transfer and of the FEM's lumped-mass shaft elements.
 
 Run: .venv/bin/python benchmarks/bench_distributed.py [--repeats 7] [--quick]
 
-Case: examples/xv15_config1_interconnect.toml (the seed's configuration-1 drive train with
+Case: the bundled model xv15_config1_interconnect (the seed's configuration-1 drive train with
 its two wing interconnect shafts given inertia), the default listing (17 modes: the drive
 train's 7 and 5 per shaft). Rows: ``tmm.modes`` (exact; its error against the closed forms is
 tested to 1e-10 in tests/test_distributed_shafts.py) and ``fem.modes`` at N shaft elements;
@@ -22,8 +22,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from _benchlib import main_for, row, timed  # noqa: E402
 
 SECTION = "shafts with inertia"
-EXAMPLE = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "examples",
-                       "xv15_config1_interconnect.toml")
+EXAMPLE = "xv15_config1_interconnect"        # bundled: rotortrain.load takes the name
 ELEMENTS = (25, 100, 400, 800)
 
 

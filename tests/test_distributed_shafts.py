@@ -290,12 +290,12 @@ def test_opentorsion_shaft_inertia_round_trip():
 
 
 def test_interconnect_example():
-    """examples/xv15_config1_interconnect.toml: TMM = FEM (default mesh) to 2e-5 on its
+    """The bundled xv15_config1_interconnect: TMM = FEM (default mesh) to 2e-5 on its
     default listing (drive train + 5 per shaft); the massless limit (J x 1e-9) is the bundled
     xv15_config1_drivetrain to 1e-10; the shifts its provenance states."""
     import rotortrain
 
-    model = rotortrain.load("examples/xv15_config1_interconnect.toml")
+    model = rotortrain.load("xv15_config1_interconnect")
     base = tmm.modes(rotortrain.load("xv15_config1_drivetrain")).frequencies_hz
     a, b = tmm.modes(model), fem.modes(model)
     assert len(a.s) == len(b.s) == 7 + 2 * 5
@@ -310,7 +310,7 @@ def test_interconnect_example():
 
 
 def test_converge_shows_the_fem_rate(capsys):
-    assert main(["converge", "examples/xv15_config1_interconnect.toml", "--count", "3"]) == 0
+    assert main(["converge", "xv15_config1_interconnect", "--count", "3"]) == 0
     out = capsys.readouterr().out
     assert "observed rate: h^2.0" in out, out
 

@@ -10,16 +10,22 @@ Every case is one `rotortrain` command line run in-process through the public CL
 rounded). A command the CLI refuses (error exit with a message) is recorded as the refusal:
 its exit code and its stderr message, so that a change in what is refused is caught too.
 
+Adding a bundled model: `.venv/bin/python tests/golden/record.py --model NAME` records that
+model's cases only, into files of its own (`modes_NAME.json`, and `sensitivity_NAME.json` /
+`campbell_NAME.json` for a model not in FIRST_RECORDING, the models whose sensitivity and
+Campbell cases the shared `sensitivity.json` / `campbell.json` hold), so no recorded file is
+rewritten (check with `git diff --stat tests/golden`).
+
 Cases (one JSON file per group, `modes_<model>.json`, `sensitivity.json`, `campbell.json`):
   modes:        every bundled model (`rotortrain models`) x solver fem / tmm x rotor
                 representation collective / mbc / blades (models without rotors: the default
                 only) x rpm 0, 458, 565 x blades rigid / flexible (flexible only for models
                 whose rotors have blade segments), and FEM `--method rcs` for every
-                rigid-blade (lumped) case. Flexible TMM at its default steps and default mode
+                rigid-blade (lumped) case (models with shafts with inertia: MESHED_RCS). Flexible TMM at its default steps and default mode
                 range; flexible FEM at its default 96 elements with `--count 30` (without it the
                 JSON holds every mode of the mesh, up to 1161 modes and 2.4 MB per case).
   sensitivity:  every bundled model x fem / tmm x rpm 0, 565, rigid blades, default
-                representation; flexible blades on the cheap `table7_blade_hinged` (both
+                representation (models with shafts with inertia: FEM also MESHED_FEM_SENS); flexible blades on the cheap `table7_blade_hinged` (both
                 solvers, both rpm).
   campbell:     every model with rotors x fem / tmm, rigid blades, `--rpm 0:600:13` (the
                 critical speeds and the tracked curves); `leadlag_validation` with flexible
@@ -55,6 +61,20 @@ CAMPBELL_GRID = "0:600:13"
 FLEXIBLE_SENS_MODEL = "table7_blade_hinged"
 FLEXIBLE_CAMPBELL = ("leadlag_validation", "0:600:7", "6")
 FLEXIBLE_FEM_COUNT = "30"
+# the models of the first recording (369 cases): their sensitivity and Campbell cases share
+# sensitivity.json / campbell.json; a model bundled later gets sensitivity_<name>.json and
+# campbell_<name>.json, so that recording it rewrites no existing file
+FIRST_RECORDING = ("leadlag_validation", "table7_blade_hinged", "table7_blade_hingeless",
+                   "wang_xia_2022", "xv15_config1", "xv15_config1_drivetrain",
+                   "xv15_config1_table7", "xv15_config2", "xv15_config2_drivetrain",
+                   "xv15_config2_table7")
+# fem.sensitivity of a model with shafts with inertia refuses without count or fmax (recorded
+# as the refusal); its numbers are held on a coarse shaft mesh: at the default 800 elements
+# per shaft the dense sensitivity of xv15_config1_interconnect costs ~4 CPU minutes a case
+MESHED_FEM_SENS = ("--count", "12", "--shaft-elements", "20")
+# FEM `--method rcs` of a model with shafts with inertia: on 100 elements per shaft (0.8 s a
+# case; at the default 800, ~25 CPU s a case, the dense RCS transform of 1607 coordinates)
+MESHED_RCS = ("--shaft-elements", "100")
 # (model, representation) -> (coarse FEM elements per blade, rpm kept at the default mesh)
 COARSE_FEM = {("leadlag_validation", "blades"): ("24", ("565",)),
               ("xv15_config1_table7", "collective"): ("12", ("565",)),
@@ -69,12 +89,25 @@ def _models():
     return [(name, load_bundled(name)) for name in bundled_names()]
 
 
+def model_groups(name: str) -> list[str]:
+    """The groups that hold bundled model ``name``'s cases (``--model NAME``)."""
+    if name in FIRST_RECORDING:
+        return [f"modes_{name}", "sensitivity", "campbell"]
+    return [f"modes_{name}", f"sensitivity_{name}", f"campbell_{name}"]
+
+
 def cases() -> dict[str, list[list[str]]]:
-    """Group name -> the CLI argument lists of its cases (without `--json`)."""
+    """Group name -> the CLI argument lists of its cases (without `--json`); groups without
+    cases (a later model without rotors has no Campbell cases) are left out."""
     groups: dict[str, list[list[str]]] = {}
-    sens: list[list[str]] = []
-    camp: list[list[str]] = []
+    shared_sens: list[list[str]] = []
+    shared_camp: list[list[str]] = []
     for name, model in _models():
+        if name in FIRST_RECORDING:
+            sens, camp = shared_sens, shared_camp
+        else:
+            sens = groups.setdefault(f"sensitivity_{name}", [])
+            camp = groups.setdefault(f"campbell_{name}", [])
         reps = [["--rotor", r] for r in ("collective", "mbc", "blades")] if model.rotors else [[]]
         flexible = bool(model.rotors) and all(r.segments for r in model.rotors)
         blades = ["rigid", "flexible"] if flexible else ["rigid"]
@@ -93,11 +126,16 @@ def cases() -> dict[str, list[list[str]]]:
                                     argv += ["--elements", coarse[0]]
                         group.append(argv)
                         if solver == "fem" and blade == "rigid":
-                            group.append(argv + ["--method", "rcs"])
+                            meshed = any(s.inertia > 0 for s in model.shafts)
+                            group.append(argv + ["--method", "rcs",
+                                                 *(MESHED_RCS if meshed else ())])
         groups[f"modes_{name}"] = group
         for solver in ("fem", "tmm"):
             for rpm in SENS_RPMS:
                 sens.append(["sensitivity", name, "--solver", solver, "--rpm", rpm])
+                if solver == "fem" and any(s.inertia > 0 for s in model.shafts):
+                    sens.append(["sensitivity", name, "--solver", solver, "--rpm", rpm,
+                                 *MESHED_FEM_SENS])
                 if name == FLEXIBLE_SENS_MODEL:
                     sens.append(["sensitivity", name, "--solver", solver, "--rpm", rpm,
                                  "--blades", "flexible"])
@@ -106,11 +144,11 @@ def cases() -> dict[str, list[list[str]]]:
                 camp.append(["campbell", name, "--solver", solver, "--rpm", CAMPBELL_GRID])
     fname, fgrid, fcount = FLEXIBLE_CAMPBELL
     for solver, fast in (("fem", ["--fast"]), ("tmm", []), ("tmm", ["--fast"])):
-        camp.append(["campbell", fname, "--solver", solver, "--rpm", fgrid, "--count", fcount,
-                     "--blades", "flexible", *fast])
-    groups["sensitivity"] = sens
-    groups["campbell"] = camp
-    return groups
+        shared_camp.append(["campbell", fname, "--solver", solver, "--rpm", fgrid, "--count",
+                            fcount, "--blades", "flexible", *fast])
+    groups["sensitivity"] = shared_sens
+    groups["campbell"] = shared_camp
+    return {g: argvs for g, argvs in groups.items() if argvs}
 
 
 def run(argv: list[str]) -> dict:
@@ -184,11 +222,21 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--out", default=str(HERE), help="directory (default: tests/golden)")
     p.add_argument("--only", help="comma-separated group names")
+    p.add_argument("--model", help="one bundled model's groups only (see model_groups)")
     args = p.parse_args(argv)
     out = pathlib.Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     groups = cases()
     only = None if args.only is None else set(args.only.split(","))
+    if args.model is not None:
+        from rotortrain.models import bundled_names
+
+        if args.model not in bundled_names():
+            p.error(f"--model: no bundled model named {args.model!r}")
+        if args.model in FIRST_RECORDING:
+            p.error(f"--model {args.model}: its cases share sensitivity.json / campbell.json "
+                    "with other models; re-record with --only")
+        only = (only or set()) | set(model_groups(args.model))
     commit = _commit()
     fingerprint = host()
     t_all = time.perf_counter()

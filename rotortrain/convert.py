@@ -39,6 +39,12 @@ ASSEMBLY_FORMAT = "opentorsion-assembly"
 _ASSEMBLY_KEYS = {"format", "name", "title", "disks", "shafts", "gears", "elastic_gears"}
 MAX_NODE = 10 ** 6
 
+# openTorsion's Shaft(nl, nr, k=..., I=...) has the mass matrix I [[2, 1], [1, 2]] (its
+# `mass` = I; with geometry it sets mass = rho J_p L / 6): one consistent-mass element of
+# total polar inertia 6 I. rotortrain's `inertia` is the shaft's total polar inertia J (kg m^2),
+# so J = 6 I on import and I = J / 6 on export (the same uniform shaft both ways).
+OT_SHAFT_INERTIA = 6.0
+
 
 # ---------------------------------------------------------------- openTorsion -> rotortrain
 def from_assembly(assembly, name="opentorsion_model", title=""):
@@ -136,7 +142,7 @@ def from_assembly_dict(data, source=None):
     for i, s in enumerate(_items(data, "shafts"), start=1):
         el = f"openTorsion shaft #{i}"
         ends = (_node(s, "nl", el), _node(s, "nr", el))
-        shaft_inertia = _num(s, "I", el, 0.0)
+        shaft_inertia = OT_SHAFT_INERTIA * _num(s, "I", el, 0.0)
         for n in ends:
             inertia.setdefault(n, 0.0)
             if shaft_inertia > 0:
@@ -258,7 +264,8 @@ def to_assembly_dict(model) -> dict:
             "disks": [{"node": i, "I": d.inertia, "c": d.damping, "k": 0.0}
                       for i, d in enumerate(model.disks)],
             "shafts": [{"nl": node[s.between[0]], "nr": node[s.between[1]], "k": s.stiffness,
-                        "c": s.damping, "I": s.inertia} for s in model.shafts],
+                        "c": s.damping, "I": s.inertia / OT_SHAFT_INERTIA}
+                       for s in model.shafts],
             "gears": gears, "elastic_gears": elastic}
 
 

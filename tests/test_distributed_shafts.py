@@ -284,7 +284,7 @@ def test_opentorsion_shaft_inertia_round_trip():
 
     model = shaft_model(ja=1.0, jb=0.5)
     data = convert.to_assembly_dict(model)
-    assert data["shafts"][0]["I"] == J
+    assert data["shafts"][0]["I"] == J / 6       # openTorsion's mass matrix I [[2, 1], [1, 2]]
     back = convert.from_assembly_dict(data)
     assert back.shafts[0].inertia == J and back.shafts[0].stiffness == K
 

@@ -212,12 +212,16 @@ def test_sensitivity_does_not_depend_on_the_file(name, solver):
     rpm = 565.0 if model.rotors else 0.0
     reps = ("collective", "mbc") if model.rotors and all(r.blades > 1 for r in model.rotors) \
         else (None,)
+    # fem.sensitivity of shafts with inertia needs count (its spectrum is infinite); the
+    # file-order invariance is that of the mesh, so a coarse one (20 elements) serves
+    kw = ({"count": 12, "shaft_elements": 20}
+          if solver == "fem" and any(s.inertia > 0 for s in model.shafts) else {})
     for rep in reps:
-        base = solve.sensitivity(model, rpm=rpm, rotor=rep)
+        base = solve.sensitivity(model, rpm=rpm, rotor=rep, **kw)
         groups = _groups(base.s)
         for seed in SEEDS:
             other, new = variant(model, seed, gears=False)
-            got = solve.sensitivity(other, rpm=rpm, rotor=rep)
+            got = solve.sensitivity(other, rpm=rpm, rotor=rep, **kw)
             assert np.allclose(got.s, base.s, rtol=RTOL, atol=0.0)
             col = {rename_key(key, {v: k for k, v in new.items()}): j
                    for j, key in enumerate(got.sensitivity_parameters)}

@@ -10,7 +10,11 @@ import pytest
 import rotortrain
 from rotortrain.common import RotortrainError, from_dict
 
-LUMPED = [n for n in rotortrain.bundled_models() if not rotortrain.load(n).rotors]
+# lumped: no rotors, massless shafts (FEM = TMM exactly). A model with shafts with inertia is
+# a mesh in the FEM (h^2 error, test_distributed_shafts.py::test_interconnect_example holds
+# the bundled one: TMM = FEM to 2e-5, massless limit = xv15_config1_drivetrain to 1e-10)
+LUMPED = [n for n in rotortrain.bundled_models() if not rotortrain.load(n).rotors
+          and not any(s.inertia > 0 for s in rotortrain.load(n).shafts)]
 ROTOR = [n for n in rotortrain.bundled_models() if rotortrain.load(n).rotors]
 
 

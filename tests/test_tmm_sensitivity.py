@@ -16,7 +16,10 @@ from conftest import toml_model
 from test_tmm_random_trees import random_tree
 
 ROTOR_MODELS = ["leadlag_validation", "xv15_config2", "xv15_config1"]
-LUMPED = [n for n in rotortrain.bundled_models() if not rotortrain.load(n).rotors]
+# lumped: no rotors, massless shafts (the FEM's sensitivities of a shaft with inertia are on
+# a mesh: held against the TMM and central differences in test_distributed_shafts.py)
+LUMPED = [n for n in rotortrain.bundled_models() if not rotortrain.load(n).rotors
+          and not any(s.inertia > 0 for s in rotortrain.load(n).shafts)]
 
 
 def assert_same_sensitivities(tmm, fem, only=None, rtol=1e-6):

@@ -31,7 +31,12 @@ requires_ot = pytest.mark.skipif(importlib.util.find_spec("opentorsion") is None
 
 LBF = 0.45359237 * 9.80665              # N
 FT, INCH = 0.3048, 0.0254               # m
-LUMPED = [n for n in bundled_names() if not rotortrain.load(n).rotors]
+# lumped: no rotors and massless shafts (fem.frequencies lists every mode of those; a model
+# with shafts with inertia has an infinite spectrum: test_opentorsion_distributed_shafts)
+LUMPED = [n for n in bundled_names() if not rotortrain.load(n).rotors
+          and not any(s.inertia > 0 for s in rotortrain.load(n).shafts)]
+DISTRIBUTED = [n for n in bundled_names() if not rotortrain.load(n).rotors
+               and any(s.inertia > 0 for s in rotortrain.load(n).shafts)]
 
 MODEL = """schema = 1
 name = "units"
@@ -200,6 +205,48 @@ def test_opentorsion_round_trip_same_frequencies(name, tmp_path, capsys):
     text = capsys.readouterr().out.split("\n", 1)[1]
     np.testing.assert_allclose(rotortrain.fem.frequencies(loads(text)), ours, rtol=1e-13,
                                atol=1e-9)
+
+
+def _consistent_mass_frequencies(model):
+    """Hz of ``model`` (disks and shafts, no gears) with each shaft with inertia J as ONE
+    consistent-mass element, M_e = J / 6 [[2, 1], [1, 2]] (openTorsion's discretisation),
+    assembled here from the description and solved by scipy's eigh."""
+    import scipy.linalg
+
+    assert not model.gears
+    col = {d: i for i, d in enumerate(model.disk_ids)}
+    M = np.diag([d.inertia for d in model.disks])
+    K = np.zeros_like(M)
+    for s in model.shafts:
+        ix = np.ix_([col[s.between[0]], col[s.between[1]]], [col[s.between[0]], col[s.between[1]]])
+        K[ix] += s.stiffness * np.array([[1.0, -1.0], [-1.0, 1.0]])
+        M[ix] += s.inertia / 6.0 * np.array([[2.0, 1.0], [1.0, 2.0]])
+    lam = scipy.linalg.eigh(K, M, eigvals_only=True)
+    return np.sqrt(np.abs(lam)) / (2 * np.pi)
+
+
+@requires_ot
+@pytest.mark.parametrize("name", DISTRIBUTED)
+def test_opentorsion_distributed_shafts(name, tmp_path):
+    """A bundled model with shafts with inertia, exported: openTorsion's own eigen-solve is
+    the same uniform shafts as ONE consistent-mass element each (the reference assembled
+    here) to 1e-10 (with I = J the export would carry 6 J: openTorsion's Shaft(k, I) mass
+    matrix is I [[2, 1], [1, 2]]); the import gives the model back exactly; the drive-train
+    modes of that one-element model lie within its discretisation error of the exact TMM."""
+    model = rotortrain.load(name)
+    theirs = _ot_frequencies(convert.to_assembly(model))
+    ref = _consistent_mass_frequencies(model)
+    elastic = ref > 1e-3
+    np.testing.assert_allclose(theirs[elastic], ref[elastic], rtol=1e-10)
+    assert np.all(theirs[~elastic] < 1e-5)
+    back = convert.from_assembly(convert.to_assembly(model), name=name)
+    assert [v for s in back.shafts for v in (s.stiffness, s.inertia)] == pytest.approx(
+        [v for s in model.shafts for v in (s.stiffness, s.inertia)], rel=1e-15, abs=0.0)
+    exact = rotortrain.tmm.modes(model, count=len(ref)).frequencies_hz
+    # one element per shaft: modes far below the shaft's own (317 Hz) within 2 %, and the
+    # consistent mass over-estimates every frequency (Rayleigh-Ritz: an upper bound)
+    assert np.all(ref[elastic] >= exact[elastic] * (1 - 1e-12))
+    assert np.all(ref[elastic][:5] / exact[elastic][:5] - 1 < 0.02)
 
 
 @requires_ot

@@ -143,12 +143,28 @@ def cross_check(path, damped, extra=()):
         if f.shape != t.shape:
             return f"FEM lists {f.size} modes, TMM {t.size}", "both"
         tol = (1e-6 if damped else AGREE) * np.abs(t) + 1e-12 * (np.abs(t).max() if t.size else 0)
+        tol = tol + _mesh_error(path, t) * np.abs(t)
         bad = np.flatnonzero(np.abs(f - t) > tol)
         if bad.size:
             k = bad[0]
             return (f"FEM {float(f[k])!r} Hz vs TMM {float(t[k])!r} Hz (mode {k + 1}, relative "
                     f"{abs(f[k] - t[k]) / max(abs(t[k]), 1e-300):.2g})", "both")
     return None, None
+
+
+def _mesh_error(path, f_hz):
+    """Per mode, twice the FEM's lumped-mass mesh error bound for shafts with inertia (0 for
+    massless shafts): the FEM meshes each such shaft into N = DEFAULT_SHAFT_ELEMENTS elements,
+    relative error beta^2 / (24 N^2) for wavenumber beta = omega sqrt(J / k) (fem/distributed.py),
+    taken at the worst shaft; the TMM is exact, so this is the right reference gap."""
+    import rotortrain
+    from rotortrain.fem.distributed import DEFAULT_SHAFT_ELEMENTS as N
+
+    ratios = [s.inertia / s.stiffness for s in rotortrain.load(path).shafts if s.inertia > 0]
+    if not ratios:
+        return 0.0
+    beta2 = (2 * np.pi * np.abs(f_hz)) ** 2 * max(ratios)
+    return 2.0 * beta2 / (24.0 * N * N)
 
 
 def _known(meta, problem, solver):

@@ -63,7 +63,8 @@ reason; re-record on the host that checks the refactor, before it.
 `ROTORTRAIN_GOLDEN_DIR=DIR` compares against the goldens in DIR instead (e.g. a perturbed
 scratch copy, to see the test fail).
 
-Cost: 368 cases re-run; see the report / commit for the measured warm time.
+Cost: 384 cases re-run (the first recording's 369 and xv15_config1_interconnect's 15, about 6 s
+of them); see the report / commit for the measured warm time.
 Re-record (`.venv/bin/python tests/golden/record.py`) only when a change of numbers is
 intended, and say so in the commit.
 """

@@ -17,7 +17,7 @@ import rotortrain
 from rotortrain import fem, tmm
 from rotortrain.common import RotortrainError, with_parameters
 
-JS = 0.07875      # kg m^2: the interconnect shafts of examples/xv15_config1_interconnect.toml
+JS = 0.07875      # kg m^2: the interconnect shafts of the bundled xv15_config1_interconnect
 COUNT = 10
 
 

@@ -46,7 +46,10 @@ from rotortrain import fem, tmm
 from rotortrain.common import replace_element, with_parameters
 from rotortrain.fem.modes import reduced_matrices
 
-MODELS = rotortrain.bundled_models()
+# the recomputation needs M, C and K: a shaft with inertia has none (the TMM uses its exact
+# transfer); those models' certificates are in tests/test_distributed_*.py
+MODELS = [n for n in rotortrain.bundled_models()
+          if not any(s.inertia > 0 for s in rotortrain.load(n).shafts)]
 RPMS = (0.0, 565.0)
 CLUSTER = 1e-8      # FEM = TMM to 1e-9 (test_tmm_rotor); distinct roots are >= 1e-3 apart
 ROUNDING = 1e-12    # a correct root: count bisection stops at 1e-13 relative width, so

@@ -21,7 +21,11 @@ sys.path.insert(0, str(Path(__file__).parent))
 from test_tmm_random_trees import random_tree  # noqa: E402
 
 RTOL = 1e-9
-LUMPED = [n for n in rotortrain.bundled_models() if not rotortrain.load(n).rotors]
+# lumped models with massless shafts: a shaft with inertia has an infinite spectrum ("all
+# modes" is refused) and its FEM is a mesh (tests/test_distributed_fast.py and
+# test_distributed_shafts.py::test_interconnect_example hold those models)
+LUMPED = [n for n in rotortrain.bundled_models() if not rotortrain.load(n).rotors
+          and not any(s.inertia > 0 for s in rotortrain.load(n).shafts)]
 
 
 def close(a, b, rtol=RTOL):

@@ -287,11 +287,16 @@ def test_frequency_paths_do_not_depend_on_the_file():
     grid = np.array([0.0, 565.0])
     for name in rotortrain.bundled_models():
         model = rotortrain.load(name)
+        distributed = any(s.inertia > 0 for s in model.shafts)
         for solver in ("fem", "tmm"):
             solve = backends.get(solver)
+            if distributed and solver == "fem":
+                continue    # its mesh (800 elements a shaft) costs seconds a solve; the FEM
+                #             file order of such models: test_sensitivity_does_not_depend_on_the_file
             if not model.rotors:
-                a = solve.frequencies(model)
-                runs = [solve.frequencies(variant(model, seed)[0]) for seed in SEEDS]
+                kw = {"count": 12} if distributed else {}      # (an infinite spectrum)
+                a = solve.frequencies(model, **kw)
+                runs = [solve.frequencies(variant(model, seed)[0], **kw) for seed in SEEDS]
             elif all(r.segments for r in model.rotors):
                 a = solve.flexible_frequencies(model, grid, 8)
                 runs = [solve.flexible_frequencies(variant(model, seed)[0], grid, 8)

@@ -208,8 +208,14 @@ def damped_modes(model, cm, rpm, want, count, fmax):
             "winding_total": {"radius": radius, "expected": inside, "winding": int(total)},
             "certificate_ok": bool(ok),
             "max_relative_residual": float(np.max(res)) if len(res) else 0.0}
-    out = modal_result(model, cm, rpm, rows, count if count is not None else want, fmax, diag)
-    end_torques(cm, out.s, out.shapes, out.shaft_torques)
+    # a failed certificate (e.g. two predictors converging to one root: its second shape is
+    # degenerate) is refused by the caller (modes.check_certificate; `rotortrain roots` shows
+    # it): its rows are not normalised with a warning first
+    with np.errstate(invalid="ignore" if not ok else "warn",
+                     divide="ignore" if not ok else "warn"):
+        out = modal_result(model, cm, rpm, rows, count if count is not None else want, fmax,
+                           diag)
+        end_torques(cm, out.s, out.shapes, out.shaft_torques)
     out.shaft_torques[out.rigid_body] = 0.0
     return out
 

@@ -158,3 +158,35 @@ def test_gyroscopic_mbc_with_shafts_with_inertia():
     sp, sm = (tmm.modes(with_parameters(model, {"KCG1.inertia": 0.07875 + e}), rpm=565.0,
                         count=3, rotor="mbc").s for e in (h, -h))
     np.testing.assert_allclose(ds[1:].imag, ((sp - sm) / (2 * h))[1:].imag, rtol=1e-6)
+
+
+@pytest.mark.parametrize("rotor", ["mbc", "collective"])
+def test_damped_gyroscopic_and_symmetric_rotors_with_shafts_with_inertia(rotor):
+    """Damped modes at 565 rpm (lag dampers c_xi = 2000 N m s/rad on both rotors) with
+    inertia on the interconnect shafts of xv15_config1: 'mbc' takes the tree's damped roots
+    plus the gyroscopic cyclic pairs; the two symmetric rotors' nearly repeated modes (two
+    predictors once converged to one root, refused by the certificate) are found apart by
+    the deflated Newton. Certified; = the FEM Richardson-extrapolated from 50 / 100
+    elements to 3e-9 below 1500 rad/s (measured 4.9e-10), which the 100-element mesh alone
+    is not."""
+    import rotortrain
+    from rotortrain.common import with_parameters
+
+    base = rotortrain.load("xv15_config1")
+    params = {"KCG1.inertia": 0.07875, "KCG2.inertia": 0.07875}
+    params.update({f"{r.id}.c_xi": 2000.0 for r in base.rotors})
+    model = with_parameters(base, params)
+    a = tmm.modes(model, rpm=565.0, count=12, rotor=rotor)
+    assert a.diagnostics["certificate_ok"]
+    if rotor == "mbc":
+        assert a.diagnostics["cyclic_pairs"]["certificate_ok"]
+        assert a.diagnostics["cyclic_pairs"]["roots"]
+    b1, b2 = (fem.modes(model, rpm=565.0, count=12, shaft_elements=n, rotor=rotor)
+              for n in (50, 100))
+    low = np.flatnonzero((np.abs(a.s) > 0) & (np.abs(a.s) < 1500.0))  # below the shafts'
+    #                  own modes (~2000 rad/s), where 50 / 100 elements extrapolate to 1e-9
+    assert len(low) >= 7
+    rich = (4.0 * b2.s[low] - b1.s[low]) / 3.0
+    scale = np.abs(a.s[low])
+    assert np.max(np.abs(b2.s[low] - a.s[low]) / scale) > 1e-7      # the mesh alone is not
+    assert np.max(np.abs(rich - a.s[low]) / scale) < 3e-9

@@ -154,7 +154,8 @@ def refuse_distributed(model, what):
         if s.inertia > 0:
             raise RotortrainError(
                 f"shaft '{s.id}': field 'inertia': shafts with inertia are not available in "
-                f"{what} (the TMM takes them with rigid blades in tmm.modes, damped too, "
+                f"{what} (the TMM takes them with rigid blades in tmm.modes, damped and "
+                "'mbc' too, "
                 "tmm.sensitivity, tmm.frequencies, tmm.frequencies_grid and rotortrain roots, "
                 "and undamped with flexible blades in tmm.modes, tmm.flexible_frequencies and "
                 "tmm.sensitivity; use --solver fem for the rest)")

@@ -140,3 +140,27 @@ def plan_of(model, cm):
         _PLANS.clear()
     plan = _PLANS[id(cm)] = Plan(model, cm)
     return plan
+
+
+def cyclic_rows(cm, cyc_out, rows):
+    """Rows and certificate of the 'mbc' cyclic pairs (hub and drive train at rest)."""
+    s, row, xs, wind, radius, res, stats = cyc_out
+    for z, j, x in zip(s, row, xs):
+        vec = np.zeros(len(cm.names), dtype=complex)
+        vec[int(cm.cyclic[j, 5])] = 1.0
+        vec[int(cm.cyclic[j, 6])] = x
+        rows.add(complex(z), vec, True)
+    roots = [{"s": [float(z.real), float(z.imag)], "pair": cm.names[int(cm.cyclic[j, 5])],
+              "winding": int(w), "radius": float(r), "relative_residual": float(e)}
+             for z, j, w, r, e in zip(s, row, wind, radius, res)]
+    pairs = [{"pair": cm.names[int(cm.cyclic[j, 5])],
+              "winding_all_roots": int(stats[j, 0]), "expected": 4,
+              "symmetric_count_at_0": int(stats[j, 1]),
+              "soft_in_plane": bool(cm.cyclic[j, 2] < cm.cyclic[j, 0] * cm.cyclic[j, 3] ** 2)}
+             for j in range(len(cm.cyclic))]
+    ok = all(r["winding"] == 1 for r in roots) and all(p["winding_all_roots"] == 4
+                                                       for p in pairs)
+    return {"method": "rotating-frame blade roots shifted by -+ i k Omega0; winding of the "
+                      "pair determinant (mbc matrices) around every root and all four",
+            "roots": roots, "pairs": pairs, "certificate_ok": bool(ok),
+            "max_relative_residual": float(np.max(res)) if len(res) else 0.0}

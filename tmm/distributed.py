@@ -27,13 +27,12 @@ from ._wave_kernels import csig_complex
 
 def undamped_plan(model, cm, count, fmax):
     """(cm with n_dof sized for the request, want) for a model with shafts with inertia; a
-    gyroscopic one ('mbc' cyclic pairs at speed) with dampers, or a damped or gyroscopic
-    one with a blade without lag stiffness, is refused."""
-    if (len(cm.cyclic) and gyroscopic_damped(model, cm)) or (cm.damped and len(cm.free_blades)):
+    damped or gyroscopic one with a blade without lag stiffness is refused."""
+    if cm.damped and len(cm.free_blades):
         raise RotortrainError(
-            f"{_first(model)}: field 'inertia': gyroscopic ('mbc' at rpm > 0) models with "
-            "dampers, and damped or gyroscopic ones with a blade without lag stiffness, with "
-            "shafts with inertia are not available in the TMM back-end (use --solver fem)")
+            f"{_first(model)}: field 'inertia': damped or gyroscopic models with a blade "
+            "without lag stiffness, with shafts with inertia, are not available in the TMM "
+            "back-end (use --solver fem)")
     want = listing_size(model, cm, count, fmax)
     if fmax is None:
         check_listing(want, len(cm.names), "tmm.modes")
@@ -88,6 +87,7 @@ def _bounded(model, n, what):
 
 NEWTON_STEPS = 60
 NEWTON_TOL = 4e-15       # relative step of the Newton corrector at convergence
+DUPLICATE = 1e-9         # a corrected root this close (relative) to one found: redone deflated
 
 
 def _modal(cm, x):
@@ -108,13 +108,20 @@ def _modal(cm, x):
     return m, c
 
 
-def _newton(cm, s, z, dz):
-    """A root of det D(s) from s by Newton on the log-derivative; (root, steps, last step)."""
+def _newton(cm, s, z, dz, found=()):
+    """A root of det D(s) from s by Newton on the log-derivative, deflated by the roots
+    ``found`` (and their conjugates): d log(det D / prod (s - r)) / ds (``damped_modes``
+    passes them only to redo a predictor that converged to a root already found: two
+    predictors of nearly repeated modes, the symmetric rotors of a tiltrotor); (root,
+    steps, last step)."""
     from ._tree_kernels import log_derivative
 
     step = np.inf
+    poles = [r for r in found] + [r.conjugate() for r in found if r.imag != 0.0]
     for n in range(1, NEWTON_STEPS + 1):
         ld = log_derivative(cm.tree, cm.damping, s, z, dz)[0]
+        for r in poles:
+            ld -= 1.0 / (s - r) if s != r else 0.0
         if ld == 0 or not np.isfinite(ld):
             return s, n, step
         ds = 1.0 / ld
@@ -142,7 +149,9 @@ def damped_modes(model, cm, rpm, want, count, fmax):
     from ._cyclic_kernels import blade_roots
     from ._shape_kernels import eigenvectors
     from ._tree_kernels import winding
-    from ._driver import BIG, Rows, modal_result, n_zero_modes, rigid_row, run_undamped
+    from ._cyclic_kernels import cyclic_modes
+    from ._driver import (BIG, Rows, cyclic_rows, modal_result, n_zero_modes, rigid_row,
+                          run_undamped)
 
     nf = len(cm.tree.kind)
     n_zero = n_zero_modes(cm)
@@ -169,6 +178,10 @@ def damped_modes(model, cm, rpm, want, count, fmax):
         g = complex(g.real, abs(g.imag))
         r, n, step = _newton(cm, g, z, dz)
         steps += n
+        rr = r if r.imag >= 0 else r.conjugate()
+        if any(abs(rr - f) <= DUPLICATE * abs(f) for f in found):
+            r, n, step = _newton(cm, g, z, dz, found)     # deflated by the roots found
+            steps += n
         worst = max(worst, step)
         if abs(r.imag) <= 1e-12 * abs(r):
             r = complex(r.real, 0.0)
@@ -190,13 +203,20 @@ def damped_modes(model, cm, rpm, want, count, fmax):
         radius = 1.5 * float(np.max(np.abs(found), initial=1.0))
     total = winding(cm.tree, cm.damping, 0j, radius, max(4096, 512 * inside), z, dz)
     ok &= total == inside
-    rows = Rows(cm, cm.n_rigid + len(found), complex)
+    # 'mbc' at speed: the gyroscopic cyclic pairs apart (they do not couple to the hub), as
+    # for massless shafts (_driver.cyclic_rows)
+    cyc_out = cyclic_modes(cm.cyclic) if len(cm.cyclic) else None
+    n_cyc = len(cyc_out[0]) if cyc_out is not None else 0
+    rows = Rows(cm, cm.n_rigid + len(found) + n_cyc, complex)
     rigid_row(model, cm, rows, True)
     vec = np.zeros((nf, len(found)), complex)
     res = np.zeros(len(found))
     for j, c in enumerate(found):
         res[j] = eigenvectors(cm.tree, cm.damping, c, np.int64(1), vec, np.int64(j))
     rows.stations(cm, found, vec, True)
+    cyc_diag = cyclic_rows(cm, cyc_out, rows) if cyc_out is not None else None
+    if cyc_diag is not None:
+        ok &= cyc_diag["certificate_ok"]
     diag = {"method": "damped, shafts with inertia: continuation from the undamped roots "
                       "(modal-damping predictor), Newton on det D(s) in pole-free Riccati "
                       "form, winding certificate per root and around all of them",
@@ -208,6 +228,10 @@ def damped_modes(model, cm, rpm, want, count, fmax):
             "winding_total": {"radius": radius, "expected": inside, "winding": int(total)},
             "certificate_ok": bool(ok),
             "max_relative_residual": float(np.max(res)) if len(res) else 0.0}
+    if cyc_diag is not None:
+        diag["method"] += "; gyroscopic 'mbc' cyclic pairs apart (argument principle)"
+        diag["cyclic_pairs"] = cyc_diag
+        diag["rotor"] = cm.representation
     # a failed certificate (e.g. two predictors converging to one root: its second shape is
     # degenerate) is refused by the caller (modes.check_certificate; `rotortrain roots` shows
     # it): its rows are not normalised with a warning first

@@ -26,7 +26,8 @@ from rotortrain.common.shapes import shape_options
 from rotortrain.common.results import check_listing, check_rpm, check_selection
 
 from ._compile import compile_model
-from ._driver import BIG, Rows, modal_result, n_zero_modes, plan_of, rigid_row, run_undamped
+from ._driver import (BIG, Rows, cyclic_rows, modal_result, n_zero_modes, plan_of, rigid_row,
+                      run_undamped)
 from .slow_shapes import balance_shapes
 from ._diagnostics import check_certificate, conditioning, project_passive
 
@@ -98,10 +99,11 @@ def solve(model, rpm=0.0, count=None, fmax=None, rotor=None, blades="rigid",
         check_blade_model(model, blades, None)
     cm = compile_model(model, rpm, rotor, distributed=True)
     if cm.distributed:
-        from .distributed import undamped_plan
+        from .distributed import gyroscopic_damped, undamped_plan
 
         cm, want = undamped_plan(model, cm, count, fmax)
-        if len(cm.cyclic):          # undamped 'mbc' at speed: the tree's roots + the pairs
+        if len(cm.cyclic) and not gyroscopic_damped(model, cm):
+            # undamped 'mbc' at speed: the tree's roots + the pairs
             from .distributed import end_torques
 
             out = _undamped_gyroscopic(model, cm, rpm, count if count is not None else want,
@@ -205,36 +207,12 @@ def _undamped_gyroscopic(model, cm, rpm, count, fmax):
     rows.stations(cm, 1j * np.repeat(roots, mult), vec.real.astype(complex), True)
     diag = _search_diagnostics(cm, table, stats, res)
     diag["method"] += "; gyroscopic 'mbc' cyclic pairs apart (argument principle)"
-    cyc_diag = _cyclic(cm, cyc_out, rows)
+    cyc_diag = cyclic_rows(cm, cyc_out, rows)
     diag["cyclic_pairs"] = cyc_diag
     diag["certificate_ok"] = bool(diag["certificate_ok"] and cyc_diag["certificate_ok"])
     diag["modes_total"] = rows.n
     diag["rotor"] = cm.representation
     return modal_result(model, cm, rpm, rows, count, fmax, diag)
-
-
-def _cyclic(cm, cyc_out, rows):
-    """Rows and certificate of the 'mbc' cyclic pairs (hub and drive train at rest)."""
-    s, row, xs, wind, radius, res, stats = cyc_out
-    for z, j, x in zip(s, row, xs):
-        vec = np.zeros(len(cm.names), dtype=complex)
-        vec[int(cm.cyclic[j, 5])] = 1.0
-        vec[int(cm.cyclic[j, 6])] = x
-        rows.add(complex(z), vec, True)
-    roots = [{"s": [float(z.real), float(z.imag)], "pair": cm.names[int(cm.cyclic[j, 5])],
-              "winding": int(w), "radius": float(r), "relative_residual": float(e)}
-             for z, j, w, r, e in zip(s, row, wind, radius, res)]
-    pairs = [{"pair": cm.names[int(cm.cyclic[j, 5])],
-              "winding_all_roots": int(stats[j, 0]), "expected": 4,
-              "symmetric_count_at_0": int(stats[j, 1]),
-              "soft_in_plane": bool(cm.cyclic[j, 2] < cm.cyclic[j, 0] * cm.cyclic[j, 3] ** 2)}
-             for j in range(len(cm.cyclic))]
-    ok = all(r["winding"] == 1 for r in roots) and all(p["winding_all_roots"] == 4
-                                                       for p in pairs)
-    return {"method": "rotating-frame blade roots shifted by -+ i k Omega0; winding of the "
-                      "pair determinant (mbc matrices) around every root and all four",
-            "roots": roots, "pairs": pairs, "certificate_ok": bool(ok),
-            "max_relative_residual": float(np.max(res)) if len(res) else 0.0}
 
 
 def _damped(model, cm, rpm, count, fmax):
@@ -305,7 +283,7 @@ def _damped(model, cm, rpm, count, fmax):
         diag["passive_projection"] = {"roots": n_moved, "max_re_s_over_abs_s": moved_rel,
                                       "beyond_round_off": n_wrong}
     if len(cm.cyclic):
-        cyc_diag = _cyclic(cm, cyc_out, rows)
+        cyc_diag = cyclic_rows(cm, cyc_out, rows)
         diag["cyclic_pairs"] = cyc_diag
         diag["certificate_ok"] = bool(ok and cyc_diag["certificate_ok"])
     diag["modes_total"] = rows.n

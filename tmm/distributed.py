@@ -117,7 +117,7 @@ def _newton(cm, s, z, dz, found=()):
     from ._tree_kernels import log_derivative
 
     step = np.inf
-    poles = [r for r in found] + [r.conjugate() for r in found if r.imag != 0.0]
+    poles = list(found) + [r.conjugate() for r in found if r.imag != 0.0]
     for n in range(1, NEWTON_STEPS + 1):
         ld = log_derivative(cm.tree, cm.damping, s, z, dz)[0]
         for r in poles:
@@ -235,8 +235,8 @@ def damped_modes(model, cm, rpm, want, count, fmax):
     # a failed certificate (e.g. two predictors converging to one root: its second shape is
     # degenerate) is refused by the caller (modes.check_certificate; `rotortrain roots` shows
     # it): its rows are not normalised with a warning first
-    with np.errstate(invalid="ignore" if not ok else "warn",
-                     divide="ignore" if not ok else "warn"):
+    quiet = {} if ok else {"invalid": "ignore", "divide": "ignore"}   # (else the caller's)
+    with np.errstate(**quiet):
         out = modal_result(model, cm, rpm, rows, count if count is not None else want, fmax,
                            diag)
         end_torques(cm, out.s, out.shapes, out.shaft_torques)

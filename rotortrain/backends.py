@@ -25,6 +25,11 @@ every rotor of the model, converted to rad/s once per solve inside the back-end 
     blades="rigid", **options)`` -> the ModalResult of ``modes`` with the eigenvalue
     sensitivities attached: d lambda/dp (real modes, lambda = w^2, rad^2/s^2 per SI unit
     of p) or ds/dp (damped or gyroscopic modes, 1/s per SI unit of p).
+``response(model, excite, measure, frequencies_hz, rpm=0.0, rotor=None, blades="rigid",
+    modal_damping=None, **options)`` -> ``rotortrain.common.response.FrequencyResponse``:
+    steady-state complex amplitudes (rad, N m) of the measured disk angles and shaft torques
+    under harmonic torques (N m) on disks or lag couples on blades, Hz grid
+    (``rotortrain.common.response``: the conventions; issue 15).
 ``flexible_frequencies(model, rpm_values, count, rotor=None, **options)`` -> ndarray
     [len(rpm_values), count], Hz: the frequencies-only fast path with flexible blades
     over a speed grid (rev/min), undamped models (``fem`` / ``tmm.flexible_frequencies``).
@@ -71,7 +76,8 @@ def RotortrainError(message):          # noqa: N802
 COMMON = {"modes": ("rpm", "count", "fmax", "rotor", "blades", "refer_to", "normalise"),
            "sensitivity": ("rpm", "params", "rotor", "count", "fmax", "blades"),
            "frequencies": ("rpm", "count", "fmax"),
-           "flexible": ("rotor",)}
+           "flexible": ("rotor",),
+           "response": ("rpm", "rotor", "blades", "modal_damping")}
 _FLEXIBLE_ONLY = ("elements", "steps")
 
 
@@ -157,6 +163,16 @@ class Backend:
         return self.module.sensitivity(model, rpm=rpm, params=params, rotor=rotor,
                                        count=count, fmax=fmax, blades=blades, **opts)
 
+    def response(self, model, excite, measure, frequencies_hz, rpm=0.0, rotor=None,
+                 blades="rigid", modal_damping=None, **options):
+        """Steady-state harmonic response (FrequencyResponse; Hz, N m, rad; see the module
+        docstring and ``rotortrain.common.response``)."""
+        blades = blades or "rigid"
+        opts = self.check("response", options, blades)
+        return self.module.response(model, excite, measure, frequencies_hz, rpm=rpm,
+                                    rotor=rotor, blades=blades, modal_damping=modal_damping,
+                                    **opts)
+
     def flexible_frequencies(self, model, rpm_values, count, rotor=None, **options):
         """Frequencies (Hz) [len(rpm_values), count] with flexible blades, fast path."""
         opts = self.check("flexible", options)
@@ -205,13 +221,15 @@ BACKENDS = {
     "fem": Backend("fem", "FEM", {"modes": ("method", "elements", "shaft_elements"),
                                   "sensitivity": ("elements", "shaft_elements"),
                                   "frequencies": (),
-                                  "flexible": ("elements",)},
+                                  "flexible": ("elements",),
+                                  "response": ("method", "elements", "shaft_elements")},
                    resolution="elements",
                    formulations={"MCS": {"method": "mcs"}, "RCS": {"method": "rcs"}}),
     "tmm": Backend("tmm", "TMM", {"modes": ("steps",),
                                   "sensitivity": ("steps",),
                                   "frequencies": (),
-                                  "flexible": ("steps", "threads")},
+                                  "flexible": ("steps", "threads"),
+                                  "response": ("steps",)},
                    resolution="steps", formulations={"": {}}),
 }
 _SESSIONS = {"fem": _FemSession, "tmm": _TmmSession}

@@ -30,6 +30,9 @@ every rotor of the model, converted to rad/s once per solve inside the back-end 
     steady-state complex amplitudes (rad, N m) of the measured disk angles and shaft torques
     under harmonic torques (N m) on disks or lag couples on blades, Hz grid
     (``rotortrain.common.response``: the conventions; issue 15).
+``transfer(model, excite, measure, s, rpm=0.0, rotor=None, blades="rigid", **options)``
+    -> complex ndarray [len(s), len(measure)]: the same response at arbitrary complex Laplace
+    values s (1/s; ``response`` is this at s = 2 pi i f), for residues and transients.
 ``flexible_frequencies(model, rpm_values, count, rotor=None, **options)`` -> ndarray
     [len(rpm_values), count], Hz: the frequencies-only fast path with flexible blades
     over a speed grid (rev/min), undamped models (``fem`` / ``tmm.flexible_frequencies``).
@@ -77,7 +80,8 @@ COMMON = {"modes": ("rpm", "count", "fmax", "rotor", "blades", "refer_to", "norm
            "sensitivity": ("rpm", "params", "rotor", "count", "fmax", "blades"),
            "frequencies": ("rpm", "count", "fmax"),
            "flexible": ("rotor",),
-           "response": ("rpm", "rotor", "blades", "modal_damping")}
+           "response": ("rpm", "rotor", "blades", "modal_damping"),
+           "transfer": ("rpm", "rotor", "blades")}
 _FLEXIBLE_ONLY = ("elements", "steps")
 
 
@@ -173,6 +177,14 @@ class Backend:
                                     rotor=rotor, blades=blades, modal_damping=modal_damping,
                                     **opts)
 
+    def transfer(self, model, excite, measure, s, rpm=0.0, rotor=None, blades="rigid",
+                 **options):
+        """The response at complex Laplace values s (1/s): ndarray [len(s), measured]."""
+        blades = blades or "rigid"
+        opts = self.check("transfer", options, blades)
+        return self.module.transfer(model, excite, measure, s, rpm=rpm, rotor=rotor,
+                                    blades=blades, **opts)
+
     def flexible_frequencies(self, model, rpm_values, count, rotor=None, **options):
         """Frequencies (Hz) [len(rpm_values), count] with flexible blades, fast path."""
         opts = self.check("flexible", options)
@@ -222,14 +234,16 @@ BACKENDS = {
                                   "sensitivity": ("elements", "shaft_elements"),
                                   "frequencies": (),
                                   "flexible": ("elements",),
-                                  "response": ("method", "elements", "shaft_elements")},
+                                  "response": ("method", "elements", "shaft_elements"),
+                                  "transfer": ("method", "elements", "shaft_elements")},
                    resolution="elements",
                    formulations={"MCS": {"method": "mcs"}, "RCS": {"method": "rcs"}}),
     "tmm": Backend("tmm", "TMM", {"modes": ("steps",),
                                   "sensitivity": ("steps",),
                                   "frequencies": (),
                                   "flexible": ("steps", "threads"),
-                                  "response": ("steps",)},
+                                  "response": ("steps",),
+                                  "transfer": ("steps",)},
                    resolution="steps", formulations={"": {}}),
 }
 _SESSIONS = {"fem": _FemSession, "tmm": _TmmSession}

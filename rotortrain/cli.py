@@ -10,6 +10,17 @@ from rotortrain.backends import DEFAULT, SOLVERS
 
 EXIT_USAGE = 2
 
+# Verbs that live in their own module (issue 15: response, orders, transient). Each module
+# defines VERB (its name), add_parser(sub) (its flags; imports no numpy) and run(args) -> exit
+# code; bad input raises RotortrainError (exit 2 here, one line).
+VERB_MODULES: tuple[str, ...] = ()
+
+
+def _verb_modules():
+    import importlib
+
+    return {m.VERB: m for m in (importlib.import_module(name) for name in VERB_MODULES)}
+
 
 def _freq_unit(parser):
     parser.add_argument("--freq-unit", choices=("Hz", "rpm", "rad/s"), default=None,
@@ -186,6 +197,8 @@ def _parser():
     b.add_argument("--blas-threads", type=int, default=1, metavar="N",
                    help="BLAS/LAPACK threads during the run (default 1; 0: as the environment "
                         "sets them)")
+    for module in _verb_modules().values():
+        module.add_parser(sub)
     return p
 
 
@@ -255,6 +268,9 @@ def _run(args) -> int:
 
         args.plot = str(plot_target(args.plot))    # before any analysis: the path written
 
+    own = _verb_modules().get(args.verb)
+    if own is not None:
+        return own.run(args)
     if args.verb == "models":
         from rotortrain.models import bundled_names, load_bundled
 

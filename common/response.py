@@ -30,6 +30,11 @@ from .errors import RotortrainError
 MAX_FREQUENCIES = 100_000      # points of one frequency grid (each is one solve)
 MAX_MEASURED = 1000            # measured quantities of one response
 MAX_LOADS = 1000               # excitations of one response
+MAX_MODAL_DAMPING = 1.0        # modal damping ratio zeta: 0 <= zeta <= this
+# modal damping with flexible blades or shafts with inertia (infinitely many modes): the
+# modes up to MODAL_CUTOFF x the grid's top frequency are superposed with zeta, the others
+# enter by their static residual flexibility sum phi phi^T / w_r^2 (both back-ends)
+MODAL_CUTOFF = 4.0
 
 _BLADE = re.compile(r"^blade([1-9][0-9]*)$")
 
@@ -211,6 +216,17 @@ def parse_grid(text: str, name="--freq", unit="Hz") -> np.ndarray:
         raise RotortrainError(f"{name} {text!r}: STOP must be above START (an empty or "
                               "reversed grid)")
     return np.linspace(start, stop, n)
+
+
+def check_modal_damping(zeta):
+    """None (no modal damping) or zeta as a float, 0 <= zeta <= MAX_MODAL_DAMPING."""
+    if zeta is None:
+        return None
+    if isinstance(zeta, bool) or not isinstance(zeta, (int, float, np.floating, np.integer)) \
+            or not math.isfinite(float(zeta)) or not 0.0 <= float(zeta) <= MAX_MODAL_DAMPING:
+        raise RotortrainError(f"modal damping (--modal-damping) must be a damping ratio "
+                              f"0 ... {MAX_MODAL_DAMPING:g} (got {zeta!r})")
+    return float(zeta)
 
 
 def is_free(model) -> bool:

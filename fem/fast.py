@@ -150,7 +150,7 @@ def _dense(c, want):
 
 def _jacobi(c):
     """All frequencies (Hz) by the Jacobi SVD of B (dgejsv, high relative accuracy)."""
-    B = c.B
+    B = c.B.toarray() if hasattr(c.B, "toarray") else c.B     # sparse above SPARSE_MIN
     if B.shape[0] < B.shape[1]:
         B = np.vstack([B, np.zeros((B.shape[1] - B.shape[0], B.shape[1]))])
     sva, _, _, work, _, info = scipy.linalg.lapack.dgejsv(np.asfortranarray(B), joba=3,

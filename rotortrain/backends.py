@@ -108,6 +108,16 @@ class Backend:
         """The back-end package, ``rotortrain.fem`` or ``rotortrain.tmm`` (imported on use)."""
         return importlib.import_module(f"rotortrain.{self.name}")
 
+    def _built(self, function):
+        """The back-end's ``function``, or RotortrainError when it is not built (yet)."""
+        found = getattr(self.module, function, None)
+        if found is None:
+            others = [b.name for b in BACKENDS.values()
+                      if b is not self and hasattr(b.module, function)]
+            raise RotortrainError(f"{function} is not built in the {self.name} back-end"
+                                  + (f"; use --solver {others[0]}" if others else ""))
+        return found
+
     # -- options ----------------------------------------------------------------------
     def check(self, function, options, blades="rigid", cli=False) -> dict:
         """The options (None values dropped) if ``function`` of this back-end uses every one
@@ -173,7 +183,7 @@ class Backend:
         docstring and ``rotortrain.common.response``)."""
         blades = blades or "rigid"
         opts = self.check("response", options, blades)
-        return self.module.response(model, excite, measure, frequencies_hz, rpm=rpm,
+        return self._built("response")(model, excite, measure, frequencies_hz, rpm=rpm,
                                     rotor=rotor, blades=blades, modal_damping=modal_damping,
                                     **opts)
 
@@ -182,7 +192,7 @@ class Backend:
         """The response at complex Laplace values s (1/s): ndarray [len(s), measured]."""
         blades = blades or "rigid"
         opts = self.check("transfer", options, blades)
-        return self.module.transfer(model, excite, measure, s, rpm=rpm, rotor=rotor,
+        return self._built("transfer")(model, excite, measure, s, rpm=rpm, rotor=rotor,
                                     blades=blades, **opts)
 
     def flexible_frequencies(self, model, rpm_values, count, rotor=None, **options):

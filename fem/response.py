@@ -1,0 +1,372 @@
+"""FEM forced response (issue 15): ``rotortrain.fem.response`` and ``rotortrain.fem.transfer``.
+
+Steady state under T(t) = Re(F e^{s t}): the dynamic stiffness D(s) = s^2 M + s C + K of the
+reduced matrices of ``fem.modes`` (fem/response_system.py) solved for D(s) q = E^T f, the
+physical angles X = E q, the measured angles and torques (A + s B + s^2 G) X
+(conventions: ``rotortrain.common.response``). One factorisation per frequency: dense LU
+(LAPACK, batched) up to ``response_system.DENSE_MAX`` physical coordinates, else SuperLU
+(scipy.sparse.linalg.splu, minimum-degree ordering: no fill on a tree).
+
+Modal damping zeta: the undamped, conservative model's real modes phi_r (mass-normalised,
+lambda_r = w_r^2, from ``scipy.linalg.eigh(K, M)``) superposed with zeta on every elastic
+mode: q = sum_r phi_r phi_r^T E^T f / (lambda_r - w^2 + 2 i zeta w_r w) (rigid-body modes,
+w_r = 0, undamped). With flexible blades or shafts with inertia, only the modes up to
+MODAL_CUTOFF x the grid's top frequency are superposed (damped); the others enter by their
+static residual flexibility sum_r phi_r phi_r^T / lambda_r (the same in both back-ends).
+Refused for a model whose modes are not real: element dampers, or the gyroscopic 'mbc'
+terms at speed.
+
+Resonance: an undamped model (no dampers, no modal damping) at a grid point within RES_TOL
+relative of a natural frequency has no steady state there: the point is flagged
+``resonant`` (values NaN, JSON null). fem never calls tmm.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import scipy.linalg
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from rotortrain.common import RotortrainError
+from rotortrain.common.response import (FrequencyResponse, MODAL_CUTOFF, check_frequencies,
+                                        check_modal_damping, is_free, loads, probes)
+from rotortrain.common.results import check_rpm
+
+from . import distributed
+from .beam import DEFAULT_ELEMENTS
+from .response_system import probe_rows, system, load_vector
+
+RES_TOL = 1e-9             # relative distance of a grid point to a natural frequency
+MAX_MODAL = 4000           # coordinates of the dense eigen-solve behind modal damping
+RESIDUAL_TOL = 1e-8        # accepted relative backward error of a solve
+_CHUNK_BYTES = 32 << 20    # dense batched LU: frequencies per batch bounded by memory
+_TWO_PI = 2.0 * math.pi
+
+
+def response(model, excite, measure, frequencies_hz, rpm=0.0, rotor=None, blades="rigid",
+             modal_damping=None, method="mcs", elements=DEFAULT_ELEMENTS,
+             shaft_elements=None) -> FrequencyResponse:
+    """Steady-state harmonic response by FEM (FrequencyResponse; Hz, N m, rad).
+
+    excite: {ID: amplitude N m} (a disk id, ROTOR.lag, ROTOR.bladeK; see
+    ``common.response.loads``); measure: disk ids (angle, rad), shaft or elastic mesh ids
+    (torque, N m); frequencies_hz: increasing grid, Hz (0 Hz refused on a free model);
+    rpm: rotor speed, rev/min; rotor: 'collective' | 'mbc' | 'blades' (None: default);
+    blades: 'rigid' | 'flexible' (``elements`` Hermite elements per blade); modal_damping:
+    zeta for every elastic mode (a model without dampers or gyroscopic terms); method:
+    'mcs' | 'rcs'; shaft_elements: elements per shaft with inertia (fem.distributed)."""
+    check_rpm(rpm)
+    f = check_frequencies(model, frequencies_hz)
+    zeta = check_modal_damping(modal_damping)
+    lds, prs = loads(model, excite), probes(model, measure)
+    sys_ = system(model, method, rpm, rotor, blades, elements, shaft_elements)
+    s = 1j * _TWO_PI * f
+    diag = _diagnostics(sys_, method)
+    undamped = _conservative(sys_)
+    if zeta is not None:
+        if not undamped:
+            raise RotortrainError(_not_real(model, sys_, rpm))
+        values, extra = _modal(sys_, lds, prs, model, f, zeta)
+        diag.update(extra)
+        resonant = np.zeros(len(f), bool)
+        if zeta == 0.0:
+            resonant = _resonant(sys_, f, diag)
+    else:
+        resonant = (_resonant(sys_, f, diag) if undamped else np.zeros(len(f), bool))
+        values, resid, singular = _direct(sys_, lds, prs, model, s, ~resonant)
+        if np.any(singular):
+            resonant |= singular
+            diag["singular_hz"] = [float(x) for x in f[singular]]
+        diag["solve"] = "direct: dynamic stiffness " + (
+            "sparse LU (SuperLU)" if sys_.sparse else "dense LU (LAPACK)")
+        diag["max_relative_residual"] = resid
+    return FrequencyResponse.of(model, "fem", rpm, lds, prs, f, values, resonant=resonant,
+                                diagnostics=diag)
+
+
+def transfer(model, excite, measure, s, rpm=0.0, rotor=None, blades="rigid", method="mcs",
+             elements=DEFAULT_ELEMENTS, shaft_elements=None) -> np.ndarray:
+    """The response at complex Laplace values ``s`` (1/s): complex ndarray [len(s),
+    measured] (rad or N m per unit load set); ``response`` is this at s = 2 pi i f. A pole
+    (a singular D(s), e.g. s = 0 on a free model) is a RotortrainError."""
+    check_rpm(rpm)
+    s = np.asarray(s, dtype=complex).reshape(-1)
+    if s.size == 0 or not np.all(np.isfinite(s)):
+        raise RotortrainError("transfer: s must be one or more finite complex values (1/s)")
+    lds, prs = loads(model, excite), probes(model, measure)
+    sys_ = system(model, method, rpm, rotor, blades, elements, shaft_elements)
+    if np.any(s == 0.0) and is_free(model):
+        raise RotortrainError(f"transfer at s = 0: model {model.name!r} is free (no grounded "
+                              "disk): s = 0 is its rigid-body pole")
+    values, _, singular = _direct(sys_, lds, prs, model, s, np.ones(len(s), bool))
+    if np.any(singular):
+        raise RotortrainError(f"transfer: s = {complex(s[singular][0])} is a pole of "
+                              f"{model.name!r} (the dynamic stiffness is singular there)")
+    return values
+
+
+# -- the direct solve -------------------------------------------------------------------
+def _direct(sys_, lds, prs, model, s, solve_at):
+    """(values [len(s), m], max relative residual, singular [len(s)] bool)."""
+    f_phys = load_vector(sys_, lds)
+    A, B, G = probe_rows(sys_, prs, model)
+    values = np.full((len(s), len(prs)), complex(np.nan, np.nan))
+    singular = np.zeros(len(s), bool)
+    idx = np.flatnonzero(solve_at)
+    if sys_.phi is not None:                               # RCS, multipliers
+        X, resid, bad = _sparse_solve(sys_, f_phys, s[idx], sys_.phi)
+    elif sys_.sparse:
+        X, resid, bad = _sparse_solve(sys_, sys_.E.T @ f_phys, s[idx])
+        X = sys_.E @ X
+    else:
+        X, resid, bad = _dense_solve(sys_, sys_.E.T @ f_phys, s[idx])
+        X = sys_.E @ X
+    X = X.T                                                # [f, n_phys]
+    values[idx] = (A @ X.T).T + s[idx, None] * (B @ X.T).T + s[idx, None] ** 2 * (G @ X.T).T
+    singular[idx[bad]] = True
+    values[singular] = complex(np.nan, np.nan)
+    return values, resid, singular
+
+
+def _dense_solve(sys_, fq, s):
+    """Q [n, len(s)]: batched LU of D(s) = s^2 M + s C + K."""
+    M, C, K = (np.asarray(x, dtype=float) for x in (sys_.M, sys_.C, sys_.K))
+    n = K.shape[0]
+    out = np.empty((n, len(s)), dtype=complex)
+    bad = np.zeros(len(s), bool)
+    resid = 0.0
+    chunk = max(1, _CHUNK_BYTES // (16 * n * n + 1))
+    for lo in range(0, len(s), chunk):
+        sj = s[lo:lo + chunk, None, None]
+        D = sj ** 2 * M + sj * C + K
+        try:
+            Q = np.linalg.solve(D, np.broadcast_to(fq, (len(sj), n))[..., None])[..., 0]
+        except np.linalg.LinAlgError:
+            Q = np.empty((len(sj), n), dtype=complex)
+            for j in range(len(sj)):
+                try:
+                    Q[j] = np.linalg.solve(D[j], fq)
+                except np.linalg.LinAlgError:
+                    Q[j] = np.nan
+        ok = np.all(np.isfinite(Q), axis=1)
+        bad[lo:lo + chunk] = ~ok
+        if np.any(ok):
+            r = np.einsum("fij,fj->fi", D[ok], Q[ok]) - fq
+            norm = np.abs(D[ok]).sum(axis=2).max(axis=1)
+            scale = norm * np.abs(Q[ok]).max(axis=1) + np.abs(fq).max()
+            resid = max(resid, float(np.max(np.abs(r).max(axis=1) / scale)))
+        out[:, lo:lo + chunk] = Q.T
+    _check_residual(resid)
+    return out, resid, bad
+
+
+def _pattern(*mats):
+    """(indptr, indices, [data of each matrix], shape) on the matrices' common CSC
+    pattern (D(s) is then built from its data arrays alone)."""
+    S = sum(abs(sp.csc_matrix(x, dtype=float)) for x in mats).tocsc()
+    S.sort_indices()
+    return S.indptr, S.indices, [_on_pattern(x, S) for x in mats], S.shape
+
+
+def _on_pattern(x, S):
+    """The entries of x at S's (sorted CSC) positions."""
+    x = sp.csc_matrix(x, dtype=float)
+    cols = np.repeat(np.arange(S.shape[1]), np.diff(S.indptr))
+    return np.asarray(x[S.indices, cols], dtype=float).reshape(-1)
+
+
+def _norm_inf(x):
+    return float(abs(sp.csr_matrix(x)).sum(axis=1).max()) if x.shape[0] else 0.0
+
+
+def _sparse_solve(sys_, fq, s, phi=None):
+    """Q [n, len(s)]: one SuperLU factorisation of D(s) per point (``phi``: constraint rows,
+    the RCS Lagrange form [[D, phi^T], [phi, 0]] [X; l] = [f; 0])."""
+    M, C, K = sys_.M, sys_.C, sys_.K
+    n = K.shape[0]
+    rhs = fq
+    if phi is not None:
+        r = phi.shape[0]
+        Z = sp.csc_matrix((r, r))
+        M, C = (sp.bmat([[x, sp.csc_matrix((n, r))], [sp.csc_matrix((r, n)), Z]])
+                for x in (M, C))
+        K = sp.bmat([[K, phi.T], [phi, None]])
+        rhs = np.concatenate([fq, np.zeros(r, complex)])
+    indptr, indices, (m, c, k), shape = _pattern(M, C, K)
+    norms = [_norm_inf(x) for x in (M, C, K)]
+    out = np.empty((n, len(s)), dtype=complex)
+    bad = np.zeros(len(s), bool)
+    resid = 0.0
+    for j, sj in enumerate(s):
+        D = sp.csc_matrix(((sj * sj) * m + sj * c + k, indices, indptr), shape=shape)
+        scale = abs(sj) ** 2 * norms[0] + abs(sj) * norms[1] + norms[2]
+        q, res = _splu(D, rhs, scale)
+        if q is None:
+            bad[j] = True
+            out[:, j] = np.nan
+            continue
+        out[:, j], resid = q[:n], max(resid, res)
+    _check_residual(resid)
+    return out, resid, bad
+
+
+def _splu(D, rhs, norm):
+    """(x, relative residual) of D x = rhs by SuperLU (``norm``: a bound of |D|_inf), or
+    (None, 0) when D is singular."""
+    try:
+        lu = spla.splu(D, permc_spec="MMD_AT_PLUS_A")
+        x = lu.solve(rhs)
+    except RuntimeError:                       # "Factor is exactly singular"
+        return None, 0.0
+    if not np.all(np.isfinite(x)):
+        return None, 0.0
+    r = D @ x - rhs
+    return x, float(np.abs(r).max() / (norm * np.abs(x).max() + np.abs(rhs).max()))
+
+
+def _check_residual(resid):
+    if resid > RESIDUAL_TOL:
+        raise RotortrainError(f"numerical failure: the dynamic stiffness solve has a relative "
+                              f"residual of {resid:.1e}, above {RESIDUAL_TOL:.0e} (are the "
+                              "model's values within a sane range?)")
+
+
+# -- undamped models: natural frequencies, resonance, modal damping ----------------------
+def _conservative(sys_) -> bool:
+    """True when the reduced damping is zero (no dampers, no gyroscopic terms)."""
+    C = sys_.C
+    return (C.count_nonzero() == 0 or not np.any(C.data)) if sp.issparse(C) else \
+        not np.any(C)
+
+
+def _dense(x):
+    return x.toarray() if sp.issparse(x) else np.asarray(x, dtype=float)
+
+
+def _modes(sys_):
+    """(lambda [r] = w_r^2 (1/s^2), phi [n, r] mass-normalised) of the undamped model in
+    the solve's coordinates (RCS sparse: on the constraints' null space)."""
+    if sys_.phi is not None:
+        Z = scipy.linalg.null_space(_dense(sys_.phi))
+        M, K, E = Z.T @ _dense(sys_.M) @ Z, Z.T @ _dense(sys_.K) @ Z, Z
+    else:
+        M, K, E = _dense(sys_.M), _dense(sys_.K), None
+    if M.shape[0] > MAX_MODAL:
+        raise RotortrainError(f"modal damping / resonance check: {M.shape[0]} coordinates are "
+                              f"above the limit of {MAX_MODAL} for the FEM's dense eigen-solve "
+                              "(use --solver tmm, or fewer --shaft-elements)")
+    lam, phi = scipy.linalg.eigh(K, M)
+    tiny = 100.0 * np.finfo(float).eps * max(float(np.max(np.abs(lam), initial=0.0)), 1e-300)
+    lam = np.where(np.abs(lam) <= tiny, 0.0, lam)          # rigid-body / mechanism modes
+    return lam, phi, E
+
+
+def natural_frequencies(sys_) -> np.ndarray:
+    """Natural frequencies w_r (rad/s, ascending, >= 0) of a conservative system: real modes
+    (C = 0), or the gyroscopic pencil's imaginary roots ('mbc' at speed, no dampers)."""
+    if _conservative(sys_):
+        lam = _modes(sys_)[0]
+        return np.sqrt(lam[lam >= 0.0])
+    M, C, K = _dense(sys_.M), _dense(sys_.C), _dense(sys_.K)
+    n = M.shape[0]
+    A = np.block([[np.zeros((n, n)), np.eye(n)], [-K, -C]])
+    Bm = np.block([[np.eye(n), np.zeros((n, n))], [np.zeros((n, n)), M]])
+    ev = scipy.linalg.eigvals(A, Bm)
+    ev = ev[np.isfinite(ev)]
+    on_axis = np.abs(ev.real) <= 1e-8 * np.maximum(np.abs(ev), 1e-300)
+    return np.sort(np.abs(ev[on_axis].imag))
+
+
+def _gyroscopic_undamped(sys_) -> bool:
+    """True for an 'mbc' model at speed with no dampers: C is skew (Coriolis only)."""
+    C = _dense(sys_.C)
+    return not np.any(C + C.T) and not sys_.model.damped
+
+
+def _resonant(sys_, f, diag) -> np.ndarray:
+    """Grid points within RES_TOL relative of a natural frequency (undamped models)."""
+    if not (_conservative(sys_) or _gyroscopic_undamped(sys_)):
+        return np.zeros(len(f), bool)
+    if _conservative(sys_) and not sys_.model.rotors and sys_.sparse:
+        # a large lumped tree: fem.frequencies (O(n) paths for chains)
+        from .fast import frequencies
+
+        w = frequencies(sys_.model, fmax=float(f[-1]) * (1.0 + 2 * RES_TOL))
+    else:
+        w = natural_frequencies(sys_) / _TWO_PI
+    w = w[w > 0.0]
+    if w.size == 0:
+        return np.zeros(len(f), bool)
+    j = np.clip(np.searchsorted(w, f), 1, len(w) - 1) if len(w) > 1 else np.zeros(len(f), int)
+    near = np.minimum(np.abs(f - w[j]), np.abs(f - w[np.maximum(j - 1, 0)]))
+    hit = near <= RES_TOL * np.maximum(f, 1e-300)
+    diag["undamped"] = True
+    return hit
+
+
+def _modal(sys_, lds, prs, model, f, zeta):
+    """(values [f, m], diagnostics) by modal superposition with zeta on every elastic mode."""
+    lam, phi, Z = _modes(sys_)
+    f_phys = load_vector(sys_, lds)
+    Ez = sys_.E if Z is None else sys_.E @ Z
+    fq = Ez.T @ f_phys
+    A, B, G = probe_rows(sys_, prs, model)
+    w = _TWO_PI * f
+    wr = np.sqrt(np.maximum(lam, 0.0))
+    cut = math.inf
+    if sys_.blades == "flexible" or distributed.has_inertia(model):
+        cut = MODAL_CUTOFF * _TWO_PI * float(f[-1])
+    low = wr <= cut
+    Y = np.asarray(Ez @ phi)                                        # physical shapes
+    p = phi.T @ fq                                                  # modal forces
+    h = 1.0 / (lam[None, low] - w[:, None] ** 2 + 2j * zeta * wr[None, low] * w[:, None])
+    s = 1j * w
+    values = np.zeros((len(f), len(prs)), dtype=complex)
+    residual = np.zeros(len(sys_.names), dtype=complex)
+    if np.any(~low):
+        high = ~low
+        residual = np.asarray(Y[:, high] @ (p[high] / lam[high])).reshape(-1)
+    for rows, power in ((A, 0), (B, 1), (G, 2)):
+        if rows.nnz == 0:
+            continue
+        Yl = np.asarray(rows @ Y)[:, low] * p[None, low]          # [m, r_low]
+        values += s[:, None] ** power * (h @ Yl.T + (rows @ residual)[None, :])
+    extra = {"solve": "modal superposition (real modes of the undamped model)",
+             "modal_damping": zeta, "modes_superposed": int(low.sum()),
+             "modes_total": int(len(lam))}
+    if math.isfinite(cut):
+        extra["modal_cutoff_hz"] = cut / _TWO_PI
+        extra["residual_flexibility_modes"] = int((~low).sum())
+    return values, extra
+
+
+def _not_real(model, sys_, rpm) -> str:
+    for d in model.disks:
+        if d.damping > 0:
+            return _why(f"disk {d.id!r} has a damper (damping = {d.damping})")
+    for s in model.shafts:
+        if s.damping > 0:
+            return _why(f"shaft {s.id!r} has a damper (damping = {s.damping})")
+    for g in model.gears:
+        if g.mesh_damping > 0:
+            return _why(f"gear {g.id!r} has mesh damping ({g.mesh_damping})")
+    for r in model.rotors:
+        if any(c > 0 for c in r.lag_damper):
+            return _why(f"rotor {r.id!r} has lag dampers ({list(r.lag_damper)})")
+    return _why(f"the 'mbc' representation at {rpm} rpm has gyroscopic (Coriolis) terms; use "
+                "--rotor collective or blades")
+
+
+def _why(reason):
+    return (f"modal damping needs the real modes of an undamped, conservative model: {reason} "
+            "(remove --modal-damping to use the element dampers)")
+
+
+def _diagnostics(sys_, method):
+    return {"method": method, "rotor": sys_.representation, "blades":
+            sys_.blades if sys_.model.rotors else None, "dof": sys_.dof,
+            "assembly": "sparse" if sys_.sparse else "dense",
+            **({"shaft_elements": sys_.n_el} if sys_.model is not None and any(
+                distributed.MARK in d.id for d in sys_.model.disks) else {})}

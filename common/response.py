@@ -34,7 +34,7 @@ MAX_MODAL_DAMPING = 1.0        # modal damping ratio zeta: 0 <= zeta <= this
 # modal damping with flexible blades or shafts with inertia (infinitely many modes): the
 # modes up to MODAL_CUTOFF x the grid's top frequency are superposed with zeta, the others
 # enter by their static residual flexibility sum phi phi^T / w_r^2 (both back-ends)
-MODAL_CUTOFF = 4.0
+MODAL_CUTOFF = 10.0
 
 _BLADE = re.compile(r"^blade([1-9][0-9]*)$")
 

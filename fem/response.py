@@ -257,10 +257,33 @@ def _modes(sys_):
         raise RotortrainError(f"modal damping / resonance check: {M.shape[0]} coordinates are "
                               f"above the limit of {MAX_MODAL} for the FEM's dense eigen-solve "
                               "(use --solver tmm, or fewer --shaft-elements)")
-    lam, phi = scipy.linalg.eigh(K, M)
+    lam, phi = _eigh(K, M)
     tiny = 100.0 * np.finfo(float).eps * max(float(np.max(np.abs(lam), initial=0.0)), 1e-300)
     lam = np.where(np.abs(lam) <= tiny, 0.0, lam)          # rigid-body / mechanism modes
     return lam, phi, E
+
+
+def _eigh(K, M):
+    """(lambda ascending, phi mass-normalised) of K phi = lambda M phi. The stiffness pencil
+    keeps only eps lambda_max absolute accuracy (stiff beams: 1e-6 relative on the low
+    modes); so the flexibility form of the shifted pencil, M phi = mu (K + sigma M) phi,
+    mu = 1 / (lambda + sigma), sigma about the lowest elastic lambda (rigid-body modes:
+    mu = 1 / sigma), is solved when K + sigma M is definite: its error is eps mu_max
+    absolute, relative accuracy on the modes up to a few thousand sigma."""
+    lam0 = scipy.linalg.eigh(K, M, eigvals_only=True)
+    top = float(np.max(np.abs(lam0), initial=0.0))
+    positive = lam0[lam0 > 1e-8 * top]
+    if top == 0.0 or positive.size == 0 or np.any(lam0 < -1e-8 * top):
+        return scipy.linalg.eigh(K, M)                     # indefinite (divergence)
+    sigma = float(positive[0])
+    try:
+        mu, phi = scipy.linalg.eigh(M, K + sigma * M)
+    except np.linalg.LinAlgError:
+        return scipy.linalg.eigh(K, M)
+    order = np.argsort(-mu)
+    mu, phi = mu[order], phi[:, order]
+    phi = phi / np.sqrt(mu)[None, :]                       # phi^T M phi = 1
+    return 1.0 / mu - sigma, phi
 
 
 def natural_frequencies(sys_) -> np.ndarray:

@@ -1,0 +1,302 @@
+"""Issue 15, item 1: the FEM forced response (``rotortrain.fem.response`` / ``transfer``)
+against independent truth: two-disk closed forms (grounded and free), a uniform shaft with
+inertia (closed form), the modal-residue identity with ``fem.modes``' mass-normalised
+shapes, reciprocity, the energy balance, openTorsion's ``ss_response`` and ``C_modal``,
+modal damping closed forms, the resonance flag, and the two assemblies / constraint methods
+against each other. Warm cost: about 3 s."""
+from __future__ import annotations
+
+import dataclasses
+import importlib.util
+import math
+import sys
+
+import numpy as np
+import pytest
+
+import rotortrain
+from rotortrain import fem
+from rotortrain.common import Disk, Model, RotortrainError, Shaft
+from rotortrain.common.edit import replace_element
+from rotortrain.fem import response_system
+
+TWO_PI = 2.0 * math.pi
+requires_ot = pytest.mark.skipif(importlib.util.find_spec("opentorsion") is None,
+                                 reason="openTorsion (test/bench extras) is not installed")
+
+
+def two_disk(J1=2.0, J2=3.0, k=1.0e4, c=5.0, grounded=False):
+    return Model(name="two", title="", disks=(Disk("a", J1), Disk("b", J2, grounded=grounded)),
+                 shafts=(Shaft("s", ("a", "b"), k, c),), gears=(), rotors=())
+
+
+def chain(n=8, seed=3, disk_c=0.0, shaft_c=0.0, ground_last=False):
+    rng = np.random.default_rng(seed)
+    J, k = rng.uniform(1, 10, n), rng.uniform(1e5, 1e6, n - 1)
+    disks = tuple(Disk(f"c{i}", float(J[i]), damping=disk_c * (i % 2),
+                       grounded=ground_last and i == n - 1) for i in range(n))
+    shafts = tuple(Shaft(f"k{i}", (f"c{i}", f"c{i + 1}"), float(k[i]), shaft_c)
+                   for i in range(n - 1))
+    return Model(name="chain", title="", disks=disks, shafts=shafts, gears=(), rotors=()), J, k
+
+
+def rel(a, b):
+    return float(np.max(np.abs(np.asarray(a) - np.asarray(b)) / np.abs(np.asarray(b))))
+
+
+def test_two_disk_free_closed_form():
+    J1, J2, k, c = 2.0, 3.0, 1.0e4, 5.0
+    f = np.linspace(0.5, 40.0, 60)
+    r = fem.response(two_disk(J1, J2, k, c), {"a": 2.5}, ["a", "b", "s"], f)
+    s = 1j * TWO_PI * f
+    z = k + c * s
+    det = s ** 4 * J1 * J2 + s ** 2 * z * (J1 + J2)
+    assert rel(r["a"], 2.5 * (s ** 2 * J2 + z) / det) < 1e-13
+    assert rel(r["b"], 2.5 * z / det) < 1e-13
+    assert rel(r["s"], -2.5 * z * s ** 2 * J2 / det) < 1e-12     # (k + s c)(X_b - X_a)
+    assert r.units == ("rad", "rad", "N m")
+
+
+def test_two_disk_grounded_closed_form_and_transfer_at_complex_s():
+    J, k, c = 2.0, 1.0e4, 5.0
+    m = two_disk(J1=J, k=k, c=c, grounded=True)
+    f = np.linspace(0.0, 40.0, 41)                  # 0 Hz is fine on a grounded model
+    r = fem.response(m, {"a": 1.0}, ["a", "s"], f)
+    w = TWO_PI * f
+    H = 1.0 / (k - w ** 2 * J + 1j * w * c)
+    assert rel(r["a"], H) < 1e-14
+    assert rel(r["s"], -(k + 1j * w * c) * H) < 1e-14
+    s = np.array([-3.0 + 40.0j, 2.0 - 7.0j, 0.5])
+    T = fem.transfer(m, {"a": 1.0}, ["a"], s)
+    assert rel(T[:, 0], 1.0 / (J * s ** 2 + c * s + k)) < 1e-14
+
+
+def test_shaft_with_inertia_closed_form():
+    """A uniform shaft (k, J_s) clamped at one end, a disk J_d at the other:
+    F = (k beta cot beta - w^2 J_d) X, beta = w sqrt(J_s / k); the torque at the shaft's
+    clamped end k beta X / sin beta. The FEM lumped-mass mesh (800 elements) is second
+    order: the error falls 4x when N doubles (measured 4.6e-6 at N = 800 next to the
+    root, 1.2e-7 away from it)."""
+    k, Js, Jd = 5.0e4, 0.6, 0.4
+    m = Model(name="dist", title="", disks=(Disk("g", 1.0, grounded=True), Disk("a", Jd)),
+              shafts=(Shaft("s", ("g", "a"), k, inertia=Js),), gears=(), rotors=())
+    w1 = 2.0 * math.sqrt(k / Js)                      # beta up to 2 (first root beta ~ 1.3)
+    f = np.linspace(1.0, w1 / TWO_PI, 23)
+    w = TWO_PI * f
+    beta = w * math.sqrt(Js / k)
+    X = 1.0 / (k * beta / np.tan(beta) - w ** 2 * Jd)
+    err = {}
+    for n in (400, 800):
+        r = fem.response(m, {"a": 1.0}, ["a", "s"], f, shaft_elements=n)
+        err[n] = (rel(r["a"], X), rel(r["s"], k * beta * X / np.sin(beta)))
+        assert r.diagnostics["shaft_elements"] == n
+    assert max(err[800]) < 1e-5
+    for coarse, fine in zip(err[400], err[800]):
+        assert 3.7 < coarse / fine < 4.3
+
+
+def test_receptance_is_the_sum_of_modal_residues():
+    """H_ij(w) = sum_r phi_ir phi_jr / (w_r^2 - w^2), phi mass-normalised (fem.modes), on a
+    geared tree and on a rotor model (rigid blades, the blade coordinates included)."""
+    for name, rotor in (("wang_xia_2022", None), ("xv15_config1", "blades")):
+        model = rotortrain.load(name)
+        res = fem.modes(model, normalise="mass", rotor=rotor)
+        disks = [d.id for d in model.disks]
+        cols = [res.coordinates.index(d) for d in disks]
+        phi = np.asarray(res.shapes).real[:, cols]                 # [mode, disk]
+        lam = np.abs(np.asarray(res.s)) ** 2
+        f = np.array([0.37, 3.1, 17.3, 61.0])
+        w = TWO_PI * f
+        j = disks[2]
+        r = fem.response(model, {j: 1.0}, disks, f, rotor=rotor)
+        expect = (phi[None, :, :] * phi[None, :, [2]] /
+                  (lam[None, :, None] - w[:, None, None] ** 2)).sum(axis=1)
+        assert rel(r.values, expect) < 1e-9, name
+
+
+def damped(model, c_disk=30.0, c_lag=(900.0, 900.0, 0.0)):
+    """The model with a damper on every other disk and lag dampers (one inoperative)."""
+    for i, d in enumerate(model.disks):
+        if i % 2 and not d.grounded:
+            model = replace_element(model, d.id, validate=False, damping=c_disk)
+    for r in model.rotors:
+        model = replace_element(model, r.id, validate=False, lag_damper=c_lag)
+    return model
+
+
+@pytest.mark.parametrize("rotor,rpm", [("blades", 0.0), ("blades", 565.0)])
+def test_reciprocity_with_dampers(rotor, rpm):
+    model = damped(rotortrain.load("xv15_config2"))
+    f = np.array([0.9, 5.3, 12.0, 40.0])
+    i, j = "H1", model.disks[1].id
+    a = fem.response(model, {i: 1.0}, [j], f, rpm=rpm, rotor=rotor)
+    b = fem.response(model, {j: 1.0}, [i], f, rpm=rpm, rotor=rotor)
+    assert rel(a[j], b[i]) < 1e-10
+
+
+def test_energy_balance_with_disk_shaft_and_mesh_dampers():
+    """Mean input power (w / 2) Im(F conj X) = the dampers' (w^2 / 2) c |twist|^2."""
+    model, J, k = chain(6, disk_c=40.0, shaft_c=12.0)
+    model = dataclasses.replace(model, disks=model.disks + (Disk("e", 2.0),),
+                                gears=(rotortrain.common.Gear("m", ("c5", "e"), 2.0,
+                                                              mesh_stiffness=3e5,
+                                                              mesh_damping=7.0),))
+    f = np.linspace(2.0, 150.0, 9)
+    w = TWO_PI * f
+    F = 3.0 - 1.0j
+    ids = [d.id for d in model.disks]
+    r = fem.response(model, {"c2": F}, ids + ["m"], f)
+    X = {d: r[d] for d in ids}
+    p_in = 0.5 * w * np.imag(F * np.conj(X["c2"]))
+    p_out = sum(0.5 * w ** 2 * d.damping * np.abs(X[d.id]) ** 2 for d in model.disks)
+    p_out = p_out + sum(0.5 * w ** 2 * s.damping * np.abs(X[s.between[1]] - X[s.between[0]]) ** 2
+                        for s in model.shafts)
+    twist = X["e"] / 2.0 - X["c5"]
+    p_out = p_out + 0.5 * w ** 2 * 7.0 * np.abs(twist) ** 2
+    assert rel(p_in, p_out) < 1e-10
+    assert rel(r["m"], (3e5 + 1j * w * 7.0) * twist) < 1e-12
+
+
+@requires_ot
+def test_opentorsion_ss_response_on_the_same_chain():
+    import opentorsion as ot
+
+    model, J, k = chain(10, disk_c=25.0, shaft_c=8.0)
+    asm = ot.Assembly([ot.Shaft(i, i + 1, k=float(k[i]), c=8.0, I=0.0) for i in range(9)],
+                      disk_elements=[ot.Disk(i, float(J[i]), c=25.0 * (i % 2))
+                                     for i in range(10)])
+    f = np.linspace(1.0, 250.0, 40)
+    U = np.zeros((10, len(f)), complex)
+    U[3] = 1.0
+    q, _ = asm.ss_response(U, TWO_PI * f)
+    r = fem.response(model, {"c3": 1.0}, [d.id for d in model.disks], f)
+    assert rel(r.values, q.T) < 1e-9
+
+
+@requires_ot
+def test_modal_damping_equals_opentorsion_c_modal():
+    """openTorsion's C_modal (C = Phi^-T diag(2 zeta w_r) Phi^-1) in a direct solve is
+    modal damping zeta on every mode: equal to our modal superposition."""
+    import opentorsion as ot
+
+    model, J, k = chain(7, ground_last=True)
+    asm = ot.Assembly([ot.Shaft(i, i + 1, k=float(k[i]), I=0.0) for i in range(6)],
+                      disk_elements=[ot.Disk(i, float(J[i])) for i in range(6)])
+    # openTorsion has no grounded disk: disk 6 is the ground, the last shaft a spring to it
+    asm = ot.Assembly([ot.Shaft(i, i + 1, k=float(k[i]), I=0.0) for i in range(5)],
+                      disk_elements=[ot.Disk(i, float(J[i])) for i in range(5)]
+                      + [ot.Disk(5, float(J[5]), k=float(k[5]))])
+    C = asm.C_modal(asm.M, asm.K, xi=0.03)
+    f = np.linspace(1.0, 200.0, 30)
+    U = np.zeros((6, len(f)), complex)
+    U[1] = 1.0
+    q, _ = asm.ss_response(U, TWO_PI * f, C=C)
+    r = fem.response(model, {"c1": 1.0}, [f"c{i}" for i in range(6)], f, modal_damping=0.03)
+    assert rel(r.values, q.T) < 1e-8
+    assert r.diagnostics["modes_superposed"] == 6
+
+
+def test_modal_damping_closed_form_free_two_disk():
+    """Rigid-body mode undamped, the elastic one with zeta: X_a = -1/((J1+J2) w^2) +
+    J2^2 / (J1 J2 (J1+J2)) / (w_e^2 - w^2 + 2 i zeta w_e w)."""
+    J1, J2, k, zeta = 2.0, 3.0, 1.0e4, 0.05
+    m = two_disk(J1, J2, k, 0.0)
+    f = np.linspace(0.5, 40.0, 50)
+    w = TWO_PI * f
+    r = fem.response(m, {"a": 1.0}, ["a", "b"], f, modal_damping=zeta)
+    we = math.sqrt(k * (J1 + J2) / (J1 * J2))
+    norm = J1 * J2 * (J1 + J2)
+    h = 1.0 / (we ** 2 - w ** 2 + 2j * zeta * we * w)
+    assert rel(r["a"], -1.0 / ((J1 + J2) * w ** 2) + J2 * J2 / norm * h) < 1e-12
+    assert rel(r["b"], -1.0 / ((J1 + J2) * w ** 2) - J1 * J2 / norm * h) < 1e-12
+
+
+def test_modal_damping_refused_with_dampers_or_gyroscopic_terms():
+    with pytest.raises(RotortrainError, match="shaft 's' has a damper"):
+        fem.response(two_disk(c=5.0), {"a": 1.0}, ["a"], [1.0], modal_damping=0.02)
+    m = rotortrain.load("xv15_config1")
+    with pytest.raises(RotortrainError, match="gyroscopic"):
+        fem.response(m, {"H1": 1.0}, ["H1"], [1.0], rpm=565.0, rotor="mbc", modal_damping=0.02)
+    with pytest.raises(RotortrainError, match="damping ratio"):
+        fem.response(m, {"H1": 1.0}, ["H1"], [1.0], modal_damping=-0.1)
+
+
+def test_resonance_flag_on_an_undamped_model():
+    J1, J2, k = 2.0, 3.0, 1.0e4
+    fe = math.sqrt(k * (J1 + J2) / (J1 * J2)) / TWO_PI
+    f = np.array([0.5 * fe, fe * (1 + 3e-10), 1.5 * fe])
+    r = fem.response(two_disk(J1, J2, k, 0.0), {"a": 1.0}, ["a", "s"], f)
+    assert r.resonant.tolist() == [False, True, False]
+    d = r.to_dict()
+    assert d["response"]["a"]["values"][1] == [None, None]
+    assert "resonance (no damping)" in d["diagnostics"]["resonance"]
+    assert np.all(np.isfinite(r.values[[0, 2]]))
+    # 1e-7 away: a (large) steady state, not flagged
+    r = fem.response(two_disk(J1, J2, k, 0.0), {"a": 1.0}, ["a"], [fe * (1 + 1e-7)])
+    assert not r.resonant[0] and np.isfinite(r.values[0, 0])
+
+
+def test_dense_and_sparse_assemblies_and_both_methods_agree(monkeypatch):
+    """The cached fem.modes assembly (dense) and the sparse one (MCS: T^T M T; RCS: the
+    Lagrange saddle point), on a geared tree and a damped rotor model at speed."""
+    cases = [(rotortrain.load("wang_xia_2022"), {"d1": 1.0}, ["d3", "d10", "s2"], {}),
+             (damped(rotortrain.load("xv15_config1")), {"r1.blade2": 1.0, "E": 0.5},
+              ["H1", "H2", "KE", "KCG2"], {"rpm": 458.0, "rotor": "blades"})]
+    f = np.linspace(0.7, 60.0, 13)
+    for model, ex, me, kw in cases:
+        ref = fem.response(model, ex, me, f, **kw)
+        assert ref.diagnostics["assembly"] == "dense"
+        rcs = fem.response(model, ex, me, f, method="rcs", **kw)
+        assert rel(rcs.values, ref.values) < 1e-10
+        monkeypatch.setattr(response_system, "DENSE_MAX", 0)
+        for method in ("mcs", "rcs"):
+            sparse = fem.response(model, ex, me, f, method=method, **kw)
+            assert sparse.diagnostics["assembly"] == "sparse"
+            assert rel(sparse.values, ref.values) < 1e-10
+        monkeypatch.setattr(response_system, "DENSE_MAX", 400)
+
+
+def test_representations_agree_on_the_drive_train():
+    """A blade load's response at the disks and shafts is the same in 'collective', 'mbc'
+    and 'blades' (an isotropic rotor: only the collective lag couples to the hub)."""
+    model = damped(rotortrain.load("xv15_config2"), c_lag=(700.0,) * 3)
+    f = np.linspace(0.5, 50.0, 11)
+    me = ["H1", "H2"] + [s.id for s in model.shafts][:3]
+    for rpm in (0.0, 565.0):
+        ref = fem.response(model, {"r1.blade3": 1.0}, me, f, rpm=rpm, rotor="blades")
+        for rotor in ("collective", "mbc"):
+            got = fem.response(model, {"r1.blade3": 1.0}, me, f, rpm=rpm, rotor=rotor)
+            assert rel(got.values, ref.values) < 1e-9, (rpm, rotor)
+
+
+def test_flexible_blades_modal_cutoff_plus_residual_flexibility(monkeypatch):
+    """Undamped flexible blades, zeta = 0: every mode superposed is the direct solve; with
+    the cut-off (MODAL_CUTOFF x the top frequency) the modes above it enter by their static
+    residual flexibility, an O((f / f_cut)^2) approximation (measured 8.0e-5 pointwise, 1.3e-6 of the peak)."""
+    model = rotortrain.load("xv15_config1_table7")
+    f = np.linspace(0.5, 30.0, 9)
+    me = ["H1", model.shafts[0].id]
+    kw = dict(blades="flexible", elements=24)
+    direct = fem.response(model, {"r1.lag": 1.0}, me, f, **kw)
+    modal = fem.response(model, {"r1.lag": 1.0}, me, f, modal_damping=0.0, **kw)
+    assert modal.diagnostics["residual_flexibility_modes"] > 0
+    assert modal.diagnostics["modal_cutoff_hz"] == pytest.approx(300.0)
+    assert rel(modal.values, direct.values) < 1e-4
+    monkeypatch.setattr(sys.modules["rotortrain.fem.response"], "MODAL_CUTOFF", 1e9)
+    every = fem.response(model, {"r1.lag": 1.0}, me, f, modal_damping=0.0, **kw)
+    assert every.diagnostics["residual_flexibility_modes"] == 0
+    assert rel(every.values, direct.values) < 1e-9
+    damped_ = fem.response(model, {"r1.lag": 1.0}, me, f, modal_damping=0.02, **kw)
+    assert np.all(np.isfinite(damped_.values))
+
+
+def test_bad_input_is_refused():
+    m = two_disk()
+    with pytest.raises(RotortrainError, match="0 Hz"):
+        fem.response(m, {"a": 1.0}, ["a"], [0.0, 1.0])
+    with pytest.raises(RotortrainError, match="is a shaft"):
+        fem.response(m, {"s": 1.0}, ["a"], [1.0])
+    with pytest.raises(RotortrainError, match="not a disk, shaft"):
+        fem.response(m, {"a": 1.0}, ["zz"], [1.0])
+    with pytest.raises(RotortrainError, match="rigid-body pole"):
+        fem.transfer(m, {"a": 1.0}, ["a"], [0.0])

@@ -41,6 +41,7 @@ from .response_system import probe_rows, system, load_vector
 RES_TOL = 1e-9             # relative distance of a grid point to a natural frequency
 MAX_MODAL = 4000           # coordinates of the dense eigen-solve behind modal damping
 RESIDUAL_TOL = 1e-8        # accepted relative backward error of a solve
+BAND_MAX = 8               # sparse systems of this bandwidth (reordered): banded LU
 _CHUNK_BYTES = 32 << 20    # dense batched LU: frequencies per batch bounded by memory
 _TWO_PI = 2.0 * math.pi
 
@@ -75,12 +76,12 @@ def response(model, excite, measure, frequencies_hz, rpm=0.0, rotor=None, blades
             resonant = _resonant(sys_, f, diag)
     else:
         resonant = (_resonant(sys_, f, diag) if undamped else np.zeros(len(f), bool))
-        values, resid, singular = _direct(sys_, lds, prs, model, s, ~resonant)
+        values, resid, singular = _direct(sys_, lds, prs, model, s, ~resonant, diag)
         if np.any(singular):
             resonant |= singular
             diag["singular_hz"] = [float(x) for x in f[singular]]
         diag["solve"] = "direct: dynamic stiffness " + (
-            "sparse LU (SuperLU)" if sys_.sparse else "dense LU (LAPACK)")
+            diag.pop("_lu") if sys_.sparse else "dense LU (LAPACK)")
         diag["max_relative_residual"] = resid
     return FrequencyResponse.of(model, "fem", rpm, lds, prs, f, values, resonant=resonant,
                                 diagnostics=diag)
@@ -108,7 +109,7 @@ def transfer(model, excite, measure, s, rpm=0.0, rotor=None, blades="rigid", met
 
 
 # -- the direct solve -------------------------------------------------------------------
-def _direct(sys_, lds, prs, model, s, solve_at):
+def _direct(sys_, lds, prs, model, s, solve_at, diag=None):
     """(values [len(s), m], max relative residual, singular [len(s)] bool)."""
     f_phys = load_vector(sys_, lds)
     A, B, G = probe_rows(sys_, prs, model)
@@ -116,18 +117,25 @@ def _direct(sys_, lds, prs, model, s, solve_at):
     singular = np.zeros(len(s), bool)
     idx = np.flatnonzero(solve_at)
     if sys_.phi is not None:                               # RCS, multipliers
-        X, resid, bad = _sparse_solve(sys_, f_phys, s[idx], sys_.phi)
+        X, resid, bad = _sparse_solve(sys_, f_phys, s[idx], sys_.phi, diag)
     elif sys_.sparse:
-        X, resid, bad = _sparse_solve(sys_, sys_.E.T @ f_phys, s[idx])
+        X, resid, bad = _sparse_solve(sys_, sys_.E.T @ f_phys, s[idx], None, diag)
         X = sys_.E @ X
     else:
         X, resid, bad = _dense_solve(sys_, sys_.E.T @ f_phys, s[idx])
-        X = sys_.E @ X
-    X = X.T                                                # [f, n_phys]
-    values[idx] = (A @ X.T).T + s[idx, None] * (B @ X.T).T + s[idx, None] ** 2 * (G @ X.T).T
+        X = _mul(sys_.E, X)
+    values[idx] = (_mul(A, X) + s[None, idx] * _mul(B, X) + s[None, idx] ** 2 * _mul(G, X)).T
     singular[idx[bad]] = True
     values[singular] = complex(np.nan, np.nan)
     return values, resid, singular
+
+
+def _mul(a, b):
+    """a @ b for a real (dense or sparse) matrix and a complex array, as two real products
+    (numpy's complex matmul of small inner dimension runs ~100x slower than two real ones)."""
+    if sp.issparse(a) and a.nnz == 0:
+        return np.zeros((a.shape[0],) + b.shape[1:], dtype=complex)
+    return (a @ b.real) + 1j * (a @ b.imag)
 
 
 def _dense_solve(sys_, fq, s):
@@ -181,7 +189,7 @@ def _norm_inf(x):
     return float(abs(sp.csr_matrix(x)).sum(axis=1).max()) if x.shape[0] else 0.0
 
 
-def _sparse_solve(sys_, fq, s, phi=None):
+def _sparse_solve(sys_, fq, s, phi=None, diag=None):
     """Q [n, len(s)]: one SuperLU factorisation of D(s) per point (``phi``: constraint rows,
     the RCS Lagrange form [[D, phi^T], [phi, 0]] [X; l] = [f; 0])."""
     M, C, K = sys_.M, sys_.C, sys_.K
@@ -196,13 +204,18 @@ def _sparse_solve(sys_, fq, s, phi=None):
         rhs = np.concatenate([fq, np.zeros(r, complex)])
     indptr, indices, (m, c, k), shape = _pattern(M, C, K)
     norms = [_norm_inf(x) for x in (M, C, K)]
+    band = _band(indptr, indices, shape[0])
+    if diag is not None:
+        diag["_lu"] = (f"banded LU (LAPACK, bandwidth {band[0]} after reverse Cuthill-McKee)"
+                       if band is not None else "sparse LU (SuperLU)")
     out = np.empty((n, len(s)), dtype=complex)
     bad = np.zeros(len(s), bool)
     resid = 0.0
     for j, sj in enumerate(s):
-        D = sp.csc_matrix(((sj * sj) * m + sj * c + k, indices, indptr), shape=shape)
+        data = (sj * sj) * m + sj * c + k
+        D = sp.csc_matrix((data, indices, indptr), shape=shape)
         scale = abs(sj) ** 2 * norms[0] + abs(sj) * norms[1] + norms[2]
-        q, res = _splu(D, rhs, scale)
+        q, res = _splu(D, rhs, scale) if band is None else _banded(band, D, data, rhs, scale)
         if q is None:
             bad[j] = True
             out[:, j] = np.nan
@@ -210,6 +223,44 @@ def _sparse_solve(sys_, fq, s, phi=None):
         out[:, j], resid = q[:n], max(resid, res)
     _check_residual(resid)
     return out, resid, bad
+
+
+def _band(indptr, indices, n):
+    """(bandwidth b, permutation, flat positions in the (2b + 1, n) LAPACK band storage of
+    every stored entry) after reverse Cuthill-McKee, when b <= BAND_MAX (chains and
+    near-chains: a banded LU per point, ~20x cheaper than SuperLU's set-up), else None."""
+    from scipy.sparse.csgraph import reverse_cuthill_mckee
+
+    S = sp.csc_matrix((np.ones(len(indices)), indices, indptr), shape=(n, n))
+    perm = np.asarray(reverse_cuthill_mckee(S.tocsr(), symmetric_mode=True))
+    where = np.empty(n, int)
+    where[perm] = np.arange(n)
+    cols = np.repeat(np.arange(n), np.diff(indptr))
+    i, j = where[indices], where[cols]
+    b = int(np.max(np.abs(i - j), initial=0))
+    if b > BAND_MAX:
+        return None
+    return b, perm, (b + i - j) * n + j
+
+
+def _banded(band, D, data, rhs, norm):
+    """(x, relative residual) of D x = rhs by LAPACK's banded LU with partial pivoting (zgbsv)
+    in the reverse Cuthill-McKee order, or (None, 0) when D is singular."""
+    b, perm, pos = band
+    n = D.shape[0]
+    ab = np.zeros((2 * b + 1) * n, dtype=complex)
+    ab[pos] = data
+    try:
+        y = scipy.linalg.solve_banded((b, b), ab.reshape(2 * b + 1, n), rhs[perm],
+                                      check_finite=False)
+    except np.linalg.LinAlgError:
+        return None, 0.0
+    x = np.empty(n, dtype=complex)
+    x[perm] = y
+    if not np.all(np.isfinite(x)):
+        return None, 0.0
+    r = D @ x - rhs
+    return x, float(np.abs(r).max() / (norm * np.abs(x).max() + np.abs(rhs).max()))
 
 
 def _splu(D, rhs, norm):
@@ -316,7 +367,9 @@ def _resonant(sys_, f, diag) -> np.ndarray:
         # a large lumped tree: fem.frequencies (O(n) paths for chains)
         from .fast import frequencies
 
-        w = frequencies(sys_.model, fmax=float(f[-1]) * (1.0 + 2 * RES_TOL))
+        # (every mode by dqds, O(n^2), is faster than bisection for the modes below fmax)
+        w = frequencies(sys_.model) if sys_.dof <= MAX_MODAL else \
+            frequencies(sys_.model, fmax=float(f[-1]) * (1.0 + 2 * RES_TOL))
     else:
         w = natural_frequencies(sys_) / _TWO_PI
     w = w[w > 0.0]

@@ -238,7 +238,8 @@ def test_resonance_flag_on_an_undamped_model():
 
 def test_dense_and_sparse_assemblies_and_both_methods_agree(monkeypatch):
     """The cached fem.modes assembly (dense) and the sparse one (MCS: T^T M T; RCS: the
-    Lagrange saddle point), on a geared tree and a damped rotor model at speed."""
+    Lagrange saddle point; each by the banded LU and by SuperLU), on a geared tree and a
+    damped rotor model at speed."""
     cases = [(rotortrain.load("wang_xia_2022"), {"d1": 1.0}, ["d3", "d10", "s2"], {}),
              (damped(rotortrain.load("xv15_config1")), {"r1.blade2": 1.0, "E": 0.5},
               ["H1", "H2", "KE", "KCG2"], {"rpm": 458.0, "rotor": "blades"})]
@@ -249,10 +250,13 @@ def test_dense_and_sparse_assemblies_and_both_methods_agree(monkeypatch):
         rcs = fem.response(model, ex, me, f, method="rcs", **kw)
         assert rel(rcs.values, ref.values) < 1e-10
         monkeypatch.setattr(response_system, "DENSE_MAX", 0)
-        for method in ("mcs", "rcs"):
-            sparse = fem.response(model, ex, me, f, method=method, **kw)
-            assert sparse.diagnostics["assembly"] == "sparse"
-            assert rel(sparse.values, ref.values) < 1e-10
+        for band_max, lu in ((8, "banded LU"), (-1, "SuperLU")):
+            monkeypatch.setattr(sys.modules["rotortrain.fem.response"], "BAND_MAX", band_max)
+            for method in ("mcs", "rcs"):
+                sparse = fem.response(model, ex, me, f, method=method, **kw)
+                assert sparse.diagnostics["assembly"] == "sparse"
+                assert lu in sparse.diagnostics["solve"]
+                assert rel(sparse.values, ref.values) < 1e-10
         monkeypatch.setattr(response_system, "DENSE_MAX", 400)
 
 
@@ -300,3 +304,28 @@ def test_bad_input_is_refused():
         fem.response(m, {"a": 1.0}, ["zz"], [1.0])
     with pytest.raises(RotortrainError, match="rigid-body pole"):
         fem.transfer(m, {"a": 1.0}, ["a"], [0.0])
+
+
+def test_large_chain_sparse_path_against_a_dense_reference():
+    """A damped 600-disk chain (above DENSE_MAX: the sparse assembly and banded LU) against
+    numpy's dense solve of (s^2 M + s C + K) assembled here from the elements."""
+    model, J, k = chain(600, disk_c=3.0, shaft_c=2.0)
+    n = 600
+    c_d = np.array([d.damping for d in model.disks])
+    K = np.zeros((n, n))
+    for i, kk in enumerate(k):
+        K[i:i + 2, i:i + 2] += kk * np.array([[1.0, -1.0], [-1.0, 1.0]])
+    C = np.zeros((n, n))
+    for i in range(n - 1):
+        C[i:i + 2, i:i + 2] += 2.0 * np.array([[1.0, -1.0], [-1.0, 1.0]])
+    C += np.diag(c_d)
+    f = np.array([0.3, 7.0, 55.0, 140.0])       # (a random chain localises waves: probes
+    r = fem.response(model, {"c10": 1.0}, ["c0", "c10", "c40", "k30"], f)   # near the load)
+    assert r.diagnostics["assembly"] == "sparse" and "banded" in r.diagnostics["solve"]
+    F = np.zeros(n)
+    F[10] = 1.0
+    for i, fi in enumerate(f):
+        s = 2j * math.pi * fi
+        X = np.linalg.solve(s * s * np.diag(J) + s * C + K, F)
+        want = [X[0], X[10], X[40], (k[30] + 2.0 * s) * (X[31] - X[30])]
+        assert np.max(np.abs(r.values[i] - want) / np.abs(want)) < 1e-9

@@ -60,8 +60,8 @@ def case_rows(ot, name, points, repeats, budget):
 
     ref = ours(fem)
     t_fem, s_fem = timed(lambda: ours(fem), repeats, budget)
-    out = [row(SECTION, name, f"fem.response, {points} points (direct, "
-               f"{ref.diagnostics['assembly']} LU)", t_fem, s_fem,
+    lu = ref.diagnostics["solve"].split("dynamic stiffness ", 1)[-1].split(" (")[0]
+    out = [row(SECTION, name, f"fem.response, {points} points (direct, {lu})", t_fem, s_fem,
                note=f"{n} disks, {ref.diagnostics['dof']} coordinates; max relative "
                     f"residual {ref.diagnostics['max_relative_residual']:.1e}")]
     t_ot = None

@@ -296,7 +296,7 @@ def _dense(x):
     return x.toarray() if sp.issparse(x) else np.asarray(x, dtype=float)
 
 
-def _modes(sys_):
+def _modes(sys_, vectors=True):
     """(lambda [r] = w_r^2 (1/s^2), phi [n, r] mass-normalised) of the undamped model in
     the solve's coordinates (RCS sparse: on the constraints' null space)."""
     if sys_.phi is not None:
@@ -308,13 +308,13 @@ def _modes(sys_):
         raise RotortrainError(f"modal damping / resonance check: {M.shape[0]} coordinates are "
                               f"above the limit of {MAX_MODAL} for the FEM's dense eigen-solve "
                               "(use --solver tmm, or fewer --shaft-elements)")
-    lam, phi = _eigh(K, M)
+    lam, phi = _eigh(K, M, vectors)
     tiny = 100.0 * np.finfo(float).eps * max(float(np.max(np.abs(lam), initial=0.0)), 1e-300)
     lam = np.where(np.abs(lam) <= tiny, 0.0, lam)          # rigid-body / mechanism modes
     return lam, phi, E
 
 
-def _eigh(K, M):
+def _eigh(K, M, vectors=True):
     """(lambda ascending, phi mass-normalised) of K phi = lambda M phi. The stiffness pencil
     keeps only eps lambda_max absolute accuracy (stiff beams: 1e-6 relative on the low
     modes); so the flexibility form of the shifted pencil, M phi = mu (K + sigma M) phi,
@@ -325,12 +325,15 @@ def _eigh(K, M):
     top = float(np.max(np.abs(lam0), initial=0.0))
     positive = lam0[lam0 > 1e-8 * top]
     if top == 0.0 or positive.size == 0 or np.any(lam0 < -1e-8 * top):
-        return scipy.linalg.eigh(K, M)                     # indefinite (divergence)
+        return scipy.linalg.eigh(K, M) if vectors else (lam0, None)   # indefinite
     sigma = float(positive[0])
     try:
+        if not vectors:
+            mu = scipy.linalg.eigh(M, K + sigma * M, eigvals_only=True)
+            return np.sort(1.0 / mu[mu > 0] - sigma), None
         mu, phi = scipy.linalg.eigh(M, K + sigma * M)
     except np.linalg.LinAlgError:
-        return scipy.linalg.eigh(K, M)
+        return scipy.linalg.eigh(K, M) if vectors else (lam0, None)
     order = np.argsort(-mu)
     mu, phi = mu[order], phi[:, order]
     phi = phi / np.sqrt(mu)[None, :]                       # phi^T M phi = 1
@@ -341,7 +344,7 @@ def natural_frequencies(sys_) -> np.ndarray:
     """Natural frequencies w_r (rad/s, ascending, >= 0) of a conservative system: real modes
     (C = 0), or the gyroscopic pencil's imaginary roots ('mbc' at speed, no dampers)."""
     if _conservative(sys_):
-        lam = _modes(sys_)[0]
+        lam = _modes(sys_, vectors=False)[0]
         return np.sqrt(lam[lam >= 0.0])
     M, C, K = _dense(sys_.M), _dense(sys_.C), _dense(sys_.K)
     n = M.shape[0]
@@ -351,6 +354,19 @@ def natural_frequencies(sys_) -> np.ndarray:
     ev = ev[np.isfinite(ev)]
     on_axis = np.abs(ev.real) <= 1e-8 * np.maximum(np.abs(ev), 1e-300)
     return np.sort(np.abs(ev[on_axis].imag))
+
+
+def _tree_count(sys_):
+    """The eigenvalue count N(lam) of an undamped lumped tree (fem.large.TreeCount on its
+    minimal coordinates), or None (rotors, or no tree)."""
+    if sys_.model.rotors:
+        return None
+    from .canonical import canonical
+    from .large import tree_count
+    from .lumped import compiled
+
+    tc = tree_count(compiled(canonical(sys_.model)))
+    return None if tc is None else tc.count
 
 
 def _gyroscopic_undamped(sys_) -> bool:
@@ -363,15 +379,16 @@ def _resonant(sys_, f, diag) -> np.ndarray:
     """Grid points within RES_TOL relative of a natural frequency (undamped models)."""
     if not (_conservative(sys_) or _gyroscopic_undamped(sys_)):
         return np.zeros(len(f), bool)
-    if _conservative(sys_) and not sys_.model.rotors and sys_.sparse:
-        # a large lumped tree: fem.frequencies (O(n) paths for chains)
-        from .fast import frequencies
-
-        # (every mode by dqds, O(n^2), is faster than bisection for the modes below fmax)
-        w = frequencies(sys_.model) if sys_.dof <= MAX_MODAL else \
-            frequencies(sys_.model, fmax=float(f[-1]) * (1.0 + 2 * RES_TOL))
-    else:
-        w = natural_frequencies(sys_) / _TWO_PI
+    count = _tree_count(sys_) if sys_.sparse and _conservative(sys_) else None
+    if count is not None:
+        # a large lumped tree: Sylvester's inertia of K - lam M by the leaves-first LDL^T
+        # (fem/_tree_ldl.py, O(n), certified): a natural frequency lies within RES_TOL of
+        # f when the eigenvalue count changes across [f (1 - RES_TOL), f (1 + RES_TOL)]
+        lo, hi = (_TWO_PI * f * (1.0 - RES_TOL)) ** 2, (_TWO_PI * f * (1.0 + RES_TOL)) ** 2
+        hit = np.array([count(b) > count(a) for a, b in zip(lo, hi)], bool)
+        diag["undamped"] = True
+        return hit
+    w = natural_frequencies(sys_) / _TWO_PI
     w = w[w > 0.0]
     if w.size == 0:
         return np.zeros(len(f), bool)

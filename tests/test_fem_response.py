@@ -329,3 +329,29 @@ def test_large_chain_sparse_path_against_a_dense_reference():
         X = np.linalg.solve(s * s * np.diag(J) + s * C + K, F)
         want = [X[0], X[10], X[40], (k[30] + 2.0 * s) * (X[31] - X[30])]
         assert np.max(np.abs(r.values[i] - want) / np.abs(want)) < 1e-9
+
+
+def test_fem_frequencies_jacobi_path_with_a_sparse_factor():
+    """fem.frequencies of a lumped model above fem.lumped.SPARSE_MIN coordinates whose data
+    send it to the Jacobi SVD (a shaft meshed into 300 stiff elements) crashed on its sparse
+    factor (the response's resonance check reached it on xv15_config1_interconnect); now
+    it answers, and equals the TMM's frequencies of the same lumped mesh."""
+    from rotortrain.fem import distributed, fast
+
+    fine = distributed.meshed(rotortrain.load("xv15_config1_interconnect"), 300)
+    got = fem.frequencies(fine, fmax=40.0)
+    assert fast.path(fine) == "dense-jacobi"
+    want = rotortrain.tmm.frequencies(fine, fmax=40.0)        # the same lumped mesh
+    assert len(got) == len(want) == 5 and np.allclose(got[1:], want[1:], rtol=1e-10)
+
+
+def test_resonance_flag_on_a_large_tree_by_the_eigenvalue_count():
+    """Above DENSE_MAX the flag comes from Sylvester's inertia of K - w^2 M (fem._tree_ldl):
+    grid points at natural frequencies of a 500-disk chain (fem.frequencies, dqds) are
+    flagged, points 1e-6 away are not."""
+    model, J, k = chain(500)
+    fn = fem.frequencies(model)[[1, 7, 300]]
+    f = np.sort(np.concatenate([fn, fn * (1 + 1e-6)]))
+    r = fem.response(model, {"c0": 1.0}, ["c3"], f)
+    assert r.resonant.tolist() == [True, False] * 3
+    assert np.all(np.isfinite(r.values[1::2]))

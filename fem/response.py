@@ -75,7 +75,7 @@ def response(model, excite, measure, frequencies_hz, rpm=0.0, rotor=None, blades
         if zeta == 0.0:
             resonant = _resonant(sys_, f, diag)
     else:
-        resonant = (_resonant(sys_, f, diag) if undamped else np.zeros(len(f), bool))
+        resonant = _resonant(sys_, f, diag)          # (undamped, or gyroscopic only)
         values, resid, singular = _direct(sys_, lds, prs, model, s, ~resonant, diag)
         if np.any(singular):
             resonant |= singular
@@ -371,8 +371,11 @@ def _tree_count(sys_):
 
 def _gyroscopic_undamped(sys_) -> bool:
     """True for an 'mbc' model at speed with no dampers: C is skew (Coriolis only)."""
+    if sys_.model.damped or not sys_.model.rotors:
+        return False
     C = _dense(sys_.C)
-    return not np.any(C + C.T) and not sys_.model.damped
+    return bool(np.max(np.abs(C + C.T), initial=0.0) <=
+                1e-12 * np.max(np.abs(C), initial=0.0))
 
 
 def _resonant(sys_, f, diag) -> np.ndarray:

@@ -355,3 +355,16 @@ def test_resonance_flag_on_a_large_tree_by_the_eigenvalue_count():
     r = fem.response(model, {"c0": 1.0}, ["c3"], f)
     assert r.resonant.tolist() == [True, False] * 3
     assert np.all(np.isfinite(r.values[1::2]))
+
+
+def test_resonance_flag_with_gyroscopic_terms():
+    """'mbc' at speed, no dampers: the natural frequencies are the imaginary roots of the
+    gyroscopic pencil (fem.modes' certified first-order roots); grid points on them are
+    flagged, the rest solved."""
+    model = rotortrain.load("xv15_config1")
+    res = fem.modes(model, rpm=565.0, rotor="mbc", fmax=20.0)
+    fn = np.abs(np.asarray(res.s).imag)[~np.asarray(res.rigid_body)] / TWO_PI
+    f = np.sort(np.concatenate([fn[:3], [0.5 * fn[0]]]))
+    r = fem.response(model, {"E": 1.0}, ["H1"], f, rpm=565.0, rotor="mbc")
+    assert r.resonant.tolist() == [False, True, True, True]
+    assert np.isfinite(r.values[0, 0])

@@ -39,7 +39,7 @@ from .constraints import rcs_jacobian
 from .reduced import assembly, check_method
 from .rotor import multiblade_transform
 
-DENSE_MAX = 400          # physical coordinates: above, the sparse assembly and sparse LU
+DENSE_MAX = 40           # physical coordinates: above, the sparse assembly and sparse LU
 
 
 @dataclass

@@ -257,7 +257,22 @@ def test_dense_and_sparse_assemblies_and_both_methods_agree(monkeypatch):
                 assert sparse.diagnostics["assembly"] == "sparse"
                 assert lu in sparse.diagnostics["solve"]
                 assert rel(sparse.values, ref.values) < 1e-10
-        monkeypatch.setattr(response_system, "DENSE_MAX", 400)
+        monkeypatch.undo()
+
+
+def test_flexible_blades_dense_and_sparse_agree_with_extended_precision(monkeypatch):
+    """Flexible blades (24 elements, 103 coordinates): the sparse assembly + SuperLU (the
+    default above DENSE_MAX) and the dense fem.modes matrices + LAPACK LU agree (measured
+    1.3e-11; against a 40-digit mpmath solve of the same matrices both are within 1.3e-11)."""
+    model = rotortrain.load("xv15_config1_table7")
+    f = np.array([3.3, 17.0, 41.0])
+    kw = dict(blades="flexible", elements=24)
+    sparse = fem.response(model, {"r1.lag": 1.0}, ["H1", "KE"], f, **kw)
+    assert sparse.diagnostics["assembly"] == "sparse"
+    monkeypatch.setattr(response_system, "DENSE_MAX", 10 ** 6)
+    dense = fem.response(model, {"r1.lag": 1.0}, ["H1", "KE"], f, **kw)
+    assert dense.diagnostics["assembly"] == "dense"
+    assert rel(sparse.values, dense.values) < 1e-10
 
 
 def test_representations_agree_on_the_drive_train():

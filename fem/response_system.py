@@ -14,8 +14,8 @@ coordinates of a large model, the constraint rows. Two assemblies, the same numb
   Lagrange multipliers (eq. 9c: the saddle-point system [[D, phi^T], [phi, 0]]).
 
 Loads are generalised forces on the physical coordinates (common.response conventions: a
-blade's couple does work on the hub angle plus the tip section's rotation, the lag angle
-xi of a rigid blade or the tip slope V' of a flexible one; 'collective' and 'mbc' through
+blade's couple does work on its tip section's rotation, psi - xi for a rigid blade (xi
+positive lagging, eq. 35) and psi + V'(tip) for a flexible one; 'collective' and 'mbc' through
 the multiblade transform of eq. 43 at t = 0: f_mbc = H^T f_blades). A probe is a row
 (A + s B + s^2 G) over the physical coordinates: a disk's angle, a shaft's torque
 (k + s c)(X2 - X1), an elastic mesh's (K + s c)(X2 / ratio - X1), a shaft with inertia's
@@ -183,10 +183,14 @@ def _blade_rows(rotor, rep, sys_, start, k):
 
 
 def _blade_weights(rotor, rep, sys_, k):
-    if sys_.blades == "rigid" and rep == "mbc":
+    """A rigid blade's tip section turns by psi - xi (xi positive lagging: the coupling
+    -J_xipsi of eq. 35), a flexible one's by psi + V'(tip) (V with the rotation)."""
+    if sys_.blades == "flexible":
+        return 1.0
+    if rep == "mbc":
         H = multiblade_transform(rotor.blades, 0.0)[0]
-        return H[k, 1:]                                    # row k of H (hub first)
-    return 1.0
+        return -H[k, 1:]                                   # row k of H (hub first)
+    return -1.0
 
 
 def probe_rows(sys_, probes_, model):

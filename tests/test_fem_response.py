@@ -383,3 +383,23 @@ def test_resonance_flag_with_gyroscopic_terms():
     r = fem.response(model, {"E": 1.0}, ["H1"], f, rpm=565.0, rotor="mbc")
     assert r.resonant.tolist() == [False, True, True, True]
     assert np.isfinite(r.values[0, 0])
+
+
+def test_rigid_blade_tip_couple_is_the_stiff_limit_of_the_flexible_blade():
+    """A rigid blade's tip section turns by psi - xi (xi positive lagging, eq. 35), a
+    flexible one's by psi + V'(tip): a hinged flexible blade made stiff (EI x 1e2, x 1e4)
+    answers ROTOR.lag like the rigid blade of the same sections, the difference falling as
+    1 / EI (measured 2.0e-2, 2.0e-4; the opposite sign would differ by O(1))."""
+    model = rotortrain.load("leadlag_validation")
+    r = model.rotors[0]
+    f = np.linspace(0.5, 20.0, 7)
+    err = []
+    for scale in (1e2, 1e4):
+        segs = tuple(dataclasses.replace(s, lag_stiffness=s.lag_stiffness * scale)
+                     for s in r.segments)
+        m = replace_element(model, r.id, root="hinged", lag_spring=2.0e5, segments=segs)
+        a = fem.response(m, {"r1.lag": 1.0}, ["engine", "hub", "mast"], f)
+        b = fem.response(m, {"r1.lag": 1.0}, ["engine", "hub", "mast"], f, blades="flexible",
+                         elements=24)
+        err.append(rel(a.values, b.values))
+    assert err[1] < 1e-3 and 50.0 < err[0] / err[1] < 200.0

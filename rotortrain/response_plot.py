@@ -44,7 +44,9 @@ def response_figure(results, path):
     axes[-1].grid(True, alpha=0.3)
     loads = ", ".join(f"{k} = {complex(v).real:g} N m" if complex(v).imag == 0 else
                       f"{k} = {complex(v):g} N m" for k, v in first.excitation.items())
-    axes[0].set_title(f"{first.model}: response to {loads} at {first.rpm:g} rpm")
+    zeta = first.diagnostics.get("modal_damping")
+    extra = "" if zeta is None else f", modal damping {zeta:g}"
+    axes[0].set_title(f"{first.model}: response to {loads} at {first.rpm:g} rpm{extra}")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

@@ -403,3 +403,20 @@ def test_rigid_blade_tip_couple_is_the_stiff_limit_of_the_flexible_blade():
                          elements=24)
         err.append(rel(a.values, b.values))
     assert err[1] < 1e-3 and 50.0 < err[0] / err[1] < 200.0
+
+
+def test_registry_response_and_transfer_reach_the_fem():
+    """backends.get('fem').response / .transfer are fem.response / fem.transfer (its
+    options checked: a TMM option is refused naming the back-end)."""
+    from rotortrain import backends
+
+    model = damped(rotortrain.load("xv15_config2"))
+    f = np.array([1.0, 9.0])
+    b = backends.get("fem")
+    assert np.array_equal(b.response(model, {"E1": 1.0}, ["H1"], f, rotor="blades").values,
+                          fem.response(model, {"E1": 1.0}, ["H1"], f, rotor="blades").values)
+    s = np.array([-0.5 + 8.0j, 3.0j])
+    got = b.transfer(model, {"E1": 1.0}, ["H1"], s, rpm=458.0, rotor="blades", method="rcs")
+    assert rel(got, fem.transfer(model, {"E1": 1.0}, ["H1"], s, rpm=458.0, rotor="blades")) < 1e-10
+    with pytest.raises(RotortrainError, match="not used by the fem back-end"):
+        b.response(model, {"E1": 1.0}, ["H1"], f, steps=10)

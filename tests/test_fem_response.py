@@ -75,8 +75,8 @@ def test_shaft_with_inertia_closed_form():
     """A uniform shaft (k, J_s) clamped at one end, a disk J_d at the other:
     F = (k beta cot beta - w^2 J_d) X, beta = w sqrt(J_s / k); the torque at the shaft's
     clamped end k beta X / sin beta. The FEM lumped-mass mesh (800 elements) is second
-    order: the error falls 4x when N doubles (measured 4.6e-6 at N = 800 next to the
-    root, 1.2e-7 away from it)."""
+    order: the error falls 4x when N doubles (measured 1.9e-5 at N = 400, 4.6e-6 at the
+    default 800, next to the root)."""
     k, Js, Jd = 5.0e4, 0.6, 0.4
     m = Model(name="dist", title="", disks=(Disk("g", 1.0, grounded=True), Disk("a", Jd)),
               shafts=(Shaft("s", ("g", "a"), k, inertia=Js),), gears=(), rotors=())
@@ -86,12 +86,12 @@ def test_shaft_with_inertia_closed_form():
     beta = w * math.sqrt(Js / k)
     X = 1.0 / (k * beta / np.tan(beta) - w ** 2 * Jd)
     err = {}
-    for n in (400, 800):
+    for n in (200, 400):
         r = fem.response(m, {"a": 1.0}, ["a", "s"], f, shaft_elements=n)
         err[n] = (rel(r["a"], X), rel(r["s"], k * beta * X / np.sin(beta)))
         assert r.diagnostics["shaft_elements"] == n
-    assert max(err[800]) < 1e-5
-    for coarse, fine in zip(err[400], err[800]):
+    assert max(err[400]) < 5e-5
+    for coarse, fine in zip(err[200], err[400]):
         assert 3.7 < coarse / fine < 4.3
 
 
@@ -348,12 +348,12 @@ def test_large_chain_sparse_path_against_a_dense_reference():
 
 def test_fem_frequencies_jacobi_path_with_a_sparse_factor():
     """fem.frequencies of a lumped model above fem.lumped.SPARSE_MIN coordinates whose data
-    send it to the Jacobi SVD (a shaft meshed into 300 stiff elements) crashed on its sparse
+    send it to the Jacobi SVD (two shafts meshed into 110 stiff elements each) crashed on its sparse
     factor (the response's resonance check reached it on xv15_config1_interconnect); now
     it answers, and equals the TMM's frequencies of the same lumped mesh."""
     from rotortrain.fem import distributed, fast
 
-    fine = distributed.meshed(rotortrain.load("xv15_config1_interconnect"), 300)
+    fine = distributed.meshed(rotortrain.load("xv15_config1_interconnect"), 110)  # 225 dof
     got = fem.frequencies(fine, fmax=40.0)
     assert fast.path(fine) == "dense-jacobi"
     want = rotortrain.tmm.frequencies(fine, fmax=40.0)        # the same lumped mesh

@@ -315,25 +315,34 @@ def _modes(sys_, vectors=True):
 
 
 def _eigh(K, M, vectors=True):
-    """(lambda ascending, phi mass-normalised) of K phi = lambda M phi. The stiffness pencil
-    keeps only eps lambda_max absolute accuracy (stiff beams: 1e-6 relative on the low
-    modes); so the flexibility form of the shifted pencil, M phi = mu (K + sigma M) phi,
-    mu = 1 / (lambda + sigma), sigma about the lowest elastic lambda (rigid-body modes:
-    mu = 1 / sigma), is solved when K + sigma M is definite: its error is eps mu_max
-    absolute, relative accuracy on the modes up to a few thousand sigma."""
-    lam0 = scipy.linalg.eigh(K, M, eigvals_only=True)
-    top = float(np.max(np.abs(lam0), initial=0.0))
-    positive = lam0[lam0 > 1e-8 * top]
-    if top == 0.0 or positive.size == 0 or np.any(lam0 < -1e-8 * top):
-        return scipy.linalg.eigh(K, M) if vectors else (lam0, None)   # indefinite
-    sigma = float(positive[0])
+    """(lambda ascending, phi mass-normalised or None) of K phi = lambda M phi. The stiffness
+    pencil keeps only eps lambda_max absolute accuracy (stiff beams: 1e-6 relative on the
+    low modes); so the flexibility form of the shifted pencil, M phi = mu (K + sigma M) phi,
+    mu = 1 / (lambda + sigma), is solved when K + sigma M is definite: its error is
+    eps mu_max absolute, lambda_r to about eps (lambda_r + sigma)^2 / (sigma lambda_r)
+    relative. sigma = 0 when K is definite (a grounded model), else the lowest nonzero
+    lambda (rigid-body modes: mu = 1 / sigma); an indefinite K (spin-softening divergence)
+    takes the stiffness pencil."""
+    n = K.shape[0]
+    sigma = 0.0
+    try:
+        np.linalg.cholesky(K)
+    except np.linalg.LinAlgError:
+        low = scipy.linalg.eigh(K, M, eigvals_only=True, subset_by_index=[0, min(n, 10) - 1])
+        scale = n * float(np.max(np.abs(np.diag(K)) / np.diag(M)))
+        positive = low[low > 1e-8 * scale]
+        if positive.size == 0 or low[0] < -1e-8 * scale:
+            return scipy.linalg.eigh(K, M, eigvals_only=not vectors) if vectors else \
+                (scipy.linalg.eigh(K, M, eigvals_only=True), None)
+        sigma = float(positive[0])
     try:
         if not vectors:
             mu = scipy.linalg.eigh(M, K + sigma * M, eigvals_only=True)
             return np.sort(1.0 / mu[mu > 0] - sigma), None
         mu, phi = scipy.linalg.eigh(M, K + sigma * M)
     except np.linalg.LinAlgError:
-        return scipy.linalg.eigh(K, M) if vectors else (lam0, None)
+        return scipy.linalg.eigh(K, M) if vectors else \
+            (scipy.linalg.eigh(K, M, eigvals_only=True), None)
     order = np.argsort(-mu)
     mu, phi = mu[order], phi[:, order]
     phi = phi / np.sqrt(mu)[None, :]                       # phi^T M phi = 1

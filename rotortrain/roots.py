@@ -94,6 +94,8 @@ def roots_table(report) -> str:
             lines.append(f"Newton steps {d['newton_steps']} (max relative correction "
                          f"{d['max_relative_correction']:.2g}); winding around all roots "
                          f"{w['winding']} of {w['expected']} (radius {w['radius']:.6g} 1/s)")
+            if "listed" in d:          # capped below a damped shaft's k/c
+                lines.append(f"listed: {d['listed']}")
         else:
             lines.append(f"function evaluations {d['function_evaluations']} (undamped skeleton "
                          f"{d['undamped_skeleton_evaluations']}); Aberth sweeps "

@@ -145,49 +145,32 @@ def damped_modes(model, cm, rpm, want, count, fmax):
        distance to its neighbours, at most 1e-3 |s|), and the winding around |s| = R (R
        midway between the last listed root and the next undamped one) equal to the number of
        roots found inside (conjugates and the zero roots counted);
-    5. shapes by inverse iteration (``_shape_kernels.eigenvectors``), first-end torques."""
-    from ._cyclic_kernels import blade_roots
+    5. shapes by inverse iteration (``_shape_kernels.eigenvectors``), first-end torques.
+
+    A damped shaft with inertia (Kelvin-Voigt, kappa = k + s c) has real roots accumulating
+    at s = -k/c (``accumulation_point``): when R would reach ``CAP_MARGIN`` x min k/c, the
+    listing is capped (``_capped``): only the roots with |s| < R' < CAP_MARGIN min k/c are
+    certified and listed, and a count or fmax reaching beyond them is refused."""
+    from ._cyclic_kernels import cyclic_modes
     from ._shape_kernels import eigenvectors
     from ._tree_kernels import winding
-    from ._cyclic_kernels import cyclic_modes
-    from ._driver import (BIG, Rows, cyclic_rows, modal_result, n_zero_modes, rigid_row,
-                          run_undamped)
+    from ._driver import Rows, cyclic_rows, modal_result, n_zero_modes, rigid_row
 
     nf = len(cm.tree.kind)
-    n_zero = n_zero_modes(cm)
-    n_dof = max(cm.n_dof, want + 1)
-    # the undamped skeleton by the one undamped entry (every root shaped, station vectors)
-    und = run_undamped(model, cm._replace(n_dof=n_dof), want + 1, -1.0, BIG, None)
-    table, vec0 = und[3], und[8]
-    roots, mult = table[:, 0], table[:, 1].astype(np.int64)
-    omega = np.repeat(roots, mult)
     z = np.zeros(nf, complex)
     dz = np.zeros(nf, complex)
-    guesses = []
-    for q in range(len(omega) - 1 if len(omega) > want - n_zero else len(omega)):
-        mm, cc = _modal(cm, vec0[:, q].real.copy())
-        big, small = blade_roots(mm, cc, omega[q] ** 2 * mm)
-        guesses += [small] if small.imag != 0 else [small, big]
-    if cm.n_zero_roots == 1:
-        from ._damped_kernels import _rigid_vector
-
-        mm, cc = _modal(cm, _rigid_vector(cm.tree))
-        guesses.append(complex(-cc / mm, 0.0))
-    found, steps, worst = [], 0, 0.0
-    for g in guesses:
-        g = complex(g.real, abs(g.imag))
-        r, n, step = _newton(cm, g, z, dz)
-        steps += n
-        rr = r if r.imag >= 0 else r.conjugate()
-        if any(abs(rr - f) <= DUPLICATE * abs(f) for f in found):
-            r, n, step = _newton(cm, g, z, dz, found)     # deflated by the roots found
-            steps += n
-        worst = max(worst, step)
-        if abs(r.imag) <= 1e-12 * abs(r):
-            r = complex(r.real, 0.0)
-        found.append(r if r.imag >= 0 else r.conjugate())
-    found = np.array(found, complex)
-    certificate, ok = [], bool(worst < 1e-10)
+    omega, vec0 = _skeleton(model, cm, want + 1)
+    n_guess = len(omega) - 1 if len(omega) > want - n_zero_modes(cm) else len(omega)
+    found, steps, worst = _correct(cm, _guesses(cm, omega, vec0, n_guess), z, dz)
+    radius = 0.5 * (float(np.max(np.abs(found))) + float(omega[-1])) if len(found) else 1.0
+    if len(omega) <= want - n_zero_modes(cm) or \
+            radius <= float(np.max(np.abs(found), initial=0.0)):
+        radius = 1.5 * float(np.max(np.abs(found), initial=1.0))
+    point = accumulation_point(model, cm)
+    capped = point is not None and radius >= CAP_MARGIN * point[0]
+    if capped:
+        found, steps, worst, radius, listed = _capped(model, cm, point, want, z, dz, steps)
+    certificate, ok = [], bool(np.max(worst, initial=0.0) < 1e-10)
     for j, c in enumerate(found):
         near = min([abs(c - o) for i, o in enumerate(found) if i != j] + [abs(c)])
         if c.imag != 0.0:
@@ -198,15 +181,21 @@ def damped_modes(model, cm, rpm, want, count, fmax):
                             "winding": int(wd), "radius": float(rad)})
         ok &= wd == 1
     inside = 2 * int(np.sum(found.imag > 0)) + int(np.sum(found.imag == 0)) + cm.n_zero_roots
-    radius = 0.5 * (float(np.max(np.abs(found))) + float(omega[-1])) if len(found) else 1.0
-    if len(omega) <= want - n_zero or radius <= float(np.max(np.abs(found), initial=0.0)):
-        radius = 1.5 * float(np.max(np.abs(found), initial=1.0))
-    total = winding(cm.tree, cm.damping, 0j, radius, max(4096, 512 * inside), z, dz)
+    points = max(4096, 512 * inside)
+    total = winding(cm.tree, cm.damping, 0j, radius, points, z, dz)
     ok &= total == inside
+    total_record = {"radius": radius, "expected": inside, "winding": int(total)}
+    if capped:      # next to the accumulation point: the same count with twice the points
+        again = winding(cm.tree, cm.damping, 0j, radius, 2 * points, z, dz)
+        ok &= again == total
+        total_record.update(winding_doubled=int(again), accumulation_point=point[0],
+                            shaft=point[1])
     # 'mbc' at speed: the gyroscopic cyclic pairs apart (they do not couple to the hub), as
     # for massless shafts (_driver.cyclic_rows)
     cyc_out = cyclic_modes(cm.cyclic) if len(cm.cyclic) else None
     n_cyc = len(cyc_out[0]) if cyc_out is not None else 0
+    if capped:
+        _check_request(point, radius, cm.n_rigid + len(found) + n_cyc, count, fmax)
     rows = Rows(cm, cm.n_rigid + len(found) + n_cyc, complex)
     rigid_row(model, cm, rows, True)
     vec = np.zeros((nf, len(found)), complex)
@@ -223,11 +212,14 @@ def damped_modes(model, cm, rpm, want, count, fmax):
             "dof": cm.n_dof, "rigid_body_modes": cm.n_rigid,
             "free_components": int(len(cm.tree.tops)),
             "conditioning": conditioning(cm, np.abs(found)),
-            "newton_steps": steps, "max_relative_correction": worst,
+            "newton_steps": steps,
+            "max_relative_correction": float(np.max(worst, initial=0.0)),
             "winding_certificate": certificate,
-            "winding_total": {"radius": radius, "expected": inside, "winding": int(total)},
+            "winding_total": total_record,
             "certificate_ok": bool(ok),
             "max_relative_residual": float(np.max(res)) if len(res) else 0.0}
+    if capped:
+        diag["listed"] = listed
     if cyc_diag is not None:
         diag["method"] += "; gyroscopic 'mbc' cyclic pairs apart (argument principle)"
         diag["cyclic_pairs"] = cyc_diag
@@ -236,12 +228,151 @@ def damped_modes(model, cm, rpm, want, count, fmax):
     # degenerate) is refused by the caller (modes.check_certificate; `rotortrain roots` shows
     # it): its rows are not normalised with a warning first
     quiet = {} if ok else {"invalid": "ignore", "divide": "ignore"}   # (else the caller's)
+    size = count if count is not None else (None if capped else want)
     with np.errstate(**quiet):
-        out = modal_result(model, cm, rpm, rows, count if count is not None else want, fmax,
-                           diag)
+        out = modal_result(model, cm, rpm, rows, size, fmax, diag)
         end_torques(cm, out.s, out.shapes, out.shaft_torques)
     out.shaft_torques[out.rigid_body] = 0.0
     return out
+
+
+def _skeleton(model, cm, n):
+    """(omega rad/s [n'], station vectors [nf, n']) of the first n undamped roots (the one
+    undamped entry, every root shaped), n' >= n entries (a multiple root repeated)."""
+    from ._driver import BIG, run_undamped
+
+    und = run_undamped(model, cm._replace(n_dof=max(cm.n_dof, n)), n, -1.0, BIG, None)
+    table, vec0 = und[3], und[8]
+    return np.repeat(table[:, 0], table[:, 1].astype(np.int64)), vec0
+
+
+def _guesses(cm, omega, vec0, n):
+    """Predictors (1/s) of the damped roots from the first n undamped modes (``_modal``:
+    m s^2 + c s + k = 0, both roots when overdamped) and, for a free model with a disk
+    damper, the real root -c / m of the rigid rotation."""
+    from ._cyclic_kernels import blade_roots
+
+    guesses = []
+    for q in range(n):
+        mm, cc = _modal(cm, vec0[:, q].real.copy())
+        big, small = blade_roots(mm, cc, omega[q] ** 2 * mm)
+        guesses += [small] if small.imag != 0 else [small, big]
+    if cm.n_zero_roots == 1:
+        from ._damped_kernels import _rigid_vector
+
+        mm, cc = _modal(cm, _rigid_vector(cm.tree))
+        guesses.append(complex(-cc / mm, 0.0))
+    return guesses
+
+
+def _correct(cm, guesses, z, dz):
+    """(roots [upper half-plane], Newton steps, last relative step of each) from the
+    predictors; a root within DUPLICATE of one found is redone deflated by those found."""
+    found, steps, worst = [], 0, []
+    for g in guesses:
+        g = complex(g.real, abs(g.imag))
+        r, n, step = _newton(cm, g, z, dz)
+        steps += n
+        rr = r if r.imag >= 0 else r.conjugate()
+        if any(abs(rr - f) <= DUPLICATE * abs(f) for f in found):
+            r, n, step = _newton(cm, g, z, dz, found)     # deflated by the roots found
+            steps += n
+        worst.append(step)
+        if abs(r.imag) <= 1e-12 * abs(r):
+            r = complex(r.real, 0.0)
+        found.append(r if r.imag >= 0 else r.conjugate())
+    return np.array(found, complex), steps, np.array(worst)
+
+
+CAP_MARGIN = 0.95    # a capped listing: |s| below this fraction of min k/c (accumulation_point)
+
+
+def accumulation_point(model, cm):
+    """(min k/c in 1/s, shaft id) over the damped shafts with inertia, or None. The real
+    roots of such a shaft (Kelvin-Voigt, kappa = k + s c) accumulate at s = -k/c, an
+    essential singularity of its transfer (u = -s^2 J / kappa -> infinity there): no
+    circle around it can be certified by a winding."""
+    best = None
+    for i, h, _first_end in cm.dshafts:
+        c = float(cm.damping.c_par[i])
+        if c > 0.0:
+            v = float(cm.tree.k_par[i]) / c
+            if best is None or v < best[0]:
+                best = (v, model.shafts[h].id)
+    return best
+
+
+def _capped(model, cm, point, want, z, dz, steps):
+    """The roots with |s| < R' below ``CAP_MARGIN`` x k/c of ``point`` (1/s, shaft id):
+    predictors from every undamped root up to 2 CAP_MARGIN k/c (at least ``want`` + 1),
+    and from the shafts' clamped roots (``_clamped_guesses``), Newton, the roots inside kept
+    (one of each; a predictor that fell on s = 0 dropped: the zero roots are exact and
+    counted apart), R' midway between the largest of them and
+    CAP_MARGIN k/c. Returns (roots, steps, last steps, R', the diagnostics' note)."""
+    from ._tree_kernels import count_real
+
+    r_max = CAP_MARGIN * point[0]
+    lam = (2.0 * r_max) ** 2
+    below = count_real(cm.tree, lam, np.zeros(len(cm.tree.kind)),
+                       np.zeros(len(cm.tree.tops)))[0] + cm.n_rigid
+    n = _bounded(model, max(int(below) + 1, want + 1),
+                 f"the undamped roots below 2 x {CAP_MARGIN} k/c = {2 * r_max:.6g} rad/s")
+    omega, vec0 = _skeleton(model, cm, n)
+    keep = omega[:n] <= 2.0 * r_max
+    guesses = _guesses(cm, omega, vec0, int(np.sum(keep))) + _clamped_guesses(cm, 2.0 * r_max)
+    found, more, worst = _correct(cm, guesses, z, dz)
+    steps += more
+    roots, last = [], []
+    for r, w in zip(found, worst):
+        if np.isfinite(r) and 1e-9 * r_max < abs(r) < r_max and not any(
+                abs(r - f) <= DUPLICATE * abs(f) for f in roots):
+            roots.append(r)
+            last.append(w)
+    roots = np.array(roots, complex)
+    radius = 0.5 * (float(np.max(np.abs(roots), initial=0.0)) + r_max)
+    note = (f"the roots with |s| < {radius:.6g} 1/s only (f < {radius / (2 * np.pi):.6g} "
+            f"Hz): shaft '{point[1]}' (with inertia and damping, k/c = {point[0]:.6g} 1/s) "
+            "has real roots accumulating at s = -k/c, an essential singularity of its "
+            "transfer that no certified circle can enclose; the roots with |s| >= "
+            f"{radius:.6g} 1/s (those real roots, and the modes beyond) are not listed "
+            "(--solver fem: its mesh's roots)")
+    return roots, steps, np.array(last), radius, note
+
+
+def _clamped_guesses(cm, bound):
+    """Predictors (1/s) from each damped shaft with inertia's own clamped-clamped roots,
+    J s^2 + (n pi)^2 (k + s c) = 0 (beta = n pi), the complex ones with |s| < bound: its
+    internal modes, which the modal predictor misses when two shafts share a frequency
+    (its undamped shapes mix them). Their real roots all lie beyond k/c."""
+    from ._cyclic_kernels import blade_roots
+
+    out = []
+    t = cm.tree
+    for i, _h, _first_end in cm.dshafts:
+        k, c, jj = float(t.k_par[i]), float(cm.damping.c_par[i]), float(t.m_par[i])
+        n = 1
+        while c > 0.0 and n * np.pi * np.sqrt(k / jj) < bound and \
+                (n * np.pi * c) ** 2 < 4.0 * jj * k and n <= MAX_ROOTS:
+            q = (n * np.pi) ** 2
+            out.append(blade_roots(jj, q * c, q * k)[1])
+            n += 1
+    return out
+
+
+def _check_request(point, radius, entries, count, fmax):
+    """RotortrainError when count or fmax asks for roots beyond a capped listing."""
+    if count is not None and int(count) > entries:
+        what = f"count {int(count)} asks for more than the {entries} entries"
+    elif fmax is not None and 2.0 * np.pi * float(fmax) >= radius:
+        what = f"fmax {float(fmax):g} Hz reaches beyond the {entries} entries"
+    else:
+        return
+    raise RotortrainError(
+        f"shaft '{point[1]}': field 'damping': {what} the TMM lists for this model: a shaft "
+        f"with inertia and damping (k/c = {point[0]:.6g} 1/s) has real roots accumulating at "
+        f"s = -k/c, so only the roots with |s| < {radius:.6g} 1/s (f < "
+        f"{radius / (2 * np.pi):.6g} Hz) are certified; give count <= {entries} or fmax < "
+        f"{radius / (2 * np.pi):.6g} Hz, or use --solver fem")
 
 
 def _field(k, c, J, s):

@@ -503,13 +503,21 @@ def select_order(s, count=None, fmax=None) -> np.ndarray:
 
 
 def linf_normalise_rows(x: np.ndarray) -> np.ndarray:
-    """``linf_normalise`` applied to every row of x [m, n] (same rules, vectorised)."""
+    """``linf_normalise`` applied to every row of x [m, n] (same rules, vectorised); a row
+    of zeros stays zeros (a mode with every coordinate at rest: a shaft with inertia between
+    two disks at rest moves inside only)."""
     x = np.asarray(x)
     if x.size == 0:
         return x.copy() + 0.0
-    rows = np.arange(x.shape[0])
     mags = np.abs(x)
     big = mags.max(axis=1)
+    if not np.all(big > 0):
+        out = np.zeros_like(x) + 0.0
+        moving = big > 0
+        if np.any(moving):
+            out[moving] = linf_normalise_rows(x[moving])
+        return out
+    rows = np.arange(x.shape[0])
     tied = mags >= ((1.0 - 1e-10) * big)[:, None]
     k = np.argmax(tied, axis=1)
     j = np.argmax(mags, axis=1)

@@ -65,7 +65,9 @@ def summary_lines(result, model) -> list[str]:
         moves = _largest(labels, result.shapes[i, cols])
         torque = ("- (rigid body)" if result.rigid_body[i]
                   else _largest(result.shafts, result.shaft_torques[i]))
-        if blade_mode(model, result, i):
+        if not np.any(result.shapes[i]) and np.any(result.shaft_torques[i]):
+            moves = "- (every coordinate at rest: inside a shaft)"    # (tmm.isolated)
+        elif blade_mode(model, result, i):
             moves, torque = "- (disks at rest: a blade mode)", "-"
         lines.append(f"{i + 1:>4}  " + (f"{kind:<11} " if symmetric else "")
                      + f"{moves:<44} {torque}")

@@ -114,6 +114,8 @@ class Compiled(NamedTuple):
     #                                array argument each instead of a NamedTuple of nine)
     distributed: bool = False      # shafts with inertia (kinds DSHAFT / DGROUND)
     dshafts: tuple = ()            # (station, index in model.shafts, first end is the parent)
+    isolated: tuple = ()           # indices in model.shafts of the shafts with inertia between
+    #                                two disks at rest (no station: tmm.isolated)
 
 
 FLTS = ("k_par", "n_par", "inertia", "k_ground", "m_par", "c_par", "c_disk", "c_ground")
@@ -131,12 +133,25 @@ def views(ints, flts):
 _CACHE: dict[tuple, tuple] = {}
 
 
-def compile_model(model, rpm=0.0, rotor=None, distributed=False) -> Compiled:
+def compile_model(model, rpm=0.0, rotor=None, distributed=False, isolated=False) -> Compiled:
     """The flat arrays of ``model`` at ``rpm`` in the rotor representation ``rotor``
     (cached per model object, speed and representation). distributed: the caller handles
-    shafts with inertia (kinds DSHAFT, DGROUND); otherwise such a model is refused here."""
+    shafts with inertia (kinds DSHAFT, DGROUND); otherwise such a model is refused here.
+    isolated: the caller handles shafts with inertia between two disks at rest
+    (``Compiled.isolated``, tmm.modes only); otherwise such a model is refused here."""
     if not distributed:
         refuse_distributed(model, "this TMM analysis")
+    out = _compiled(model, rpm, rotor)
+    if out.isolated and not isolated:
+        s = model.shafts[out.isolated[0]]
+        raise RotortrainError(
+            f"shaft '{s.id}': field 'inertia': a shaft with inertia between two disks at rest "
+            "(its own clamped modes) is available in tmm.modes only, not in this TMM "
+            "analysis (use --solver fem)")
+    return out
+
+
+def _compiled(model, rpm, rotor) -> Compiled:
     representation = choose_representation(model, rotor) if model.rotors else None
     omega0 = rpm_to_rad_s(float(rpm)) if model.rotors else 0.0
     key = (id(model), omega0, representation)
@@ -178,6 +193,7 @@ def _compile(model, omega0, representation) -> Compiled:
                        "deps": [(f"{d.id}.inertia", "inertia", 1.0),
                                 (f"{d.id}.damping", "c_disk", 1.0)]}
     adj = {n: [] for n in local}
+    isolated = []
     for s in model.shafts:
         a, b = s.between
         if s.inertia > 0:
@@ -187,10 +203,8 @@ def _compile(model, omega0, representation) -> Compiled:
             elif a in adj or b in adj:
                 free = a if a in adj else b
                 adj[free].append(((b if free == a else a, s.id), DGROUND, s))
-            else:
-                raise RotortrainError(
-                    f"shaft '{s.id}': field 'inertia': a shaft with inertia between two disks "
-                    "at rest has modes of its own, not available in the TMM (use --solver fem)")
+            else:           # clamped at both ends, alone: its own modes (tmm.isolated)
+                isolated.append(s)
         elif a in adj and b in adj:
             adj[a].append((b, SHAFT, s))
             adj[b].append((a, SHAFT, s))
@@ -372,6 +386,7 @@ def _compile(model, omega0, representation) -> Compiled:
                     names=names, representation=representation, cyclic=cyc,
                     cyclic_damped=bool(cyclic_damped), deps=deps, omega0=omega0,
                     distributed=n_distributed > 0, dshafts=tuple(dshafts),
+                    isolated=tuple(shaft_index[s.id] for s in isolated),
                     free_blades=i64([i for i, r in enumerate(rows)
                                      if r[0] is not None and r[2] != DGROUND
                                      and local[r[0]].get("blade") and tree.k_ground[i] == 0.0]),

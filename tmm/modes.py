@@ -97,7 +97,17 @@ def solve(model, rpm=0.0, count=None, fmax=None, rotor=None, blades="rigid",
         from rotortrain.common.blade import check_blade_model
 
         check_blade_model(model, blades, None)
-    cm = compile_model(model, rpm, rotor, distributed=True)
+    cm = compile_model(model, rpm, rotor, distributed=True, isolated=True)
+    if cm.isolated:         # shafts with inertia between disks at rest: their clamped modes
+        from .isolated import with_isolated
+
+        return with_isolated(model, cm, rpm, count, fmax,
+                             lambda tree, n: _tree(model, tree, rpm, n, fmax))
+    return _tree(model, cm, rpm, count, fmax)
+
+
+def _tree(model, cm, rpm, count, fmax):
+    """``solve`` of the compiled tree (rigid blades)."""
     if cm.distributed:
         from .distributed import gyroscopic_damped, undamped_plan
 

@@ -51,25 +51,31 @@ def test_capped_listing_certified_and_equal_to_fem():
     assert np.max(np.abs(rich - a.s) / np.abs(a.s)) < 2e-6
 
 
-def test_interconnect_damper_certified_and_equal_to_fem():
+@pytest.mark.parametrize("count", [None, 10])
+def test_interconnect_damper_certified_and_equal_to_fem(count):
     """xv15_config1_interconnect with c = 5 N m s/rad on KCG1 (k/c = 6340 1/s): refused
     before (the total winding circle held the accumulation point); now 13 entries with
     |s| < 6007 1/s, among them KCG1's own damped modes (zeta 0.16, 0.32, 0.47: the clamped
     predictors), every one certified; the FEM (10 / 20 elements) has the same 13 roots
     inside R and its Richardson extrapolation meets the TMM to 3e-4 (measured 2.7e-4; the
-    errors fall 16x per doubling, see the report)."""
+    errors fall 16x per doubling, see the report). count 10: not capped (R = 4009 1/s, the
+    next undamped root's midpoint) but every root inside R sought the same way: was refused
+    (KCG1's modes at zeta 0.16, 0.32 missed by the modal predictor)."""
     model = with_parameters(load_bundled("xv15_config1_interconnect"), {"KCG1.damping": 5.0})
-    a = tmm.modes(model)
+    a = tmm.modes(model, count=count)
     d = a.diagnostics
     assert d["certificate_ok"] and d["winding_total"]["shaft"] == "KCG1"
+    assert d["winding_total"]["capped"] == (count is None) and ("listed" in d) == (
+        count is None)
     radius = d["winding_total"]["radius"]
-    assert len(a.s) == 13
+    assert len(a.s) == (13 if count is None else 10)
     zeta = -a.s.real / np.maximum(np.abs(a.s), 1e-300)
-    assert np.sum(zeta > 0.1) == 3
+    assert np.sum(zeta > 0.1) == (3 if count is None else 2)
     got = {}
     for n in (10, 20):
         b = fem.modes(model, shaft_elements=n, fmax=radius / (2 * np.pi))
-        assert len(_inside(b.s, radius)) == len(a.s)
+        # the rigid entry + one per conjugate pair (no real root inside R; s = 0 double)
+        assert len(_inside(b.s, radius)) == (d["winding_total"]["expected"] - 2) // 2 + 1
         got[n] = b.s[[int(np.argmin(np.abs(b.s - r))) for r in a.s]]
     rich = (4.0 * got[20] - got[10]) / 3.0
     assert np.max(np.abs(rich - a.s) / np.maximum(np.abs(a.s), 1.0)) < 3e-4

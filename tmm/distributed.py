@@ -88,6 +88,7 @@ def _bounded(model, n, what):
 NEWTON_STEPS = 60
 NEWTON_TOL = 4e-15       # relative step of the Newton corrector at convergence
 DUPLICATE = 1e-9         # a corrected root this close (relative) to one found: redone deflated
+CONVERGED = 1e-10        # last relative Newton step of a root accepted by the certificate
 
 
 def _modal(cm, x):
@@ -148,9 +149,11 @@ def damped_modes(model, cm, rpm, want, count, fmax):
     5. shapes by inverse iteration (``_shape_kernels.eigenvectors``), first-end torques.
 
     A damped shaft with inertia (Kelvin-Voigt, kappa = k + s c) has real roots accumulating
-    at s = -k/c (``accumulation_point``): when R would reach ``CAP_MARGIN`` x min k/c, the
-    listing is capped (``_capped``): only the roots with |s| < R' < CAP_MARGIN min k/c are
-    certified and listed, and a count or fmax reaching beyond them is refused."""
+    at s = -k/c (``accumulation_point``), and its own modes are heavily damped: with such
+    a shaft every root inside the circle is sought (``_region``); when R would reach
+    ``CAP_MARGIN`` x min k/c, the listing is capped: only the roots with |s| < R' <
+    CAP_MARGIN min k/c are certified and listed, and a count or fmax reaching beyond them
+    is refused."""
     from ._cyclic_kernels import cyclic_modes
     from ._shape_kernels import eigenvectors
     from ._tree_kernels import winding
@@ -168,9 +171,10 @@ def damped_modes(model, cm, rpm, want, count, fmax):
         radius = 1.5 * float(np.max(np.abs(found), initial=1.0))
     point = accumulation_point(model, cm)
     capped = point is not None and radius >= CAP_MARGIN * point[0]
-    if capped:
-        found, steps, worst, radius, listed = _capped(model, cm, point, want, z, dz, steps)
-    certificate, ok = [], bool(np.max(worst, initial=0.0) < 1e-10)
+    if point is not None:       # damped shafts with inertia: every root inside the circle
+        limit = CAP_MARGIN * point[0] if capped else radius
+        found, steps, worst, radius = _region(model, cm, limit, capped, want, z, dz, steps)
+    certificate, ok = [], bool(np.max(worst, initial=0.0) < CONVERGED)
     for j, c in enumerate(found):
         near = min([abs(c - o) for i, o in enumerate(found) if i != j] + [abs(c)])
         if c.imag != 0.0:
@@ -185,11 +189,11 @@ def damped_modes(model, cm, rpm, want, count, fmax):
     total = winding(cm.tree, cm.damping, 0j, radius, points, z, dz)
     ok &= total == inside
     total_record = {"radius": radius, "expected": inside, "winding": int(total)}
-    if capped:      # next to the accumulation point: the same count with twice the points
+    if point is not None:   # a damped shaft with inertia: the same count with twice the points
         again = winding(cm.tree, cm.damping, 0j, radius, 2 * points, z, dz)
         ok &= again == total
         total_record.update(winding_doubled=int(again), accumulation_point=point[0],
-                            shaft=point[1])
+                            shaft=point[1], capped=bool(capped))
     # 'mbc' at speed: the gyroscopic cyclic pairs apart (they do not couple to the hub), as
     # for massless shafts (_driver.cyclic_rows)
     cyc_out = cyclic_modes(cm.cyclic) if len(cm.cyclic) else None
@@ -219,7 +223,7 @@ def damped_modes(model, cm, rpm, want, count, fmax):
             "certificate_ok": bool(ok),
             "max_relative_residual": float(np.max(res)) if len(res) else 0.0}
     if capped:
-        diag["listed"] = listed
+        diag["listed"] = _listed(point, radius)
     if cyc_diag is not None:
         diag["method"] += "; gyroscopic 'mbc' cyclic pairs apart (argument principle)"
         diag["cyclic_pairs"] = cyc_diag
@@ -265,17 +269,18 @@ def _guesses(cm, omega, vec0, n):
     return guesses
 
 
-def _correct(cm, guesses, z, dz):
+def _correct(cm, guesses, z, dz, known=()):
     """(roots [upper half-plane], Newton steps, last relative step of each) from the
-    predictors; a root within DUPLICATE of one found is redone deflated by those found."""
+    predictors; a root within DUPLICATE of one found (or ``known``) is redone deflated by
+    those."""
     found, steps, worst = [], 0, []
     for g in guesses:
         g = complex(g.real, abs(g.imag))
         r, n, step = _newton(cm, g, z, dz)
         steps += n
         rr = r if r.imag >= 0 else r.conjugate()
-        if any(abs(rr - f) <= DUPLICATE * abs(f) for f in found):
-            r, n, step = _newton(cm, g, z, dz, found)     # deflated by the roots found
+        if any(abs(rr - f) <= DUPLICATE * abs(f) for f in list(known) + found):
+            r, n, step = _newton(cm, g, z, dz, list(known) + found)     # deflated
             steps += n
         worst.append(step)
         if abs(r.imag) <= 1e-12 * abs(r):
@@ -302,41 +307,56 @@ def accumulation_point(model, cm):
     return best
 
 
-def _capped(model, cm, point, want, z, dz, steps):
-    """The roots with |s| < R' below ``CAP_MARGIN`` x k/c of ``point`` (1/s, shaft id):
-    predictors from every undamped root up to 2 CAP_MARGIN k/c (at least ``want`` + 1),
-    and from the shafts' clamped roots (``_clamped_guesses``), Newton, the roots inside kept
-    (one of each; a predictor that fell on s = 0 dropped: the zero roots are exact and
-    counted apart), R' midway between the largest of them and
-    CAP_MARGIN k/c. Returns (roots, steps, last steps, R', the diagnostics' note)."""
+def _region(model, cm, limit, capped, want, z, dz, steps):
+    """Every root with |s| < R of a model with a damped shaft with inertia (its own modes
+    are heavily damped, and two shafts sharing a frequency mix their undamped shapes, so
+    the modal predictor alone misses some): predictors from every undamped root up to
+    2 ``limit`` (at least ``want`` + 1) and from the shafts' clamped roots
+    (``_clamped_guesses``), Newton, the roots with |s| < ``limit`` kept (``_inside``).
+    R = ``limit`` (the circle of the uncapped listing), or capped (``limit`` = CAP_MARGIN
+    min k/c): R midway between the largest root kept and ``limit``. Returns (roots, steps,
+    last steps, R)."""
     from ._tree_kernels import count_real
 
-    r_max = CAP_MARGIN * point[0]
-    lam = (2.0 * r_max) ** 2
+    lam = (2.0 * limit) ** 2
     below = count_real(cm.tree, lam, np.zeros(len(cm.tree.kind)),
                        np.zeros(len(cm.tree.tops)))[0] + cm.n_rigid
     n = _bounded(model, max(int(below) + 1, want + 1),
-                 f"the undamped roots below 2 x {CAP_MARGIN} k/c = {2 * r_max:.6g} rad/s")
+                 f"the undamped roots below {2 * limit:.6g} rad/s")
     omega, vec0 = _skeleton(model, cm, n)
-    keep = omega[:n] <= 2.0 * r_max
-    guesses = _guesses(cm, omega, vec0, int(np.sum(keep))) + _clamped_guesses(cm, 2.0 * r_max)
+    keep = omega[:n] <= 2.0 * limit
+    guesses = _guesses(cm, omega, vec0, int(np.sum(keep))) + _clamped_guesses(cm, 2.0 * limit)
     found, more, worst = _correct(cm, guesses, z, dz)
-    steps += more
-    roots, last = [], []
-    for r, w in zip(found, worst):
-        if np.isfinite(r) and 1e-9 * r_max < abs(r) < r_max and not any(
-                abs(r - f) <= DUPLICATE * abs(f) for f in roots):
-            roots.append(r)
-            last.append(w)
-    roots = np.array(roots, complex)
-    radius = 0.5 * (float(np.max(np.abs(roots), initial=0.0)) + r_max)
-    note = (f"the roots with |s| < {radius:.6g} 1/s only (f < {radius / (2 * np.pi):.6g} "
+    keep = _inside(found, worst, limit)
+    roots = found[keep]
+    radius = 0.5 * (float(np.max(np.abs(roots), initial=0.0)) + limit) if capped else limit
+    return roots, steps + more, worst[keep], radius
+
+
+def _listed(point, radius):
+    """The diagnostics' note of a capped listing (which roots, why not the rest)."""
+    return (f"the roots with |s| < {radius:.6g} 1/s only (f < {radius / (2 * np.pi):.6g} "
             f"Hz): shaft '{point[1]}' (with inertia and damping, k/c = {point[0]:.6g} 1/s) "
             "has real roots accumulating at s = -k/c, an essential singularity of its "
             "transfer that no certified circle can enclose; the roots with |s| >= "
             f"{radius:.6g} 1/s (those real roots, and the modes beyond) are not listed "
             "(--solver fem: its mesh's roots)")
-    return roots, steps, np.array(last), radius, note
+
+
+def _inside(roots, worst, radius, known=()):
+    """Indices of the converged roots (last relative Newton step ``worst`` < CONVERGED)
+    with 1e-9 radius < |s| < radius, one of each (not within DUPLICATE of an earlier one or
+    of ``known``); a predictor that fell on s = 0 is dropped (the zero roots are exact and
+    counted apart), and one whose Newton wandered off too (the winding around all of them
+    is what certifies that none is missed)."""
+    keep, seen = [], list(known)
+    for j, r in enumerate(roots):
+        fresh = not any(abs(r - f) <= DUPLICATE * abs(f) for f in seen)
+        if np.isfinite(r) and worst[j] < CONVERGED and 1e-9 * radius < abs(r) < radius \
+                and fresh:
+            keep.append(j)
+            seen.append(r)
+    return np.array(keep, np.int64)
 
 
 def _clamped_guesses(cm, bound):

@@ -62,10 +62,15 @@ def parse_grid(text: str) -> np.ndarray:
 
 
 def mac(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """MAC matrix between the columns of a and b: |a_i^H b_j|^2 / (|a_i|^2 |b_j|^2)."""
+    """MAC matrix between the columns of a and b: |a_i^H b_j|^2 / (|a_i|^2 |b_j|^2); two
+    columns of zeros (modes with every coordinate at rest, e.g. a shaft with inertia between
+    two disks at rest, tmm.isolated) have MAC 1 (the tracking then goes by the eigenvalue)."""
     num = np.abs(a.conj().T @ b) ** 2
-    den = np.outer(np.sum(np.abs(a) ** 2, axis=0), np.sum(np.abs(b) ** 2, axis=0))
-    return num / np.where(den > 0, den, 1.0)
+    na, nb = np.sum(np.abs(a) ** 2, axis=0), np.sum(np.abs(b) ** 2, axis=0)
+    den = np.outer(na, nb)
+    out = num / np.where(den > 0, den, 1.0)
+    out[np.ix_(na == 0, nb == 0)] = 1.0
+    return out
 
 
 @dataclass

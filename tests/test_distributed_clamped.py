@@ -99,7 +99,7 @@ def test_damped_rest_and_refusals(tmp_path, capsys):
     """A damper on the rest of the model: its damped roots with the shaft's undamped
     clamped modes; a damper on the clamped shaft itself is refused naming shaft and field
     'damping'; analyses other than tmm.modes refuse naming shaft and field 'inertia'
-    (exit 2)."""
+    (exit 2); a Campbell diagram (tmm.modes per speed) tracks the clamped modes."""
     model = loads(clamped_text())
     damped = with_parameters(model, {"t.damping": 30.0})
     a = tmm.modes(damped)
@@ -121,3 +121,6 @@ def test_damped_rest_and_refusals(tmp_path, capsys):
     assert "(every coordinate at rest: inside a shaft) s 3.14e+04" in capsys.readouterr().out
     assert main(["sensitivity", str(path), "--solver", "tmm", "--count", "3"]) == 2
     assert "shaft 's': field 'inertia'" in capsys.readouterr().err
+    # Campbell tracks the zero-shape modes by their eigenvalue (MAC of two zero shapes: 1)
+    assert main(["campbell", str(path), "--solver", "tmm", "--rpm", "0:100:2"]) == 0
+    assert "weak MAC" not in capsys.readouterr().out

@@ -103,3 +103,28 @@ def test_count_and_fmax_beyond_the_cap_refused(tmp_path, capsys):
     assert "listed: the roots with |s| < 739.166 1/s only" in out
     assert main(["modes", str(path), "--solver", "tmm"]) == 0
     assert "listed: the roots with |s| < 739.166" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("rotor", ["mbc", "collective"])
+def test_rotors_at_speed_with_interconnect_damper(rotor):
+    """xv15_config1 with inertia on its interconnect shafts, c = 5 N m s/rad on KCG1 and lag
+    dampers (c_xi 2000) at 565 rpm (was refused by its certificate): capped below KCG1's
+    k/c, certified (the cyclic pairs too), the FEM (10 / 20 elements) has the same roots
+    inside R and its Richardson extrapolation meets the TMM to 3e-4 (measured 2.7e-4)."""
+    base = load_bundled("xv15_config1")
+    params = {"KCG1.inertia": 0.07875, "KCG2.inertia": 0.07875, "KCG1.damping": 5.0}
+    params.update({f"{r.id}.c_xi": 2000.0 for r in base.rotors})
+    model = with_parameters(base, params)
+    a = tmm.modes(model, rpm=565.0, rotor=rotor)
+    d = a.diagnostics
+    assert d["certificate_ok"] and d["winding_total"]["capped"] and "listed" in d
+    assert len(a.s) == {"mbc": 19, "collective": 15}[rotor]
+    radius = d["winding_total"]["radius"]
+    got = {}
+    for n in (10, 20):
+        b = fem.modes(model, rpm=565.0, rotor=rotor, shaft_elements=n,
+                      fmax=radius / (2 * np.pi))
+        assert len(_inside(b.s, radius)) == len(a.s)
+        got[n] = b.s[[int(np.argmin(np.abs(b.s - r))) for r in a.s]]
+    rich = (4.0 * got[20] - got[10]) / 3.0
+    assert np.max(np.abs(rich - a.s) / np.maximum(np.abs(a.s), 1.0)) < 3e-4

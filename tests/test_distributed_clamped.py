@@ -124,3 +124,36 @@ def test_damped_rest_and_refusals(tmp_path, capsys):
     # Campbell tracks the zero-shape modes by their eigenvalue (MAC of two zero shapes: 1)
     assert main(["campbell", str(path), "--solver", "tmm", "--rpm", "0:100:2"]) == 0
     assert "weak MAC" not in capsys.readouterr().out
+
+
+def test_flexible_blades_refused_never_dropped():
+    """With flexible blades (whose setup compiles the drive train itself) such a shaft is
+    refused naming it, never dropped from the listing."""
+    from importlib import resources
+
+    text = (resources.files("rotortrain.models") / "xv15_config1_table7.toml").read_text()
+    text += '''
+[[disk]]
+id = "gz1"
+inertia = 1.0
+grounded = true
+[[disk]]
+id = "gz2"
+inertia = 1.0
+grounded = true
+[[shaft]]
+id = "sz"
+between = ["gz1", "gz2"]
+stiffness = 1.0e4
+inertia = 2.0
+[[shaft]]
+id = "sg"
+between = ["gz2", "E"]
+stiffness = 1.0e5
+'''
+    model = loads(text)
+    match = "shaft 'sz': field 'inertia': a shaft with inertia between two disks at rest"
+    with pytest.raises(RotortrainError, match=match):
+        tmm.modes(model, blades="flexible", count=3)
+    with pytest.raises(RotortrainError, match=match):
+        tmm.flexible_frequencies(model, [0.0, 300.0], count=3)

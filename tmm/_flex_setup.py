@@ -70,6 +70,11 @@ def setup(model, rpm, representation, steps, distributed=False,
         refuse_distributed(model, what)
     bare = dataclasses.replace(model, rotors=(), symmetry=())
     cm = _compile(bare, 0.0, None)
+    if cm.isolated:         # (no station carries it: refused, never dropped)
+        raise RotortrainError(
+            f"shaft '{model.shafts[cm.isolated[0]].id}': field 'inertia': a shaft with inertia "
+            "between two disks at rest is not available with flexible blades in the TMM "
+            "(tmm.modes takes it with rigid blades; use --solver fem)")
     if cm.damped or model.damped:
         raise RotortrainError("flexible blades in the TMM back-end are undamped only (the model "
                               "has dampers); use --solver fem for the damped modes")

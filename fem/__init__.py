@@ -5,6 +5,7 @@ from .flexible_fast import flexible_frequencies
 from .constraints import mcs_projection, rcs_jacobian, rcs_null_space
 from .modes import modes, reduced_matrices
 from .sensitivity import sensitivity, sensitivity_keys
+from .transient import transient
 
-__all__ = ["frequencies", "modes", "sensitivity", "sensitivity_keys", "reduced_matrices", "physical_matrices", "mcs_projection",
+__all__ = ["frequencies", "modes", "transient", "sensitivity", "sensitivity_keys", "reduced_matrices", "physical_matrices", "mcs_projection",
            "rcs_jacobian", "rcs_null_space"]

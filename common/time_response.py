@@ -445,7 +445,8 @@ class TimeResponse:
         """The JSON of ``rotortrain transient --json``."""
         diag = dict(self.diagnostics)
         if self.final is not None:
-            diag["final_steady"] = {m: float(v) for m, v in zip(self.measured, self.final)}
+            diag["final_steady"] = {m: (float(v) if math.isfinite(v) else None)
+                                    for m, v in zip(self.measured, self.final)}
         return {"model": self.model, "solver": self.solver, "rpm": self.rpm,
                 "torque": dict(self.torque), "steady": dict(self.steady),
                 "time_s": [float(t) for t in self.time_s],

@@ -33,6 +33,13 @@ every rotor of the model, converted to rad/s once per solve inside the back-end 
 ``transfer(model, excite, measure, s, rpm=0.0, rotor=None, blades="rigid", **options)``
     -> complex ndarray [len(s), len(measure)]: the same response at arbitrary complex Laplace
     values s (1/s; ``response`` is this at s = 2 pi i f), for residues and transients.
+``transient(model, torque, measure, time_s, steady=None, rpm=0.0, rotor=None,
+    blades="rigid", speeds=False, fmax=None, **options)`` ->
+    ``rotortrain.common.time_response.TimeResponse``: histories (rad, rad/s, N m) of the
+    measured disk angles (speeds) and shaft torques under piecewise-linear disk torque
+    histories (N m), from rest or from the steady state under ``steady`` {disk: N m}
+    (FEM: exact discretisation of the state space; TMM: its own modes with residues of its
+    own ``transfer``; issue 15).
 ``flexible_frequencies(model, rpm_values, count, rotor=None, **options)`` -> ndarray
     [len(rpm_values), count], Hz: the frequencies-only fast path with flexible blades
     over a speed grid (rev/min), undamped models (``fem`` / ``tmm.flexible_frequencies``).
@@ -81,7 +88,8 @@ COMMON = {"modes": ("rpm", "count", "fmax", "rotor", "blades", "refer_to", "norm
            "frequencies": ("rpm", "count", "fmax"),
            "flexible": ("rotor",),
            "response": ("rpm", "rotor", "blades", "modal_damping"),
-           "transfer": ("rpm", "rotor", "blades")}
+           "transfer": ("rpm", "rotor", "blades"),
+           "transient": ("rpm", "rotor", "blades", "steady", "speeds", "fmax")}
 _FLEXIBLE_ONLY = ("elements", "steps")
 
 
@@ -185,6 +193,17 @@ class Backend:
         return self.module.transfer(model, excite, measure, s, rpm=rpm, rotor=rotor,
                                     blades=blades, **opts)
 
+    def transient(self, model, torque, measure, time_s, steady=None, rpm=0.0, rotor=None,
+                  blades="rigid", speeds=False, fmax=None, **options):
+        """Transient histories (TimeResponse; s, N m, rad, rad/s; see
+        ``rotortrain.common.time_response``): the torque histories from rest, or from the
+        steady state under the ``steady`` torques."""
+        blades = blades or "rigid"
+        opts = self.check("transient", options, blades)
+        return self.module.transient(model, torque, measure, time_s, steady=steady, rpm=rpm,
+                                     rotor=rotor, blades=blades, speeds=speeds, fmax=fmax,
+                                     **opts)
+
     def flexible_frequencies(self, model, rpm_values, count, rotor=None, **options):
         """Frequencies (Hz) [len(rpm_values), count] with flexible blades, fast path."""
         opts = self.check("flexible", options)
@@ -235,7 +254,8 @@ BACKENDS = {
                                   "frequencies": (),
                                   "flexible": ("elements",),
                                   "response": ("method", "elements", "shaft_elements"),
-                                  "transfer": ("method", "elements", "shaft_elements")},
+                                  "transfer": ("method", "elements", "shaft_elements"),
+                                  "transient": ("method", "elements")},
                    resolution="elements",
                    formulations={"MCS": {"method": "mcs"}, "RCS": {"method": "rcs"}}),
     "tmm": Backend("tmm", "TMM", {"modes": ("steps",),
@@ -243,7 +263,8 @@ BACKENDS = {
                                   "frequencies": (),
                                   "flexible": ("steps", "threads"),
                                   "response": ("steps",),
-                                  "transfer": ("steps",)},
+                                  "transfer": ("steps",),
+                                  "transient": ("steps",)},
                    resolution="steps", formulations={"": {}}),
 }
 _SESSIONS = {"fem": _FemSession, "tmm": _TmmSession}

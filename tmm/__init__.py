@@ -17,7 +17,8 @@ from .fast import frequencies
 from .flexible_fast import flexible_frequencies
 from .grid import frequencies_grid
 from .modes import modes, natural_frequencies
+from .response import response, transfer
 from .sensitivity import sensitivity
 from .sweep import frequency_function, poles
 
-__all__ = ["frequencies", "frequencies_grid", "modes", "natural_frequencies", "sensitivity", "frequency_function", "poles"]
+__all__ = ["frequencies", "frequencies_grid", "modes", "natural_frequencies", "sensitivity", "frequency_function", "poles", "response", "transfer"]

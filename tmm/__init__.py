@@ -20,5 +20,6 @@ from .modes import modes, natural_frequencies
 from .response import response, transfer
 from .sensitivity import sensitivity
 from .sweep import frequency_function, poles
+from .transient import transient
 
-__all__ = ["frequencies", "frequencies_grid", "modes", "natural_frequencies", "sensitivity", "frequency_function", "poles", "response", "transfer"]
+__all__ = ["frequencies", "frequencies_grid", "modes", "natural_frequencies", "sensitivity", "frequency_function", "poles", "response", "transfer", "transient"]

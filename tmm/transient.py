@@ -1,0 +1,184 @@
+"""TMM transients (issue 15 item 3): superposition of the TMM's own modes with residues from
+the TMM's own transfer functions (``tmm.transfer``); no FEM matrix anywhere.
+
+For a lumped model (rigid blades) every transfer function from a disk torque to a disk
+angle, a shaft torque or a disk speed is strictly proper and rational, so
+
+    H(s) = A_-2 / s^2 + A_-1 / s + sum_p R_p / (s - p)
+
+over the poles p of ``tmm.modes`` (damped: every pole; each listed pole with Im > 0 and its
+conjugate; repeated poles once, with the residue of the whole cluster). The residues R_p and
+the Laurent coefficients A_-1, A_-2 at s = 0 (rigid-body motion) are contour integrals of
+``tmm.transfer`` by the trapezoidal rule (exponentially accurate) on circles of a quarter of
+the distance to the nearest other pole (half, at s = 0). The sum is checked against
+``tmm.transfer`` at test points off the poles (refused above CHECK_TOL: a lost pole).
+Each term is then a first-order system dz/dt = p z + u whose first-order-hold step is exact:
+z <- e^{ph} z + h phi_1(ph) u(t+) + h phi_2(ph) (u(t + h -) - u(t+)), phi_1(x) =
+(e^x - 1) / x, phi_2(x) = (e^x - 1 - x) / x^2; the rigid part integrates u once and twice.
+
+Shafts with inertia have infinitely many poles: not built (refused).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from rotortrain.common import RotortrainError
+from rotortrain.common import time_response as tr
+
+from .modes import modes
+from .response import transfer
+
+CONTOUR_POINTS = 32            # trapezoidal points per pole
+CLUSTER_TOL = 1e-9             # poles within this relative distance are one (repeated)
+CHECK_TOL = 1e-7               # residue sum vs tmm.transfer at the test points, relative
+
+
+def _phi(x):
+    """(phi_1(x), phi_2(x)) elementwise, complex; series below |x| = 0.1."""
+    x = np.asarray(x, dtype=complex)
+    small = np.abs(x) < 0.1
+    xs = np.where(small, 1.0, x)
+    e = np.expm1(xs)
+    p1 = np.where(small, 0.0, e / xs)
+    p2 = np.where(small, 0.0, (e - xs) / (xs * xs))
+    if np.any(small):
+        t = x[small]
+        s1, s2, term = np.zeros_like(t), np.zeros_like(t), np.ones_like(t)
+        for k in range(12):                   # sum x^k / (k+1)!, x^k / (k+2)!
+            s1 += term / _fact(k + 1)
+            s2 += term / _fact(k + 2)
+            term = term * t
+        p1[small], p2[small] = s1, s2
+    return p1, p2
+
+
+def _fact(n):
+    out = 1.0
+    for k in range(2, n + 1):
+        out *= k
+    return out
+
+
+def poles_of(listing):
+    """(poles [K] without s = 0, has_zero): every pole of a ModalResult (conjugates added),
+    repeated ones once."""
+    s = np.asarray(listing.s, dtype=complex)
+    zero = np.asarray(listing.rigid_body, dtype=bool) | (s == 0)
+    s = s[~zero]
+    every = np.concatenate([s, np.conj(s[s.imag > 0])])
+    every = every[np.argsort(-np.abs(every))]
+    kept = []
+    for p in every:
+        if not any(abs(p - q) <= CLUSTER_TOL * abs(p) for q in kept):
+            kept.append(p)
+    return np.array(kept, dtype=complex), bool(np.any(zero))
+
+
+def _radii(poles, has_zero):
+    others = np.concatenate([poles, [0.0]]) if has_zero else poles
+    out = np.empty(len(poles))
+    for k, p in enumerate(poles):
+        d = np.abs(others - p)
+        d = d[d > CLUSTER_TOL * abs(p)]
+        out[k] = 0.25 * min(float(np.min(d)) if d.size else abs(p), abs(p))
+    return out
+
+
+def residues(H, poles, radii, points=CONTOUR_POINTS):
+    """R [K, ...]: the residue of H at each pole: mean over the circle of H(s) (s - p)."""
+    theta = 2.0 * np.pi * (np.arange(points) + 0.5) / points
+    w = np.exp(1j * theta)
+    s = (poles[:, None] + radii[:, None] * w[None, :]).reshape(-1)
+    Hs = H(s)
+    Hs = Hs.reshape((len(poles), points) + Hs.shape[1:])
+    dz = (radii[:, None] * w[None, :]).reshape((len(poles), points) + (1,) * (Hs.ndim - 2))
+    return np.mean(Hs * dz, axis=1)
+
+
+def transient(model, torque, measure, time_s, steady=None, rpm=0.0, rotor=None,
+              blades="rigid", speeds=False, fmax=None, steps=None) -> tr.TimeResponse:
+    """Transient response by the TMM (its own modes, residues of its own transfer functions);
+    arguments as ``rotortrain.fem.transient`` (steps: flexible blades, not built here)."""
+    spec = tr.prepare(model, torque, measure, time_s, steady, speeds)
+    if any(s.inertia > 0.0 for s in model.shafts):
+        raise RotortrainError("transients of shafts with inertia are not built (their TMM "
+                              "has infinitely many modes to superpose): give the shafts "
+                              "inertia = 0 or lump it on the disks")
+    ids = [p.id for p in spec.probes]
+    where = {p.id: i for i, p in enumerate(spec.probes)}
+    rows = [where[p.id] for p, _ in spec.outputs]
+    is_speed = np.array([what == "speed" for _, what in spec.outputs])
+
+    def H(s):
+        s = np.atleast_1d(np.asarray(s, dtype=complex))
+        cols = [transfer(model, {ld.target: 1.0}, ids, s, rpm=rpm, rotor=rotor,
+                         blades=blades, steps=steps) for ld in spec.loads]
+        out = np.stack(cols, axis=-1)[:, rows, :]           # [S, m, l]
+        out[:, is_speed, :] *= s[:, None, None]
+        return out
+
+    listing = modes(model, rpm=rpm, rotor=rotor, blades=blades)
+    top = tr.check_resolution(spec.time_s, np.abs(np.asarray(listing.s).imag) / (2 * np.pi),
+                              fmax)
+    poles, has_zero = poles_of(listing)
+    radii = _radii(poles, has_zero)
+    R = residues(H, poles, radii)                              # [K, m, l]
+    if has_zero:
+        moduli = np.abs(poles)
+        coefficients = tr.laurent_at_zero(H, 0.5 * float(np.min(moduli)) if moduli.size
+                                          else 1.0)
+        tr.check_laurent(coefficients, f"model {model.name!r}")
+    else:
+        a0 = H(np.zeros(1))[0]
+        z = np.zeros_like(a0)
+        coefficients = (z, z, z, a0)
+    check = _check_sum(H, poles, R, coefficients)
+    a2, a1 = np.real(coefficients[1]), np.real(coefficients[2])
+    L = len(spec.loads)
+
+    def propagator(h):
+        e = np.exp(poles * h)
+        p1, p2 = _phi(poles * h)
+        g0, g1 = (h * p1)[:, None], (h * p2)[:, None]
+
+        def step(x, ua, ub):
+            z, w1, w2 = x
+            du = ub - ua
+            z = e[:, None] * z + g0 * ua[None, :] + g1 * du[None, :]
+            w2 = w2 + h * w1 + h * h / 2.0 * ua + h * h / 6.0 * du
+            w1 = w1 + h * ua + h / 2.0 * du
+            return z, w1, w2
+        return step
+
+    def observe(x):
+        z, w1, w2 = x
+        return np.real(np.einsum("kml,kl->m", R, z)) + a1 @ w1 + a2 @ w2
+
+    x0 = (np.zeros((len(poles), L), dtype=complex), np.zeros(L), np.zeros(L))
+    moved, sizes = tr.march(spec.time_s, spec.hist, propagator, observe, x0)
+    diagnostics = {"method": "modal superposition, residues of tmm.transfer by contour "
+                             "integrals (first-order hold, exact)",
+                   "poles": int(len(poles)), "rigid_body": has_zero, "step_sizes": sizes,
+                   "highest_mode_hz": top, "residue_check": check}
+    return tr.finish(spec, model, "tmm", rpm, moved, coefficients, diagnostics)
+
+
+def _check_sum(H, poles, R, coefficients):
+    """The largest relative difference between the pole sum and H at test points between
+    and beyond the poles; RotortrainError above CHECK_TOL."""
+    top = max(float(np.max(np.abs(poles), initial=0.0)), 1.0)
+    w = np.array([0.37, 1.3, 2.9]) * top
+    im = np.sort(np.abs(poles.imag))
+    mids = (im[1:] + im[:-1]) / 2.0 if im.size > 1 else np.zeros(0)
+    s = np.concatenate([0.05 * top + 1j * w, 0.05 * top + 1j * mids[mids > 0]])
+    Hs = H(s)
+    _, a2, a1, _ = coefficients
+    approx = (np.einsum("kml,sk->sml", R, 1.0 / (s[:, None] - poles[None, :]))
+              + a1[None] / s[:, None, None] + a2[None] / (s[:, None, None] ** 2))
+    scale = np.maximum(np.max(np.abs(Hs), axis=0, keepdims=True), 1e-300)
+    err = float(np.max(np.abs(approx - Hs) / scale))
+    if not err <= CHECK_TOL:
+        raise RotortrainError(f"TMM transient: the modal sum differs from tmm.transfer by "
+                              f"{err:.1e} relative at the test points (above {CHECK_TOL:g}: a "
+                              "pole lost or a defective repeated pole); use --solver fem")
+    return err

@@ -14,6 +14,7 @@ EXIT_USAGE = 2
 # defines VERB (its name), add_parser(sub) (its flags; imports no numpy) and run(args) -> exit
 # code; bad input raises RotortrainError (exit 2 here, one line).
 VERB_MODULES: tuple[str, ...] = (
+    "rotortrain.cli_response",
     "rotortrain.cli_transient",
 )
 

@@ -4,8 +4,9 @@ rename).
 
 Conventions (SI; both back-ends):
 
-- A torque history u(t) (N m) acts on a disk (``common.response.loads``: the same ids as the
-  harmonic excitation). Histories are PIECEWISE LINEAR in time (``History``): a step
+- A torque history u(t) (N m) acts on a disk, or as a lag couple on a rotor's blades
+  (``ROTOR.lag``, ``ROTOR.bladeK``): the same ids and conventions as the harmonic excitation
+  (``common.response.loads``). Histories are PIECEWISE LINEAR in time (``History``): a step
   ``VALUE@T0`` (0 before T0, VALUE from T0 on), a ramp (0 to VALUE linearly over [T0, T0 +
   DURATION]), or samples (times, values) joined by straight lines (first-order hold; held
   constant before the first and after the last sample). Both back-ends integrate such an input
@@ -190,7 +191,8 @@ def _as_history(target, value, time_s, notes):
 def histories(model, torque, time_s):
     """(loads, [History], notes): the loads of ``torque`` — {ID: number | History | callable |
     (times, values)} or a list of (ID, History) pairs (several on one id add) — on the disks
-    of ``model``; notes for diagnostics. Only disk torques are transient inputs here."""
+    of ``model`` (disks, ROTOR.lag, ROTOR.bladeK: ``common.response.loads``); notes for
+    diagnostics."""
     items = list(torque.items()) if isinstance(torque, dict) else list(torque or ())
     merged, notes = {}, []
     for target, value in items:
@@ -199,10 +201,6 @@ def histories(model, torque, time_s):
     if not merged:
         raise RotortrainError("no torque: give at least one (--torque ID=VALUE[@T0])")
     found = parse_loads(model, {k: 1.0 for k in merged})
-    for ld in found:
-        if ld.kind != "disk":
-            raise RotortrainError(f"torque {ld.target!r}: transients take disk torques only "
-                                  "(a blade couple is a harmonic excitation of 'response')")
     return found, [merged[ld.target] for ld in found], notes
 
 
@@ -256,8 +254,6 @@ def prepare(model, torque, measure, time_s, steady=None, speeds=False) -> Spec:
     extra = [k for k in steady if k not in {ld.target for ld in found}]
     st_loads = parse_loads(model, {k: 1.0 for k in steady}) if steady else ()
     for ld in st_loads:
-        if ld.kind != "disk":
-            raise RotortrainError(f"steady torque {ld.target!r}: disk torques only")
         value = steady[ld.target]
         if isinstance(value, bool) or not isinstance(value, (int, float, np.number)) \
                 or not math.isfinite(float(value)):
@@ -339,18 +335,23 @@ def march(time_s, hist, propagator, observe, x0):
     """The states' march over the piecewise-linear inputs ``hist`` [loads], exact between the
     knots and grid points: for each interval [a, b] (grid times and knots in (0, T] merged)
     x <- step(x, u(a+), u(b-)) with ``step = propagator(b - a)`` (one per distinct size,
-    sizes equal to 1e-10 relative share one); ``observe(x)`` -> outputs [m] at each grid time.
-    Returns (values [t, m] real, number of distinct step sizes)."""
+    sizes equal to 1e-10 relative share one); ``observe(x, u)`` -> outputs [m] at each grid
+    time t (u = u(t+)). Returns (values [t, m] real, number of distinct step sizes)."""
     knots = {float(k) for h in hist for k in h.t if time_s[0] < k <= time_s[-1]}
     points = np.union1d(time_s, np.fromiter(knots, dtype=float, count=len(knots)))
     points = np.union1d(points, [0.0])
     is_out = np.isin(points, time_s)
-    steps, cache = None, {}
+    cache = {}
     x = x0
-    out = np.empty((len(time_s), len(observe(x0))))
+
+    def u_at(t, side):
+        return np.array([h(t, side) for h in hist])
+
+    first = observe(x0, u_at(points[0], +1))
+    out = np.empty((len(time_s), len(first)))
     j = 0
     if is_out[0]:
-        out[0], j = observe(x), 1
+        out[0], j = first, 1
     for i in range(len(points) - 1):
         a, b = points[i], points[i + 1]
         key = float(f"{b - a:.10e}")
@@ -361,11 +362,9 @@ def march(time_s, hist, propagator, observe, x0):
                                       "output grid and the histories' knots merged): sample "
                                       "the histories on the output grid")
             steps = cache[key] = propagator(b - a)
-        ua = np.array([h(a, +1) for h in hist])
-        ub = np.array([h(b, -1) for h in hist])
-        x = steps(x, ua, ub)
+        x = steps(x, u_at(a, +1), u_at(b, -1))
         if is_out[i + 1]:
-            out[j], j = observe(x), j + 1
+            out[j], j = observe(x, u_at(b, +1)), j + 1
     return out, len(cache)
 
 

@@ -21,45 +21,40 @@ import scipy.linalg
 
 from rotortrain.common import RotortrainError
 from rotortrain.common import time_response as tr
-from rotortrain.common.response import is_free
 
-from . import distributed
 from .beam import DEFAULT_ELEMENTS
-from .modes import modes, reduced_matrices
+from .modes import modes
+from .response_system import load_vector, probe_rows, system as response_system
 
 MAX_TRANSIENT_DOF = 500        # reduced coordinates (state size 2 x that; dense expm)
 
 
+def _dense(x):
+    return x.toarray() if hasattr(x, "toarray") else np.asarray(x)
+
+
 def system(model, spec, rpm=0.0, rotor=None, blades="rigid", method="mcs",
-           elements=DEFAULT_ELEMENTS):
-    """(M, C, K, B [n, l], Cq [m, n], Cv [m, n]): reduced matrices, the torques' generalised
-    forces (virtual work of a disk torque: T E[disk] dq) and the outputs y = Cq q + Cv dq/dt."""
-    if distributed.has_inertia(model):
-        raise RotortrainError("transients of shafts with inertia are not built (their TMM "
-                              "has infinitely many modes to superpose): give the shafts "
-                              "inertia = 0 or lump it on the disks")
-    M, C, K, E, names = reduced_matrices(model, method, rpm, rotor, blades, elements)
-    if M.shape[0] > MAX_TRANSIENT_DOF:
-        raise RotortrainError(f"{M.shape[0]} reduced coordinates are above the transient "
-                              f"limit of {MAX_TRANSIENT_DOF} (dense matrix exponentials)")
-    row = {name: E[i] for i, name in enumerate(names)}
-    B = np.column_stack([row[ld.element] for ld in spec.loads])
-    shafts = {s.id: s for s in model.shafts}
-    gears = {g.id: g for g in model.gears}
-    Cq = np.zeros((len(spec.outputs), M.shape[0]))
-    Cv = np.zeros_like(Cq)
-    for j, (p, what) in enumerate(spec.outputs):
-        if p.kind == "disk":
-            (Cq if what == "angle" else Cv)[j] = row[p.id]
-        elif p.kind == "shaft":
-            s = shafts[p.id]
-            twist = row[s.between[1]] - row[s.between[0]]
-            Cq[j], Cv[j] = s.stiffness * twist, s.damping * twist
-        else:
-            g = gears[p.id]
-            twist = row[g.between[1]] / g.ratio - row[g.between[0]]
-            Cq[j], Cv[j] = g.mesh_stiffness * twist, g.mesh_damping * twist
-    return M, C, K, B, Cq, Cv
+           elements=DEFAULT_ELEMENTS, shaft_elements=None):
+    """(M, C, K, B [n, l], Cq, Cv, Ca [m, n]): the reduced matrices of the forced response
+    (fem/response_system.py: the same assembly as ``fem.modes``), the loads' generalised
+    forces E^T f per load, and the outputs y = Cq q + Cv dq/dt + Ca d2q/dt2 (disk angles and
+    speeds; shaft and mesh torques; a shaft with inertia's first-end torque has an inertia
+    term)."""
+    sys_ = response_system(model, method, rpm, rotor, blades, elements, shaft_elements)
+    if sys_.phi is not None or sys_.dof > MAX_TRANSIENT_DOF:
+        hint = (f" (shafts with inertia: {sys_.n_el} elements each; give fewer with "
+                "shaft_elements)" if sys_.model is not model else "")
+        raise RotortrainError(f"{sys_.dof} reduced coordinates are above the transient limit "
+                              f"of {MAX_TRANSIENT_DOF} (dense matrix exponentials){hint}")
+    M, C, K, E = (_dense(x) for x in (sys_.M, sys_.C, sys_.K, sys_.E))
+    B = np.column_stack([E.T @ load_vector(sys_, (ld,)).real for ld in spec.loads])
+    A_, B_, G_ = (_dense(x) @ E for x in probe_rows(sys_, spec.probes, model))
+    where = {p.id: i for i, p in enumerate(spec.probes)}
+    rows = [where[p.id] for p, _ in spec.outputs]
+    speed = np.array([what == "speed" for _, what in spec.outputs])
+    Cq, Cv, Ca = A_[rows], B_[rows], G_[rows]
+    Cv[speed], Cq[speed] = Cq[speed], 0.0            # a disk's speed: its angle row on dq/dt
+    return M, C, K, B, Cq, Cv, Ca
 
 
 def _state_space(M, C, K, B):
@@ -92,21 +87,22 @@ def propagators(A, Bs):
     return propagator
 
 
-def transfer_function(M, C, K, B, Cq, Cv):
-    """H(s) [len(s), m, l] = (Cq + s Cv)(s^2 M + s C + K)^-1 B at complex s (1/s)."""
+def transfer_function(M, C, K, B, Cq, Cv, Ca):
+    """H(s) [len(s), m, l] = (Cq + s Cv + s^2 Ca)(s^2 M + s C + K)^-1 B at complex s (1/s)."""
     def H(s):
         s = np.atleast_1d(np.asarray(s, dtype=complex))
         out = np.empty((s.size, Cq.shape[0], B.shape[1]), dtype=complex)
         for i, si in enumerate(s):
-            out[i] = (Cq + si * Cv) @ np.linalg.solve(si * si * M + si * C + K, B)
+            out[i] = (Cq + si * Cv + si * si * Ca) @ np.linalg.solve(si * si * M + si * C + K,
+                                                                     B)
         return out
     return H
 
 
-def laurent(model, H, poles):
-    """(A_-3, A_-2, A_-1, A_0) [m, l] of H at s = 0: H(0) on a grounded model; else the
+def laurent(model, H, poles, has_zero):
+    """(A_-3, A_-2, A_-1, A_0) [m, l] of H at s = 0: H(0) without a pole there; else the
     contour |s| = half the smallest nonzero pole's modulus (common.time_response)."""
-    if not is_free(model):
+    if not has_zero:
         a0 = H(np.zeros(1))[0]
         z = np.zeros_like(a0)
         return z, z, z, a0
@@ -120,34 +116,38 @@ def laurent(model, H, poles):
 
 def transient(model, torque, measure, time_s, steady=None, rpm=0.0, rotor=None,
               blades="rigid", speeds=False, fmax=None, method="mcs",
-              elements=DEFAULT_ELEMENTS) -> tr.TimeResponse:
+              elements=DEFAULT_ELEMENTS, shaft_elements=None) -> tr.TimeResponse:
     """Transient response by FEM (exact discretisation of the state space).
 
-    torque: {DISK: History | number (a step at t = 0, N m) | callable of t | (times,
-    values)} or (DISK, History) pairs (``common.time_response``); measure: disk / shaft /
-    elastic-mesh ids; time_s: output times, s (from 0; MAX_TIMES at most); steady: {DISK:
-    N m} constant torques the model is in the steady state of at t = 0 (None: from rest);
-    rpm (rev/min), rotor, blades, method, elements: as in ``fem.modes``; speeds: disk speeds
-    too (rad/s); fmax (Hz): the highest mode the grid must resolve (default every mode).
+    torque: {ID: History | number (a step at t = 0, N m) | callable of t | (times, values)}
+    or (ID, History) pairs, ID a disk, ROTOR.lag or ROTOR.bladeK (``common.time_response``);
+    measure: disk / shaft / elastic-mesh ids; time_s: output times, s (from 0; MAX_TIMES at
+    most); steady: {ID: N m} constant loads the model is in the steady state of at t = 0
+    (None: from rest); rpm (rev/min), rotor, blades, method, elements, shaft_elements: as in
+    ``fem.modes``; speeds: disk speeds too (rad/s); fmax (Hz): the highest mode the grid
+    must resolve (default every mode ``fem.modes`` lists).
     """
     spec = tr.prepare(model, torque, measure, time_s, steady, speeds)
-    M, C, K, B, Cq, Cv = system(model, spec, rpm, rotor, blades, method, elements)
+    M, C, K, B, Cq, Cv, Ca = system(model, spec, rpm, rotor, blades, method, elements,
+                                    shaft_elements)
     listing = modes(model, rpm=rpm, method=method, rotor=rotor, blades=blades,
-                    elements=elements)
+                    elements=elements, shaft_elements=shaft_elements)
     poles = np.asarray(listing.s)
     top = tr.check_resolution(spec.time_s, np.abs(poles.imag) / (2.0 * np.pi), fmax)
+    has_zero = bool(np.any(listing.rigid_body) or np.any(poles == 0))
     A, Bs = _state_space(M, C, K, B)
-    H = transfer_function(M, C, K, B, Cq, Cv)
-    coefficients = laurent(model, H, poles)
+    H = transfer_function(M, C, K, B, Cq, Cv, Ca)
+    coefficients = laurent(model, H, poles, has_zero)
     n = M.shape[0]
-    Cx = np.hstack([Cq, Cv])
+    Cx = np.hstack([Cq, Cv]) + Ca @ A[n:]              # acceleration = A[n:] x + Bs[n:] u
+    Du = Ca @ Bs[n:]
 
-    def observe(x):
-        return Cx @ x
+    def observe(x, u):
+        return Cx @ x + Du @ u
 
     moved, sizes = tr.march(spec.time_s, spec.hist, propagators(A, Bs), observe,
                             np.zeros(2 * n))
     diagnostics = {"method": "exact discretisation (matrix exponential, first-order hold)",
                    "fem_method": method, "dof": int(n), "step_sizes": sizes,
-                   "highest_mode_hz": top, "free": is_free(model)}
+                   "highest_mode_hz": top, "rigid_body": has_zero}
     return tr.finish(spec, model, "fem", rpm, moved, coefficients, diagnostics)

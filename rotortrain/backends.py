@@ -265,7 +265,7 @@ BACKENDS = {
                                   "flexible": ("elements",),
                                   "response": ("method", "elements", "shaft_elements"),
                                   "transfer": ("method", "elements", "shaft_elements"),
-                                  "transient": ("method", "elements")},
+                                  "transient": ("method", "elements", "shaft_elements")},
                    resolution="elements",
                    formulations={"MCS": {"method": "mcs"}, "RCS": {"method": "rcs"}}),
     "tmm": Backend("tmm", "TMM", {"modes": ("steps",),

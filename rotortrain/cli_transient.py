@@ -43,6 +43,9 @@ def add_parser(sub):
                    help="FEM gear constraints (FEM only; default mcs)")
     t.add_argument("--elements", type=int, default=None,
                    help="FEM elements per flexible blade (FEM, --blades flexible)")
+    t.add_argument("--shaft-elements", type=int, default=None,
+                   help="FEM elements per shaft with inertia (FEM only; the TMM refuses "
+                        "shafts with inertia in transients)")
     t.add_argument("--steps", type=int, default=None,
                    help="TMM Magnus steps per flexible blade (TMM, --blades flexible)")
     t.add_argument("--json", action="store_true", help="print the result as JSON")
@@ -58,13 +61,14 @@ def run(args) -> int:
     from rotortrain.cli import _backend
 
     backend = _backend(args, "transient", method=args.method, elements=args.elements,
-                       steps=args.steps)
+                       steps=args.steps, shaft_elements=args.shaft_elements)
     model = rotortrain.load(args.model)
     time_s = tr.parse_time(args.time)
     torque = [tr.parse_torque(text) for text in args.torque]
     steady = tr.parse_steady(args.steady)
     options = {k: v for k, v in (("method", args.method), ("elements", args.elements),
-                                 ("steps", args.steps)) if v is not None}
+                                 ("steps", args.steps),
+                                 ("shaft_elements", args.shaft_elements)) if v is not None}
     result = backend.transient(model, torque, args.measure, time_s, steady=steady or None,
                                rpm=args.rpm, rotor=args.rotor, blades=args.blades,
                                speeds=args.speeds, fmax=args.fmax, **options)

@@ -112,19 +112,21 @@ def _bundled_cases():
 @pytest.mark.parametrize("name", list(_bundled_cases()))
 def test_fem_equals_tmm_on_every_bundled_model(name):
     """Issue 15: the two back-ends' transients agree to 1e-6 relative (rigid blades, 565 rpm
-    with rotors; hub dampers on the xv15 models, from their steady state)."""
+    with rotors; hub dampers on the xv15 models, from their steady state; the one-disk rotor
+    models by a lag couple on the blades)."""
     model = rotortrain.load(name)
     free = [d.id for d in model.disks if not d.grounded]
     rpm = 565.0 if model.rotors else 0.0
     steady = None
     if name.startswith("xv15"):
-        for r in model.rotors or [d for d in model.disks if d.id in ("H1", "H2")]:
-            model = replace_element(model, getattr(r, "hub", r.id), damping=600.0)
+        for hub in [r.hub for r in model.rotors] or ["H1", "H2"]:
+            model = replace_element(model, hub, damping=600.0)
         steady = {free[0]: 1000.0}
-    measure = [free[-1]] + [s.id for s in model.shafts[:3]]
+    load = free[0] if free else f"{model.rotors[0].id}.lag"
+    measure = [d.id for d in model.disks[-1:]] + [s.id for s in model.shafts[:3]]
     f_top = np.abs(fem.modes(model, rpm=rpm).s.imag).max() / (2 * np.pi)
     t = np.linspace(0.0, 0.5, int(0.5 * 4.5 * max(f_top, 1.0)) + 2)
-    args = (model, {free[0]: History.step(-300.0, 0.01)}, measure, t)
+    args = (model, {load: History.step(-300.0, 0.01)}, measure, t)
     a = fem.transient(*args, steady=steady, rpm=rpm, speeds=True)
     b = tmm.transient(*args, steady=steady, rpm=rpm, speeds=True)
     scale = np.maximum(np.max(np.abs(a.values), axis=0), 1e-300)
@@ -203,7 +205,8 @@ def _run(capsys, *argv):
     (["--torque", "E1=1", "--measure", "KCG1", "--time", "0:-1:10"], "reversed"),
     (["--torque", "E1=1", "--measure", "KCG1", "--time", "0:1:100"], "cannot resolve mode"),
     (["--torque", "E1=1", "--measure", "KCG1", "--steady", "E1"], "ID=TORQUE"),
-    (["--torque", "r1.lag=1", "--measure", "KCG1"], "disk torques only"),
+    (["--torque", "E1=1@-0.1", "--measure", "KCG1"], "T0 >= 0"),
+    (["--torque", "E1=1", "--measure", "KCG1", "--time", "0:1:1"], "one point"),
 ])
 def test_bad_input_exits_2_with_one_line(capsys, argv, words):
     if "--time" not in argv:
@@ -222,11 +225,20 @@ def test_coarse_step_names_the_mode_and_the_step_that_would_do(capsys):
     assert rc == 0 and json.loads(out)["diagnostics"]["highest_mode_hz"] < 20
 
 
-def test_shafts_with_inertia_are_refused_by_both():
+def test_shafts_with_inertia_tmm_refused_fem_meshed_converges():
+    """The TMM would need infinitely many modes: refused. The FEM meshes them
+    (shaft_elements; the default mesh is above the dense limit, said so) and converges at
+    second order: the 8 / 16 / 32-element torques' differences fall by about 4."""
     model = rotortrain.load("xv15_config1_interconnect")
-    for solve in SOLVERS:
-        with pytest.raises(RotortrainError, match="shafts with inertia"):
-            solve(model, {"E": 1.0}, ["KE"], np.linspace(0, 0.01, 11))
+    t = np.linspace(0.0, 0.05, 201)
+    args = (model, {"E": History.step(100.0, 0.0)}, ["KCG1"], t)
+    with pytest.raises(RotortrainError, match="shafts with inertia"):
+        tmm.transient(*args, fmax=200.0)
+    with pytest.raises(RotortrainError, match="shaft_elements"):
+        fem.transient(*args, fmax=200.0)
+    runs = [fem.transient(*args, fmax=800.0, shaft_elements=n)["KCG1"] for n in (8, 16, 32)]
+    d1, d2 = np.max(np.abs(runs[1] - runs[0])), np.max(np.abs(runs[2] - runs[1]))
+    assert 3.0 < d1 / d2 < 5.0 and d2 < 1e-2 * np.max(np.abs(runs[2]))
 
 
 def test_cli_json_layout(capsys, tmp_path):

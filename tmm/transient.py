@@ -150,7 +150,7 @@ def transient(model, torque, measure, time_s, steady=None, rpm=0.0, rotor=None,
             return z, w1, w2
         return step
 
-    def observe(x):
+    def observe(x, u):
         z, w1, w2 = x
         return np.real(np.einsum("kml,kl->m", R, z)) + a1 @ w1 + a2 @ w2
 

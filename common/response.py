@@ -6,8 +6,11 @@ Conventions (SI; both back-ends):
 - A harmonic excitation is a torque T(t) = Re(F e^{i w t}) (N m, F complex) on a disk, or a lag
   couple on the blades of a rotor: ``ROTOR.lag`` the same couple on every blade, in phase;
   ``ROTOR.bladeK`` (K = 1 ... blades) blade K alone. A blade's couple acts on the blade's tip
-  section: it does work on that section's absolute in-plane rotation (hub angle + lag angle for
-  a rigid blade, hub angle + the lag slope dV/dr at the tip for a flexible one).
+  section: it does work on that section's absolute in-plane rotation: hub angle - lag angle for
+  a rigid blade (its lag angle xi is positive lagging, against the rotation: the inertia
+  coupling is -J_xipsi, seed eq. 35, so a section at r moves by x psi - r xi), hub angle + the
+  lag slope dV/dr at the tip for a flexible one (V positive with the rotation); the two agree
+  in the limit of a stiff hinged blade (tested).
 - Steady state: every disk angle theta(t) = Re(X e^{i w t}) (rad); every shaft torque
   (k + i w c)(X_second - X_first) with the order of ``between`` (N m), as in ``modes``; an
   elastic gear mesh's torque (K + i w c)(X_second / ratio - X_first), referred to between[0].

@@ -140,9 +140,9 @@ def dense(model, excite, measure, s, rpm=0.0):
         rid, part = target.split(".")
         r = rotors[rid]
         which = range(1, r.blades + 1) if part == "lag" else [int(part[5:])]
-        for k in which:                 # the tip couple: work on hub angle + lag angle
-            F[col[r.hub]] += amp
-            F[col[f"{rid}.blade{k}"]] += amp
+        for k in which:                 # the tip couple: work on hub angle - lag angle
+            F[col[r.hub]] += amp        # (xi lags: the section at r moves by x psi - r xi)
+            F[col[f"{rid}.blade{k}"]] -= amp
     out = np.zeros((len(s), len(measure)), complex)
     for j, z in enumerate(s):
         D = z * z * M + z * C + K
@@ -412,7 +412,7 @@ def test_modal_damping_against_the_dense_modal_damping_matrix():
         F = np.zeros(n)
         F[col[disks[0]]] += 20.0
         F[col["H1"]] += 1.0e3
-        F[col["r1.blade1"]] += 1.0e3
+        F[col["r1.blade1"]] -= 1.0e3
         truth = np.zeros((len(f), len(measure)), complex)
         for j, z in enumerate(2j * np.pi * f):
             x = np.linalg.solve(z * z * M + z * C + K, F)
@@ -443,3 +443,28 @@ def test_bad_input_is_refused():
         tmm.transfer(model, "s1", "a", [1j])
     with pytest.raises(RotortrainError, match="0 Hz"):
         tmm.response(load_bundled("xv15_config2"), "H1", "H1", [0.0, 1.0])
+
+
+@pytest.mark.parametrize("rpm", [0.0, 565.0])
+def test_flexible_blades_tend_to_the_rigid_blade(rpm):
+    """A hinged flexible blade with EI x 1e8 is the rigid blade on its hinge (the rigid
+    blade of its segments): the same dynamic stiffness on the hub and the same tip couple
+    (flexible: work on psi + V'(R); rigid: psi - xi, xi lagging). Both representations, the
+    lag load and one blade with a hub torque; measured 1.03e-8 (1.03e-6 with EI x 1e6: the
+    stiff limit converges as 1/EI)."""
+    import dataclasses
+
+    base = load_bundled("leadlag_validation")
+    r = base.rotors[0]
+    segs = tuple(dataclasses.replace(x, lag_stiffness=x.lag_stiffness * 1e8)
+                 for x in r.segments)
+    model = dataclasses.replace(base, rotors=(dataclasses.replace(r, segments=segs,
+                                                                  root="hinged"),))
+    measure = model.disk_ids + [x.id for x in model.shafts]
+    s = 2j * np.pi * np.array([0.7, 2.5, 4.1, 9.0]) + np.array([0, -0.5, 0, 0.3])
+    for excite in ({"r1.lag": 1.0}, {"r1.blade2": 1.0, "hub": 0.3}):
+        for rotor in ("collective", "blades"):
+            flex = tmm.transfer(model, excite, measure, s, rpm=rpm, rotor=rotor,
+                                blades="flexible")
+            rigid = tmm.transfer(model, excite, measure, s, rpm=rpm, rotor=rotor)
+            assert rel(flex, rigid) < 1e-7, (excite, rotor)

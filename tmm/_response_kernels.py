@@ -4,7 +4,8 @@ The tree recursion with a load term: every subtree passes to its attachment its 
 stiffness z (N m/rad) and the torque f (N m) its loads put there (``_shape_kernels.eliminate``:
 f_parent += n f across a gear, kappa f / d across a shaft, kappa f / e across a shaft with
 inertia, -(-s^2 J_xipsi) f / d from a rigid blade); the root is solved and the angles are
-back-substituted (``_shape_kernels.tree_solve``). No matrix is formed.
+back-substituted (``_shape_kernels.eliminate``, ``back_substitute``: the steps of
+``tree_solve``). No matrix is formed.
 
 ``forced`` does this at every s of a grid (a ``prange`` over chunks of the grid: each point is
 independent) and returns, at the selected stations, the angle X_i (rad) and the torque the
@@ -23,7 +24,7 @@ from numba import prange
 from rotortrain.common.numba_cache import njit
 
 from ._compile import DGROUND, DSHAFT
-from ._shape_kernels import tree_solve
+from ._shape_kernels import back_substitute, eliminate, impedances
 from ._tree_kernels import unpack
 from ._wave_kernels import field_complex
 
@@ -35,20 +36,22 @@ inner = njit(cache=True, error_model="numpy", no_cpython_wrapper=True,
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
-def forced(ints, flts, s, b, sel, x_out, tau_out, tp_out):
+def forced(ints, flts, s, b, hubs, zh, bh, sel, x_out, tau_out, tp_out):
     """D(s_j) X = b at every s_j (1/s, complex) on the tree of the packed rows ``ints`` /
-    ``flts`` (``_compile.Compiled``); b [nf] complex station torques (N m). Writes, at the
+    ``flts`` (``_compile.Compiled``); b [nf] complex station torques (N m); frequency-dependent
+    hub elements (flexible blades): zh[j, r] (N m/rad) added to the impedance and bh[j, r]
+    (N m) to the load of station hubs[r] at s_j (hubs empty: none). Writes, at the
     stations ``sel`` [q]: x_out[j, k] the angle (rad), tau_out[j, k] the torque of the link
     above on the station (N m), tp_out[j, k] the parent-end torque of a shaft with inertia
     (see the module docstring; 0 at other stations). The grid points run on the Numba
     threads, in ``CHUNKS`` interleaved chunks."""
     chunks = min(s.shape[0], CHUNKS)
     for c in prange(chunks):
-        _chunk(ints, flts, s, b, sel, x_out, tau_out, tp_out, c, chunks)
+        _chunk(ints, flts, s, b, hubs, zh, bh, sel, x_out, tau_out, tp_out, c, chunks)
 
 
 @inner
-def _chunk(ints, flts, s, b, sel, x_out, tau_out, tp_out, first, step):
+def _chunk(ints, flts, s, b, hubs, zh, bh, sel, x_out, tau_out, tp_out, first, step):
     """``forced`` at the points first, first + step, ... (one set of work arrays)."""
     tree, damp = unpack(ints, flts)
     nf = ints.shape[1]
@@ -60,7 +63,15 @@ def _chunk(ints, flts, s, b, sel, x_out, tau_out, tp_out, first, step):
     x = np.zeros(nf, np.complex128)
     for j in range(first, s.shape[0], step):
         sj = s[j]
-        tree_solve(tree, damp, sj, b, x, z, f, piv, mag)
+        impedances(tree, damp, sj, z, mag)
+        for i in range(nf):
+            f[i] = b[i]
+        for r in range(hubs.shape[0]):
+            z[hubs[r]] += zh[j, r]
+            mag[hubs[r]] += abs(zh[j, r])
+            f[hubs[r]] += bh[j, r]
+        eliminate(tree, damp, sj, z, f, piv, mag)
+        back_substitute(tree, damp, sj, f, piv, x)
         for k in range(q):
             i = sel[k]
             kd = tree.kind[i]

@@ -100,14 +100,23 @@ def tree_solve(tree, damp, s, b, x, z, f, piv, mag):
     """Solve D(s) x = b on the tree: b torques (N m) on the stations, x angles (rad).
 
     Leaf-to-top elimination in impedance form (``eliminate``), then back-substitution
-    top-to-leaves (theta_child = (F + kappa theta_parent) / d_child, or n theta_parent across
-    a gear). z, f, piv, mag are complex/complex/complex/float work arrays of station length.
+    (``back_substitute``). z, f, piv, mag are complex/complex/complex/float work arrays of
+    station length; on return z[i] and f[i] hold the condensed impedance and load of the
+    subtree of station i.
     """
     nf = tree.kind.shape[0]
     impedances(tree, damp, s, z, mag)
     for i in range(nf):
         f[i] = b[i]
     eliminate(tree, damp, s, z, f, piv, mag)
+    back_substitute(tree, damp, s, f, piv, x)
+
+
+@inlined
+def back_substitute(tree, damp, s, f, piv, x):
+    """Top-to-leaves angles x (rad) after ``eliminate``: theta_child = (F + kappa
+    theta_parent) / d_child, or n theta_parent across a gear."""
+    nf = tree.kind.shape[0]
     for i in range(nf):
         kd = tree.kind[i]
         if kd == TOP:

@@ -8,11 +8,11 @@ damping. Never a matrix: each s is one leaf-to-top elimination with the loads ca
 torques on the attachments, solved at the root and back-substituted for the angles
 (``_response_kernels.forced``, a ``prange`` over the grid).
 
-Conventions (``rotortrain.common.response``): a disk torque acts on its station; a blade's
-tip couple does work on hub angle + lag angle, so ``ROTOR.lag`` (the couple F on every blade)
-puts N F on the hub and N F on the collective coordinate xi0 (xi_m = xi0 + ..., eq. 42) or F
-on every blade station ('blades'); ``ROTOR.bladeK`` puts F on the hub and F on xi0 (or on
-blade K). The non-collective multiblade coordinates (cyclic pairs, the differential
+Conventions (``rotortrain.common.response``): a disk torque acts on its station; a rigid
+blade's tip couple does work on hub angle - lag angle (xi lags, eq. 35), so ``ROTOR.lag`` (the
+couple F on every blade) puts N F on the hub and -N F on the collective coordinate xi0
+(xi_m = xi0 + ..., eq. 42) or -F on every blade station ('blades'); ``ROTOR.bladeK`` puts F
+on the hub and -F on xi0 (or on blade K). Flexible blades: ``tmm.response_flexible``. The non-collective multiblade coordinates (cyclic pairs, the differential
 coordinate) do not couple to the hub (eq. 46-48): they never move a disk or a shaft, the only
 measured quantities, and are left out of the solve. Shaft torques (k + s c)(X_second -
 X_first); an elastic mesh's (K + s c)(X_second / ratio - X_first); a shaft with inertia's
@@ -49,11 +49,10 @@ def transfer(model, excite, measure, s, rpm=0.0, rotor=None, blades="rigid", ste
     check_rpm(rpm)
     loads_, probes_ = loads(model, excite), probes(model, measure)
     s = _check_s(s)
-    _check_blades(model, rotor, blades, steps)
-    cm = compile_model(model, rpm, rotor, distributed=True)
+    plan = _plan(model, rpm, rotor, blades, steps, loads_, probes_)
     if np.any(s == 0):
-        _check_static(model, cm)
-    return _Plan(model, cm, loads_, probes_).solve(s)
+        _check_static(model, plan.cm)
+    return plan.solve(s)
 
 
 def response(model, excite, measure, frequencies_hz, rpm=0.0, rotor=None, blades="rigid",
@@ -68,26 +67,25 @@ def response(model, excite, measure, frequencies_hz, rpm=0.0, rotor=None, blades
     check_rpm(rpm)
     f = check_frequencies(model, frequencies_hz)
     loads_, probes_ = loads(model, excite), probes(model, measure)
-    _check_blades(model, rotor, blades, steps)
-    cm = compile_model(model, rpm, rotor, distributed=True)
+    plan = _plan(model, rpm, rotor, blades, steps, loads_, probes_)
+    cm = plan.cm
     if f[0] == 0.0:
         _check_static(model, cm)
-    plan = _Plan(model, cm, loads_, probes_)
     s = 2j * np.pi * f
     zeta = _check_zeta(modal_damping)
     diag = {"method": "TMM: tree recursion (impedance form) with the excitation as a load "
                       "term, solved at the root, angles back-substituted; one elimination "
                       "per frequency", "rotor": cm.representation}
     if zeta is not None:
-        _check_modal(model, cm)
+        _check_modal(model, cm, plan.flexible)
         values, diag["modal_damping"] = plan.modal(model, rpm, rotor, s, zeta)
         diag["method"] = ("TMM: modal superposition of the TMM's real modes (tmm.modes), "
                           f"modal damping {zeta:g} on every elastic mode")
     else:
         values = plan.solve(s)
     resonant = None
-    if (zeta is None or zeta == 0.0) and not _element_damped(model, cm):
-        resonant, fn = _resonances(model, rpm, rotor, f)
+    if (zeta is None or zeta == 0.0) and not _element_damped(model, cm, plan.flexible):
+        resonant, fn = _resonances(model, rpm, rotor, f, blades, steps)
         diag["undamped"] = True
         if np.any(resonant):
             diag["resonance_natural_frequencies_hz"] = fn
@@ -107,15 +105,16 @@ def _check_s(s):
     return s
 
 
-def _check_blades(model, rotor, blades, steps):
+def _plan(model, rpm, rotor, blades, steps, loads_, probes_):
+    """The Plan of a rigid-blade (or rotorless) model, or the FlexiblePlan."""
     from rotortrain.common.blade import check_blade_model, choose_representation
 
     representation = choose_representation(model, rotor) if model.rotors else None
     if check_blade_model(model, blades, representation) == "flexible":
-        raise RotortrainError("the TMM forced response with flexible blades is not built yet "
-                              "(use --blades rigid, or --solver fem)")
-    if steps is not None:
-        raise RotortrainError("steps: integration steps of flexible blades only")
+        from .response_flexible import FlexiblePlan
+
+        return FlexiblePlan(model, rpm, representation, steps, loads_, probes_)
+    return Plan(model, compile_model(model, rpm, rotor, distributed=True), loads_, probes_)
 
 
 def _check_static(model, cm):
@@ -138,11 +137,19 @@ def _check_zeta(zeta):
     return float(zeta)
 
 
-def _element_damped(model, cm):
+def _element_damped(model, cm, flexible=False):
+    if flexible:
+        from ._flex_setup import effectively_damped
+
+        return effectively_damped(model)
     return bool(model.damped or np.any(cm.damping.c_disk > 0) or cm.cyclic_damped)
 
 
-def _check_modal(model, cm):
+def _check_modal(model, cm, flexible):
+    if flexible:
+        raise RotortrainError(
+            "modal_damping with flexible blades is not available in the TMM back-end yet "
+            "(use --solver fem, or --blades rigid)")
     if _element_damped(model, cm):
         raise RotortrainError(
             "modal_damping: the model has element dampers (disk, shaft, mesh or lag), so its "
@@ -158,13 +165,14 @@ def _check_modal(model, cm):
             "(use --solver fem)")
 
 
-def _resonances(model, rpm, rotor, f):
+def _resonances(model, rpm, rotor, f, blades="rigid", steps=None):
     """(resonant [f] bool, natural frequencies Hz near the flagged points) of an undamped
     model: the grid points within RESONANCE_RTOL of a natural frequency (tmm.modes)."""
     from .modes import modes
 
     top = float(f[-1]) * (1.0 + 2.0 * RESONANCE_RTOL)
-    fn = np.sort(np.abs(modes(model, rpm=rpm, fmax=top, rotor=rotor).s.imag) / _TWO_PI)
+    fn = np.sort(np.abs(modes(model, rpm=rpm, fmax=top, rotor=rotor, blades=blades,
+                               steps=steps).s.imag) / _TWO_PI)
     resonant = np.zeros(len(f), bool)
     near = []
     if fn.size:
@@ -176,8 +184,10 @@ def _resonances(model, rpm, rotor, f):
     return resonant, sorted(set(near))
 
 
-class _Plan:
+class Plan:
     """The loads on the stations, the stations to read and how every probe is formed."""
+
+    flexible = False
 
     def __init__(self, model, cm, loads_, probes_):
         self.cm = cm
@@ -191,16 +201,18 @@ class _Plan:
                 if ld.element in station:           # a disk at rest: reacted by the ground
                     b[station[ld.element]] += ld.amplitude
                 continue
+            if self.flexible:                       # (the blades' loads: FlexiblePlan)
+                continue
             r = rotors[ld.element]
             n = r.blades if ld.kind == "lag" else 1
             if r.hub in station:
                 b[station[r.hub]] += n * ld.amplitude
             if cm.representation == "blades":
                 which = range(1, r.blades + 1) if ld.kind == "lag" else (ld.blade,)
-                for k in which:
-                    b[station[f"{r.id}.blade{k}"]] += ld.amplitude
+                for k in which:                 # tip rotation psi - xi: -F on xi
+                    b[station[f"{r.id}.blade{k}"]] -= ld.amplitude
             else:                                   # collective coordinate xi0
-                b[station[f"{r.id}.xi0"]] += n * ld.amplitude
+                b[station[f"{r.id}.xi0"]] -= n * ld.amplitude
         self.b = b
         self.sel, self.forms = [], []
         col = {}
@@ -237,6 +249,12 @@ class _Plan:
                                        sh.stiffness, sh.damping, 1.0))
         self.sel = np.array(self.sel, np.int64)
 
+    def hub_terms(self, s):
+        """(hub stations [r], impedances [len(s), r] N m/rad, loads [len(s), r] N m) of the
+        frequency-dependent hub elements (none here: rigid blades are tree stations)."""
+        return np.zeros(0, np.int64), np.zeros((len(s), 0), complex), np.zeros((len(s), 0),
+                                                                               complex)
+
     def solve(self, s):
         """[len(s), probes] by the load-term recursion at every s."""
         from . import _coldstart, _response_kernels
@@ -248,7 +266,8 @@ class _Plan:
         x = np.zeros((len(s), q), complex)
         tau = np.zeros_like(x)
         tp = np.zeros_like(x)
-        _response_kernels.forced(cm.ints, cm.flts, s, self.b, sel, x, tau, tp)
+        hubs, zh, bh = self.hub_terms(s)
+        _response_kernels.forced(cm.ints, cm.flts, s, self.b, hubs, zh, bh, sel, x, tau, tp)
         return self._assemble(s, x, tau, tp)
 
     def _assemble(self, s, x, tau=None, tp=None):

@@ -468,3 +468,75 @@ def test_flexible_blades_tend_to_the_rigid_blade(rpm):
                                 blades="flexible")
             rigid = tmm.transfer(model, excite, measure, s, rpm=rpm, rotor=rotor)
             assert rel(flex, rigid) < 1e-7, (excite, rotor)
+
+
+# ---------------------------------------------------------------------------------------
+# FEM = TMM (issue 15 acceptance): two independent methods on the bundled models
+# ---------------------------------------------------------------------------------------
+F_GRID = np.array([0.37, 1.9, 4.3, 11.0, 27.0, 60.0])
+
+
+def with_dampers(model):
+    """Shaft dampers 2e-4 k (s), a damper of 5 N m s/rad on the first free disk, lag
+    dampers 2000 N m s/rad on every blade."""
+    values = {f"{sh.id}.damping": 2e-4 * sh.stiffness for sh in model.shafts}
+    free = [d for d in model.disks if not d.grounded]
+    values[f"{free[0].id}.damping"] = 5.0
+    values.update({f"{r.id}.c_xi": 2000.0 for r in model.rotors})
+    return with_parameters(model, values)
+
+
+LUMPED = ["wang_xia_2022", "xv15_config1_drivetrain", "xv15_config2_drivetrain"]
+ROTORS = ["leadlag_validation", "xv15_config1", "xv15_config2", "xv15_config1_table7",
+          "xv15_config2_table7"]
+
+
+@pytest.mark.parametrize("name", LUMPED + ROTORS)
+def test_fem_equals_tmm_with_dampers(name):
+    """Receptances and shaft torques, disk excitations, 0 / 458 / 565 rpm, every rotor
+    representation, with dampers: 1e-9 relative (measured 9.1e-13 at worst)."""
+    from rotortrain import fem
+
+    model = with_dampers(load_bundled(name))
+    free = [d.id for d in model.disks if not d.grounded]
+    measure = free + [sh.id for sh in model.shafts]
+    excite = {free[0]: 10.0, free[-1]: -3.0 + 1.0j}
+    for rpm in ((0.0, 458.0, 565.0) if model.rotors else (0.0,)):
+        for rotor in (("collective", "mbc", "blades") if model.rotors else (None,)):
+            a = tmm.response(model, excite, measure, F_GRID[1:], rpm=rpm, rotor=rotor)
+            b = fem.response(model, excite, measure, F_GRID[1:], rpm=rpm, rotor=rotor)
+            assert rel(a.values, b.values) < 1e-9, (rpm, rotor)
+
+
+@pytest.mark.parametrize("name", ["leadlag_validation", "xv15_config2_table7"])
+def test_fem_equals_tmm_flexible_blades(name):
+    """Flexible blades (tip couples: ROTOR.lag and one blade, and a disk torque), collective
+    and blades, 0 and 565 rpm, shaft dampers: 1e-6 relative (measured 2.0e-8 at worst)."""
+    from rotortrain import fem
+
+    base = load_bundled(name)
+    model = with_parameters(base, {f"{sh.id}.damping": 2e-4 * sh.stiffness
+                                   for sh in base.shafts})
+    r = model.rotors[0]
+    measure = [d.id for d in model.disks] + [sh.id for sh in model.shafts]
+    for rpm in (0.0, 565.0):
+        for excite in ({f"{r.id}.lag": 1e3}, {f"{r.id}.blade2": 1e3, model.disks[0].id: 50.0}):
+            for rotor in ("collective", "blades"):
+                a = tmm.response(model, excite, measure, F_GRID[:4], rpm=rpm, rotor=rotor,
+                                 blades="flexible")
+                b = fem.response(model, excite, measure, F_GRID[:4], rpm=rpm, rotor=rotor,
+                                 blades="flexible")
+                assert rel(a.values, b.values) < 1e-6, (rpm, excite, rotor)
+
+
+@pytest.mark.xfail(strict=True, reason="fem.response_system.load_vector puts +F on a rigid "
+                   "blade's lag coordinate; the tip section turns by psi - xi (coupling "
+                   "-J_xipsi, eq. 35), as the stiff limit of the flexible blade in both "
+                   "back-ends shows (test_flexible_blades_tend_to_the_rigid_blade)")
+def test_fem_equals_tmm_rigid_blade_tip_couples():
+    from rotortrain import fem
+
+    model = load_bundled("leadlag_validation")
+    a = tmm.response(model, {"r1.lag": 1e3}, model.disk_ids, F_GRID[:4])
+    b = fem.response(model, {"r1.lag": 1e3}, model.disk_ids, F_GRID[:4])
+    assert rel(a.values, b.values) < 1e-9

@@ -140,9 +140,9 @@ def dense(model, excite, measure, s, rpm=0.0):
         rid, part = target.split(".")
         r = rotors[rid]
         which = range(1, r.blades + 1) if part == "lag" else [int(part[5:])]
-        for k in which:                 # the tip couple: work on hub angle + lag angle
-            F[col[r.hub]] += amp
-            F[col[f"{rid}.blade{k}"]] += amp
+        for k in which:                 # the tip couple: work on hub angle - lag angle
+            F[col[r.hub]] += amp        # (xi lags: the section at r moves by x psi - r xi)
+            F[col[f"{rid}.blade{k}"]] -= amp
     out = np.zeros((len(s), len(measure)), complex)
     for j, z in enumerate(s):
         D = z * z * M + z * C + K
@@ -412,7 +412,7 @@ def test_modal_damping_against_the_dense_modal_damping_matrix():
         F = np.zeros(n)
         F[col[disks[0]]] += 20.0
         F[col["H1"]] += 1.0e3
-        F[col["r1.blade1"]] += 1.0e3
+        F[col["r1.blade1"]] -= 1.0e3
         truth = np.zeros((len(f), len(measure)), complex)
         for j, z in enumerate(2j * np.pi * f):
             x = np.linalg.solve(z * z * M + z * C + K, F)
@@ -443,3 +443,100 @@ def test_bad_input_is_refused():
         tmm.transfer(model, "s1", "a", [1j])
     with pytest.raises(RotortrainError, match="0 Hz"):
         tmm.response(load_bundled("xv15_config2"), "H1", "H1", [0.0, 1.0])
+
+
+@pytest.mark.parametrize("rpm", [0.0, 565.0])
+def test_flexible_blades_tend_to_the_rigid_blade(rpm):
+    """A hinged flexible blade with EI x 1e8 is the rigid blade on its hinge (the rigid
+    blade of its segments): the same dynamic stiffness on the hub and the same tip couple
+    (flexible: work on psi + V'(R); rigid: psi - xi, xi lagging). Both representations, the
+    lag load and one blade with a hub torque; measured 1.03e-8 (1.03e-6 with EI x 1e6: the
+    stiff limit converges as 1/EI)."""
+    import dataclasses
+
+    base = load_bundled("leadlag_validation")
+    r = base.rotors[0]
+    segs = tuple(dataclasses.replace(x, lag_stiffness=x.lag_stiffness * 1e8)
+                 for x in r.segments)
+    model = dataclasses.replace(base, rotors=(dataclasses.replace(r, segments=segs,
+                                                                  root="hinged"),))
+    measure = model.disk_ids + [x.id for x in model.shafts]
+    s = 2j * np.pi * np.array([0.7, 2.5, 4.1, 9.0]) + np.array([0, -0.5, 0, 0.3])
+    for excite in ({"r1.lag": 1.0}, {"r1.blade2": 1.0, "hub": 0.3}):
+        for rotor in ("collective", "blades"):
+            flex = tmm.transfer(model, excite, measure, s, rpm=rpm, rotor=rotor,
+                                blades="flexible")
+            rigid = tmm.transfer(model, excite, measure, s, rpm=rpm, rotor=rotor)
+            assert rel(flex, rigid) < 1e-7, (excite, rotor)
+
+
+# ---------------------------------------------------------------------------------------
+# FEM = TMM (issue 15 acceptance): two independent methods on the bundled models
+# ---------------------------------------------------------------------------------------
+F_GRID = np.array([0.37, 1.9, 4.3, 11.0, 27.0, 60.0])
+
+
+def with_dampers(model):
+    """Shaft dampers 2e-4 k (s), a damper of 5 N m s/rad on the first free disk, lag
+    dampers 2000 N m s/rad on every blade."""
+    values = {f"{sh.id}.damping": 2e-4 * sh.stiffness for sh in model.shafts}
+    free = [d for d in model.disks if not d.grounded]
+    values[f"{free[0].id}.damping"] = 5.0
+    values.update({f"{r.id}.c_xi": 2000.0 for r in model.rotors})
+    return with_parameters(model, values)
+
+
+LUMPED = ["wang_xia_2022", "xv15_config1_drivetrain", "xv15_config2_drivetrain"]
+ROTORS = ["leadlag_validation", "xv15_config1", "xv15_config2", "xv15_config1_table7",
+          "xv15_config2_table7"]
+
+
+@pytest.mark.parametrize("name", LUMPED + ROTORS)
+def test_fem_equals_tmm_with_dampers(name):
+    """Receptances and shaft torques, disk excitations, 0 / 458 / 565 rpm, every rotor
+    representation, with dampers: 1e-9 relative (measured 9.1e-13 at worst)."""
+    from rotortrain import fem
+
+    model = with_dampers(load_bundled(name))
+    free = [d.id for d in model.disks if not d.grounded]
+    measure = free + [sh.id for sh in model.shafts]
+    excite = {free[0]: 10.0, free[-1]: -3.0 + 1.0j}
+    for rpm in ((0.0, 458.0, 565.0) if model.rotors else (0.0,)):
+        for rotor in (("collective", "mbc", "blades") if model.rotors else (None,)):
+            a = tmm.response(model, excite, measure, F_GRID[1:], rpm=rpm, rotor=rotor)
+            b = fem.response(model, excite, measure, F_GRID[1:], rpm=rpm, rotor=rotor)
+            assert rel(a.values, b.values) < 1e-9, (rpm, rotor)
+
+
+@pytest.mark.parametrize("name", ["leadlag_validation", "xv15_config2_table7"])
+def test_fem_equals_tmm_flexible_blades(name):
+    """Flexible blades (tip couples: ROTOR.lag and one blade, and a disk torque), collective
+    and blades, 0 and 565 rpm, shaft dampers: 1e-6 relative (measured 2.0e-8 at worst)."""
+    from rotortrain import fem
+
+    base = load_bundled(name)
+    model = with_parameters(base, {f"{sh.id}.damping": 2e-4 * sh.stiffness
+                                   for sh in base.shafts})
+    r = model.rotors[0]
+    measure = [d.id for d in model.disks] + [sh.id for sh in model.shafts]
+    for rpm in (0.0, 565.0):
+        for excite in ({f"{r.id}.lag": 1e3}, {f"{r.id}.blade2": 1e3, model.disks[0].id: 50.0}):
+            for rotor in ("collective", "blades"):
+                a = tmm.response(model, excite, measure, F_GRID[:4], rpm=rpm, rotor=rotor,
+                                 blades="flexible")
+                b = fem.response(model, excite, measure, F_GRID[:4], rpm=rpm, rotor=rotor,
+                                 blades="flexible")
+                assert rel(a.values, b.values) < 1e-6, (rpm, excite, rotor)
+
+
+@pytest.mark.xfail(strict=True, reason="fem.response_system.load_vector puts +F on a rigid "
+                   "blade's lag coordinate; the tip section turns by psi - xi (coupling "
+                   "-J_xipsi, eq. 35), as the stiff limit of the flexible blade in both "
+                   "back-ends shows (test_flexible_blades_tend_to_the_rigid_blade)")
+def test_fem_equals_tmm_rigid_blade_tip_couples():
+    from rotortrain import fem
+
+    model = load_bundled("leadlag_validation")
+    a = tmm.response(model, {"r1.lag": 1e3}, model.disk_ids, F_GRID[:4])
+    b = fem.response(model, {"r1.lag": 1e3}, model.disk_ids, F_GRID[:4])
+    assert rel(a.values, b.values) < 1e-9

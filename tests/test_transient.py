@@ -102,9 +102,11 @@ def test_ramp_and_samples_are_exact_first_order_hold():
 
 
 def _bundled_cases():
+    """Every bundled model with massless shafts and a free disk (the Table 7 blade models'
+    only disk is a grounded hub: no disk angle or shaft torque of theirs moves)."""
     for name in rotortrain.bundled_models():
         model = rotortrain.load(name)
-        if any(s.inertia > 0 for s in model.shafts):
+        if any(s.inertia > 0 for s in model.shafts) or all(d.grounded for d in model.disks):
             continue
         yield name
 
@@ -112,8 +114,7 @@ def _bundled_cases():
 @pytest.mark.parametrize("name", list(_bundled_cases()))
 def test_fem_equals_tmm_on_every_bundled_model(name):
     """Issue 15: the two back-ends' transients agree to 1e-6 relative (rigid blades, 565 rpm
-    with rotors; hub dampers on the xv15 models, from their steady state; the one-disk rotor
-    models by a lag couple on the blades)."""
+    with rotors; hub dampers on the xv15 models, from their steady state)."""
     model = rotortrain.load(name)
     free = [d.id for d in model.disks if not d.grounded]
     rpm = 565.0 if model.rotors else 0.0
@@ -122,14 +123,15 @@ def test_fem_equals_tmm_on_every_bundled_model(name):
         for hub in [r.hub for r in model.rotors] or ["H1", "H2"]:
             model = replace_element(model, hub, damping=600.0)
         steady = {free[0]: 1000.0}
-    load = free[0] if free else f"{model.rotors[0].id}.lag"
+    load = free[0]
     measure = [d.id for d in model.disks[-1:]] + [s.id for s in model.shafts[:3]]
     f_top = np.abs(fem.modes(model, rpm=rpm).s.imag).max() / (2 * np.pi)
     t = np.linspace(0.0, 0.5, int(0.5 * 4.5 * max(f_top, 1.0)) + 2)
     args = (model, {load: History.step(-300.0, 0.01)}, measure, t)
     a = fem.transient(*args, steady=steady, rpm=rpm, speeds=True)
     b = tmm.transient(*args, steady=steady, rpm=rpm, speeds=True)
-    scale = np.maximum(np.max(np.abs(a.values), axis=0), 1e-300)
+    scale = np.max(np.abs(a.values), axis=0)
+    assert np.all(scale > 0)
     assert np.max(np.abs(a.values - b.values) / scale) < 1e-6
 
 
@@ -253,3 +255,55 @@ def test_cli_json_layout(capsys, tmp_path):
     assert data["response"]["H1.speed"]["quantity"] == "speed"
     assert len(data["response"]["H1"]["values"]) == len(data["time_s"]) == 51
     assert csv.read_text().splitlines()[0] == "time_s,KCG1 [N m],H1 [rad],H1.speed [rad/s]"
+
+
+@pytest.mark.xfail(strict=True, reason="rigid-blade tip couple: fem puts +F on the lag "
+                   "coordinate, tmm.transfer works on psi - xi (issue 15, the forced "
+                   "response's open item); the transients inherit each back-end's loads")
+def test_blade_lag_couple_fem_equals_tmm():
+    model = rotortrain.load("leadlag_validation")
+    t = np.linspace(0.0, 0.2, 201)
+    args = (model, {f"{model.rotors[0].id}.lag": History.step(10.0, 0.0)},
+            [s.id for s in model.shafts], t)
+    a, b = fem.transient(*args, rpm=300.0), tmm.transient(*args, rpm=300.0)
+    scale = np.max(np.abs(a.values), axis=0)
+    assert np.max(np.abs(a.values - b.values) / scale) < 1e-6
+
+
+def test_grid_limits_and_the_resolution_boundary():
+    """README limits: 200 000 output times, 200 step sizes, 4 points per period of the
+    highest mode asked for (a step just at it accepted, just above refused)."""
+    from rotortrain.common import time_response as tr
+
+    with pytest.raises(RotortrainError, match="200000"):
+        tr.check_times(np.linspace(0.0, 1.0, tr.MAX_TIMES + 1))
+    assert tr.MAX_STEP_SIZES == 200 and tr.MIN_POINTS_PER_PERIOD == 4
+    knots = History.sampled(np.cumsum(np.arange(1, 203) * 1e-4), np.zeros(202))
+    with pytest.raises(RotortrainError, match="more than 200 distinct step sizes"):
+        fem.transient(pair(1.0, a_extra="grounded = true"), {"b": knots}, ["s"],
+                      np.linspace(0.0, 2.1, 3), fmax=0.1)
+    f = 10.0
+    ok = np.linspace(0.0, 1.0, 41)                     # step 1/40 = 1 / (4 f)
+    assert tr.check_resolution(ok, [0.0, f]) == f
+    with pytest.raises(RotortrainError, match="cannot resolve mode 2"):
+        tr.check_resolution(np.linspace(0.0, 1.0, 40), [0.0, f])
+
+
+def test_dense_limit_and_a_lost_pole_are_refused(monkeypatch):
+    """Above 500 reduced coordinates the FEM transient refuses; a TMM pole sum that misses a
+    pole differs from tmm.transfer at the test points and is refused."""
+    import importlib
+
+    tt = importlib.import_module("rotortrain.tmm.transient")   # the module, not the function
+
+    disks = "\n".join(f'[[disk]]\nid = "d{i}"\ninertia = 1.0' for i in range(501))
+    shafts = "\n".join(f'[[shaft]]\nid = "s{i}"\nbetween = ["d{i}", "d{i + 1}"]\n'
+                       f'stiffness = 1.0' for i in range(500))
+    chain = loads(f'schema = 1\nname = "chain501"\n{disks}\n{shafts}\n')
+    with pytest.raises(RotortrainError, match="above the transient limit of 500"):
+        fem.transient(chain, {"d0": 1.0}, ["s0"], np.linspace(0, 1, 11), fmax=0.1)
+    real = tt.poles_of
+    monkeypatch.setattr(tt, "poles_of", lambda listing: (real(listing)[0][1:],
+                                                         real(listing)[1]))
+    with pytest.raises(RotortrainError, match="modal sum differs from tmm.transfer"):
+        tmm.transient(pair(), {"a": 1.0}, ["s"], np.linspace(0, 1, 101))

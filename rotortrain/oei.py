@@ -6,7 +6,7 @@ Both engines drive the rotors in a steady state; the rotors absorb the power thr
 damper to ground on each hub (H1, H2), the linearised rotor aerodynamic torque. At t = T0 one
 engine's torque falls to zero (a step, or a linear ramp of RAMP_S); the interconnect (cross
 shaft) torque history, its peak and its new steady value are computed by the transient of
-``rotortrain.common.time_response`` (FEM by default; the TMM gives the same to 1e-6).
+``rotortrain.common.time_response`` (the default back-end; the other gives the same to 1e-6).
 
 Assumptions (NOT in the seed; the seed gives inertias and stiffnesses only):
 
@@ -23,18 +23,18 @@ Assumptions (NOT in the seed; the seed gives inertias and stiffnesses only):
 """
 from __future__ import annotations
 
-import math
 
 import numpy as np
 
 import rotortrain
-from rotortrain.backends import get
+from rotortrain.backends import DEFAULT, get
+from rotortrain.common.blade import rpm_to_rad_s
 from rotortrain.common.edit import replace_element
 from rotortrain.common.time_response import History
 
 RPM = 565.0
 ENGINE_POWER_W = 1156e3
-OMEGA = RPM * 2.0 * math.pi / 60.0
+OMEGA = rpm_to_rad_s(RPM)
 Q = ENGINE_POWER_W / OMEGA                     # N m per engine, referred to the rotor shaft
 HUB_DAMPER = 2.0 * Q / OMEGA                   # N m s / rad on each hub
 T0 = 0.1                                       # s: the failure
@@ -54,7 +54,7 @@ def damped_model(name, damper=HUB_DAMPER):
     return model
 
 
-def run(name, event, solver="fem", time_s=TIME):
+def run(name, event, solver=DEFAULT, time_s=TIME):
     """TimeResponse of one case: event 'step' | 'ramp' (RAMP_S) at T0."""
     engines, failing, shafts = CASES[name]
     model = damped_model(name)
@@ -64,7 +64,7 @@ def run(name, event, solver="fem", time_s=TIME):
                                  steady=steady, rpm=RPM)
 
 
-def table(solver="fem"):
+def table(solver=DEFAULT):
     """Rows {model, event, shaft, before, peak, peak_time, after, amplification} for every
     case (N m; after: the new steady state; peak: the extreme of the history in the
     direction of the change, i.e. the farthest overshoot of the new steady value; peak_time:

@@ -23,7 +23,6 @@ Assumptions (NOT in the seed; the seed gives inertias and stiffnesses only):
 """
 from __future__ import annotations
 
-
 import numpy as np
 
 import rotortrain

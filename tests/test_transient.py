@@ -307,3 +307,20 @@ def test_dense_limit_and_a_lost_pole_are_refused(monkeypatch):
                                                          real(listing)[1]))
     with pytest.raises(RotortrainError, match="modal sum differs from tmm.transfer"):
         tmm.transient(pair(), {"a": 1.0}, ["s"], np.linspace(0, 1, 101))
+
+
+def test_one_engine_inoperative_steady_values_are_the_static_torque_split():
+    """rotortrain/oei.py (make reproduce): with equal hub dampers each rotor absorbs half the
+    live power, so configuration 2's interconnect goes from 0 to Q/2 and configuration 1's
+    cross shafts from Q to Q/2 (torque balance); both back-ends give the same histories."""
+    from rotortrain import oei
+
+    t = np.linspace(0.0, 1.0, 1001)
+    c2 = oei.run("xv15_config2", "step", time_s=t)
+    c1 = oei.run("xv15_config1", "ramp", time_s=t)
+    assert abs(c2["KCG1"][0]) < 1e-9 * oei.Q
+    assert c2.final[0] == pytest.approx(oei.Q / 2, rel=1e-9)
+    assert c1["KCG1"][0] == pytest.approx(-oei.Q, rel=1e-9)
+    assert c1.final == pytest.approx([-oei.Q / 2] * 2, rel=1e-9)
+    other = oei.run("xv15_config2", "step", solver="tmm", time_s=t)
+    assert np.max(np.abs(other.values - c2.values)) < 1e-6 * oei.Q

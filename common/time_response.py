@@ -190,9 +190,9 @@ def _as_history(target, value, time_s, notes):
 
 def histories(model, torque, time_s):
     """(loads, [History], notes): the loads of ``torque`` — {ID: number | History | callable |
-    (times, values)} or a list of (ID, History) pairs (several on one id add) — on the disks
-    of ``model`` (disks, ROTOR.lag, ROTOR.bladeK: ``common.response.loads``); notes for
-    diagnostics."""
+    (times, values)} or a list of (ID, History) pairs (several on one id add), each on a
+    disk of ``model`` or its blades (ROTOR.lag, ROTOR.bladeK: ``common.response.loads``);
+    notes for diagnostics."""
     items = list(torque.items()) if isinstance(torque, dict) else list(torque or ())
     merged, notes = {}, []
     for target, value in items:
@@ -308,7 +308,7 @@ def finish(spec, model, solver, rpm, moved, coefficients, diagnostics) -> TimeRe
                         final=final, diagnostics=diag)
 
 
-def check_resolution(time_s, frequencies_hz, fmax=None, solver=""):
+def check_resolution(time_s, frequencies_hz, fmax=None):
     """Refuse a grid whose largest step samples the highest mode asked for (every mode of
     ``frequencies_hz``, or those <= fmax Hz) fewer than MIN_POINTS_PER_PERIOD times a
     period; returns that mode's frequency (Hz, 0 if none)."""
@@ -333,11 +333,12 @@ def check_resolution(time_s, frequencies_hz, fmax=None, solver=""):
 
 def march(time_s, hist, propagator, observe, x0):
     """The states' march over the piecewise-linear inputs ``hist`` [loads], exact between the
-    knots and grid points: for each interval [a, b] (grid times and knots in (0, T] merged)
+    knots and grid points: for each interval [a, b] (0, the grid times and the knots in
+    (0, T] merged)
     x <- step(x, u(a+), u(b-)) with ``step = propagator(b - a)`` (one per distinct size,
     sizes equal to 1e-10 relative share one); ``observe(x, u)`` -> outputs [m] at each grid
     time t (u = u(t+)). Returns (values [t, m] real, number of distinct step sizes)."""
-    knots = {float(k) for h in hist for k in h.t if time_s[0] < k <= time_s[-1]}
+    knots = {float(k) for h in hist for k in h.t if 0.0 < k <= time_s[-1]}
     points = np.union1d(time_s, np.fromiter(knots, dtype=float, count=len(knots)))
     points = np.union1d(points, [0.0])
     is_out = np.isin(points, time_s)

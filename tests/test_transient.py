@@ -324,3 +324,13 @@ def test_one_engine_inoperative_steady_values_are_the_static_torque_split():
     assert c1.final == pytest.approx([-oei.Q / 2] * 2, rel=1e-9)
     other = oei.run("xv15_config2", "step", solver="tmm", time_s=t)
     assert np.max(np.abs(other.values - c2.values)) < 1e-6 * oei.Q
+
+
+def test_a_grid_that_starts_later_keeps_the_earlier_knots():
+    """The march starts at t = 0 whatever the first output time: a step at 0.05 s seen on a
+    grid from 0.2 s equals the same step on a grid from 0."""
+    model = pair(3.0, a_extra="grounded = true")
+    full = fem.transient(model, {"b": History.step(2.0, 0.05)}, ["s"], np.linspace(0, 1, 201))
+    late = fem.transient(model, {"b": History.step(2.0, 0.05)}, ["s"],
+                         np.linspace(0.2, 1, 161))
+    assert np.max(np.abs(full["s"][40:] - late["s"])) < 1e-12

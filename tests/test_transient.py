@@ -174,7 +174,7 @@ stiffness = 250.0
 """)
     from scipy.integrate import simpson
 
-    t = np.linspace(0.0, 2.0, 8001)
+    t = np.linspace(0.0, 2.0, 2001)
     r = fem.transient(model, {"a": History.ramp(3.0, 0.05, 0.1)}, ["a", "b", "c"], t,
                       speeds=True)
     va, vb, vc = r["a.speed"], r["b.speed"], r["c.speed"]
@@ -183,7 +183,7 @@ stiffness = 250.0
     ke = 0.5 * (1.5 * va ** 2 + 0.8 * vb ** 2 + 2.2 * vc ** 2)[-1]
     pe = 0.5 * (400.0 * (r["b"] - r["a"]) ** 2 + 250.0 * (r["c"] - r["b"]) ** 2)[-1]
     lost = simpson(0.7 * vb ** 2 + 1.1 * (vb - va) ** 2, x=t)
-    assert ke + pe + lost == pytest.approx(work, rel=1e-6)
+    assert ke + pe + lost == pytest.approx(work, rel=1e-9)        # measured 2.7e-12
 
 
 def test_torque_syntax():

@@ -334,3 +334,17 @@ def test_a_grid_that_starts_later_keeps_the_earlier_knots():
     late = fem.transient(model, {"b": History.step(2.0, 0.05)}, ["s"],
                          np.linspace(0.2, 1, 161))
     assert np.max(np.abs(full["s"][40:] - late["s"])) < 1e-12
+
+
+def test_flexible_blades_fem_converges_to_the_tmm():
+    """Flexible blades: the TMM superposes the modes tmm.modes lists (its check against
+    tmm.transfer bounds what the others carry); the FEM with 16 elements per blade agrees to
+    1e-6 (measured 1.3e-7; 8 elements 8.5e-7, 32 elements 1e-8)."""
+    model = rotortrain.load("xv15_config2_table7")
+    t = np.linspace(0.0, 0.2, 201)
+    args = (model, {"E1": History.step(100.0, 0.0)}, ["KCG1", "H1"], t)
+    b = tmm.transient(*args, rpm=565.0, blades="flexible", fmax=300.0)
+    a = fem.transient(*args, rpm=565.0, blades="flexible", elements=16, fmax=300.0)
+    scale = np.max(np.abs(a.values), axis=0)
+    assert np.max(np.abs(a.values - b.values) / scale) < 1e-6
+    assert b.diagnostics["residue_check"] < 1e-7

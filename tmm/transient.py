@@ -16,7 +16,9 @@ Each term is then a first-order system dz/dt = p z + u whose first-order-hold st
 z <- e^{ph} z + h phi_1(ph) u(t+) + h phi_2(ph) (u(t + h -) - u(t+)), phi_1(x) =
 (e^x - 1) / x, phi_2(x) = (e^x - 1 - x) / x^2; the rigid part integrates u once and twice.
 
-Shafts with inertia have infinitely many poles: not built (refused).
+Shafts with inertia have infinitely many poles: not built (refused; each omitted pole
+would ring after a step, which no static correction removes). Flexible blades: the modes
+``tmm.modes`` lists, the rest bounded by the same check (refused above CHECK_TOL).
 """
 from __future__ import annotations
 

@@ -100,7 +100,8 @@ def residues(H, poles, radii, points=CONTOUR_POINTS):
 def transient(model, torque, measure, time_s, steady=None, rpm=0.0, rotor=None,
               blades="rigid", speeds=False, fmax=None, steps=None) -> tr.TimeResponse:
     """Transient response by the TMM (its own modes, residues of its own transfer functions);
-    arguments as ``rotortrain.fem.transient`` (steps: flexible blades, not built here)."""
+    arguments as ``rotortrain.fem.transient``; steps: Magnus steps per flexible blade (as
+    ``tmm.modes``)."""
     spec = tr.prepare(model, torque, measure, time_s, steady, speeds)
     if any(s.inertia > 0.0 for s in model.shafts):
         raise RotortrainError("transients of shafts with inertia are not built (their TMM "
@@ -119,7 +120,7 @@ def transient(model, torque, measure, time_s, steady=None, rpm=0.0, rotor=None,
         out[:, is_speed, :] *= s[:, None, None]
         return out
 
-    listing = modes(model, rpm=rpm, rotor=rotor, blades=blades)
+    listing = modes(model, rpm=rpm, rotor=rotor, blades=blades, steps=steps)
     top = tr.check_resolution(spec.time_s, np.abs(np.asarray(listing.s).imag) / (2 * np.pi),
                               fmax)
     poles, has_zero = poles_of(listing)

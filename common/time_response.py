@@ -272,6 +272,24 @@ def prepare(model, torque, measure, time_s, steady=None, speeds=False) -> Spec:
                 {k: float(v) for k, v in steady.items()})
 
 
+def transfer_matrix(transfer, spec):
+    """H(s) -> [len(s), m, l]: the transfer functions from each load of ``spec`` (unit
+    amplitude) to each measured quantity, from a back-end's ``transfer(excite, measure, s)``
+    (angles and torques; a speed's is s times its angle's)."""
+    ids = [p.id for p in spec.probes]
+    where = {p.id: i for i, p in enumerate(spec.probes)}
+    rows = [where[p.id] for p, _ in spec.outputs]
+    is_speed = np.array([what == "speed" for _, what in spec.outputs])
+
+    def H(s):
+        s = np.atleast_1d(np.asarray(s, dtype=complex))
+        cols = [transfer({ld.target: 1.0}, ids, s) for ld in spec.loads]
+        out = np.stack(cols, axis=-1)[:, rows, :]
+        out[:, is_speed, :] *= s[:, None, None]
+        return out
+    return H
+
+
 def _settled(coefficients, t_end):
     """(coefficients, drifts [m]): rows whose growing part (A_-1 t + A_-2 t^2 over the grid)
     is below 1e-9 of their constant part set to exactly constant; ``drifts`` the others."""
@@ -380,6 +398,21 @@ def laurent_at_zero(transfer, radius, points=LAURENT_POINTS):
     return tuple(np.mean(H * (s ** (-k)).reshape(shape), axis=0) for k in (-3, -2, -1, 0))
 
 
+def steady_coefficients(H, poles, has_zero, what):
+    """(A_-3, A_-2, A_-1, A_0) [m, l] of ``H`` at s = 0: H(0) where s = 0 is no pole; else
+    the contour |s| = half the smallest nonzero pole's modulus (``laurent_at_zero``), a pole
+    of order 3 or more refused (``check_laurent``)."""
+    if not has_zero:
+        a0 = H(np.zeros(1))[0]
+        z = np.zeros_like(a0)
+        return z, z, z, a0
+    moduli = np.abs(np.asarray(poles))
+    moduli = moduli[moduli > 0.0]
+    coefficients = laurent_at_zero(H, 0.5 * (float(np.min(moduli)) if moduli.size else 1.0))
+    check_laurent(coefficients, what)
+    return coefficients
+
+
 def steady_polynomial(coefficients, values, time_s):
     """The steady state Res_{s=0} H(s) e^{st} / s under constant torques ``values`` [l]:
     from (A_-3, A_-2, A_-1, A_0) [m, l] the history [t, m] = (A_0 + A_-1 t + A_-2 t^2 / 2) u
@@ -435,11 +468,6 @@ class TimeResponse:
             return self.values[:, self.measured.index(measured_id)]
         except ValueError:
             raise KeyError(measured_id) from None
-
-    def peak(self, measured_id) -> float:
-        """The value of largest magnitude of one measured id over the grid."""
-        v = self[measured_id]
-        return float(v[int(np.argmax(np.abs(v)))])
 
     def to_dict(self) -> dict:
         """The JSON of ``rotortrain transient --json``."""

@@ -1,8 +1,10 @@
 """FEM transients (issue 15 item 3): the exact discretisation of the LTI state space of the
-reduced M, C, K of ``fem.modes`` (``fem.modes.reduced_matrices``).
+reduced M, C, K of ``fem.modes`` (through the forced response's assembly,
+fem/response_system.py: the same loads and probes as ``fem.response``).
 
 State x = [q, dq/dt] (reduced coordinates, eq. 7b-7c / 8), dx/dt = A x + B_s u(t) with
-A = [[0, I], [-M^-1 K, -M^-1 C]] and B_s = [0; M^-1 E^T b] (b: the disks the torques act on).
+A = [[0, I], [-M^-1 K, -M^-1 C]] and B_s = [0; M^-1 E^T f] (f: the loads' generalised
+forces on the physical coordinates, one column per load).
 Between two knots of the piecewise-linear input u (first-order hold), over a step h:
 
     x(t + h) = Phi x(t) + G0 u(t+) + G1 (u(t + h -) - u(t+)),
@@ -12,7 +14,8 @@ d tau, all three read off ONE matrix exponential (scipy.linalg.expm) of the augm
 [[A h, B_s h, 0], [0, 0, I], [0, 0, 0]] per distinct step size: exact for that input at any
 step (no integrator tolerance), rigid-body motion included (the exponential of its nilpotent
 block is a polynomial). The steady state under constant torques is the Laurent polynomial at
-s = 0 of H(s) = (C_q + s C_v)(s^2 M + s C + K)^-1 E^T b (common.time_response).
+s = 0 of the transfer functions of ``fem.transfer`` (the same system at complex s;
+common.time_response).
 """
 from __future__ import annotations
 
@@ -24,6 +27,7 @@ from rotortrain.common import time_response as tr
 
 from .beam import DEFAULT_ELEMENTS
 from .modes import modes
+from .response import transfer
 from .response_system import load_vector, probe_rows, system as response_system
 
 MAX_TRANSIENT_DOF = 500        # reduced coordinates (state size 2 x that; dense expm)
@@ -87,33 +91,6 @@ def propagators(A, Bs):
     return propagator
 
 
-def transfer_function(M, C, K, B, Cq, Cv, Ca):
-    """H(s) [len(s), m, l] = (Cq + s Cv + s^2 Ca)(s^2 M + s C + K)^-1 B at complex s (1/s)."""
-    def H(s):
-        s = np.atleast_1d(np.asarray(s, dtype=complex))
-        out = np.empty((s.size, Cq.shape[0], B.shape[1]), dtype=complex)
-        for i, si in enumerate(s):
-            out[i] = (Cq + si * Cv + si * si * Ca) @ np.linalg.solve(si * si * M + si * C + K,
-                                                                     B)
-        return out
-    return H
-
-
-def laurent(model, H, poles, has_zero):
-    """(A_-3, A_-2, A_-1, A_0) [m, l] of H at s = 0: H(0) without a pole there; else the
-    contour |s| = half the smallest nonzero pole's modulus (common.time_response)."""
-    if not has_zero:
-        a0 = H(np.zeros(1))[0]
-        z = np.zeros_like(a0)
-        return z, z, z, a0
-    moduli = np.abs(poles)
-    moduli = moduli[moduli > 0.0]
-    radius = 0.5 * (float(np.min(moduli)) if moduli.size else 1.0)
-    coefficients = tr.laurent_at_zero(H, radius)
-    tr.check_laurent(coefficients, f"model {model.name!r}")
-    return coefficients
-
-
 def transient(model, torque, measure, time_s, steady=None, rpm=0.0, rotor=None,
               blades="rigid", speeds=False, fmax=None, method="mcs",
               elements=DEFAULT_ELEMENTS, shaft_elements=None) -> tr.TimeResponse:
@@ -136,8 +113,10 @@ def transient(model, torque, measure, time_s, steady=None, rpm=0.0, rotor=None,
     top = tr.check_resolution(spec.time_s, np.abs(poles.imag) / (2.0 * np.pi), fmax)
     has_zero = bool(np.any(listing.rigid_body) or np.any(poles == 0))
     A, Bs = _state_space(M, C, K, B)
-    H = transfer_function(M, C, K, B, Cq, Cv, Ca)
-    coefficients = laurent(model, H, poles, has_zero)
+    H = tr.transfer_matrix(lambda excite, ids, s: transfer(
+        model, excite, ids, s, rpm=rpm, rotor=rotor, blades=blades, method=method,
+        elements=elements, shaft_elements=shaft_elements), spec)
+    coefficients = tr.steady_coefficients(H, poles, has_zero, f"model {model.name!r}")
     n = M.shape[0]
     Cx = np.hstack([Cq, Cv]) + Ca @ A[n:]              # acceleration = A[n:] x + Bs[n:] u
     Du = Ca @ Bs[n:]

@@ -104,21 +104,11 @@ def transient(model, torque, measure, time_s, steady=None, rpm=0.0, rotor=None,
     ``tmm.modes``)."""
     spec = tr.prepare(model, torque, measure, time_s, steady, speeds)
     if any(s.inertia > 0.0 for s in model.shafts):
-        raise RotortrainError("transients of shafts with inertia are not built (their TMM "
-                              "has infinitely many modes to superpose): give the shafts "
-                              "inertia = 0 or lump it on the disks")
-    ids = [p.id for p in spec.probes]
-    where = {p.id: i for i, p in enumerate(spec.probes)}
-    rows = [where[p.id] for p, _ in spec.outputs]
-    is_speed = np.array([what == "speed" for _, what in spec.outputs])
-
-    def H(s):
-        s = np.atleast_1d(np.asarray(s, dtype=complex))
-        cols = [transfer(model, {ld.target: 1.0}, ids, s, rpm=rpm, rotor=rotor,
-                         blades=blades, steps=steps) for ld in spec.loads]
-        out = np.stack(cols, axis=-1)[:, rows, :]           # [S, m, l]
-        out[:, is_speed, :] *= s[:, None, None]
-        return out
+        raise RotortrainError("TMM transients of shafts with inertia are not built (they "
+                              "have infinitely many modes to superpose): use the FEM "
+                              "(--solver fem, meshed by --shaft-elements)")
+    H = tr.transfer_matrix(lambda excite, ids, s: transfer(
+        model, excite, ids, s, rpm=rpm, rotor=rotor, blades=blades, steps=steps), spec)
 
     listing = modes(model, rpm=rpm, rotor=rotor, blades=blades, steps=steps)
     top = tr.check_resolution(spec.time_s, np.abs(np.asarray(listing.s).imag) / (2 * np.pi),
@@ -126,15 +116,7 @@ def transient(model, torque, measure, time_s, steady=None, rpm=0.0, rotor=None,
     poles, has_zero = poles_of(listing)
     radii = _radii(poles, has_zero)
     R = residues(H, poles, radii)                              # [K, m, l]
-    if has_zero:
-        moduli = np.abs(poles)
-        coefficients = tr.laurent_at_zero(H, 0.5 * float(np.min(moduli)) if moduli.size
-                                          else 1.0)
-        tr.check_laurent(coefficients, f"model {model.name!r}")
-    else:
-        a0 = H(np.zeros(1))[0]
-        z = np.zeros_like(a0)
-        coefficients = (z, z, z, a0)
+    coefficients = tr.steady_coefficients(H, poles, has_zero, f"model {model.name!r}")
     check = _check_sum(H, poles, R, coefficients)
     a2, a1 = np.real(coefficients[1]), np.real(coefficients[2])
     L = len(spec.loads)

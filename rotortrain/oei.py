@@ -88,6 +88,12 @@ def table(solver=DEFAULT):
     return rows
 
 
+def _q(value) -> str:
+    """A torque in units of Q, 3 decimals, signed, never '-0.000'."""
+    x = round(value / Q, 3)
+    return f"{(x if x != 0 else 0.0):+.3f} Q"
+
+
 def markdown(rows) -> str:
     """The table as Markdown (torques in N m and in units of Q)."""
     lines = [f"One engine inoperative at {RPM:g} rpm: interconnect torque (N m, and / Q with "
@@ -98,8 +104,8 @@ def markdown(rows) -> str:
              "| amplification of the change |", "|---|---|---|---|---|---|---|---|"]
     for r in rows:
         lines.append(f"| {r['model']} | {r['event']} | {r['shaft']} | {r['before']:.4g} "
-                     f"({r['before'] / Q:+.3f} Q) | {r['peak']:.4g} ({r['peak'] / Q:+.3f} Q) | "
-                     f"{r['peak_time']:.3f} | {r['after']:.4g} ({r['after'] / Q:+.3f} Q) | "
+                     f"({_q(r['before'])}) | {r['peak']:.4g} ({_q(r['peak'])}) | "
+                     f"{r['peak_time']:.3f} | {r['after']:.4g} ({_q(r['after'])}) | "
                      f"{r['amplification']:.3f} |")
     return "\n".join(lines) + "\n"
 
@@ -153,13 +159,13 @@ def finding(rows) -> str:
     c1s, c2s, c2r = pick("xv15_config1", "step"), pick("xv15_config2", "step"), \
         pick("xv15_config2", "ramp")
     c1r = pick("xv15_config1", "ramp")
-    return (f"configuration 2's interconnect KCG1 goes from {c2s['before'] / Q:+.3f} Q to a "
-            f"new steady {c2s['after'] / Q:+.3f} Q (half the live engine's torque carried to "
-            f"the dead side), peaking at {c2s['peak'] / Q:+.3f} Q {c2s['peak_time'] * 1e3:.0f}"
+    return (f"configuration 2's interconnect KCG1 goes from {_q(c2s['before'])} to a "
+            f"new steady {_q(c2s['after'])} (half the live engine's torque carried to "
+            f"the dead side), peaking at {_q(c2s['peak'])} {c2s['peak_time'] * 1e3:.0f}"
             f" ms after a step (amplification {c2s['amplification']:.2f}; "
             f"{c2r['amplification']:.2f} with a {RAMP_S * 1e3:g} ms ramp); configuration 1's "
-            f"cross shaft KCG1 falls from {c1s['before'] / Q:+.3f} Q to "
-            f"{c1s['after'] / Q:+.3f} Q, overshooting to {c1s['peak'] / Q:+.3f} Q "
+            f"cross shaft KCG1 falls from {_q(c1s['before'])} to "
+            f"{_q(c1s['after'])}, overshooting to {_q(c1s['peak'])} "
             f"(amplification {c1s['amplification']:.2f}; {c1r['amplification']:.2f} with the "
             "ramp)")
 

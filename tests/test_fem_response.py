@@ -238,7 +238,8 @@ def test_resonance_flag_on_an_undamped_model():
 
 def test_dense_and_sparse_assemblies_and_both_methods_agree(monkeypatch):
     """The cached fem.modes assembly (dense) and the sparse one (MCS: T^T M T; RCS: the
-    Lagrange saddle point), on a geared tree and a damped rotor model at speed."""
+    Lagrange saddle point; each by the banded LU and by SuperLU), on a geared tree and a
+    damped rotor model at speed."""
     cases = [(rotortrain.load("wang_xia_2022"), {"d1": 1.0}, ["d3", "d10", "s2"], {}),
              (damped(rotortrain.load("xv15_config1")), {"r1.blade2": 1.0, "E": 0.5},
               ["H1", "H2", "KE", "KCG2"], {"rpm": 458.0, "rotor": "blades"})]
@@ -249,11 +250,29 @@ def test_dense_and_sparse_assemblies_and_both_methods_agree(monkeypatch):
         rcs = fem.response(model, ex, me, f, method="rcs", **kw)
         assert rel(rcs.values, ref.values) < 1e-10
         monkeypatch.setattr(response_system, "DENSE_MAX", 0)
-        for method in ("mcs", "rcs"):
-            sparse = fem.response(model, ex, me, f, method=method, **kw)
-            assert sparse.diagnostics["assembly"] == "sparse"
-            assert rel(sparse.values, ref.values) < 1e-10
-        monkeypatch.setattr(response_system, "DENSE_MAX", 400)
+        for band_max, lu in ((8, "banded LU"), (-1, "SuperLU")):
+            monkeypatch.setattr(sys.modules["rotortrain.fem.response"], "BAND_MAX", band_max)
+            for method in ("mcs", "rcs"):
+                sparse = fem.response(model, ex, me, f, method=method, **kw)
+                assert sparse.diagnostics["assembly"] == "sparse"
+                assert lu in sparse.diagnostics["solve"]
+                assert rel(sparse.values, ref.values) < 1e-10
+        monkeypatch.undo()
+
+
+def test_flexible_blades_dense_and_sparse_agree_with_extended_precision(monkeypatch):
+    """Flexible blades (24 elements, 103 coordinates): the sparse assembly + SuperLU (the
+    default above DENSE_MAX) and the dense fem.modes matrices + LAPACK LU agree (measured
+    1.3e-11; against a 40-digit mpmath solve of the same matrices both are within 1.3e-11)."""
+    model = rotortrain.load("xv15_config1_table7")
+    f = np.array([3.3, 17.0, 41.0])
+    kw = dict(blades="flexible", elements=24)
+    sparse = fem.response(model, {"r1.lag": 1.0}, ["H1", "KE"], f, **kw)
+    assert sparse.diagnostics["assembly"] == "sparse"
+    monkeypatch.setattr(response_system, "DENSE_MAX", 10 ** 6)
+    dense = fem.response(model, {"r1.lag": 1.0}, ["H1", "KE"], f, **kw)
+    assert dense.diagnostics["assembly"] == "dense"
+    assert rel(sparse.values, dense.values) < 1e-10
 
 
 def test_representations_agree_on_the_drive_train():
@@ -300,3 +319,87 @@ def test_bad_input_is_refused():
         fem.response(m, {"a": 1.0}, ["zz"], [1.0])
     with pytest.raises(RotortrainError, match="rigid-body pole"):
         fem.transfer(m, {"a": 1.0}, ["a"], [0.0])
+
+
+def test_large_chain_sparse_path_against_a_dense_reference():
+    """A damped 600-disk chain (above DENSE_MAX: the sparse assembly and banded LU) against
+    numpy's dense solve of (s^2 M + s C + K) assembled here from the elements."""
+    model, J, k = chain(600, disk_c=3.0, shaft_c=2.0)
+    n = 600
+    c_d = np.array([d.damping for d in model.disks])
+    K = np.zeros((n, n))
+    for i, kk in enumerate(k):
+        K[i:i + 2, i:i + 2] += kk * np.array([[1.0, -1.0], [-1.0, 1.0]])
+    C = np.zeros((n, n))
+    for i in range(n - 1):
+        C[i:i + 2, i:i + 2] += 2.0 * np.array([[1.0, -1.0], [-1.0, 1.0]])
+    C += np.diag(c_d)
+    f = np.array([0.3, 7.0, 55.0, 140.0])       # (a random chain localises waves: probes
+    r = fem.response(model, {"c10": 1.0}, ["c0", "c10", "c40", "k30"], f)   # near the load)
+    assert r.diagnostics["assembly"] == "sparse" and "banded" in r.diagnostics["solve"]
+    F = np.zeros(n)
+    F[10] = 1.0
+    for i, fi in enumerate(f):
+        s = 2j * math.pi * fi
+        X = np.linalg.solve(s * s * np.diag(J) + s * C + K, F)
+        want = [X[0], X[10], X[40], (k[30] + 2.0 * s) * (X[31] - X[30])]
+        assert np.max(np.abs(r.values[i] - want) / np.abs(want)) < 1e-9
+
+
+def test_fem_frequencies_jacobi_path_with_a_sparse_factor():
+    """fem.frequencies of a lumped model above fem.lumped.SPARSE_MIN coordinates whose data
+    send it to the Jacobi SVD (a shaft meshed into 300 stiff elements) crashed on its sparse
+    factor (the response's resonance check reached it on xv15_config1_interconnect); now
+    it answers, and equals the TMM's frequencies of the same lumped mesh."""
+    from rotortrain.fem import distributed, fast
+
+    fine = distributed.meshed(rotortrain.load("xv15_config1_interconnect"), 300)
+    got = fem.frequencies(fine, fmax=40.0)
+    assert fast.path(fine) == "dense-jacobi"
+    want = rotortrain.tmm.frequencies(fine, fmax=40.0)        # the same lumped mesh
+    assert len(got) == len(want) == 5 and np.allclose(got[1:], want[1:], rtol=1e-10)
+
+
+def test_resonance_flag_on_a_large_tree_by_the_eigenvalue_count():
+    """Above DENSE_MAX the flag comes from Sylvester's inertia of K - w^2 M (fem._tree_ldl):
+    grid points at natural frequencies of a 500-disk chain (fem.frequencies, dqds) are
+    flagged, points 1e-6 away are not."""
+    model, J, k = chain(500)
+    fn = fem.frequencies(model)[[1, 7, 300]]
+    f = np.sort(np.concatenate([fn, fn * (1 + 1e-6)]))
+    r = fem.response(model, {"c0": 1.0}, ["c3"], f)
+    assert r.resonant.tolist() == [True, False] * 3
+    assert np.all(np.isfinite(r.values[1::2]))
+
+
+def test_resonance_flag_with_gyroscopic_terms():
+    """'mbc' at speed, no dampers: the natural frequencies are the imaginary roots of the
+    gyroscopic pencil (fem.modes' certified first-order roots); grid points on them are
+    flagged, the rest solved."""
+    model = rotortrain.load("xv15_config1")
+    res = fem.modes(model, rpm=565.0, rotor="mbc", fmax=20.0)
+    fn = np.abs(np.asarray(res.s).imag)[~np.asarray(res.rigid_body)] / TWO_PI
+    f = np.sort(np.concatenate([fn[:3], [0.5 * fn[0]]]))
+    r = fem.response(model, {"E": 1.0}, ["H1"], f, rpm=565.0, rotor="mbc")
+    assert r.resonant.tolist() == [False, True, True, True]
+    assert np.isfinite(r.values[0, 0])
+
+
+def test_rigid_blade_tip_couple_is_the_stiff_limit_of_the_flexible_blade():
+    """A rigid blade's tip section turns by psi - xi (xi positive lagging, eq. 35), a
+    flexible one's by psi + V'(tip): a hinged flexible blade made stiff (EI x 1e2, x 1e4)
+    answers ROTOR.lag like the rigid blade of the same sections, the difference falling as
+    1 / EI (measured 2.0e-2, 2.0e-4; the opposite sign would differ by O(1))."""
+    model = rotortrain.load("leadlag_validation")
+    r = model.rotors[0]
+    f = np.linspace(0.5, 20.0, 7)
+    err = []
+    for scale in (1e2, 1e4):
+        segs = tuple(dataclasses.replace(s, lag_stiffness=s.lag_stiffness * scale)
+                     for s in r.segments)
+        m = replace_element(model, r.id, root="hinged", lag_spring=2.0e5, segments=segs)
+        a = fem.response(m, {"r1.lag": 1.0}, ["engine", "hub", "mast"], f)
+        b = fem.response(m, {"r1.lag": 1.0}, ["engine", "hub", "mast"], f, blades="flexible",
+                         elements=24)
+        err.append(rel(a.values, b.values))
+    assert err[1] < 1e-3 and 50.0 < err[0] / err[1] < 200.0

@@ -435,7 +435,7 @@ def test_bad_input_is_refused():
     with pytest.raises(RotortrainError, match="gyroscopic"):
         tmm.response(load_bundled("xv15_config2"), "H1", "H1", [1.0], rpm=458.0,
                      rotor="mbc", modal_damping=0.02)
-    with pytest.raises(RotortrainError, match="damping ratio"):
+    with pytest.raises(RotortrainError, match="damping ratio 0"):
         tmm.response(load_bundled("xv15_config2"), "H1", "H1", [1.0], modal_damping=-1.0)
     with pytest.raises(RotortrainError, match="finite"):
         tmm.transfer(model, "a", "a", [complex(math.inf, 0.0)])
@@ -540,3 +540,22 @@ def test_fem_equals_tmm_rigid_blade_tip_couples():
     a = tmm.response(model, {"r1.lag": 1e3}, model.disk_ids, F_GRID[:4])
     b = fem.response(model, {"r1.lag": 1e3}, model.disk_ids, F_GRID[:4])
     assert rel(a.values, b.values) < 1e-9
+
+
+def test_resonance_flags_of_every_kind():
+    """Undamped natural frequencies on the grid: a shaft with inertia's (the count carries its
+    J0), an 'mbc' cyclic pair's at speed (its own roots) and a flexible-blade model's; the
+    points next to them (1e-6 relative away) are not flagged."""
+    inter = load_bundled("xv15_config1_interconnect")
+    xv = load_bundled("xv15_config2")
+    flex = load_bundled("leadlag_validation")
+    cases = [(inter, {}, tmm.modes(inter, count=12)),
+             (xv, {"rpm": 458.0, "rotor": "mbc"}, tmm.modes(xv, rpm=458.0, rotor="mbc")),
+             (flex, {"blades": "flexible"}, tmm.modes(flex, blades="flexible", count=6))]
+    for model, kw, res in cases:
+        fn = np.sort(np.abs(res.s.imag) / (2 * np.pi))
+        fn = fn[fn > 0]
+        fn = fn[np.concatenate([[True], np.diff(fn) > 1e-6 * fn[1:]])][:8]   # distinct
+        grid = np.sort(np.concatenate([fn, fn * (1 + 1e-6)]))
+        out = tmm.response(model, model.disks[0].id, model.disks[-1].id, grid, **kw)
+        assert list(out.resonant) == [True, False] * len(fn), (model.name, kw)

@@ -25,7 +25,7 @@ from rotortrain.common.numba_cache import njit
 
 from ._compile import DGROUND, DSHAFT
 from ._shape_kernels import back_substitute, eliminate, impedances
-from ._tree_kernels import unpack
+from ._tree_kernels import count_real, unpack
 from ._wave_kernels import field_complex
 
 CHUNKS = 64         # grid chunks of the prange (each allocates its work arrays once)
@@ -89,3 +89,21 @@ def _chunk(ints, flts, s, b, hubs, zh, bh, sel, x_out, tau_out, tp_out, first, s
                     xp = x[tree.parent[i]]
                     tau_out[j, k] = kap * xp / sg
                     tp_out[j, k] = -kap * cu * xp / sg
+
+
+@njit(cache=True, parallel=True, error_model="numpy")
+def counts(ints, flts, lams, out):
+    """out[j] <- the number of eigenvalues of the undamped tree below lams[j] (rad^2/s^2):
+    the Sturm / Wittrick-Williams count of ``_tree_kernels.count_real``, in parallel."""
+    chunks = min(lams.shape[0], CHUNKS)
+    for c in prange(chunks):
+        _count_chunk(ints, flts, lams, out, c, chunks)
+
+
+@inner
+def _count_chunk(ints, flts, lams, out, first, step):
+    tree, _damp = unpack(ints, flts)
+    acc = np.zeros(ints.shape[1])
+    tops = np.zeros(tree.tops.shape[0])
+    for j in range(first, lams.shape[0], step):
+        out[j] = count_real(tree, lams[j], acc, tops)[0]

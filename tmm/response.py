@@ -31,7 +31,7 @@ import numpy as np
 
 from rotortrain.common import RotortrainError
 from rotortrain.common.response import (MAX_FREQUENCIES, FrequencyResponse, check_frequencies,
-                                        loads, probes)
+                                        check_modal_damping, loads, probes)
 from rotortrain.common.results import check_rpm
 
 from ._compile import BLADE, DGROUND, DSHAFT, compile_model
@@ -72,7 +72,7 @@ def response(model, excite, measure, frequencies_hz, rpm=0.0, rotor=None, blades
     if f[0] == 0.0:
         _check_static(model, cm)
     s = 2j * np.pi * f
-    zeta = _check_zeta(modal_damping)
+    zeta = check_modal_damping(modal_damping)
     diag = {"method": "TMM: tree recursion (impedance form) with the excitation as a load "
                       "term, solved at the root, angles back-substituted; one elimination "
                       "per frequency", "rotor": cm.representation}
@@ -85,10 +85,8 @@ def response(model, excite, measure, frequencies_hz, rpm=0.0, rotor=None, blades
         values = plan.solve(s)
     resonant = None
     if (zeta is None or zeta == 0.0) and not _element_damped(model, cm, plan.flexible):
-        resonant, fn = _resonances(model, rpm, rotor, f, blades, steps)
+        resonant = _resonances(model, cm, rpm, rotor, f, plan.flexible, steps)
         diag["undamped"] = True
-        if np.any(resonant):
-            diag["resonance_natural_frequencies_hz"] = fn
     return FrequencyResponse.of(model, "tmm", rpm, loads_, probes_, f, values,
                                 resonant=resonant, diagnostics=diag)
 
@@ -127,16 +125,6 @@ def _check_static(model, cm):
                               "stiffness (lag_spring 0 at rest): no steady state at 0 Hz")
 
 
-def _check_zeta(zeta):
-    if zeta is None:
-        return None
-    if isinstance(zeta, bool) or not isinstance(zeta, (int, float, np.floating)) \
-            or not math.isfinite(zeta) or zeta < 0:
-        raise RotortrainError(f"modal_damping must be a finite damping ratio >= 0 (got "
-                              f"{zeta!r})")
-    return float(zeta)
-
-
 def _element_damped(model, cm, flexible=False):
     if flexible:
         from ._flex_setup import effectively_damped
@@ -165,23 +153,46 @@ def _check_modal(model, cm, flexible):
             "(use --solver fem)")
 
 
-def _resonances(model, rpm, rotor, f, blades="rigid", steps=None):
-    """(resonant [f] bool, natural frequencies Hz near the flagged points) of an undamped
-    model: the grid points within RESONANCE_RTOL of a natural frequency (tmm.modes)."""
-    from .modes import modes
+def _resonances(model, cm, rpm, rotor, f, flexible, steps):
+    """resonant [f] bool of an undamped model: the grid points within RESONANCE_RTOL of a natural frequency. Rigid blades (and
+    shafts with inertia): the tree's Sturm / Wittrick-Williams count differs across the band
+    f (1 -+ RESONANCE_RTOL) (``_response_kernels.counts``, at the grid points and then across
+    the bands of the points next to a jump; no root is searched), the 'mbc'
+    cyclic pairs at speed by their roots; flexible blades: the roots of ``tmm.modes``."""
+    lo = (_TWO_PI * f * (1.0 - RESONANCE_RTOL)) ** 2
+    hi = (_TWO_PI * f * (1.0 + RESONANCE_RTOL)) ** 2
+    fn = np.zeros(0)
+    if flexible:
+        from .modes import modes
 
-    top = float(f[-1]) * (1.0 + 2.0 * RESONANCE_RTOL)
-    fn = np.sort(np.abs(modes(model, rpm=rpm, fmax=top, rotor=rotor, blades=blades,
-                               steps=steps).s.imag) / _TWO_PI)
-    resonant = np.zeros(len(f), bool)
-    near = []
-    if fn.size:
-        j = np.clip(np.searchsorted(fn, f), 1, fn.size) - 1
-        for cand in (j, np.minimum(j + 1, fn.size - 1)):
-            hit = np.abs(f - fn[cand]) <= RESONANCE_RTOL * np.maximum(fn[cand], 0.0)
-            resonant |= hit
-            near += [float(x) for x in fn[cand][hit]]
-    return resonant, sorted(set(near))
+        top = float(f[-1]) * (1.0 + 2.0 * RESONANCE_RTOL)
+        fn = np.abs(modes(model, rpm=rpm, fmax=top, rotor=rotor, blades="flexible",
+                          steps=steps).s.imag) / _TWO_PI
+        resonant = np.zeros(len(f), bool)
+    else:
+        from . import _response_kernels
+
+        def count(lams):
+            out = np.zeros(len(lams), np.int64)
+            _response_kernels.counts(cm.ints, cm.flts, np.ascontiguousarray(lams), out)
+            return out
+
+        # only next to a jump of the count between grid points can a root be that close
+        n = count((_TWO_PI * f) ** 2)
+        near = np.zeros(len(f), bool)
+        near[:-1] |= n[1:] != n[:-1]
+        near[1:] |= n[1:] != n[:-1]
+        near[[0, -1]] = True
+        idx = np.flatnonzero(near)
+        resonant = np.zeros(len(f), bool)
+        resonant[idx] = count(hi[idx]) != count(lo[idx])
+        if len(cm.cyclic):
+            from ._cyclic_kernels import cyclic_modes
+
+            fn = np.abs(cyclic_modes(cm.cyclic)[0].imag) / _TWO_PI
+    for x in fn:
+        resonant |= np.abs(f - x) <= RESONANCE_RTOL * x
+    return resonant
 
 
 class Plan:

@@ -10,7 +10,7 @@ with flexible blades (200 frequencies; ROTOR.lag). Rows: ``tmm.response`` (the r
 the ratios; the note gives its CPU seconds per frequency point from one call, process time:
 the prange threads summed), ``fem.response`` (ratio = FEM time / TMM time, note: the largest
 relative difference to the TMM) and, on the chain, openTorsion 0.3 ``Assembly.ss_response``
-(one dense inverse per frequency; timed on 20 points and scaled to the grid; ratio =
+(one dense inverse per frequency; timed on 20 points, --quick 5, and scaled to the grid; ratio =
 openTorsion time / TMM time; issue target TMM >= 10x openTorsion). All times of one run.
 """
 from __future__ import annotations
@@ -34,7 +34,7 @@ def _cpu_per_point(fn, n):
     return (time.process_time() - t) / n
 
 
-def _case(name, model, excite, measure, f, blades, repeats, ot_chain=None):
+def _case(name, model, excite, measure, f, blades, repeats, ot_chain=None, quick=False):
     from rotortrain import fem, tmm
 
     run_t = lambda: tmm.response(model, excite, measure, f, blades=blades)  # noqa: E731
@@ -52,11 +52,11 @@ def _case(name, model, excite, measure, f, blades, repeats, ot_chain=None):
     out.append(row(SECTION, case, "fem.response (direct)", t_fem, sp, t_fem / t_tmm,
                    note=f"max rel. difference {err:.1e} vs TMM; ratio = FEM time / TMM time"))
     if ot_chain is not None:
-        out.append(_opentorsion(case, ot_chain, f, a[:, 0], t_tmm, repeats))
+        out.append(_opentorsion(case, ot_chain, f, a[:, 0], t_tmm, repeats, 5 if quick else 20))
     return out
 
 
-def _opentorsion(case, n, f, ours, t_tmm, repeats):
+def _opentorsion(case, n, f, ours, t_tmm, repeats, points):
     try:
         import opentorsion as ot
     except ImportError:
@@ -65,7 +65,7 @@ def _opentorsion(case, n, f, ours, t_tmm, repeats):
     from bench_opentorsion import ot_assembly
 
     asm = ot_assembly(ot, n)
-    sub = np.linspace(0, len(f) - 1, 20).astype(int)
+    sub = np.linspace(0, len(f) - 1, points).astype(int)
     w = 2.0 * np.pi * f[sub]
     exc = np.zeros((n, len(sub)), complex)
     exc[0, :] = 1.0
@@ -89,7 +89,7 @@ def rows(repeats=7, quick=False):
                  [wx.disks[0].id, wx.shafts[0].id], f, "rigid", repeats)
     ch = build_case("chain_1000")
     out += _case("chain_1000", ch, {ch.disks[0].id: 1.0}, [ch.disks[0].id, ch.shafts[0].id],
-                 f, "rigid", repeats, ot_chain=1000)
+                 f, "rigid", repeats, ot_chain=1000, quick=quick)
     xv = load_bundled("xv15_config2_table7")
     out += _case("xv15_config2_table7", xv, {"r1.lag": 1.0e3}, ["H1", xv.shafts[0].id],
                  np.linspace(0.5, 60.0, 200), "flexible", repeats)

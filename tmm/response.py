@@ -112,6 +112,9 @@ def _plan(model, rpm, rotor, blades, steps, loads_, probes_):
         from .response_flexible import FlexiblePlan
 
         return FlexiblePlan(model, rpm, representation, steps, loads_, probes_)
+    if steps is not None:
+        raise RotortrainError("steps: Magnus integration steps per flexible blade, for "
+                              "blades='flexible' only")
     return Plan(model, compile_model(model, rpm, rotor, distributed=True), loads_, probes_)
 
 

@@ -257,16 +257,20 @@ def test_cli_json_layout(capsys, tmp_path):
     assert csv.read_text().splitlines()[0] == "time_s,KCG1 [N m],H1 [rad],H1.speed [rad/s]"
 
 
-@pytest.mark.xfail(strict=True, reason="rigid-blade tip couple: fem puts +F on the lag "
-                   "coordinate, tmm.transfer works on psi - xi (issue 15, the forced "
-                   "response's open item); the transients inherit each back-end's loads")
-def test_blade_lag_couple_fem_equals_tmm():
-    model = rotortrain.load("leadlag_validation")
+@pytest.mark.parametrize("name, load, rotor, rpm", [
+    ("leadlag_validation", "r1.lag", None, 300.0),
+    ("xv15_config2", "r2.blade2", "blades", 458.0),
+    ("xv15_config2", "r1.lag", "mbc", 565.0)])
+def test_blade_lag_couples_fem_equals_tmm(name, load, rotor, rpm):
+    """Blade tip couples (ROTOR.lag, ROTOR.bladeK) as transient loads: each back-end's own
+    load term (FEM: generalised forces; TMM: the tree recursion), equal to 1e-6."""
+    model = rotortrain.load(name)
     t = np.linspace(0.0, 0.2, 201)
-    args = (model, {f"{model.rotors[0].id}.lag": History.step(10.0, 0.0)},
-            [s.id for s in model.shafts], t)
-    a, b = fem.transient(*args, rpm=300.0), tmm.transient(*args, rpm=300.0)
+    args = (model, {load: History.ramp(10.0, 0.0, 0.01)}, [s.id for s in model.shafts[:4]], t)
+    a = fem.transient(*args, rpm=rpm, rotor=rotor, fmax=240.0)
+    b = tmm.transient(*args, rpm=rpm, rotor=rotor, fmax=240.0)
     scale = np.max(np.abs(a.values), axis=0)
+    assert np.all(scale > 0)
     assert np.max(np.abs(a.values - b.values) / scale) < 1e-6
 
 

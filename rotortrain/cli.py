@@ -15,6 +15,7 @@ EXIT_USAGE = 2
 # code; bad input raises RotortrainError (exit 2 here, one line).
 VERB_MODULES: tuple[str, ...] = (
     "rotortrain.cli_response",
+    "rotortrain.cli_transient",
 )
 
 

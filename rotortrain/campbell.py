@@ -46,6 +46,8 @@ class CampbellResult:
     orders: list[OrderLine] = field(default_factory=list)   # the --orders lines
     operating_rpm: float | None = None                      # --operating
     reference: str = "rotor speed [rpm]"   # the rpm axis: orders.reference_label
+    certificate: dict | None = None        # certify=True: rotortrain.campbell_certify
+    approaches: list | None = None         # certify=True: the labelled close approaches
 
     def lines(self):
         """(per_rev, OrderLine or None) of every excitation line: 1..harmonics/rev, then
@@ -76,7 +78,10 @@ class CampbellResult:
                 # keys added only when asked for (the plain diagram's JSON is unchanged)
                 **({"orders": [o.to_dict() for o in self.orders]} if self.orders else {}),
                 **({"operating": self.operating()} if self.operating_rpm is not None
-                   else {})}
+                   else {}),
+                **({"certificate": self.certificate} if self.certificate is not None
+                   else {}),
+                **({"approaches": self.approaches} if self.approaches is not None else {})}
 
     def table(self) -> str:
         sw = self.sweep
@@ -102,6 +107,12 @@ class CampbellResult:
                 if near and op["margin_percent"] is not None else
                 f"nearest critical speed {near['rpm']:.6g} rpm" if near else
                 "no critical speed in the swept range"))
+        if self.certificate is not None:
+            from rotortrain.campbell_certify import approach_lines, certificate_lines
+
+            lines += certificate_lines(self.certificate)
+            lines += approach_lines(self.approaches or []) or [
+                "no close approach of two tracked branches"]
         lines += [f"note: {n}" for n in sw.notes]
         return "\n".join(lines)
 
@@ -119,7 +130,8 @@ def _mode_names(model, sw, solver_modes_at_start):
 
 def campbell(model, rpm_values, solver=backends.DEFAULT, harmonics=6, count=None, blades=None,
              rotor=None, refine=True, progress=False, workers=1, executor=None, fast=False,
-             orders=None, operating=None, **solver_options) -> CampbellResult:
+             orders=None, operating=None, certify=False, top_hz=None,
+             **solver_options) -> CampbellResult:
     """Sweep the rotor speed, track the modes, list and refine the n/rev crossings.
 
     solver: a name of ``rotortrain.backends.SOLVERS``; solver_options: the back-end's own
@@ -139,11 +151,23 @@ def campbell(model, rpm_values, solver=backends.DEFAULT, harmonics=6, count=None
     gear ratios relative to what rpm is the speed of: ``rotortrain.orders``); their crossings
     are critical speeds too (``Crossing.line`` set). operating: an operating speed, rev/min,
     inside the grid (a marked line in the plot; the nearest critical speed and its margin in
-    the table and JSON)."""
+    the table and JSON).
+    certify: the certified diagram (``rotortrain.campbell_certify``): at every speed the
+    modes listed below ``top_hz`` (Hz; default: the lowest over the speeds of the highest
+    tracked frequency) against an independent count (TMM: Sturm / Wittrick-Williams; FEM:
+    the inertia of K - w^2 M), and every close approach of two tracked branches labelled
+    crossing or veering (MAC and df/drpm); ``result.certificate`` / ``result.approaches``,
+    the JSON keys "certificate" and "approaches" (only then). Not with fast=True (no
+    shapes)."""
     harmonics = check_size("harmonics", harmonics, MAX_HARMONICS, "--harmonics", low=0)
     lines = order_lines(model, orders)
     check_operating(operating, rpm_values)
+    if top_hz is not None and not certify:
+        raise RotortrainError("top_hz is the certificate's top frequency: give certify=True")
     if fast:
+        if certify:
+            raise RotortrainError("certify=True (--certify) labels the close approaches by the "
+                                  "MAC of the shapes: the fast path has none (drop --fast)")
         if blades != "flexible":
             raise RotortrainError("fast=True (--fast) is the flexible-blade speed sweep: give "
                                   "blades='flexible' (--blades flexible)")
@@ -206,6 +230,12 @@ def campbell(model, rpm_values, solver=backends.DEFAULT, harmonics=6, count=None
                                          rpm=float(crit),
                                          frequency_hz=float(harmonic_hz(crit, n)), line=line))
     result.crossings.sort(key=lambda c: c.rpm)
+    if certify:
+        from rotortrain.campbell_certify import approaches, certificate
+
+        result.certificate = certificate(model, sw, solver, top_hz, rotor=rotor, blades=blades,
+                                         **solver_options)
+        result.approaches = approaches(sw)
     return result
 
 

@@ -149,8 +149,14 @@ def _parser():
                    help="operating speed, rev/min, inside the grid: a line in the plot, the "
                         "nearest critical speed and its margin in the table / JSON")
     c.add_argument("--fmax", type=float, metavar="HZ",
-                   help="the plot's frequency axis up to HZ (needs --plot; default: 1.05 x "
-                        "the highest tracked frequency)")
+                   help="the plot's frequency axis up to HZ (needs --plot or --certify; "
+                        "default: 1.05 x the highest tracked frequency); with --certify also "
+                        "the certificate's top frequency")
+    c.add_argument("--certify", action="store_true",
+                   help="certified diagram: at every speed the modes listed below the top "
+                        "frequency against an independent count (TMM Sturm / "
+                        "Wittrick-Williams, FEM inertia of K - w^2 M), every close approach "
+                        "labelled crossing or veering (JSON keys certificate, approaches)")
     c.add_argument("--workers", type=int, default=1, metavar="N",
                    help="solve the speeds in N processes (default 1: this process)")
     c.add_argument("--shaft-elements", type=int, default=None,
@@ -323,8 +329,9 @@ def _run(args) -> int:
             from rotortrain.plots import check_fmax
 
             check_fmax(args.fmax)
-            if not args.plot:
-                raise RotortrainError("--fmax sets the plot's frequency axis: add --plot FILE")
+            if not args.plot and not args.certify:
+                raise RotortrainError("--fmax sets the plot's frequency axis: add --plot FILE "
+                                      "(or --certify: the certificate's top frequency)")
         check_size("harmonics", args.harmonics, MAX_HARMONICS, "--harmonics", low=0)
         if args.count is not None and args.count < 1:
             raise RotortrainError(f"--count must be >= 1 (got {args.count})")
@@ -354,7 +361,8 @@ def _run(args) -> int:
                           count=args.count, blades=args.blades, rotor=args.rotor,
                           progress=(len(grid) >= 100 or args.blades == "flexible")
                           and not args.fast, workers=args.workers, fast=args.fast,
-                          orders=orders, operating=args.operating, **extra)
+                          orders=orders, operating=args.operating, certify=args.certify,
+                          top_hz=args.fmax if args.certify else None, **extra)
         if args.json:
             json.dump(result.to_dict(), sys.stdout, indent=1, allow_nan=False)
             print()

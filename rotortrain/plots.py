@@ -268,13 +268,42 @@ def _line_labels(ax, labels, x0, x1, top):
     return max([len(t[1]) for t in top_edge] + [0])
 
 
+def _certified_marks(ax, result, top):
+    """The certified diagram's marks: the certificate's top frequency (a dash-dot line, its
+    statement in the legend) and every close approach (a square, labelled crossing or
+    veering)."""
+    cert = result.certificate
+    pts = [p for p in cert["points"] if p.get("certified", True)]
+    good = sum(p["agree"] for p in pts)
+    text = (f"certificate: below {cert['top_hz']:.4g} Hz counted = listed at {good}/{len(pts)}"
+            f" speeds ({'TMM Sturm count' if 'TMM' in cert['method'] else 'FEM inertia'})")
+    if len(pts) < len(cert["points"]):
+        text += f"; {len(cert['points']) - len(pts)} speeds not certified"
+    if cert["top_hz"] <= top:
+        ax.axhline(cert["top_hz"], color="tab:green", ls="-.", lw=1.0, label=text)
+    else:
+        ax.plot([], [], " ", label=text)
+    first = True
+    for e in result.approaches or []:
+        if e["frequency_hz"] > top:
+            continue
+        colour = "tab:blue" if e["label"] == "crossing" else "tab:purple"
+        ax.plot(e["rpm"], e["frequency_hz"], "s", mfc="none", mec=colour, ms=9,
+                label="close approaches (crossing / veering)" if first else None)
+        first = False
+        ax.annotate(e["label"] + ("" if e["consistent"] else "?"),
+                    (e["rpm"], e["frequency_hz"]), xytext=(6, -10),
+                    textcoords="offset points", fontsize=7, color=colour)
+
+
 def campbell_plot(result, path, overlay=None, fmax=None):
     """The Campbell diagram: tracked modes (colour and dash cycled, so close pairs differ),
     the 1..n/rev lines (grey dashes, labelled at the top), the --orders lines of each member
     (one colour per member, dotted, labelled), the operating speed (a red vertical line), the
     critical speeds (circles; crossings closer than 1.5 % of the axes share one circle with
-    their count beside it), the legend outside the axes on the right. fmax: the frequency
-    axis, Hz (default: 1.05 x the highest tracked frequency). ``overlay`` (e.g. the other
+    their count beside it), the legend outside the axes on the right; a certified result
+    (``campbell(certify=True)``) adds its top frequency and the labelled approaches. fmax:
+    the frequency axis, Hz (default: 1.05 x the highest tracked frequency). ``overlay`` (e.g. the other
     solver's result) adds its tracked frequencies as dots and its critical speeds as crosses."""
     import matplotlib
 
@@ -326,6 +355,8 @@ def campbell_plot(result, path, overlay=None, fmax=None):
     shown, merged = _critical_markers(ax, result.crossings, x0, x1, top, colour_of)
     ax.plot([], [], "o", mfc="none", mec="tab:red", label=f"critical speeds ({shown}"
             + (f"; a number: that many merged" if merged else "") + ")")
+    if getattr(result, "certificate", None) is not None:
+        _certified_marks(ax, result, top)
     if overlay is not None:
         osw = overlay.sweep
         first = True

@@ -13,7 +13,9 @@ EXIT_USAGE = 2
 # Verbs that live in their own module (issue 15: response, orders, transient). Each module
 # defines VERB (its name), add_parser(sub) (its flags; imports no numpy) and run(args) -> exit
 # code; bad input raises RotortrainError (exit 2 here, one line).
-VERB_MODULES: tuple[str, ...] = ()
+VERB_MODULES: tuple[str, ...] = (
+    "rotortrain.cli_orders",
+)
 
 
 def _verb_modules():

@@ -176,11 +176,18 @@ class OrderTrackingResult:
         except ValueError:
             raise KeyError(measured_id) from None
 
-    def peaks(self, measured_id) -> np.ndarray:
-        """Speeds (rpm) of the interior local maxima of |amplitude| of ``measured_id``."""
-        a = np.abs(self[measured_id])
-        i = np.flatnonzero((a[1:-1] > a[:-2]) & (a[1:-1] >= a[2:])) + 1
-        return self.rpm[i]
+    def peaks(self, measured_id, prominence=1.0) -> np.ndarray:
+        """Speeds (rpm) of the resonance peaks of ``measured_id``: the interior local maxima
+        of log10 |amplitude| that stand at least ``prominence`` decades above their
+        surroundings (``scipy.signal.find_peaks``; default 1: a factor 10)."""
+        import scipy.signal
+
+        with np.errstate(divide="ignore"):
+            a = np.log10(np.abs(self[measured_id]))
+        a = np.where(np.isnan(a), np.inf, a)          # a resonance (no damping): a peak
+        a = np.where(np.isneginf(a), -400.0, a)
+        a = np.where(np.isinf(a), 400.0, a)
+        return self.rpm[scipy.signal.find_peaks(a, prominence=prominence)[0]]
 
     def to_dict(self) -> dict:
         """The JSON of ``rotortrain orders --json``: "response" as in the response JSON

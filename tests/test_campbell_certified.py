@@ -204,7 +204,7 @@ def test_not_certified_cases_say_why():
     assert "not certified at 4 of 4 speeds" in r.table()
     import rotortrain
 
-    r = campbell(rotortrain.load("xv15_config2"), GRID[::20], solver="fem", rotor="mbc",
+    r = campbell(rotortrain.load("leadlag_validation"), GRID[::20], solver="fem", rotor="mbc",
                  certify=True)
     pts = r.certificate["points"]
     assert pts[0]["agree"] and all("gyroscopic" in p["reason"] for p in pts[1:])
@@ -230,3 +230,29 @@ def test_cli_refusals(capsys):
         campbell(crossing_model(), GRID[:3], top_hz=5.0)
     with pytest.raises(RotortrainError, match="top frequency"):
         campbell(crossing_model(), GRID[:3], certify=True, top_hz=-1.0)
+
+
+def test_a_mode_on_the_top_is_counted_below_it():
+    """The D mode is exactly at F_D at every speed: with top_hz = F_D each speed is counted
+    at a top moved just below it (stated per point), and still agrees."""
+    r = campbell(crossing_model(), GRID[::6], solver="fem", certify=True, top_hz=F_D)
+    for p in r.certificate["points"]:
+        assert p["top_hz"] < F_D and p["agree"]
+    assert r.certificate["top_hz"] == F_D
+
+
+@pytest.mark.parametrize("solver", ["fem", "tmm"])
+def test_xv15_config1_blade_pair_crosses(solver):
+    """The README's example: the symmetric and asymmetric blade modes of xv15_config1 (modes
+    6 and 7, 102.48 Hz at rest) cross near 475 rpm; counted = listed at all 25 speeds."""
+    import rotortrain
+
+    r = campbell(rotortrain.load("xv15_config1"), np.linspace(0, 600, 25), solver=solver,
+                 certify=True)
+    assert r.certificate["certified"] and r.certificate["agree"]
+    assert [(e["label"], e["modes"], e["rpm"]) for e in r.approaches] == \
+        [("crossing", [6, 7], 475.0)]
+    e = r.approaches[0]
+    assert e["mac_kept"] > 0.999 and e["mac_swapped"] < 1e-12
+    assert 1e-6 < e["relative_gap"] < 3e-6
+    assert "symmetric" in r.names[5] and "asymmetric" in r.names[6]

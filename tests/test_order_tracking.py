@@ -160,6 +160,10 @@ def test_parse_and_refusals(xv15):
         order_tracking(xv15, ["KE1:3"], "E1", [100.0])
     with pytest.raises(RotortrainError, match="not a disk"):
         order_tracking(xv15, ["E1:3"], "nope", [100.0])
+    with pytest.raises(RotortrainError, match="limit of 10000"):
+        order_tracking(xv15, ["E1:3"], "E1", np.linspace(1.0, 600.0, 10_001))
+    one = order_tracking(xv15, ["E1:3"], "E1", [565.0], solver="tmm", modal_damping=0.01)
+    assert one.critical_speeds == [] and one.values.shape == (1, 1)
 
 
 def test_cli(capsys, tmp_path):

@@ -41,7 +41,8 @@ SECTIONS = [("bench_frequencies", "frequencies"),
             ("bench_parallel", "parallel"),
             ("bench_campbell", "campbell"),
             ("bench_campbell_flexible", "campbell_flexible"),
-            ("bench_distributed", "shafts with inertia")]
+            ("bench_distributed", "shafts with inertia"),
+            ("bench_orders", "orders")]
 THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS",
                "NUMBA_NUM_THREADS", "NUMBA_THREADING_LAYER", "NUMBA_CACHE_DIR")
 

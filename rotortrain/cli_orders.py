@@ -31,6 +31,8 @@ def add_parser(sub):
     o.add_argument("--rotor", choices=("collective", "mbc", "blades"))
     o.add_argument("--modal-damping", type=float, default=None, metavar="ZETA",
                    help="damping ratio added to every elastic mode (modal superposition)")
+    o.add_argument("--workers", type=int, default=1, metavar="N",
+                   help="solve the speeds in N processes (default 1: this process)")
     o.add_argument("--no-critical", action="store_true",
                    help="skip the Campbell run (no critical speeds)")
     o.add_argument("--json", action="store_true", help="print one JSON object")
@@ -60,7 +62,7 @@ def run(args) -> int:
     result = order_tracking(model, excite, args.measure, grid, solver=args.solver,
                             rotor=args.rotor, blades=args.blades,
                             modal_damping=args.modal_damping,
-                            critical_speeds=not args.no_critical)
+                            critical_speeds=not args.no_critical, workers=args.workers)
     if args.json:
         json.dump(result.to_dict(), sys.stdout, indent=1, allow_nan=False)
         print()

@@ -17,8 +17,6 @@ are not one steady state and are refused (run them apart). Amplitudes: N m (comp
 """
 from __future__ import annotations
 
-import csv
-import io
 import math
 from dataclasses import dataclass, field
 
@@ -26,7 +24,7 @@ import numpy as np
 
 from rotortrain import backends
 from rotortrain.common import RotortrainError
-from rotortrain.common.response import FrequencyResponse, is_free, loads, probes
+from rotortrain.common.response import FrequencyResponse, check_frequencies, loads, probes
 from rotortrain.orders import OrderLine, reference_label, speed_ratio
 
 MAX_SPEEDS = 10_000        # speeds of one order-tracking grid (each is one forced-response solve)
@@ -128,24 +126,18 @@ def order_excitations(model, excite) -> tuple[OrderExcitation, ...]:
 
 
 def check_speeds(model, rpm_values, per_rev) -> np.ndarray:
-    """The grid (rev/min): 1 ... MAX_SPEEDS finite values >= 0, strictly increasing; 0 rpm
-    (an excitation at 0 Hz) refused on a free model."""
+    """The grid (rev/min): 1 ... MAX_SPEEDS speeds whose excitation frequencies
+    per_rev x rpm / 60 pass ``common.response.check_frequencies`` (finite, >= 0, strictly
+    increasing; 0 Hz, i.e. 0 rpm, refused on a free model)."""
     rpm = np.asarray(rpm_values, dtype=float).reshape(-1)
-    if rpm.size == 0:
-        raise RotortrainError("the speed grid is empty")
     if rpm.size > MAX_SPEEDS:
         raise RotortrainError(f"{rpm.size} speeds are above the limit of {MAX_SPEEDS} (each "
                               "is one forced-response solve)")
-    if not np.all(np.isfinite(rpm)) or np.any(rpm < 0.0):
-        raise RotortrainError("speeds must be finite and >= 0 rpm")
-    if np.any(np.diff(rpm) <= 0.0):
-        raise RotortrainError("speeds must be strictly increasing (an empty or reversed grid, "
-                              "or a repeated point)")
-    if rpm[0] == 0.0 and is_free(model):
-        raise RotortrainError(
-            f"--rpm starts at 0: the excitation of order {per_rev:g}/rev is at 0 Hz there and "
-            f"model {model.name!r} is free (no grounded disk): no steady state at 0 Hz; start "
-            "the grid above 0 rpm")
+    try:
+        check_frequencies(model, per_rev * rpm / 60.0)
+    except RotortrainError as exc:
+        raise RotortrainError(f"speeds (rpm; the excitation at {per_rev:g} x rpm / 60 Hz): "
+                              f"{exc}") from None
     return rpm
 
 
@@ -192,11 +184,7 @@ class OrderTrackingResult:
     def to_dict(self) -> dict:
         """The JSON of ``rotortrain orders --json``: "response" as in the response JSON
         (values [re, im], null at a resonance)."""
-        fr = FrequencyResponse(model=self.model, solver=self.solver, rpm=0.0, excitation={},
-                               frequency_hz=self.frequency_hz, values=self.values,
-                               measured=self.measured, quantities=self.quantities,
-                               units=self.units, resonant=self.resonant)
-        response = fr.to_dict()["response"]
+        response = self._as_response().to_dict()["response"]
         diag = dict(self.diagnostics)
         if np.any(self.resonant):
             diag["resonance_rpm"] = [float(x) for x in self.rpm[self.resonant]]
@@ -211,21 +199,20 @@ class OrderTrackingResult:
                 "critical_speeds": [c.to_dict() for c in self.critical_speeds],
                 "diagnostics": diag}
 
+    def _as_response(self) -> FrequencyResponse:
+        """The amplitudes as one FrequencyResponse over the excitation frequencies (its JSON
+        and CSV layout; rpm is per row here)."""
+        return FrequencyResponse(model=self.model, solver=self.solver, rpm=0.0, excitation={},
+                                 frequency_hz=self.frequency_hz, values=self.values,
+                                 measured=self.measured, quantities=self.quantities,
+                                 units=self.units, resonant=self.resonant)
+
     def to_csv(self, path=None) -> str:
-        """CSV: rpm, frequency_hz, then per measured id re, im, abs, phase (degrees)."""
-        buf = io.StringIO()
-        w = csv.writer(buf, lineterminator="\n")
-        head = ["rpm", "frequency_hz"]
-        for m, u in zip(self.measured, self.units):
-            head += [f"{m}.re [{u}]", f"{m}.im [{u}]", f"{m}.abs [{u}]", f"{m}.phase [deg]"]
-        w.writerow(head)
-        for i, r in enumerate(self.rpm):
-            row = [repr(float(r)), repr(float(self.frequency_hz[i]))]
-            for z in self.values[i]:
-                row += [repr(float(z.real)), repr(float(z.imag)), repr(float(abs(z))),
-                        repr(float(np.degrees(np.angle(z))))]
-            w.writerow(row)
-        text = buf.getvalue()
+        """CSV: rpm, then the response CSV's columns (frequency_hz, per measured id re, im,
+        abs, phase in degrees)."""
+        lines = self._as_response().to_csv().splitlines()
+        text = "".join(f"{r},{line}\n" for r, line in
+                       zip(["rpm"] + [repr(float(x)) for x in self.rpm], lines))
         if path is not None:
             with open(path, "w", encoding="utf-8") as fh:
                 fh.write(text)
@@ -265,23 +252,11 @@ def _amp_text(a) -> str:
     return f"{a.real:g}" if a.imag == 0.0 else f"{a:g}"
 
 
-def order_tracking(model, excite, measure, rpm_values, solver=backends.DEFAULT, rotor=None,
-                   blades="rigid", modal_damping=None, critical_speeds=True,
-                   **options) -> OrderTrackingResult:
-    """Order tracking of ``model`` over the speeds ``rpm_values`` (rev/min; see the module
-    docstring). excite: order excitations (``order_excitations``); measure: disk / shaft /
-    elastic mesh ids (``common.response.probes``); solver, rotor, blades, modal_damping and
-    options (fem: method, elements, shaft_elements; tmm: steps) as for
-    ``backends.Backend.response``; critical_speeds: also run the Campbell diagram of the
-    order on the grid (at least 2 speeds) for its critical speeds."""
+def _solve_speeds(task):
+    """Values [n, m] and resonance flags [n] at the speeds of one chunk (module level: the
+    process pool runs it)."""
+    solver, model, amp, ids, rpm, f, rotor, blades, modal_damping, options = task
     backend = backends.get(solver)
-    backend.check("response", options, blades)
-    exc = order_excitations(model, excite)
-    probes_ = probes(model, measure)
-    rpm = check_speeds(model, rpm_values, exc[0].per_rev)
-    f = exc[0].per_rev * rpm / 60.0
-    amp = {e.target: e.amplitude for e in exc}
-    ids = [p.id for p in probes_]
     values = np.zeros((len(rpm), len(ids)), complex)
     resonant = np.zeros(len(rpm), bool)
     diag = {}
@@ -293,17 +268,58 @@ def order_tracking(model, excite, measure, rpm_values, solver=backends.DEFAULT, 
         if i == 0:
             diag = {k: v for k, v in fr.diagnostics.items()
                     if k not in ("resonance", "resonance_hz")}
-    crit = []
-    if critical_speeds and len(rpm) >= 2:
-        from rotortrain.campbell import campbell
+    return values, resonant, diag
 
-        modes_options = {k: v for k, v in options.items() if v is not None}
-        res = campbell(model, rpm, solver=backend.name, harmonics=0, rotor=rotor,
-                       blades=blades, orders=[exc[0].line], **modes_options)
-        crit = res.crossings
-        diag["critical_speeds_from"] = (f"campbell on the same grid ({backend.name}, "
-                                        "undamped frequencies where the model is undamped; "
-                                        "crossings refined to 1e-9 rpm)")
+
+def order_tracking(model, excite, measure, rpm_values, solver=backends.DEFAULT, rotor=None,
+                   blades="rigid", modal_damping=None, critical_speeds=True, workers=1,
+                   **options) -> OrderTrackingResult:
+    """Order tracking of ``model`` over the speeds ``rpm_values`` (rev/min; see the module
+    docstring). excite: order excitations (``order_excitations``); measure: disk / shaft /
+    elastic mesh ids (``common.response.probes``); solver, rotor, blades, modal_damping and
+    options (fem: method, elements, shaft_elements; tmm: steps) as for
+    ``backends.Backend.response``; critical_speeds: also run the Campbell diagram of the
+    order on the grid (at least 2 speeds) for its critical speeds. workers: solve the speeds
+    (and the Campbell run) in this many processes (``rotortrain.pool.process_pool``, clamped
+    to the usable CPUs and the speeds; the result is the same)."""
+    backend = backends.get(solver)
+    backend.check("response", options, blades)
+    exc = order_excitations(model, excite)
+    probes_ = probes(model, measure)
+    rpm = check_speeds(model, rpm_values, exc[0].per_rev)
+    f = exc[0].per_rev * rpm / 60.0
+    amp = {e.target: e.amplitude for e in exc}
+    ids = [p.id for p in probes_]
+    from rotortrain.sweep import check_workers, plan_workers
+
+    workers = plan_workers(check_workers(workers), len(rpm))
+    if workers == 1:
+        values, resonant, diag = _solve_speeds((backend.name, model, amp, ids, rpm, f, rotor,
+                                                blades, modal_damping, options))
+    else:
+        import dataclasses
+
+        from rotortrain.pool import process_pool
+
+        clean = dataclasses.replace(model)          # without private caches
+        parts = np.array_split(np.arange(len(rpm)), 4 * workers)
+        tasks = [(backend.name, clean, amp, ids, rpm[p], f[p], rotor, blades, modal_damping,
+                  options) for p in parts if len(p)]
+        with process_pool(workers) as pool:
+            out = list(pool.map(_solve_speeds, tasks))
+            crit = _critical(model, rpm, backend, exc, rotor, blades, options, pool,
+                             critical_speeds)
+        values = np.concatenate([o[0] for o in out])
+        resonant = np.concatenate([o[1] for o in out])
+        diag = out[0][2]
+    if workers == 1:
+        crit = _critical(model, rpm, backend, exc, rotor, blades, options, None,
+                         critical_speeds)
+    if critical_speeds and len(rpm) >= 2:
+        diag["critical_speeds_from"] = (f"campbell on the same grid ({backend.name}; the "
+                                        "modes' frequencies Im s / 2 pi, without modal "
+                                        "damping; crossings refined to 1e-9 rpm)")
+    diag["workers"] = workers
     return OrderTrackingResult(model=model.name, solver=backend.name, excitation=exc,
                                rpm=rpm, frequency_hz=f, values=values,
                                measured=tuple(ids), quantities=tuple(p.quantity
@@ -311,6 +327,17 @@ def order_tracking(model, excite, measure, rpm_values, solver=backends.DEFAULT, 
                                units=tuple(p.unit for p in probes_), resonant=resonant,
                                critical_speeds=crit, diagnostics=diag,
                                reference=reference_label(model))
+
+
+def _critical(model, rpm, backend, exc, rotor, blades, options, executor, wanted):
+    """The critical speeds of the excitation's order line (campbell on the same grid)."""
+    if not wanted or len(rpm) < 2:
+        return []
+    from rotortrain.campbell import campbell
+
+    modes_options = {k: v for k, v in options.items() if v is not None}
+    return campbell(model, rpm, solver=backend.name, harmonics=0, rotor=rotor, blades=blades,
+                    orders=[exc[0].line], executor=executor, **modes_options).crossings
 
 
 def order_plot(result: OrderTrackingResult, path):

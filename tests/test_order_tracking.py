@@ -189,3 +189,16 @@ def test_cli(capsys, tmp_path):
         code = main(["orders", "xv15_config2"] + [x for kv in base.items() for x in kv])
         err = capsys.readouterr().err
         assert code == 2 and msg in err and "Traceback" not in err
+
+
+def test_workers_give_the_serial_result(xv15):
+    """Two processes: the same amplitudes and critical speeds, bitwise (one BLAS thread each,
+    as the serial run under the test suite)."""
+    kw = dict(solver="tmm", modal_damping=0.01)
+    a = order_tracking(xv15, ["E1:3"], "KPG1,E1", np.linspace(100, 600, 21), **kw)
+    b = order_tracking(xv15, ["E1:3"], "KPG1,E1", np.linspace(100, 600, 21), workers=2, **kw)
+    assert np.array_equal(a.values, b.values)
+    assert [c.rpm for c in a.critical_speeds] == [c.rpm for c in b.critical_speeds]
+    from rotortrain.common.limits import usable_cpus
+
+    assert b.diagnostics["workers"] == min(2, usable_cpus())

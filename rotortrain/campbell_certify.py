@@ -134,7 +134,8 @@ def certificate(model, sweep, solver, top_hz=None, rotor=None, blades="rigid",
     """The mode count of a Campbell sweep (see the module docstring): a dict with
     ``method``, ``top_hz``, ``certified`` (every speed countable), ``agree`` (every counted
     speed: counted == listed) and ``points`` [{rpm, top_hz, counted, listed, agree} or
-    {rpm, certified: False, reason}]."""
+    {rpm, certified: False, reason[, checked]}: ``checked`` (TMM) names the check each solve
+    passed instead]."""
     from rotortrain.common.blade import choose_representation
 
     backend = backends.get(solver)
@@ -152,7 +153,12 @@ def certificate(model, sweep, solver, top_hz=None, rotor=None, blades="rigid",
         rpm = float(rpm)
         why = _why_not(model, rpm, rep)
         if why is not None:
-            points.append({"rpm": rpm, "certified": False, "reason": why})
+            point = {"rpm": rpm, "certified": False, "reason": why}
+            if backend.name == "tmm":
+                point["checked"] = ("each solve's own certificate (argument-principle "
+                                    "winding of the damped / gyroscopic roots; tmm.modes "
+                                    "refuses a failed one)")
+            points.append(point)
             continue
         top = _top_at(f[i], top_hz)
         omega = 2.0 * math.pi * top

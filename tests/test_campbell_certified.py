@@ -202,6 +202,8 @@ def test_not_certified_cases_say_why():
     assert not r.certificate["certified"]
     assert all("damped" in p["reason"] for p in r.certificate["points"])
     assert "not certified at 4 of 4 speeds" in r.table()
+    r = campbell(crossing_model(c=50.0), GRID[::20], solver="tmm", certify=True)
+    assert all("argument-principle" in p["checked"] for p in r.certificate["points"])
     import rotortrain
 
     r = campbell(rotortrain.load("leadlag_validation"), GRID[::20], solver="fem", rotor="mbc",

@@ -44,7 +44,8 @@ SECTIONS = [("bench_frequencies", "frequencies"),
             ("bench_distributed", "shafts with inertia"),
             ("bench_transient", "transient"),
             ("bench_response", "response"),
-            ("bench_tmm_response", "forced response")]
+            ("bench_tmm_response", "forced response"),
+            ("bench_orders", "orders")]
 THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS",
                "NUMBA_NUM_THREADS", "NUMBA_THREADING_LAYER", "NUMBA_CACHE_DIR")
 

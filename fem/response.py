@@ -324,17 +324,37 @@ def _eigh(K, M, vectors=True):
     lambda (rigid-body modes: mu = 1 / sigma); an indefinite K (spin-softening divergence)
     takes the stiffness pencil."""
     n = K.shape[0]
-    sigma = 0.0
     try:
         np.linalg.cholesky(K)
     except np.linalg.LinAlgError:
-        low = scipy.linalg.eigh(K, M, eigvals_only=True, subset_by_index=[0, min(n, 10) - 1])
-        scale = n * float(np.max(np.abs(np.diag(K)) / np.diag(M)))
-        positive = low[low > 1e-8 * scale]
-        if positive.size == 0 or low[0] < -1e-8 * scale:
-            return scipy.linalg.eigh(K, M, eigvals_only=not vectors) if vectors else \
-                (scipy.linalg.eigh(K, M, eigvals_only=True), None)
-        sigma = float(positive[0])
+        return _eigh_shifted(K, M, vectors, n)
+    # (a Cholesky factor also exists for a numerically singular K: a free model's rigid-body
+    # mode at lambda ~ +-1e-13 can give mu <= 0; then the shifted form below)
+    try:
+        if not vectors:
+            mu = scipy.linalg.eigh(M, K, eigvals_only=True)
+            if np.all(mu > 0.0):
+                return np.sort(1.0 / mu), None
+        else:
+            mu, phi = scipy.linalg.eigh(M, K)
+            if np.all(mu > 0.0):
+                order = np.argsort(-mu)
+                mu, phi = mu[order], phi[:, order]
+                return 1.0 / mu, phi / np.sqrt(mu)[None, :]
+    except np.linalg.LinAlgError:
+        pass
+    return _eigh_shifted(K, M, vectors, n)
+
+
+def _eigh_shifted(K, M, vectors, n):
+    """_eigh with sigma = the lowest nonzero lambda (K singular or indefinite)."""
+    low = scipy.linalg.eigh(K, M, eigvals_only=True, subset_by_index=[0, min(n, 10) - 1])
+    scale = n * float(np.max(np.abs(np.diag(K)) / np.diag(M)))
+    positive = low[low > 1e-8 * scale]
+    if positive.size == 0 or low[0] < -1e-8 * scale:
+        return scipy.linalg.eigh(K, M, eigvals_only=not vectors) if vectors else \
+            (scipy.linalg.eigh(K, M, eigvals_only=True), None)
+    sigma = float(positive[0])
     try:
         if not vectors:
             mu = scipy.linalg.eigh(M, K + sigma * M, eigvals_only=True)

@@ -99,11 +99,24 @@ class Backend:
     ``resolution`` (its flexible-blade discretisation option), ``formulations``
     {label: options} (its independent formulations, e.g. FEM's two gear treatments)."""
 
-    def __init__(self, name, label, options, resolution, formulations):
+    def __init__(self, name, label, options, resolution, formulations, counting=None):
         self.name, self.label = name, label
         self.options = {k: tuple(v) for k, v in options.items()}
         self.resolution = resolution
         self.formulations = dict(formulations)
+        self.counting = dict(counting or {})
+
+    def mode_count(self, model, rpm, omega, rotor=None, blades="rigid", **options) -> int:
+        """The back-end's own count of the modes below omega (rad/s) at rpm (rev/min), for
+        the certified Campbell diagram (``rotortrain.campbell_certify``; ``counting``
+        names the function there, its method and what a damped solve checks instead)."""
+        from rotortrain import campbell_certify
+
+        count = getattr(campbell_certify, self.counting["function"])
+        takes = self.options.get("modes", ()) + self.options.get("flexible", ())
+        return count(model, rpm, omega, rotor, blades,
+                     **{k: v for k, v in options.items() if k in takes
+                        and k in self.counting["options"]})
 
     def __repr__(self):
         return f"<rotortrain back-end {self.name!r}>"
@@ -267,7 +280,11 @@ BACKENDS = {
                                   "transfer": ("method", "elements", "shaft_elements"),
                                   "transient": ("method", "elements", "shaft_elements")},
                    resolution="elements",
-                   formulations={"MCS": {"method": "mcs"}, "RCS": {"method": "rcs"}}),
+                   formulations={"MCS": {"method": "mcs"}, "RCS": {"method": "rcs"}},
+                   counting={"function": "fem_count",
+                             "method": "FEM inertia of K - w^2 M (LDL^T, Sylvester)",
+                             "options": ("method", "elements", "shaft_elements"),
+                             "damped": None}),
     "tmm": Backend("tmm", "TMM", {"modes": ("steps",),
                                   "sensitivity": ("steps",),
                                   "frequencies": (),
@@ -275,7 +292,13 @@ BACKENDS = {
                                   "response": ("steps",),
                                   "transfer": ("steps",),
                                   "transient": ("steps",)},
-                   resolution="steps", formulations={"": {}}),
+                   resolution="steps", formulations={"": {}},
+                   counting={"function": "tmm_count",
+                             "method": "TMM Sturm / Wittrick-Williams count",
+                             "options": ("steps",),
+                             "damped": ("each solve's own certificate (argument-principle "
+                                        "winding of the damped / gyroscopic roots; tmm.modes "
+                                        "refuses a failed one)")}),
 }
 _SESSIONS = {"fem": _FemSession, "tmm": _TmmSession}
 SOLVERS = tuple(BACKENDS)

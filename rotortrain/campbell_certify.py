@@ -154,25 +154,18 @@ def certificate(model, sweep, solver, top_hz=None, rotor=None, blades="rigid",
         why = _why_not(model, rpm, rep)
         if why is not None:
             point = {"rpm": rpm, "certified": False, "reason": why}
-            if backend.name == "tmm":
-                point["checked"] = ("each solve's own certificate (argument-principle "
-                                    "winding of the damped / gyroscopic roots; tmm.modes "
-                                    "refuses a failed one)")
+            if backend.counting["damped"]:
+                point["checked"] = backend.counting["damped"]
             points.append(point)
             continue
         top = _top_at(f[i], top_hz)
         omega = 2.0 * math.pi * top
-        if backend.name == "tmm":
-            counted = tmm_count(model, rpm, omega, rotor, blades, options.get("steps"))
-        else:
-            counted = fem_count(model, rpm, omega, rotor, blades, options.get("method"),
-                                options.get("elements"), options.get("shaft_elements"))
+        counted = backend.mode_count(model, rpm, omega, rotor, blades, **options)
         listed = int(np.sum(f[i] < top))
         points.append({"rpm": rpm, "top_hz": top, "counted": int(counted), "listed": listed,
                        "agree": int(counted) == listed})
     counted = [p for p in points if p.get("certified", True)]
-    return {"method": ("TMM Sturm / Wittrick-Williams count" if backend.name == "tmm" else
-                       "FEM inertia of K - w^2 M (LDL^T, Sylvester)"),
+    return {"method": backend.counting["method"],
             "top_hz": top_hz,
             "certified": len(counted) == len(points),
             "agree": all(p["agree"] for p in counted),

@@ -24,6 +24,7 @@ import numpy as np
 
 from rotortrain import backends
 from rotortrain.common import RotortrainError
+from rotortrain.common.blade import harmonic_hz
 from rotortrain.common.response import FrequencyResponse, check_frequencies, loads, probes
 from rotortrain.orders import OrderLine, reference_label, speed_ratio
 
@@ -134,7 +135,7 @@ def check_speeds(model, rpm_values, per_rev) -> np.ndarray:
         raise RotortrainError(f"{rpm.size} speeds are above the limit of {MAX_SPEEDS} (each "
                               "is one forced-response solve)")
     try:
-        check_frequencies(model, per_rev * rpm / 60.0)
+        check_frequencies(model, harmonic_hz(rpm, per_rev))
     except RotortrainError as exc:
         raise RotortrainError(f"speeds (rpm; the excitation at {per_rev:g} x rpm / 60 Hz): "
                               f"{exc}") from None
@@ -287,7 +288,7 @@ def order_tracking(model, excite, measure, rpm_values, solver=backends.DEFAULT, 
     exc = order_excitations(model, excite)
     probes_ = probes(model, measure)
     rpm = check_speeds(model, rpm_values, exc[0].per_rev)
-    f = exc[0].per_rev * rpm / 60.0
+    f = harmonic_hz(rpm, exc[0].per_rev)
     amp = {e.target: e.amplitude for e in exc}
     ids = [p.id for p in probes_]
     from rotortrain.sweep import check_workers, plan_workers

@@ -81,10 +81,7 @@ def test_critical_speeds_are_campbells(tracked, xv15):
 
 @pytest.mark.parametrize("exc", [
     "E1:3",
-    pytest.param("r1.lag:6", marks=pytest.mark.xfail(strict=True, reason=(
-        "the rigid-blade tip couple's sign is disputed between the back-ends: tmm works on "
-        "psi - xi (common/response.py docstring as h-tresp b543ed2 left it), fem puts +F on "
-        "the lag coordinate (h-fresp); 15 % apart on xv15_config2; the lead decides"))),
+    "r1.lag:6",
 ])
 def test_fem_equals_tmm(tracked, exc):
     """Both back-ends' order tracking: the same complex amplitudes (1e-9 relative to the

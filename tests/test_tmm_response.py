@@ -559,3 +559,57 @@ def test_resonance_flags_of_every_kind():
         grid = np.sort(np.concatenate([fn, fn * (1 + 1e-6)]))
         out = tmm.response(model, model.disks[0].id, model.disks[-1].id, grid, **kw)
         assert list(out.resonant) == [True, False] * len(fn), (model.name, kw)
+
+
+def test_modal_damping_with_shafts_with_inertia():
+    """Shafts with inertia (infinite spectrum): the modes up to MODAL_CUTOFF x the top
+    frequency with zeta, the rest by the exact static residual (free model: the rigid-body
+    inertial load carried along each shaft). zeta = 0: = the direct solve (measured 1.1e-7,
+    the residual's quasi-static truncation, on torques; 1.2e-9 on angles); zeta = 0.03: = the
+    FEM's second-order Richardson extrapolation of 100 / 200 shaft elements on the angles
+    and the massless shafts' torques (measured 2.3e-12 and 6.2e-9)."""
+    from rotortrain import fem
+
+    model = load_bundled("xv15_config1_interconnect")
+    angles = [d.id for d in model.disks]
+    torques = [s.id for s in model.shafts if s.inertia == 0]
+    measure = angles + torques + [s.id for s in model.shafts if s.inertia > 0]
+    f = np.array([0.3, 1.7, 4.4, 12.0, 37.0])
+    excite = {"E": 10.0, "H2": 3.0}
+    zero = tmm.response(model, excite, measure, f, modal_damping=0.0).values
+    direct = tmm.response(model, excite, measure, f).values
+    assert rel(zero[:, :len(angles)], direct[:, :len(angles)]) < 1e-8
+    assert rel(zero, direct) < 1e-6
+    a = tmm.response(model, excite, angles + torques, f, modal_damping=0.03).values
+    b1, b2 = (fem.response(model, excite, angles + torques, f, modal_damping=0.03,
+                           shaft_elements=n).values for n in (100, 200))
+    rich = (4.0 * b2 - b1) / 3.0
+    assert rel(a[:, :len(angles)], rich[:, :len(angles)]) < 1e-10
+    assert rel(a, rich) < 1e-7
+    # grounded: the static residual is D(0)^-1 b itself
+    wave = loads("""schema = 1
+name = "wave"
+[[disk]]
+id = "g"
+inertia = 1.0
+grounded = true
+[[disk]]
+id = "a"
+inertia = 1.5
+[[disk]]
+id = "b"
+inertia = 0.4
+[[shaft]]
+id = "w"
+between = ["g", "a"]
+stiffness = 4.0e3
+inertia = 0.6
+[[shaft]]
+id = "m"
+between = ["b", "a"]
+stiffness = 2.5e3
+""")
+    fw = np.array([1.0, 5.0, 9.0])
+    zero = tmm.response(wave, "b", ["a", "b", "w", "m"], fw, modal_damping=0.0).values
+    direct = tmm.response(wave, "b", ["a", "b", "w", "m"], fw).values
+    assert rel(zero, direct) < 1e-6

@@ -21,7 +21,9 @@ torque at the first end of ``between``, as in ``modes``.
 Modal damping (``modal_damping = zeta``): the receptance by superposition of the TMM's own
 real modes (``tmm.modes``), zeta on every elastic mode, rigid-body (zero-frequency) modes
 undamped; a model whose modes are not real (element dampers, 'mbc' cyclic pairs at speed) is
-refused, and so are shafts with inertia and flexible blades with it (not built here yet).
+refused, and so are flexible blades with it (not built here yet). Shafts with inertia: the
+modes up to MODAL_CUTOFF x the top frequency with zeta, the rest by the exact static residual
+(``Plan.modal``), as ``fem.response``.
 """
 from __future__ import annotations
 
@@ -30,8 +32,8 @@ import math
 import numpy as np
 
 from rotortrain.common import RotortrainError
-from rotortrain.common.response import (MAX_FREQUENCIES, FrequencyResponse, check_frequencies,
-                                        check_modal_damping, loads, probes)
+from rotortrain.common.response import (MAX_FREQUENCIES, MODAL_CUTOFF, FrequencyResponse,
+                                        check_frequencies, check_modal_damping, loads, probes)
 from rotortrain.common.results import check_rpm
 
 from ._compile import BLADE, DGROUND, DSHAFT, compile_model
@@ -78,7 +80,7 @@ def response(model, excite, measure, frequencies_hz, rpm=0.0, rotor=None, blades
                       "per frequency", "rotor": cm.representation}
     if zeta is not None:
         _check_modal(model, cm, plan.flexible)
-        values, diag["modal_damping"] = plan.modal(model, rpm, rotor, s, zeta)
+        values, diag["modal_damping"] = plan.modal(model, rpm, rotor, s, zeta, float(f[-1]))
         diag["method"] = ("TMM: modal superposition of the TMM's real modes (tmm.modes), "
                           f"modal damping {zeta:g} on every elastic mode")
     else:
@@ -150,10 +152,6 @@ def _check_modal(model, cm, flexible):
         raise RotortrainError(
             "modal_damping: the 'mbc' cyclic pairs are gyroscopic at rpm > 0 (Coriolis "
             "terms), so the modes are not real: use rotor 'collective' or 'blades', or rpm 0")
-    if cm.distributed:
-        raise RotortrainError(
-            "modal_damping with shafts with inertia is not available in the TMM back-end yet "
-            "(use --solver fem)")
 
 
 def _resonances(model, cm, rpm, rotor, f, flexible, steps):
@@ -205,6 +203,7 @@ class Plan:
 
     def __init__(self, model, cm, loads_, probes_):
         self.cm = cm
+        self.model_ref = model
         nf = len(cm.tree.kind)
         station = {cm.names[cm.disk_of[i]]: int(i) for i in cm.real}
         self.station = station
@@ -299,39 +298,140 @@ class Plan:
                 out[:, j] = tp[:, k] if parent_first else tau[:, k]
         return out
 
-    def modal(self, model, rpm, rotor, s, zeta):
+    def modal(self, model, rpm, rotor, s, zeta, f_top):
         """[len(s), probes] by superposition of the real modes of ``tmm.modes`` with the
-        damping ratio zeta on every elastic mode; (values, diagnostics)."""
+        damping ratio zeta on every elastic mode; (values, diagnostics). Shafts with
+        inertia (an infinite spectrum): the modes up to MODAL_CUTOFF x f_top (Hz) with zeta,
+        the others by their static residual flexibility (the exact static response less the
+        static part of the modes kept), as ``fem.response``."""
         from .modes import modes
 
-        cm, t = self.cm, self.cm.tree
-        res = modes(model, rpm=rpm, rotor=rotor)
+        cm = self.cm
+        cut = MODAL_CUTOFF * f_top if cm.distributed else None
+        res = modes(model, rpm=rpm, rotor=rotor, fmax=cut)
         omega = np.abs(res.s.imag)
         phi = np.asarray(res.shapes.real, float)[:, cm.disk_of]    # [m, stations]
-        real = cm.real
-        mass = (phi[:, real] ** 2) @ t.inertia[real]
-        blade = np.flatnonzero(t.kind == BLADE)
-        if blade.size:
-            mass -= 2.0 * (phi[:, blade] * phi[:, t.parent[blade]]) @ t.m_par[blade]
-        force = phi @ self.b
         # clusters of equal frequencies: their shapes need not be mass-orthogonal
         edges = np.flatnonzero(np.diff(omega) > 1e-8 * np.maximum(omega[1:], 1e-300)) + 1
         groups = np.split(np.arange(len(omega)), edges)
-        x = np.zeros((len(s), max(len(self.sel), 1)), complex)
+        values = np.zeros((len(s), len(self.forms)), complex)
+        static = np.zeros(len(self.forms), complex)
         for g in groups:
             ph = phi[g]
             w = float(np.mean(omega[g]))
-            if len(g) == 1:
-                coef = (force[g] / mass[g])[:, None] * ph[:, self.sel]     # [1, q]
-            else:
-                gm = (ph[:, real] * t.inertia[real]) @ ph[:, real].T
-                if blade.size:
-                    cpl = (ph[:, blade] * t.m_par[blade]) @ ph[:, t.parent[blade]].T
-                    gm -= cpl + cpl.T
-                coef = np.linalg.solve(gm, force[g])[:, None] * ph[:, self.sel]
+            gm = self._mass(ph, w * w)
+            p = self._mode_probes(ph, w * w)                      # [len(g), probes]
+            share = p.T @ np.linalg.solve(gm, ph @ self.b)         # [probes]
             denom = s * s + (2.0 * zeta * w * s if w > 0 else 0.0) + w * w
-            x += (1.0 / denom)[:, None] * np.sum(coef, axis=0)[None, :]
-        diag = {"zeta": zeta, "modes": int(len(omega)),
+            values += (1.0 / denom)[:, None] * share[None, :]
+            if w > 0:
+                static += share / (w * w)
+        diag = {"zeta": zeta, "modes_superposed": int(len(omega)),
                 "rigid_body_modes": int(np.count_nonzero(omega == 0)),
                 "repeated_frequency_groups": int(sum(len(g) > 1 for g in groups))}
-        return self._assemble(s, x), diag
+        if cut is not None:
+            values += (self._static_elastic() - static)[None, :]
+            diag["modal_cutoff_hz"] = cut
+            diag["residual"] = ("static residual flexibility of the modes above the cut-off "
+                                "(exact static response less the modes kept)")
+        return values, diag
+
+    def _shafts(self, lam):
+        """(station, parent, is DSHAFT, d D11 / dlam, d D12 / dlam) of every shaft with
+        inertia at lam (rad^2/s^2): D = (k / sig) [[c, -1], [-1, c]] (``_wave_kernels``)."""
+        from ._wave_kernels import field_real
+
+        t = self.cm.tree
+        out = []
+        for i in np.flatnonzero(t.kind >= DSHAFT):
+            k = t.k_par[i]
+            c, c1, _c2, sg, s1, _s2 = field_real(k, t.m_par[i], lam)
+            out.append((int(i), int(t.parent[i]), bool(t.kind[i] == DSHAFT),
+                        k * (c1 * sg - c * s1) / sg ** 2, k * s1 / sg ** 2, k, c, sg))
+        return out
+
+    def _mass(self, ph, lam):
+        """phi^T (-dD/dlam) phi [k, k] of mode rows ph [k, stations] at lam: the disks'
+        inertias, the rigid blades' couplings -J_xipsi, the shafts with inertia's exact
+        kinetic energy (its consistent mass J / 6 [[2, 1], [1, 2]] at lam = 0)."""
+        t, real = self.cm.tree, self.cm.real
+        gm = (ph[:, real] * t.inertia[real]) @ ph[:, real].T
+        blade = np.flatnonzero(t.kind == BLADE)
+        if blade.size:
+            cpl = (ph[:, blade] * t.m_par[blade]) @ ph[:, t.parent[blade]].T
+            gm -= cpl + cpl.T
+        for i, p, both, d11, d12, *_ in self._shafts(lam):
+            a = ph[:, p]
+            b = ph[:, i] if both else np.zeros_like(a)
+            gm -= d11 * (np.outer(a, a) + np.outer(b, b)) + d12 * (np.outer(a, b)
+                                                                   + np.outer(b, a))
+        return gm
+
+    def _mode_probes(self, ph, lam):
+        """The probes of mode rows ph [k, stations] at lam (undamped: torques k x twist; a
+        shaft with inertia's at its first end, (k / sig)(X_second - c X_first))."""
+        sel = self.sel if len(self.sel) else np.zeros(1, np.int64)
+        x = ph[:, sel].astype(complex)
+        tau, tp = np.zeros_like(x), np.zeros_like(x)
+        where = {int(i): j for j, i in enumerate(sel)}
+        for i, p, both, _d11, _d12, k, c, sg in self._shafts(lam):
+            if i not in where:
+                continue
+            a = ph[:, p]
+            b = ph[:, i] if both else 0.0 * a
+            tau[:, where[i]] = k / sg * (a - c * b)         # first end: the station (or ground)
+            tp[:, where[i]] = k / sg * (b - c * a)          # first end: the parent
+        return self._assemble(np.zeros(len(ph)), x, tau, tp)
+
+    def _static_elastic(self):
+        """The probes of the exact static elastic response to the loads: D(0)^-1 b, or on a
+        free model K^+ b (the load less its rigid-body part, solved with the top station on a
+        spring, which then carries nothing, and the rigid rotation removed in the kinetic-
+        energy inner product)."""
+        from rotortrain.common import rigid_body_shape
+
+        from . import _response_kernels
+
+        cm = self.cm
+        s0 = np.zeros(1, complex)
+        if not cm.n_rigid:
+            return self.solve(s0)[0]
+        t = cm.tree
+        rb = rigid_body_shape(self.model_ref)
+        phi0 = np.array([rb.get(n, 0.0) for n in cm.names])[cm.disk_of]
+        w = _station_weights(cm)
+        m0 = float(np.sum(w * phi0 ** 2))
+        b = self.b - w * phi0 * (phi0 @ self.b) / m0
+        flts = cm.flts.copy()
+        top = int(t.tops[0])
+        flts[3, top] += float(np.max(np.concatenate([t.k_par, t.k_ground]))) or 1.0
+        nf = len(t.kind)
+        allst = np.arange(nf, dtype=np.int64)
+        x = np.zeros((1, nf), complex)
+        tau, tp = np.zeros_like(x), np.zeros_like(x)
+        hubs, zh, bh = self.hub_terms(s0)
+        _response_kernels.forced(cm.ints, flts, s0, np.ascontiguousarray(b), hubs, zh, bh,
+                                 allst, x, tau, tp)
+        # a shaft with inertia carries its share of the rigid-body inertial load along its
+        # length (uniform, q L = -J phi0 c0): its end angles are those of the half-and-half
+        # station loads above (1D nodal exactness), its field the linear one plus
+        # q x (L - x) / (2 k L^2) ... : first-end torque k (X_2 - X_1) + q L / 2, and in the
+        # kinetic-energy product with phi0 the extra J q L phi0 / (12 k)
+        c0 = complex(phi0 @ self.b) / m0
+        inner = complex(np.sum(w * phi0 * x[0]))
+        for i in np.flatnonzero(t.kind >= DSHAFT):
+            p0, jj = phi0[t.parent[i]], t.m_par[i]
+            tau[0, i] -= 0.5 * jj * p0 * c0
+            tp[0, i] -= 0.5 * jj * p0 * c0
+            inner -= jj * jj * p0 * p0 * c0 / (12.0 * t.k_par[i])
+        x = x[0] - phi0 * inner / m0
+        sel = self.sel if len(self.sel) else np.zeros(1, np.int64)
+        return self._assemble(s0, x[sel][None, :], tau[:, sel], tp[:, sel])[0]
+
+
+def _station_weights(cm):
+    """Kinetic-energy weights of a rigid rotation (kg m^2): the inertias, half of every
+    shaft with inertia on each end (its mass along a linear static field)."""
+    from ._shape_kernels import station_weights
+
+    return station_weights(cm.tree)

@@ -613,3 +613,31 @@ stiffness = 2.5e3
     zero = tmm.response(wave, "b", ["a", "b", "w", "m"], fw, modal_damping=0.0).values
     direct = tmm.response(wave, "b", ["a", "b", "w", "m"], fw).values
     assert rel(zero, direct) < 1e-6
+
+
+def test_reciprocity_and_energy_balance():
+    """Maxwell-Betti: X_j / F_i = X_i / F_j on the damped tree (complex s too); steady state:
+    the input power 1/2 Re(conj(i w X) F) equals the power of every damper, 1/2 w^2 c |twist|^2
+    (disk dampers to ground, shaft and mesh dampers on their twists)."""
+    model = loads(TREE)
+    free = ["a", "b", "c", "e", "f", "h"]
+    for i in free:
+        for j in free:
+            if i < j:
+                a = tmm.transfer(model, i, j, S_GRID)[:, 0]
+                b = tmm.transfer(model, j, i, S_GRID)[:, 0]
+                assert rel(a, b) < 1e-12, (i, j)
+    f = np.array([0.7, 5.0, 13.0, 31.0])
+    w = 2 * np.pi * f
+    disks = [d.id for d in model.disks if not d.grounded]
+    x = tmm.response(model, {"e": 2.0, "h": 1.0j}, disks, f).values
+    X = {d: x[:, k] for k, d in enumerate(disks)}
+    X["g"] = 0.0 * w
+    p_in = 0.5 * np.real(np.conj(1j * w * X["e"]) * 2.0 + np.conj(1j * w * X["h"]) * 1.0j)
+    p_out = sum(0.5 * w ** 2 * d.damping * np.abs(X[d.id]) ** 2 for d in model.disks)
+    p_out = p_out + sum(0.5 * w ** 2 * sh.damping * np.abs(X[sh.between[1]] - X[sh.between[0]])
+                        ** 2 for sh in model.shafts)
+    g = next(g for g in model.gears if g.mesh_stiffness)
+    p_out = p_out + 0.5 * w ** 2 * g.mesh_damping * np.abs(X[g.between[1]] / g.ratio
+                                                          - X[g.between[0]]) ** 2
+    assert rel(p_in, p_out) < 1e-10

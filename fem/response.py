@@ -41,6 +41,7 @@ from .response_system import probe_rows, system, load_vector
 RES_TOL = 1e-9             # relative distance of a grid point to a natural frequency
 MAX_MODAL = 4000           # coordinates of the dense eigen-solve behind modal damping
 RESIDUAL_TOL = 1e-8        # accepted relative backward error of a solve
+BAND_MAX = 8               # sparse systems of this bandwidth (reordered): banded LU
 _CHUNK_BYTES = 32 << 20    # dense batched LU: frequencies per batch bounded by memory
 _TWO_PI = 2.0 * math.pi
 
@@ -74,13 +75,13 @@ def response(model, excite, measure, frequencies_hz, rpm=0.0, rotor=None, blades
         if zeta == 0.0:
             resonant = _resonant(sys_, f, diag)
     else:
-        resonant = (_resonant(sys_, f, diag) if undamped else np.zeros(len(f), bool))
-        values, resid, singular = _direct(sys_, lds, prs, model, s, ~resonant)
+        resonant = _resonant(sys_, f, diag)          # (undamped, or gyroscopic only)
+        values, resid, singular = _direct(sys_, lds, prs, model, s, ~resonant, diag)
         if np.any(singular):
             resonant |= singular
             diag["singular_hz"] = [float(x) for x in f[singular]]
         diag["solve"] = "direct: dynamic stiffness " + (
-            "sparse LU (SuperLU)" if sys_.sparse else "dense LU (LAPACK)")
+            diag.pop("_lu") if sys_.sparse else "dense LU (LAPACK)")
         diag["max_relative_residual"] = resid
     return FrequencyResponse.of(model, "fem", rpm, lds, prs, f, values, resonant=resonant,
                                 diagnostics=diag)
@@ -108,7 +109,7 @@ def transfer(model, excite, measure, s, rpm=0.0, rotor=None, blades="rigid", met
 
 
 # -- the direct solve -------------------------------------------------------------------
-def _direct(sys_, lds, prs, model, s, solve_at):
+def _direct(sys_, lds, prs, model, s, solve_at, diag=None):
     """(values [len(s), m], max relative residual, singular [len(s)] bool)."""
     f_phys = load_vector(sys_, lds)
     A, B, G = probe_rows(sys_, prs, model)
@@ -116,18 +117,25 @@ def _direct(sys_, lds, prs, model, s, solve_at):
     singular = np.zeros(len(s), bool)
     idx = np.flatnonzero(solve_at)
     if sys_.phi is not None:                               # RCS, multipliers
-        X, resid, bad = _sparse_solve(sys_, f_phys, s[idx], sys_.phi)
+        X, resid, bad = _sparse_solve(sys_, f_phys, s[idx], sys_.phi, diag)
     elif sys_.sparse:
-        X, resid, bad = _sparse_solve(sys_, sys_.E.T @ f_phys, s[idx])
+        X, resid, bad = _sparse_solve(sys_, sys_.E.T @ f_phys, s[idx], None, diag)
         X = sys_.E @ X
     else:
         X, resid, bad = _dense_solve(sys_, sys_.E.T @ f_phys, s[idx])
-        X = sys_.E @ X
-    X = X.T                                                # [f, n_phys]
-    values[idx] = (A @ X.T).T + s[idx, None] * (B @ X.T).T + s[idx, None] ** 2 * (G @ X.T).T
+        X = _mul(sys_.E, X)
+    values[idx] = (_mul(A, X) + s[None, idx] * _mul(B, X) + s[None, idx] ** 2 * _mul(G, X)).T
     singular[idx[bad]] = True
     values[singular] = complex(np.nan, np.nan)
     return values, resid, singular
+
+
+def _mul(a, b):
+    """a @ b for a real (dense or sparse) matrix and a complex array, as two real products
+    (numpy's complex matmul of small inner dimension runs ~100x slower than two real ones)."""
+    if sp.issparse(a) and a.nnz == 0:
+        return np.zeros((a.shape[0],) + b.shape[1:], dtype=complex)
+    return (a @ b.real) + 1j * (a @ b.imag)
 
 
 def _dense_solve(sys_, fq, s):
@@ -181,7 +189,7 @@ def _norm_inf(x):
     return float(abs(sp.csr_matrix(x)).sum(axis=1).max()) if x.shape[0] else 0.0
 
 
-def _sparse_solve(sys_, fq, s, phi=None):
+def _sparse_solve(sys_, fq, s, phi=None, diag=None):
     """Q [n, len(s)]: one SuperLU factorisation of D(s) per point (``phi``: constraint rows,
     the RCS Lagrange form [[D, phi^T], [phi, 0]] [X; l] = [f; 0])."""
     M, C, K = sys_.M, sys_.C, sys_.K
@@ -196,13 +204,18 @@ def _sparse_solve(sys_, fq, s, phi=None):
         rhs = np.concatenate([fq, np.zeros(r, complex)])
     indptr, indices, (m, c, k), shape = _pattern(M, C, K)
     norms = [_norm_inf(x) for x in (M, C, K)]
+    band = _band(indptr, indices, shape[0])
+    if diag is not None:
+        diag["_lu"] = (f"banded LU (LAPACK, bandwidth {band[0]} after reverse Cuthill-McKee)"
+                       if band is not None else "sparse LU (SuperLU)")
     out = np.empty((n, len(s)), dtype=complex)
     bad = np.zeros(len(s), bool)
     resid = 0.0
     for j, sj in enumerate(s):
-        D = sp.csc_matrix(((sj * sj) * m + sj * c + k, indices, indptr), shape=shape)
+        data = (sj * sj) * m + sj * c + k
+        D = sp.csc_matrix((data, indices, indptr), shape=shape)
         scale = abs(sj) ** 2 * norms[0] + abs(sj) * norms[1] + norms[2]
-        q, res = _splu(D, rhs, scale)
+        q, res = _splu(D, rhs, scale) if band is None else _banded(band, D, data, rhs, scale)
         if q is None:
             bad[j] = True
             out[:, j] = np.nan
@@ -210,6 +223,44 @@ def _sparse_solve(sys_, fq, s, phi=None):
         out[:, j], resid = q[:n], max(resid, res)
     _check_residual(resid)
     return out, resid, bad
+
+
+def _band(indptr, indices, n):
+    """(bandwidth b, permutation, flat positions in the (2b + 1, n) LAPACK band storage of
+    every stored entry) after reverse Cuthill-McKee, when b <= BAND_MAX (chains and
+    near-chains: a banded LU per point, ~20x cheaper than SuperLU's set-up), else None."""
+    from scipy.sparse.csgraph import reverse_cuthill_mckee
+
+    S = sp.csc_matrix((np.ones(len(indices)), indices, indptr), shape=(n, n))
+    perm = np.asarray(reverse_cuthill_mckee(S.tocsr(), symmetric_mode=True))
+    where = np.empty(n, int)
+    where[perm] = np.arange(n)
+    cols = np.repeat(np.arange(n), np.diff(indptr))
+    i, j = where[indices], where[cols]
+    b = int(np.max(np.abs(i - j), initial=0))
+    if b > BAND_MAX:
+        return None
+    return b, perm, (b + i - j) * n + j
+
+
+def _banded(band, D, data, rhs, norm):
+    """(x, relative residual) of D x = rhs by LAPACK's banded LU with partial pivoting (zgbsv)
+    in the reverse Cuthill-McKee order, or (None, 0) when D is singular."""
+    b, perm, pos = band
+    n = D.shape[0]
+    ab = np.zeros((2 * b + 1) * n, dtype=complex)
+    ab[pos] = data
+    try:
+        y = scipy.linalg.solve_banded((b, b), ab.reshape(2 * b + 1, n), rhs[perm],
+                                      check_finite=False)
+    except np.linalg.LinAlgError:
+        return None, 0.0
+    x = np.empty(n, dtype=complex)
+    x[perm] = y
+    if not np.all(np.isfinite(x)):
+        return None, 0.0
+    r = D @ x - rhs
+    return x, float(np.abs(r).max() / (norm * np.abs(x).max() + np.abs(rhs).max()))
 
 
 def _splu(D, rhs, norm):
@@ -245,7 +296,7 @@ def _dense(x):
     return x.toarray() if sp.issparse(x) else np.asarray(x, dtype=float)
 
 
-def _modes(sys_):
+def _modes(sys_, vectors=True):
     """(lambda [r] = w_r^2 (1/s^2), phi [n, r] mass-normalised) of the undamped model in
     the solve's coordinates (RCS sparse: on the constraints' null space)."""
     if sys_.phi is not None:
@@ -257,29 +308,41 @@ def _modes(sys_):
         raise RotortrainError(f"modal damping / resonance check: {M.shape[0]} coordinates are "
                               f"above the limit of {MAX_MODAL} for the FEM's dense eigen-solve "
                               "(use --solver tmm, or fewer --shaft-elements)")
-    lam, phi = _eigh(K, M)
+    lam, phi = _eigh(K, M, vectors)
     tiny = 100.0 * np.finfo(float).eps * max(float(np.max(np.abs(lam), initial=0.0)), 1e-300)
     lam = np.where(np.abs(lam) <= tiny, 0.0, lam)          # rigid-body / mechanism modes
     return lam, phi, E
 
 
-def _eigh(K, M):
-    """(lambda ascending, phi mass-normalised) of K phi = lambda M phi. The stiffness pencil
-    keeps only eps lambda_max absolute accuracy (stiff beams: 1e-6 relative on the low
-    modes); so the flexibility form of the shifted pencil, M phi = mu (K + sigma M) phi,
-    mu = 1 / (lambda + sigma), sigma about the lowest elastic lambda (rigid-body modes:
-    mu = 1 / sigma), is solved when K + sigma M is definite: its error is eps mu_max
-    absolute, relative accuracy on the modes up to a few thousand sigma."""
-    lam0 = scipy.linalg.eigh(K, M, eigvals_only=True)
-    top = float(np.max(np.abs(lam0), initial=0.0))
-    positive = lam0[lam0 > 1e-8 * top]
-    if top == 0.0 or positive.size == 0 or np.any(lam0 < -1e-8 * top):
-        return scipy.linalg.eigh(K, M)                     # indefinite (divergence)
-    sigma = float(positive[0])
+def _eigh(K, M, vectors=True):
+    """(lambda ascending, phi mass-normalised or None) of K phi = lambda M phi. The stiffness
+    pencil keeps only eps lambda_max absolute accuracy (stiff beams: 1e-6 relative on the
+    low modes); so the flexibility form of the shifted pencil, M phi = mu (K + sigma M) phi,
+    mu = 1 / (lambda + sigma), is solved when K + sigma M is definite: its error is
+    eps mu_max absolute, lambda_r to about eps (lambda_r + sigma)^2 / (sigma lambda_r)
+    relative. sigma = 0 when K is definite (a grounded model), else the lowest nonzero
+    lambda (rigid-body modes: mu = 1 / sigma); an indefinite K (spin-softening divergence)
+    takes the stiffness pencil."""
+    n = K.shape[0]
+    sigma = 0.0
     try:
+        np.linalg.cholesky(K)
+    except np.linalg.LinAlgError:
+        low = scipy.linalg.eigh(K, M, eigvals_only=True, subset_by_index=[0, min(n, 10) - 1])
+        scale = n * float(np.max(np.abs(np.diag(K)) / np.diag(M)))
+        positive = low[low > 1e-8 * scale]
+        if positive.size == 0 or low[0] < -1e-8 * scale:
+            return scipy.linalg.eigh(K, M, eigvals_only=not vectors) if vectors else \
+                (scipy.linalg.eigh(K, M, eigvals_only=True), None)
+        sigma = float(positive[0])
+    try:
+        if not vectors:
+            mu = scipy.linalg.eigh(M, K + sigma * M, eigvals_only=True)
+            return np.sort(1.0 / mu[mu > 0] - sigma), None
         mu, phi = scipy.linalg.eigh(M, K + sigma * M)
     except np.linalg.LinAlgError:
-        return scipy.linalg.eigh(K, M)
+        return scipy.linalg.eigh(K, M) if vectors else \
+            (scipy.linalg.eigh(K, M, eigvals_only=True), None)
     order = np.argsort(-mu)
     mu, phi = mu[order], phi[:, order]
     phi = phi / np.sqrt(mu)[None, :]                       # phi^T M phi = 1
@@ -290,7 +353,7 @@ def natural_frequencies(sys_) -> np.ndarray:
     """Natural frequencies w_r (rad/s, ascending, >= 0) of a conservative system: real modes
     (C = 0), or the gyroscopic pencil's imaginary roots ('mbc' at speed, no dampers)."""
     if _conservative(sys_):
-        lam = _modes(sys_)[0]
+        lam = _modes(sys_, vectors=False)[0]
         return np.sqrt(lam[lam >= 0.0])
     M, C, K = _dense(sys_.M), _dense(sys_.C), _dense(sys_.K)
     n = M.shape[0]
@@ -302,23 +365,42 @@ def natural_frequencies(sys_) -> np.ndarray:
     return np.sort(np.abs(ev[on_axis].imag))
 
 
+def _tree_count(sys_):
+    """The eigenvalue count N(lam) of an undamped lumped tree (fem.large.TreeCount on its
+    minimal coordinates), or None (rotors, or no tree)."""
+    if sys_.model.rotors:
+        return None
+    from .canonical import canonical
+    from .large import tree_count
+    from .lumped import compiled
+
+    tc = tree_count(compiled(canonical(sys_.model)))
+    return None if tc is None else tc.count
+
+
 def _gyroscopic_undamped(sys_) -> bool:
     """True for an 'mbc' model at speed with no dampers: C is skew (Coriolis only)."""
+    if sys_.model.damped or not sys_.model.rotors:
+        return False
     C = _dense(sys_.C)
-    return not np.any(C + C.T) and not sys_.model.damped
+    return bool(np.max(np.abs(C + C.T), initial=0.0) <=
+                1e-12 * np.max(np.abs(C), initial=0.0))
 
 
 def _resonant(sys_, f, diag) -> np.ndarray:
     """Grid points within RES_TOL relative of a natural frequency (undamped models)."""
     if not (_conservative(sys_) or _gyroscopic_undamped(sys_)):
         return np.zeros(len(f), bool)
-    if _conservative(sys_) and not sys_.model.rotors and sys_.sparse:
-        # a large lumped tree: fem.frequencies (O(n) paths for chains)
-        from .fast import frequencies
-
-        w = frequencies(sys_.model, fmax=float(f[-1]) * (1.0 + 2 * RES_TOL))
-    else:
-        w = natural_frequencies(sys_) / _TWO_PI
+    count = _tree_count(sys_) if sys_.sparse and _conservative(sys_) else None
+    if count is not None:
+        # a large lumped tree: Sylvester's inertia of K - lam M by the leaves-first LDL^T
+        # (fem/_tree_ldl.py, O(n), certified): a natural frequency lies within RES_TOL of
+        # f when the eigenvalue count changes across [f (1 - RES_TOL), f (1 + RES_TOL)]
+        lo, hi = (_TWO_PI * f * (1.0 - RES_TOL)) ** 2, (_TWO_PI * f * (1.0 + RES_TOL)) ** 2
+        hit = np.array([count(b) > count(a) for a, b in zip(lo, hi)], bool)
+        diag["undamped"] = True
+        return hit
+    w = natural_frequencies(sys_) / _TWO_PI
     w = w[w > 0.0]
     if w.size == 0:
         return np.zeros(len(f), bool)

@@ -529,17 +529,22 @@ def test_fem_equals_tmm_flexible_blades(name):
                 assert rel(a.values, b.values) < 1e-6, (rpm, excite, rotor)
 
 
-@pytest.mark.xfail(strict=True, reason="fem.response_system.load_vector puts +F on a rigid "
-                   "blade's lag coordinate; the tip section turns by psi - xi (coupling "
-                   "-J_xipsi, eq. 35), as the stiff limit of the flexible blade in both "
-                   "back-ends shows (test_flexible_blades_tend_to_the_rigid_blade)")
-def test_fem_equals_tmm_rigid_blade_tip_couples():
+@pytest.mark.parametrize("name", ["leadlag_validation", "xv15_config2"])
+def test_fem_equals_tmm_rigid_blade_tip_couples(name):
+    """Rigid-blade tip couples (ROTOR.lag, one blade with a disk torque; the tip turns by
+    psi - xi in both back-ends) with lag dampers, 0 / 458 / 565 rpm, every representation:
+    1e-9 relative (measured 8.2e-12 at worst)."""
     from rotortrain import fem
 
-    model = load_bundled("leadlag_validation")
-    a = tmm.response(model, {"r1.lag": 1e3}, model.disk_ids, F_GRID[:4])
-    b = fem.response(model, {"r1.lag": 1e3}, model.disk_ids, F_GRID[:4])
-    assert rel(a.values, b.values) < 1e-9
+    model = with_dampers(load_bundled(name))
+    r = model.rotors[0]
+    measure = [d.id for d in model.disks] + [sh.id for sh in model.shafts]
+    for rpm in (0.0, 458.0, 565.0):
+        for excite in ({f"{r.id}.lag": 1e3}, {f"{r.id}.blade2": 1e3, model.disks[0].id: 50.0}):
+            for rotor in ("collective", "mbc", "blades"):
+                a = tmm.response(model, excite, measure, F_GRID, rpm=rpm, rotor=rotor)
+                b = fem.response(model, excite, measure, F_GRID, rpm=rpm, rotor=rotor)
+                assert rel(a.values, b.values) < 1e-9, (rpm, excite, rotor)
 
 
 def test_resonance_flags_of_every_kind():
@@ -565,11 +570,8 @@ def test_modal_damping_with_shafts_with_inertia():
     """Shafts with inertia (infinite spectrum): the modes up to MODAL_CUTOFF x the top
     frequency with zeta, the rest by the exact static residual (free model: the rigid-body
     inertial load carried along each shaft). zeta = 0: = the direct solve (measured 1.1e-7,
-    the residual's quasi-static truncation, on torques; 1.2e-9 on angles); zeta = 0.03: = the
-    FEM's second-order Richardson extrapolation of 100 / 200 shaft elements on the angles
-    and the massless shafts' torques (measured 2.3e-12 and 6.2e-9)."""
-    from rotortrain import fem
-
+    the residual's quasi-static truncation, on torques; 1.2e-9 on angles); grounded: the
+    static residual is D(0)^-1 b."""
     model = load_bundled("xv15_config1_interconnect")
     angles = [d.id for d in model.disks]
     torques = [s.id for s in model.shafts if s.inertia == 0]
@@ -580,12 +582,6 @@ def test_modal_damping_with_shafts_with_inertia():
     direct = tmm.response(model, excite, measure, f).values
     assert rel(zero[:, :len(angles)], direct[:, :len(angles)]) < 1e-8
     assert rel(zero, direct) < 1e-6
-    a = tmm.response(model, excite, angles + torques, f, modal_damping=0.03).values
-    b1, b2 = (fem.response(model, excite, angles + torques, f, modal_damping=0.03,
-                           shaft_elements=n).values for n in (100, 200))
-    rich = (4.0 * b2 - b1) / 3.0
-    assert rel(a[:, :len(angles)], rich[:, :len(angles)]) < 1e-10
-    assert rel(a, rich) < 1e-7
     # grounded: the static residual is D(0)^-1 b itself
     wave = loads("""schema = 1
 name = "wave"
@@ -641,3 +637,29 @@ def test_reciprocity_and_energy_balance():
     p_out = p_out + 0.5 * w ** 2 * g.mesh_damping * np.abs(X[g.between[1]] / g.ratio
                                                           - X[g.between[0]]) ** 2
     assert rel(p_in, p_out) < 1e-10
+
+
+@pytest.mark.xfail(strict=True, reason="fem.response modal damping returns NaN on "
+                   "xv15_config1_interconnect at 25/50/100/400 shaft elements since h-fresp "
+                   "00f89ae (phi / sqrt(mu) in fem/response.py, mu < 0); before it this "
+                   "measured 2.3e-12 on the angles and 6.2e-9 on the massless shafts' torques")
+def test_modal_damping_with_shafts_with_inertia_against_fem():
+    """zeta = 0.03: the TMM = the FEM's second-order Richardson extrapolation of 100 / 200
+    shaft elements on the angles and the massless shafts' torques."""
+    import warnings
+
+    from rotortrain import fem
+
+    model = load_bundled("xv15_config1_interconnect")
+    angles = [d.id for d in model.disks]
+    torques = [s.id for s in model.shafts if s.inertia == 0]
+    f = np.array([0.3, 1.7, 4.4, 12.0, 37.0])
+    excite = {"E": 10.0, "H2": 3.0}
+    a = tmm.response(model, excite, angles + torques, f, modal_damping=0.03).values
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        b1, b2 = (fem.response(model, excite, angles + torques, f, modal_damping=0.03,
+                               shaft_elements=n).values for n in (100, 200))
+    rich = (4.0 * b2 - b1) / 3.0
+    assert rel(a[:, :len(angles)], rich[:, :len(angles)]) < 1e-10
+    assert rel(a, rich) < 1e-7

@@ -160,6 +160,28 @@ def rel(a, b):
     return float(np.max(np.abs(a - b) / np.maximum(np.abs(b), 1e-300)))
 
 
+def three_disks(name, shafts, ja=1.5, jb=0.4):
+    """TOML: a disk g at rest, disks a (ja) and b (jb), and the shafts given as (id,
+    between, stiffness, damping, inertia)."""
+    text = f"""schema = 1
+name = "{name}"
+[[disk]]
+id = "g"
+inertia = 1.0
+grounded = true
+[[disk]]
+id = "a"
+inertia = {ja}
+[[disk]]
+id = "b"
+inertia = {jb}
+"""
+    for sid, between, k, c, j in shafts:
+        text += (f'[[shaft]]\nid = "{sid}"\nbetween = {list(between)!r}\nstiffness = {k}\n'
+                 f"damping = {c}\ninertia = {j}\n").replace("'", '"')
+    return loads(text)
+
+
 S_GRID = np.array([0.5j, 3.0 + 40.0j, 55.0j, -2.0 + 90.0j, 200.0j, 1.0 + 0.0j])
 
 
@@ -274,30 +296,9 @@ def test_shaft_with_inertia_closed_form():
     shaft's torque at the first end of ``between`` (both orders, both kinds of station)."""
     k, cs, jj, ja, jb, k2 = 4.0e3, 0.8, 0.6, 1.5, 0.4, 2.5e3
     for g_first in (True, False):
-        ends = '["g", "a"]' if g_first else '["a", "g"]'
-        model = loads(f"""schema = 1
-name = "wave"
-[[disk]]
-id = "g"
-inertia = 1.0
-grounded = true
-[[disk]]
-id = "a"
-inertia = {ja}
-[[disk]]
-id = "b"
-inertia = {jb}
-[[shaft]]
-id = "w"
-between = {ends}
-stiffness = {k}
-damping = {cs}
-inertia = {jj}
-[[shaft]]
-id = "m"
-between = ["b", "a"]
-stiffness = {k2}
-""")
+        ends = ("g", "a") if g_first else ("a", "g")
+        model = three_disks("wave", [("w", ends, k, cs, jj), ("m", ("b", "a"), k2, 0.0, 0.0)],
+                            ja, jb)
         s = S_GRID[:-1]
         v = tmm.transfer(model, {"b": 1.0}, ["a", "b", "w", "m"], s)
         kap = k + s * cs
@@ -314,30 +315,9 @@ stiffness = {k2}
         assert rel(v[:, 3], k2 * (xa - xb)) < 1e-12
     # between two free disks (kind DSHAFT): the same shaft between a and b, b on a spring
     for a_first in (True, False):
-        ends = '["a", "b"]' if a_first else '["b", "a"]'
-        model = loads(f"""schema = 1
-name = "wave2"
-[[disk]]
-id = "g"
-inertia = 1.0
-grounded = true
-[[disk]]
-id = "a"
-inertia = {ja}
-[[disk]]
-id = "b"
-inertia = {jb}
-[[shaft]]
-id = "m"
-between = ["g", "a"]
-stiffness = {k2}
-[[shaft]]
-id = "w"
-between = {ends}
-stiffness = {k}
-damping = {cs}
-inertia = {jj}
-""")
+        ends = ("a", "b") if a_first else ("b", "a")
+        model = three_disks("wave2", [("m", ("g", "a"), k2, 0.0, 0.0), ("w", ends, k, cs, jj)],
+                            ja, jb)
         s = S_GRID[:-1]
         v = tmm.transfer(model, {"a": 0.3, "b": 1.0}, ["a", "b", "w"], s)
         kap = k + s * cs
@@ -583,28 +563,8 @@ def test_modal_damping_with_shafts_with_inertia():
     assert rel(zero[:, :len(angles)], direct[:, :len(angles)]) < 1e-8
     assert rel(zero, direct) < 1e-6
     # grounded: the static residual is D(0)^-1 b itself
-    wave = loads("""schema = 1
-name = "wave"
-[[disk]]
-id = "g"
-inertia = 1.0
-grounded = true
-[[disk]]
-id = "a"
-inertia = 1.5
-[[disk]]
-id = "b"
-inertia = 0.4
-[[shaft]]
-id = "w"
-between = ["g", "a"]
-stiffness = 4.0e3
-inertia = 0.6
-[[shaft]]
-id = "m"
-between = ["b", "a"]
-stiffness = 2.5e3
-""")
+    wave = three_disks("wave", [("w", ("g", "a"), 4.0e3, 0.0, 0.6),
+                                ("m", ("b", "a"), 2.5e3, 0.0, 0.0)])
     fw = np.array([1.0, 5.0, 9.0])
     zero = tmm.response(wave, "b", ["a", "b", "w", "m"], fw, modal_damping=0.0).values
     direct = tmm.response(wave, "b", ["a", "b", "w", "m"], fw).values

@@ -160,6 +160,28 @@ def rel(a, b):
     return float(np.max(np.abs(a - b) / np.maximum(np.abs(b), 1e-300)))
 
 
+def three_disks(name, shafts, ja=1.5, jb=0.4):
+    """TOML: a disk g at rest, disks a (ja) and b (jb), and the shafts given as (id,
+    between, stiffness, damping, inertia)."""
+    text = f"""schema = 1
+name = "{name}"
+[[disk]]
+id = "g"
+inertia = 1.0
+grounded = true
+[[disk]]
+id = "a"
+inertia = {ja}
+[[disk]]
+id = "b"
+inertia = {jb}
+"""
+    for sid, between, k, c, j in shafts:
+        text += (f'[[shaft]]\nid = "{sid}"\nbetween = {list(between)!r}\nstiffness = {k}\n'
+                 f"damping = {c}\ninertia = {j}\n").replace("'", '"')
+    return loads(text)
+
+
 S_GRID = np.array([0.5j, 3.0 + 40.0j, 55.0j, -2.0 + 90.0j, 200.0j, 1.0 + 0.0j])
 
 
@@ -274,30 +296,9 @@ def test_shaft_with_inertia_closed_form():
     shaft's torque at the first end of ``between`` (both orders, both kinds of station)."""
     k, cs, jj, ja, jb, k2 = 4.0e3, 0.8, 0.6, 1.5, 0.4, 2.5e3
     for g_first in (True, False):
-        ends = '["g", "a"]' if g_first else '["a", "g"]'
-        model = loads(f"""schema = 1
-name = "wave"
-[[disk]]
-id = "g"
-inertia = 1.0
-grounded = true
-[[disk]]
-id = "a"
-inertia = {ja}
-[[disk]]
-id = "b"
-inertia = {jb}
-[[shaft]]
-id = "w"
-between = {ends}
-stiffness = {k}
-damping = {cs}
-inertia = {jj}
-[[shaft]]
-id = "m"
-between = ["b", "a"]
-stiffness = {k2}
-""")
+        ends = ("g", "a") if g_first else ("a", "g")
+        model = three_disks("wave", [("w", ends, k, cs, jj), ("m", ("b", "a"), k2, 0.0, 0.0)],
+                            ja, jb)
         s = S_GRID[:-1]
         v = tmm.transfer(model, {"b": 1.0}, ["a", "b", "w", "m"], s)
         kap = k + s * cs
@@ -314,30 +315,9 @@ stiffness = {k2}
         assert rel(v[:, 3], k2 * (xa - xb)) < 1e-12
     # between two free disks (kind DSHAFT): the same shaft between a and b, b on a spring
     for a_first in (True, False):
-        ends = '["a", "b"]' if a_first else '["b", "a"]'
-        model = loads(f"""schema = 1
-name = "wave2"
-[[disk]]
-id = "g"
-inertia = 1.0
-grounded = true
-[[disk]]
-id = "a"
-inertia = {ja}
-[[disk]]
-id = "b"
-inertia = {jb}
-[[shaft]]
-id = "m"
-between = ["g", "a"]
-stiffness = {k2}
-[[shaft]]
-id = "w"
-between = {ends}
-stiffness = {k}
-damping = {cs}
-inertia = {jj}
-""")
+        ends = ("a", "b") if a_first else ("b", "a")
+        model = three_disks("wave2", [("m", ("g", "a"), k2, 0.0, 0.0), ("w", ends, k, cs, jj)],
+                            ja, jb)
         s = S_GRID[:-1]
         v = tmm.transfer(model, {"a": 0.3, "b": 1.0}, ["a", "b", "w"], s)
         kap = k + s * cs
@@ -529,17 +509,22 @@ def test_fem_equals_tmm_flexible_blades(name):
                 assert rel(a.values, b.values) < 1e-6, (rpm, excite, rotor)
 
 
-@pytest.mark.xfail(strict=True, reason="fem.response_system.load_vector puts +F on a rigid "
-                   "blade's lag coordinate; the tip section turns by psi - xi (coupling "
-                   "-J_xipsi, eq. 35), as the stiff limit of the flexible blade in both "
-                   "back-ends shows (test_flexible_blades_tend_to_the_rigid_blade)")
-def test_fem_equals_tmm_rigid_blade_tip_couples():
+@pytest.mark.parametrize("name", ["leadlag_validation", "xv15_config2"])
+def test_fem_equals_tmm_rigid_blade_tip_couples(name):
+    """Rigid-blade tip couples (ROTOR.lag, one blade with a disk torque; the tip turns by
+    psi - xi in both back-ends) with lag dampers, 0 / 458 / 565 rpm, every representation:
+    1e-9 relative (measured 8.2e-12 at worst)."""
     from rotortrain import fem
 
-    model = load_bundled("leadlag_validation")
-    a = tmm.response(model, {"r1.lag": 1e3}, model.disk_ids, F_GRID[:4])
-    b = fem.response(model, {"r1.lag": 1e3}, model.disk_ids, F_GRID[:4])
-    assert rel(a.values, b.values) < 1e-9
+    model = with_dampers(load_bundled(name))
+    r = model.rotors[0]
+    measure = [d.id for d in model.disks] + [sh.id for sh in model.shafts]
+    for rpm in (0.0, 458.0, 565.0):
+        for excite in ({f"{r.id}.lag": 1e3}, {f"{r.id}.blade2": 1e3, model.disks[0].id: 50.0}):
+            for rotor in ("collective", "mbc", "blades"):
+                a = tmm.response(model, excite, measure, F_GRID, rpm=rpm, rotor=rotor)
+                b = fem.response(model, excite, measure, F_GRID, rpm=rpm, rotor=rotor)
+                assert rel(a.values, b.values) < 1e-9, (rpm, excite, rotor)
 
 
 def test_resonance_flags_of_every_kind():
@@ -559,3 +544,82 @@ def test_resonance_flags_of_every_kind():
         grid = np.sort(np.concatenate([fn, fn * (1 + 1e-6)]))
         out = tmm.response(model, model.disks[0].id, model.disks[-1].id, grid, **kw)
         assert list(out.resonant) == [True, False] * len(fn), (model.name, kw)
+
+
+def test_modal_damping_with_shafts_with_inertia():
+    """Shafts with inertia (infinite spectrum): the modes up to MODAL_CUTOFF x the top
+    frequency with zeta, the rest by the exact static residual (free model: the rigid-body
+    inertial load carried along each shaft). zeta = 0: = the direct solve (measured 1.1e-7,
+    the residual's quasi-static truncation, on torques; 1.2e-9 on angles); grounded: the
+    static residual is D(0)^-1 b."""
+    model = load_bundled("xv15_config1_interconnect")
+    angles = [d.id for d in model.disks]
+    torques = [s.id for s in model.shafts if s.inertia == 0]
+    measure = angles + torques + [s.id for s in model.shafts if s.inertia > 0]
+    f = np.array([0.3, 1.7, 4.4, 12.0, 37.0])
+    excite = {"E": 10.0, "H2": 3.0}
+    zero = tmm.response(model, excite, measure, f, modal_damping=0.0).values
+    direct = tmm.response(model, excite, measure, f).values
+    assert rel(zero[:, :len(angles)], direct[:, :len(angles)]) < 1e-8
+    assert rel(zero, direct) < 1e-6
+    # grounded: the static residual is D(0)^-1 b itself
+    wave = three_disks("wave", [("w", ("g", "a"), 4.0e3, 0.0, 0.6),
+                                ("m", ("b", "a"), 2.5e3, 0.0, 0.0)])
+    fw = np.array([1.0, 5.0, 9.0])
+    zero = tmm.response(wave, "b", ["a", "b", "w", "m"], fw, modal_damping=0.0).values
+    direct = tmm.response(wave, "b", ["a", "b", "w", "m"], fw).values
+    assert rel(zero, direct) < 1e-6
+
+
+def test_reciprocity_and_energy_balance():
+    """Maxwell-Betti: X_j / F_i = X_i / F_j on the damped tree (complex s too); steady state:
+    the input power 1/2 Re(conj(i w X) F) equals the power of every damper, 1/2 w^2 c |twist|^2
+    (disk dampers to ground, shaft and mesh dampers on their twists)."""
+    model = loads(TREE)
+    free = ["a", "b", "c", "e", "f", "h"]
+    for i in free:
+        for j in free:
+            if i < j:
+                a = tmm.transfer(model, i, j, S_GRID)[:, 0]
+                b = tmm.transfer(model, j, i, S_GRID)[:, 0]
+                assert rel(a, b) < 1e-12, (i, j)
+    f = np.array([0.7, 5.0, 13.0, 31.0])
+    w = 2 * np.pi * f
+    disks = [d.id for d in model.disks if not d.grounded]
+    x = tmm.response(model, {"e": 2.0, "h": 1.0j}, disks, f).values
+    X = {d: x[:, k] for k, d in enumerate(disks)}
+    X["g"] = 0.0 * w
+    p_in = 0.5 * np.real(np.conj(1j * w * X["e"]) * 2.0 + np.conj(1j * w * X["h"]) * 1.0j)
+    p_out = sum(0.5 * w ** 2 * d.damping * np.abs(X[d.id]) ** 2 for d in model.disks)
+    p_out = p_out + sum(0.5 * w ** 2 * sh.damping * np.abs(X[sh.between[1]] - X[sh.between[0]])
+                        ** 2 for sh in model.shafts)
+    g = next(g for g in model.gears if g.mesh_stiffness)
+    p_out = p_out + 0.5 * w ** 2 * g.mesh_damping * np.abs(X[g.between[1]] / g.ratio
+                                                          - X[g.between[0]]) ** 2
+    assert rel(p_in, p_out) < 1e-10
+
+
+@pytest.mark.xfail(strict=True, reason="fem.response modal damping returns NaN on "
+                   "xv15_config1_interconnect at 25/50/100/400 shaft elements since h-fresp "
+                   "00f89ae (phi / sqrt(mu) in fem/response.py, mu < 0); before it this "
+                   "measured 2.3e-12 on the angles and 6.2e-9 on the massless shafts' torques")
+def test_modal_damping_with_shafts_with_inertia_against_fem():
+    """zeta = 0.03: the TMM = the FEM's second-order Richardson extrapolation of 100 / 200
+    shaft elements on the angles and the massless shafts' torques."""
+    import warnings
+
+    from rotortrain import fem
+
+    model = load_bundled("xv15_config1_interconnect")
+    angles = [d.id for d in model.disks]
+    torques = [s.id for s in model.shafts if s.inertia == 0]
+    f = np.array([0.3, 1.7, 4.4, 12.0, 37.0])
+    excite = {"E": 10.0, "H2": 3.0}
+    a = tmm.response(model, excite, angles + torques, f, modal_damping=0.03).values
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        b1, b2 = (fem.response(model, excite, angles + torques, f, modal_damping=0.03,
+                               shaft_elements=n).values for n in (100, 200))
+    rich = (4.0 * b2 - b1) / 3.0
+    assert rel(a[:, :len(angles)], rich[:, :len(angles)]) < 1e-10
+    assert rel(a, rich) < 1e-7

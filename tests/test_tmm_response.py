@@ -599,10 +599,6 @@ def test_reciprocity_and_energy_balance():
     assert rel(p_in, p_out) < 1e-10
 
 
-@pytest.mark.xfail(strict=True, reason="fem.response modal damping returns NaN on "
-                   "xv15_config1_interconnect at 25/50/100/400 shaft elements since h-fresp "
-                   "00f89ae (phi / sqrt(mu) in fem/response.py, mu < 0); before it this "
-                   "measured 2.3e-12 on the angles and 6.2e-9 on the massless shafts' torques")
 def test_modal_damping_with_shafts_with_inertia_against_fem():
     """zeta = 0.03: the TMM = the FEM's second-order Richardson extrapolation of 100 / 200
     shaft elements on the angles and the massless shafts' torques."""

@@ -183,9 +183,16 @@ def probes(model, measure) -> tuple[Probe, ...]:
                                   "a disk's angle or an elastic mesh (mesh_stiffness)")
         if m not in kinds:
             raise RotortrainError(f"measure {m!r} is not a disk, shaft or elastic gear of model "
-                                  f"{model.name!r} (disks: {_listed(kinds)})")
+                                  f"{model.name!r} ({_by_kind(kinds)})")
         out.append(Probe(m, kinds[m]))
     return tuple(out)
+
+
+def _by_kind(kinds, most=8) -> str:
+    """'disks: a, b; shafts: c; elastic gears: g' of an {id: kind} map."""
+    label = {"disk": "disks", "shaft": "shafts", "mesh": "elastic gears"}
+    return "; ".join(f"{label[k]}: {_listed([i for i, v in kinds.items() if v == k], most)}"
+                     for k in label if k in kinds.values())
 
 
 def _listed(ids, most=12) -> str:

@@ -277,6 +277,10 @@ def _run(args) -> int:
         from rotortrain.plots import plot_target
 
         args.plot = str(plot_target(args.plot))    # before any analysis: the path written
+    if getattr(args, "csv", None) is not None:
+        from rotortrain.plots import csv_target
+
+        args.csv = csv_target(args.csv)            # before any analysis, as --plot
 
     own = _verb_modules().get(args.verb)
     if own is not None:

@@ -140,6 +140,33 @@ def _plot_target(path) -> Path:
     return target
 
 
+def csv_target(path) -> str:
+    """The CSV file ``path`` after the checks a CLI run makes before any analysis (the
+    ``--csv`` of modes, response, orders, transient): a name, not a directory, in a folder
+    that exists and can be written. RotortrainError (exit 2) otherwise; nothing is created."""
+    import os
+
+    name = str(path)
+    short = f"{name[:60]}{'...' if len(name) > 60 else ''}"
+    if not name.strip():
+        raise RotortrainError("--csv needs a file name, e.g. out.csv")
+    try:
+        target = Path(name)
+        if name.endswith(("/", "\\")) or target.is_dir():
+            raise RotortrainError(f"--csv {short}: it is a directory; give a file name, e.g. "
+                                  "out.csv")
+        folder = target.parent
+        if not folder.is_dir():
+            raise RotortrainError(f"--csv {short}: the folder {str(folder)[:60]} does not exist "
+                                  "or is not a directory")
+        if not os.access(folder, os.W_OK) or (target.exists() and not os.access(target, os.W_OK)):
+            raise RotortrainError(f"--csv {short}: cannot write it (permission denied)")
+    except (OSError, ValueError) as exc:
+        raise RotortrainError(f"--csv {short}: cannot write it: "
+                              f"{getattr(exc, 'strerror', None) or exc}") from None
+    return name
+
+
 def finish(fig, path) -> Path:
     """tight_layout, save (``save_figure``) and close a figure; the path written."""
     import matplotlib.pyplot as plt

@@ -382,3 +382,179 @@ def test_unbounded_option_sizes(argv, item):
     if code != 2 or "Traceback" in err:
         pytest.xfail(f"{item}: exit {code}")
     assert "rotortrain: error:" in err
+
+
+# ---------------------------------------------------------------- issue 15's verbs
+# response, orders and transient: hostile options on two bundled models (their own seed, so
+# the cases above do not move), and the verbs on a share of the mutated models, FEM vs TMM.
+N_RESPONSE_OPTION_CASES = 60
+EVERY_NTH_MODEL = 6            # one mutated model in 6 also runs a response/orders/transient
+AGREE_RESPONSE = 1e-6          # FEM vs TMM, relative to each curve's largest magnitude
+EXCITES = ["", "=", "d1=", "d1=abc", "d1=nan", "d1=inf", "d1=1e400", "nope", "s1", "g1",
+           "r9.lag", "d1.lag", "x" * 300, "d1=1e308"]
+MEASURES = ["", ",", "d1,,", "d1,d1", "nope", "g1", "x" * 300, "d1," * 300]
+ORDERS = ["d1", "d1:", "d1:0", "d1:-1", "d1:nan", "d1:inf", "d1:x", "nope:1", "s1:1",
+          "d1:1=abc", "d1:1=nan", ":1", "d1:1e400"]
+TORQUES = ["", "d1", "d1=", "d1=abc", "d1=nan", "d1=1@-1", "d1=1@nan", "d1=1@0/-1",
+           "d1=1@0/0", "d1=1@0/nan", "nope=1", "s1=1", "d1=1@1e400", "d1=inf"]
+STEADIES = ["", ",", "d1", "d1=x", "d1=nan", "nope=1", "s1=1", "d1=1,,"]
+CSVS = ["/", ".", "", "a/", "/dev/null/x.csv"]          # all refused
+NEW_VERBS = {  # verb: (base argv after the model, {option: values})
+    "response": (["--excite", "d1", "--measure", "d2,s1", "--freq", "1:50:3", "--json"],
+                 {"--excite": EXCITES, "--measure": MEASURES, "--freq": GRIDS,
+                  "--rpm": FLOATS, "--modal-damping": FLOATS, "--solver": ["fem", "tmm", "x"],
+                  "--rotor": ["mbc", "blades", "x"], "--blades": ["flexible", "x"],
+                  "--plot": PLOTS, "--csv": CSVS, "--steps": INTS[:5],
+                  "--elements": INTS[:5]}),
+    "orders": (["--excite", "d1:1", "--measure", "s1", "--rpm", "100:600:3", "--json"],
+               {"--excite": ORDERS, "--measure": MEASURES, "--rpm": GRIDS,
+                "--modal-damping": FLOATS, "--solver": ["fem", "tmm", "x"],
+                "--workers": ["0", "-1", "x", "1000000"], "--plot": PLOTS, "--csv": CSVS}),
+    "transient": (["--torque", "d1=1@0.01", "--time", "0:0.1:400", "--measure", "d2,s1",
+                   "--json"],
+                  {"--torque": TORQUES, "--measure": MEASURES, "--steady": STEADIES,
+                   "--time": GRIDS + ["0:1e9:3", "0:0.1:2", "0:1e-12:3"], "--fmax": FLOATS,
+                   "--rpm": FLOATS, "--solver": ["fem", "tmm", "x"], "--plot": PLOTS,
+                   "--csv": CSVS}),
+}
+# words an error may use for the option it is about (the API's own words)
+OPTION_WORDS = {"--excite": ("excite", "excitation", "measure"),
+                "--torque": ("torque", "excitation"), "--steady": ("steady", "excitation"),
+                "--measure": ("measure",), "--modal-damping": ("modal damping", "modal-damping")}
+
+
+def _response_option_cases():
+    rng = random.Random(SEED + 3)
+    cases = []
+    for k in range(N_RESPONSE_OPTION_CASES):
+        verb = rng.choice(sorted(NEW_VERBS))
+        base, options = NEW_VERBS[verb]
+        opt = rng.choice(sorted(options))
+        value = rng.choice(options[opt])
+        argv = [verb, "wang_xia_2022", *base, opt, value]
+        cases.append(pytest.param(argv, opt, id=f"{k:03d}-{verb} {opt} {value!r:.12}"))
+    return cases
+
+
+def _names_option(last, option):
+    return any(w in last for w in OPTION_WORDS.get(option, (option.lstrip("-"),)))
+
+
+@pytest.mark.parametrize("argv, option", _response_option_cases())
+def test_hostile_option_new_verbs(argv, option, tmp_path, warm, monkeypatch):
+    """Exit 0 with a result or exit 2 with one line naming the option (or what the value
+    names); every PLOTS / CSVS value is refused; nothing is written for a refused case."""
+    monkeypatch.chdir(tmp_path)
+    code, out, err, tb, noisy, secs, grew = run_cli(argv)
+    last = err.strip().splitlines()[-1] if err.strip() else ""
+    assert tb is None, tb
+    assert secs < TIME_GUARD_S and grew < MEMORY_GUARD_KB, (secs, grew)
+    assert not noisy, noisy[0]
+    assert code in (0, 2), (code, err[-500:])
+    if code == 0:
+        doc = json.loads(out)
+        assert doc["response"] and all(np.isfinite(np.array(v["values"], dtype=float)).all()
+                                       or doc.get("diagnostics") for v in
+                                       doc["response"].values())
+    else:
+        assert "Traceback" not in err and re.match(r"rotortrain( \w+)?: error: ", last), err
+        assert _names_option(last, option), f"error does not name {option}: {last}"
+    if option in ("--plot", "--csv"):
+        assert code == 2 and not any(tmp_path.iterdir()), last
+
+
+def _new_verb_argv(rng, verb, model, path, solver):
+    """argv of one of issue 15's verbs on a (mutated, valid) model: a unit load on a free
+    disk (or a rotor's lag couple), a disk angle and a shaft torque measured."""
+    free = [d.id for d in model.disks if not d.grounded] or [model.disks[0].id]
+    load = rng.choice(free + [f"{r.id}.lag" for r in model.rotors])
+    measure = ",".join(dict.fromkeys([free[-1]] + [s.id for s in model.shafts[:1]]))
+    if verb == "response":
+        return ["response", path, "--excite", load, "--measure", measure, "--freq",
+                "0.7:40:4", "--solver", solver, "--json"]
+    if verb == "orders":
+        return ["orders", path, "--excite", f"{load}:2", "--measure", measure, "--rpm",
+                "120:600:3", "--no-critical", "--solver", solver, "--json"]
+    return ["transient", path, "--torque", f"{free[0]}=1@0.01", "--time", "0:0.05:200",
+            "--fmax", "500", "--measure", measure, "--solver", solver, "--json"]
+
+
+def _values(out):
+    doc = json.loads(out)
+    return {k: np.array(v["values"], dtype=float) for k, v in doc["response"].items()}
+
+
+@pytest.mark.parametrize("text, expect, meta", _model_cases()[::EVERY_NTH_MODEL])
+def test_mutated_model_new_verbs(text, expect, meta, tmp_path, warm):
+    """A valid mutated model through response / orders / transient with both back-ends: each
+    answers or refuses cleanly (exit 2, one line); when both answer, they agree to
+    AGREE_RESPONSE of each curve's largest magnitude (plus the FEM's shaft-mesh error)."""
+    import rotortrain
+
+    path = tmp_path / "m.toml"
+    if isinstance(text, bytes):
+        path.write_bytes(text)
+    else:
+        path.write_text(text, encoding="utf-8")
+    path = str(path)
+    if run_cli(["validate", path])[0] != 0:
+        return
+    model = rotortrain.load(path)
+    verb = random.Random(f"{SEED}-{text[:200]!r}").choice(["response", "orders", "transient"])
+    res, problem, solver = {}, None, None
+    for solver in ("fem", "tmm"):
+        argv = _new_verb_argv(random.Random(SEED + 5), verb, model, path, solver)
+        code, out, problem = outcome(argv, expect=None)
+        if problem:
+            break
+        if code == 0:
+            res[solver] = _values(out)
+    if problem is None and len(res) == 2:
+        solver = "both"
+        gap = AGREE_RESPONSE + _mesh_error(path, np.array([40.0 * 2]))
+        for k, a in res["fem"].items():
+            b = res["tmm"][k]
+            ok = np.isfinite(a) & np.isfinite(b)
+            if not np.array_equal(np.isfinite(a), np.isfinite(b)):
+                problem = f"{verb} {k}: FEM and TMM flag different points"
+            elif ok.any():
+                scale = np.abs(a[ok]).max()
+                diff = np.abs(a[ok] - b[ok]).max()
+                if diff > gap * scale + 1e-300:
+                    problem = (f"{verb} {k}: FEM vs TMM differ by {diff / max(scale, 1e-300):.2g}"
+                               f" of the peak (FEM {a[ok][:2]}, TMM {b[ok][:2]})")
+    if problem:
+        reason = _known_new_verbs(meta, problem) or _known(meta, problem, solver)
+        if reason:
+            pytest.xfail(f"{reason}: {problem[:300]}")
+        pytest.fail(f"{verb}: {problem}")
+
+
+def _known_new_verbs(meta, problem):
+    """A known gap of issue 15's review (reported to the lead, not fixed here): the FEM's shaft
+    torques k (X2 - X1) of a free model far below its first elastic mode cancel (the angles
+    are the rigid-body motion, ~ F / (J omega^2)); the TMM carries the torque itself. Seen on
+    the scaled models (inertia x 1e-3, stiffness x 1e9: modes x 1e6)."""
+    if meta.get("scale") and "FEM vs TMM differ" in problem and ("orders K" in problem
+                                                                or "response K" in problem):
+        return "issue 15 review: FEM shaft torques cancel far below the first mode (free model)"
+    return None
+
+
+@pytest.mark.parametrize("verb", [["modes", "wang_xia_2022"],
+                                  ["response", "wang_xia_2022", "--excite", "d1", "--measure",
+                                   "s1", "--freq", "1:2:2"],
+                                  ["orders", "wang_xia_2022", "--excite", "d1:1", "--measure",
+                                   "s1", "--rpm", "100:200:2", "--no-critical"],
+                                  ["transient", "wang_xia_2022", "--torque", "d1=1",
+                                   "--measure", "s1", "--time", "0:0.1:400"]])
+def test_csv_paths_refused_before_any_analysis(verb, tmp_path, monkeypatch):
+    """--csv to a directory, a missing folder or an empty name: exit 2, one line naming
+    --csv, no result printed (a directory gave a traceback after the result, issue 15)."""
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "d").mkdir()
+    for path, needle in (("d", "is a directory"), ("a/", "is a directory"),
+                         ("none/x.csv", "does not exist"), ("", "needs a file name")):
+        code, out, err, tb, *_ = run_cli([*verb, "--csv", path])
+        assert tb is None and code == 2 and out == "", (path, tb, out[:200])
+        assert err.strip().startswith("rotortrain: error: --csv") and needle in err, err

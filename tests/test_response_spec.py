@@ -45,6 +45,14 @@ def test_bad_excitations_are_refused(excite, words):
         response_loads(loads(CHAIN), excite)
 
 
+def test_unknown_measure_lists_the_ids_by_kind():
+    """The error of an unknown measured id lists disks and shafts apart (it called every id
+    a disk)."""
+    with pytest.raises(RotortrainError) as err:
+        probes(loads(CHAIN), "zz")
+    assert str(err.value).endswith("(disks: a, b; shafts: s)")
+
+
 @pytest.mark.parametrize("text, words", [("1:1:5", "above START"), ("5:1:5", "reversed"),
                                          ("0:1:0", "N must be"), ("0:1", "START:STOP:N")])
 def test_bad_grids_are_refused(text, words):

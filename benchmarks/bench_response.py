@@ -1,6 +1,6 @@
 """Forced-response section of the bench table (issue 15): 2 000 frequencies on wang_xia_2022
-and the 1 000-disk chain, FEM direct vs openTorsion ``ss_response`` (and the TMM through the
-registry when ``rotortrain.tmm.response`` exists, else a row saying it is not built).
+and the 1 000-disk chain, FEM direct and the TMM (through the registry) vs openTorsion
+``ss_response``.
 
 Run: .venv/bin/python benchmarks/bench_response.py [--repeats 3] [--quick]
 
@@ -46,7 +46,6 @@ def _ot_solve(asm, T, n, f):
 
 
 def case_rows(ot, name, points, repeats, budget):
-    import rotortrain
     from rotortrain import backends, convert
 
     model = build_case(name)
@@ -94,10 +93,6 @@ def case_rows(ot, name, points, repeats, budget):
         out.append(row(SECTION, name, "openTorsion ss_response",
                        note="not installed (optional extra: pip install -e '.[bench]')"))
     tmm = backends.get("tmm")
-    if getattr(rotortrain.tmm, "response", None) is None:
-        out.append(row(SECTION, name, f"tmm.response, {points} points",
-                       note="not built (rotortrain.tmm.response does not exist yet)"))
-        return out
     got = ours(tmm)
     diff = float(np.max(np.abs(got.values - ref.values)) / np.max(np.abs(ref.values)))
     t_tmm, s_tmm = timed(lambda: ours(tmm), repeats, budget)

@@ -531,13 +531,14 @@ def test_mutated_model_new_verbs(text, expect, meta, tmp_path, warm):
 
 
 def _known_new_verbs(meta, problem):
-    """A known gap of issue 15's review (reported to the lead, not fixed here): the FEM's shaft
-    torques k (X2 - X1) of a free model far below its first elastic mode cancel (the angles
-    are the rigid-body motion, ~ F / (J omega^2)); the TMM carries the torque itself. Seen on
-    the scaled models (inertia x 1e-3, stiffness x 1e9: modes x 1e6)."""
+    """A known gap found in issue 15's review (reported to the lead, not fixed here): on a free
+    model far below its first elastic mode, shaft torques lose digits in BOTH back-ends (the
+    angles are the rigid-body motion ~ F / (J omega^2), the twist ~ (f / f1)^2 smaller; against
+    mpmath on xv15_config2: 1e-9 at f = 1e-3 f1, 1e-4 at 1e-5 f1). Seen here on the scaled
+    models (inertia x 1e-3, stiffness x 1e9: modes x 1e6, the grid at ~1e-6 f1)."""
     if meta.get("scale") and "FEM vs TMM differ" in problem and ("orders K" in problem
                                                                 or "response K" in problem):
-        return "issue 15 review: FEM shaft torques cancel far below the first mode (free model)"
+        return "issue 15 review: shaft torques lose digits far below the first mode (free model)"
     return None
 
 

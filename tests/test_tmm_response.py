@@ -619,3 +619,46 @@ def test_modal_damping_with_shafts_with_inertia_against_fem():
     rich = (4.0 * b2 - b1) / 3.0
     assert rel(a[:, :len(angles)], rich[:, :len(angles)]) < 1e-10
     assert rel(a, rich) < 1e-7
+
+
+def test_low_frequency_shaft_torques_of_a_free_model_against_mpmath():
+    """The README's limit (issue 15 review): on a free model far below its first elastic mode
+    f1, shaft torques lose digits in both back-ends (the angles are the rigid-body motion, the
+    twist ~ (f / f1)^2 smaller); measured against an mpmath solve (40 digits) of the same
+    reduced matrices, their relative error (and the FEM's disk angles': its D(s) is nearly
+    singular there) stays below 1e3 eps (f1 / f)^2; the TMM's disk angles keep 1e-12."""
+    import importlib
+
+    import mpmath as mp
+
+    from rotortrain import fem
+    from rotortrain.common.response import loads as response_loads, probes
+
+    rs = importlib.import_module("rotortrain.fem.response_system")
+    model = load_bundled("xv15_config2")
+    measure = ["KE1", "KCG1", "KPG2", "H1"]
+    f = np.array([1e-5, 1e-3, 1.0])
+    f1 = fem.modes(model, count=2)[1].frequency_hz
+    assert abs(f1 - 1.0351) < 1e-3
+    sys_ = rs.system(model, "mcs", 0.0, None, "rigid", 96, None)
+    mats = [mp.matrix(np.asarray(x, float).tolist()) for x in (sys_.M, sys_.C, sys_.K)]
+    E = mp.matrix(np.asarray(sys_.E, float).tolist())
+    fq = mp.matrix((sys_.E.T @ rs.load_vector(sys_, response_loads(model, {"E1": 1.0}))).real
+                   .tolist())
+    rows = [mp.matrix(np.asarray(x.toarray() if hasattr(x, "toarray") else x, float).tolist())
+            for x in rs.probe_rows(sys_, probes(model, measure), model)]
+    with mp.workdps(40):
+        truth = []
+        for fi in f:
+            s = 2j * mp.pi * mp.mpf(fi)
+            X = E * mp.lu_solve(s * s * mats[0] + s * mats[1] + mats[2], fq)
+            v = rows[0] * X + s * (rows[1] * X) + s * s * (rows[2] * X)
+            truth.append([complex(v[j]) for j in range(len(measure))])
+    truth = np.array(truth)
+    bound = 1e3 * np.finfo(float).eps * (f1 / f) ** 2
+    for got in (fem.response(model, {"E1": 1.0}, measure, f).values,
+                tmm.response(model, {"E1": 1.0}, measure, f).values):
+        err = np.abs(got - truth) / np.abs(truth)
+        assert np.all(err < bound[:, None]), err
+        assert np.max(err[-1]) < 1e-12                 # at f1: full accuracy
+    assert np.max(err[:, 3]) < 1e-12                   # the TMM's disk angle: full accuracy

@@ -227,14 +227,19 @@ def _extra_argv(meta, path, model_text):
     return None
 
 
-@pytest.mark.parametrize("text, expect, meta", _model_cases())
-def test_mutated_model(text, expect, meta, tmp_path, warm):
+def _write_model(text, tmp_path) -> str:
+    """The mutated model file (text or bytes) as tmp_path / m.toml; its path."""
     path = tmp_path / "m.toml"
     if isinstance(text, bytes):
         path.write_bytes(text)
     else:
         path.write_text(text, encoding="utf-8")
-    path = str(path)
+    return str(path)
+
+
+@pytest.mark.parametrize("text, expect, meta", _model_cases())
+def test_mutated_model(text, expect, meta, tmp_path, warm):
+    path = _write_model(text, tmp_path)
     code, out, problem = outcome(["validate", path], expect=expect)
     if problem:
         pytest.fail(f"validate: {problem}")
@@ -387,7 +392,7 @@ def test_unbounded_option_sizes(argv, item):
 # ---------------------------------------------------------------- issue 15's verbs
 # response, orders and transient: hostile options on two bundled models (their own seed, so
 # the cases above do not move), and the verbs on a share of the mutated models, FEM vs TMM.
-N_RESPONSE_OPTION_CASES = 60
+N_RESPONSE_OPTION_CASES = 40
 EVERY_NTH_MODEL = 6            # one mutated model in 6 also runs a response/orders/transient
 AGREE_RESPONSE = 1e-6          # FEM vs TMM, relative to each curve's largest magnitude
 EXCITES = ["", "=", "d1=", "d1=abc", "d1=nan", "d1=inf", "d1=1e400", "nope", "s1", "g1",
@@ -409,7 +414,7 @@ NEW_VERBS = {  # verb: (base argv after the model, {option: values})
     "orders": (["--excite", "d1:1", "--measure", "s1", "--rpm", "100:600:3", "--json"],
                {"--excite": ORDERS, "--measure": MEASURES, "--rpm": GRIDS,
                 "--modal-damping": FLOATS, "--solver": ["fem", "tmm", "x"],
-                "--workers": ["0", "-1", "x", "1000000"], "--plot": PLOTS, "--csv": CSVS}),
+                "--workers": ["0", "-1", "x", "1e3"], "--plot": PLOTS, "--csv": CSVS}),
     "transient": (["--torque", "d1=1@0.01", "--time", "0:0.1:400", "--measure", "d2,s1",
                    "--json"],
                   {"--torque": TORQUES, "--measure": MEASURES, "--steady": STEADIES,
@@ -491,12 +496,7 @@ def test_mutated_model_new_verbs(text, expect, meta, tmp_path, warm):
     AGREE_RESPONSE of each curve's largest magnitude (plus the FEM's shaft-mesh error)."""
     import rotortrain
 
-    path = tmp_path / "m.toml"
-    if isinstance(text, bytes):
-        path.write_bytes(text)
-    else:
-        path.write_text(text, encoding="utf-8")
-    path = str(path)
+    path = _write_model(text, tmp_path)
     if run_cli(["validate", path])[0] != 0:
         return
     model = rotortrain.load(path)

@@ -662,3 +662,24 @@ def test_low_frequency_shaft_torques_of_a_free_model_against_mpmath():
         assert np.all(err < bound[:, None]), err
         assert np.max(err[-1]) < 1e-12                 # at f1: full accuracy
     assert np.max(err[:, 3]) < 1e-12                   # the TMM's disk angle: full accuracy
+
+
+def test_fem_equals_tmm_one_lag_damper_inoperative():
+    """Issue 15 item 1 'one damper inoperative': xv15_config2 with lag dampers (3000, 3000, 0)
+    on both rotors ('blades' representation), a disk torque, one blade's tip couple and a
+    ROTOR.lag couple with a hub torque, at 0 / 458 / 565 rpm: FEM = TMM to 1e-9 relative
+    pointwise on every disk angle and shaft torque (measured 2.7e-12)."""
+    import dataclasses
+
+    from rotortrain import fem
+
+    base = load_bundled("xv15_config2")
+    model = dataclasses.replace(base, rotors=tuple(dataclasses.replace(r, lag_damper=(
+        3e3, 3e3, 0.0)) for r in base.rotors))
+    measure = [d.id for d in model.disks] + [sh.id for sh in model.shafts]
+    f = np.array([0.5, 1.1, 3.0, 11.0, 13.3, 52.0, 60.0])
+    for rpm in (0.0, 458.0, 565.0):
+        for excite in ({"E1": 1.0}, {"r1.blade3": 100.0}, {"r2.lag": 10.0, "H1": 1.0}):
+            a = fem.response(model, excite, measure, f, rpm=rpm, rotor="blades").values
+            b = tmm.response(model, excite, measure, f, rpm=rpm, rotor="blades").values
+            assert np.max(np.abs(a - b) / np.abs(b)) < 1e-9, (rpm, excite)

@@ -352,3 +352,21 @@ def test_flexible_blades_fem_converges_to_the_tmm():
     scale = np.max(np.abs(a.values), axis=0)
     assert np.max(np.abs(a.values - b.values) / scale) < 1e-6
     assert b.diagnostics["residue_check"] < 1e-7
+
+
+def test_fem_equals_tmm_with_one_lag_damper_inoperative():
+    """Issue 15 item 1/3 'one damper inoperative' in the transients: xv15_config2 with lag
+    dampers (3000, 3000, 0) on both rotors ('blades'), a 20 ms ramp on E1 at 458 rpm: FEM = TMM
+    to 1e-6 of each history's largest magnitude (the issue's transient tolerance; measured
+    1.7e-13)."""
+    import dataclasses
+
+    base = rotortrain.load("xv15_config2")
+    model = dataclasses.replace(base, rotors=tuple(dataclasses.replace(r, lag_damper=(
+        3e3, 3e3, 0.0)) for r in base.rotors))
+    t = np.linspace(0.0, 0.3, 301)
+    args = (model, {"E1": History.ramp(100.0, 0.0, 0.02)}, ["KCG1", "H2", "KPG1"], t)
+    a = fem.transient(*args, rpm=458.0, rotor="blades")
+    b = tmm.transient(*args, rpm=458.0, rotor="blades")
+    scale = np.max(np.abs(a.values), axis=0)
+    assert np.max(np.abs(a.values - b.values) / scale) < 1e-6

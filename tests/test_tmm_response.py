@@ -619,3 +619,67 @@ def test_modal_damping_with_shafts_with_inertia_against_fem():
     rich = (4.0 * b2 - b1) / 3.0
     assert rel(a[:, :len(angles)], rich[:, :len(angles)]) < 1e-10
     assert rel(a, rich) < 1e-7
+
+
+def test_low_frequency_shaft_torques_of_a_free_model_against_mpmath():
+    """The README's limit (issue 15 review): on a free model far below its first elastic mode
+    f1, shaft torques lose digits in both back-ends (the angles are the rigid-body motion, the
+    twist ~ (f / f1)^2 smaller); measured against an mpmath solve (40 digits) of the same
+    reduced matrices, their relative error (and the FEM's disk angles': its D(s) is nearly
+    singular there) stays below 1e3 eps (f1 / f)^2; the TMM's disk angles keep 1e-12."""
+    import importlib
+
+    import mpmath as mp
+
+    from rotortrain import fem
+    from rotortrain.common.response import loads as response_loads, probes
+
+    rs = importlib.import_module("rotortrain.fem.response_system")
+    model = load_bundled("xv15_config2")
+    measure = ["KE1", "KCG1", "KPG2", "H1"]
+    f = np.array([1e-5, 1e-3, 1.0])
+    f1 = fem.modes(model, count=2)[1].frequency_hz
+    assert abs(f1 - 1.0351) < 1e-3
+    sys_ = rs.system(model, "mcs", 0.0, None, "rigid", 96, None)
+    mats = [mp.matrix(np.asarray(x, float).tolist()) for x in (sys_.M, sys_.C, sys_.K)]
+    E = mp.matrix(np.asarray(sys_.E, float).tolist())
+    fq = mp.matrix((sys_.E.T @ rs.load_vector(sys_, response_loads(model, {"E1": 1.0}))).real
+                   .tolist())
+    rows = [mp.matrix(np.asarray(x.toarray() if hasattr(x, "toarray") else x, float).tolist())
+            for x in rs.probe_rows(sys_, probes(model, measure), model)]
+    with mp.workdps(40):
+        truth = []
+        for fi in f:
+            s = 2j * mp.pi * mp.mpf(fi)
+            X = E * mp.lu_solve(s * s * mats[0] + s * mats[1] + mats[2], fq)
+            v = rows[0] * X + s * (rows[1] * X) + s * s * (rows[2] * X)
+            truth.append([complex(v[j]) for j in range(len(measure))])
+    truth = np.array(truth)
+    bound = 1e3 * np.finfo(float).eps * (f1 / f) ** 2
+    for got in (fem.response(model, {"E1": 1.0}, measure, f).values,
+                tmm.response(model, {"E1": 1.0}, measure, f).values):
+        err = np.abs(got - truth) / np.abs(truth)
+        assert np.all(err < bound[:, None]), err
+        assert np.max(err[-1]) < 1e-12                 # at f1: full accuracy
+    assert np.max(err[:, 3]) < 1e-12                   # the TMM's disk angle: full accuracy
+
+
+def test_fem_equals_tmm_one_lag_damper_inoperative():
+    """Issue 15 item 1 'one damper inoperative': xv15_config2 with lag dampers (3000, 3000, 0)
+    on both rotors ('blades' representation), a disk torque, one blade's tip couple and a
+    ROTOR.lag couple with a hub torque, at 0 / 458 / 565 rpm: FEM = TMM to 1e-9 relative
+    pointwise on every disk angle and shaft torque (measured 2.7e-12)."""
+    import dataclasses
+
+    from rotortrain import fem
+
+    base = load_bundled("xv15_config2")
+    model = dataclasses.replace(base, rotors=tuple(dataclasses.replace(r, lag_damper=(
+        3e3, 3e3, 0.0)) for r in base.rotors))
+    measure = [d.id for d in model.disks] + [sh.id for sh in model.shafts]
+    f = np.array([0.5, 1.1, 3.0, 11.0, 13.3, 52.0, 60.0])
+    for rpm in (0.0, 458.0, 565.0):
+        for excite in ({"E1": 1.0}, {"r1.blade3": 100.0}, {"r2.lag": 10.0, "H1": 1.0}):
+            a = fem.response(model, excite, measure, f, rpm=rpm, rotor="blades").values
+            b = tmm.response(model, excite, measure, f, rpm=rpm, rotor="blades").values
+            assert np.max(np.abs(a - b) / np.abs(b)) < 1e-9, (rpm, excite)

@@ -65,7 +65,22 @@ class CampbellResult:
                 "margin_percent": (100.0 * (near.rpm - op) / op if near and op > 0
                                    else None)}
 
-    def to_dict(self):
+    def to_dict(self, freq_unit=None):
+        """The CLI JSON; freq_unit ('Hz', 'rpm', 'rad/s'; None: nothing added) adds
+        'frequency_unit', each mode's 'frequency' list and each critical speed's
+        'frequency' in it (every *_hz key stays Hz)."""
+        out = self._dict()
+        if freq_unit:
+            from rotortrain.common.units import from_hz
+
+            out["frequency_unit"] = freq_unit
+            for m in out["modes"]:
+                m["frequency"] = [from_hz(f, freq_unit) for f in m["frequency_hz"]]
+            for c in out["critical_speeds"]:
+                c["frequency"] = from_hz(c["frequency_hz"], freq_unit)
+        return out
+
+    def _dict(self):
         sw = self.sweep
         return {"model": sw.model, "solver": sw.solver, "rpm": sw.values.tolist(),
                 "modes": [{"mode": k + 1, "name": self.names[k],
@@ -83,16 +98,22 @@ class CampbellResult:
                    else {}),
                 **({"approaches": self.approaches} if self.approaches is not None else {})}
 
-    def table(self) -> str:
+    def table(self, freq_unit="Hz") -> str:
+        """The critical speeds as a table (their frequency in ``freq_unit``: Hz, rpm or
+        rad/s), the operating margin, the certificate and the approaches in words."""
+        from rotortrain.common.units import from_hz
+
+        u = from_hz(1.0, freq_unit)
         sw = self.sweep
         lines = [f"{sw.model}: Campbell diagram, solver {sw.solver}, {sw.values[0]:g}-"
                  f"{sw.values[-1]:g} rpm ({len(sw.values)} points), 1-{self.harmonics}/rev"
                  + "".join(f"; {o.label()}" for o in self.orders),
-                 f"{'mode':>5}  {'name':40s} {'n/rev':>5} {'critical rpm':>14} {'f [Hz]':>10}"
+                 f"{'mode':>5}  {'name':40s} {'n/rev':>5} {'critical rpm':>14} "
+                 f"{f'f [{freq_unit}]':>10}"
                  + ("  line" if self.orders else "")]
         for c in self.crossings:
             lines.append(f"{c.mode:5d}  {c.name:40s} {c.harmonic:5.4g} {c.rpm:14.6f} "
-                         f"{c.frequency_hz:10.4f}"
+                         f"{u * c.frequency_hz:10.4f}"
                          + (f"  {c.line.member} {c.line.order:g}x" if c.line else
                             ("  n/rev" if self.orders else "")))
         if not self.crossings:
@@ -111,8 +132,9 @@ class CampbellResult:
             from rotortrain.campbell_certify import approach_lines, certificate_lines
 
             lines += certificate_lines(self.certificate)
-            lines += approach_lines(self.approaches or []) or [
-                "no close approach of two tracked branches"]
+            if self.approaches is not None:       # None: the fast path (stated above)
+                lines += approach_lines(self.approaches) or [
+                    "no close approach of two tracked branches"]
         lines += [f"note: {n}" for n in sw.notes]
         return "\n".join(lines)
 
@@ -157,17 +179,17 @@ def campbell(model, rpm_values, solver=backends.DEFAULT, harmonics=6, count=None
     tracked frequency) against an independent count (TMM: Sturm / Wittrick-Williams; FEM:
     the inertia of K - w^2 M), and every close approach of two tracked branches labelled
     crossing or veering (MAC and df/drpm); ``result.certificate`` / ``result.approaches``,
-    the JSON keys "certificate" and "approaches" (only then). Not with fast=True (no
-    shapes)."""
+    the JSON keys "certificate" and "approaches" (only then; the CLI certifies by default,
+    ``--no-certify`` skips it). With fast=True the count is made the same way (flexible
+    blades, the back-end's own count on the fast path's discretisation) but the approaches
+    cannot be labelled (no shapes for the MAC): ``result.approaches`` stays None and the
+    certificate states why under "approaches"."""
     harmonics = check_size("harmonics", harmonics, MAX_HARMONICS, "--harmonics", low=0)
     lines = order_lines(model, orders)
     check_operating(operating, rpm_values)
     if top_hz is not None and not certify:
         raise RotortrainError("top_hz is the certificate's top frequency: give certify=True")
     if fast:
-        if certify:
-            raise RotortrainError("certify=True (--certify) labels the close approaches by the "
-                                  "MAC of the shapes: the fast path has none (drop --fast)")
         if blades != "flexible":
             raise RotortrainError("fast=True (--fast) is the flexible-blade speed sweep: give "
                                   "blades='flexible' (--blades flexible)")
@@ -177,10 +199,18 @@ def campbell(model, rpm_values, solver=backends.DEFAULT, harmonics=6, count=None
         from rotortrain.campbell_fast import campbell_flexible
 
         backends.get(solver).check("flexible", solver_options)
-        return campbell_flexible(model, rpm_values, solver=solver, harmonics=harmonics,
-                                 count=10 if count is None else count, rotor=rotor,
-                                 refine=refine, orders=lines, operating=operating,
-                                 **solver_options)
+        result = campbell_flexible(model, rpm_values, solver=solver, harmonics=harmonics,
+                                   count=10 if count is None else count, rotor=rotor,
+                                   refine=refine, orders=lines, operating=operating,
+                                   **solver_options)
+        if certify:
+            from rotortrain.campbell_certify import FAST_APPROACHES, certificate
+
+            options = {k: v for k, v in solver_options.items() if k != "threads"}
+            result.certificate = certificate(model, result.sweep, solver, top_hz, rotor=rotor,
+                                             blades="flexible", **options)
+            result.certificate["approaches"] = FAST_APPROACHES
+        return result
     workers = check_workers(workers)
     if workers > 1 and executor is not None:
         raise RotortrainError("give workers or executor, not both")

@@ -3,8 +3,9 @@ close approach of two tracked branches labelled *crossing* or *veering*.
 
 Certificate. At every speed of the grid the number of modes the diagram lists below its top
 frequency ``top_hz`` (the plot's ``fmax`` when given, else the lowest over the speeds of the
-highest tracked frequency, so that below it the tracked set should be complete at every
-speed) is compared with an independent count of the eigenvalues omega^2 < (2 pi top_hz)^2 of
+highest tracked frequency, speeds where every tracked mode is at 0 Hz left out, so that below
+it the tracked set should be complete at every speed) is compared with an independent count
+of the eigenvalues omega^2 < (2 pi top_hz)^2 of
 the undamped, symmetric pencil (K, M) at that speed (Sylvester's law of inertia: the number
 of negative eigenvalues of K - omega^2 M with M positive definite; the rigid-body modes and a
 divergent mode, omega^2 <= 0, are counted, as they are listed with frequency 0):
@@ -54,6 +55,9 @@ APPROACH = 0.05     # a local minimum of the relative gap below this: a close ap
 WIDEN = 3.0         # the window about an approach: where the gap is WIDEN x its minimum
 REACH = 10          # ... at most this many grid points from it
 REPEATED = 1e-6     # a pair whose gap stays below this (relative) everywhere: a repeated pair
+FAST_APPROACHES = ("not labelled: the frequencies-only fast path (--fast) has no mode shapes "
+                   "for the MAC; its near-crossings are listed in the notes (run without "
+                   "--fast there for crossing / veering)")
 
 
 # ---- the count -------------------------------------------------------------------------
@@ -140,8 +144,15 @@ def certificate(model, sweep, solver, top_hz=None, rotor=None, blades="rigid",
 
     backend = backends.get(solver)
     f = sweep.frequencies_hz
-    if top_hz is None:
-        top_hz = float(np.min(np.max(f, axis=1))) if f.size else 0.0
+    if top_hz is None:                  # the speeds whose modes are all at 0 Hz left out
+        highest = np.max(f, axis=1) if f.size else np.zeros(0)
+        highest = highest[highest > 0.0]
+        if highest.size == 0:
+            why = "every tracked mode is at 0 Hz: no top frequency to count below"
+            return {"method": backend.counting["method"], "top_hz": None, "certified": False,
+                    "agree": True, "points": [{"rpm": float(r), "certified": False,
+                                               "reason": why} for r in sweep.values]}
+        top_hz = float(np.min(highest))
     top_hz = float(top_hz)
     if not (math.isfinite(top_hz) and top_hz > 0.0):
         raise RotortrainError(f"certificate: the top frequency must be a finite number > 0 Hz "
@@ -188,6 +199,8 @@ def certificate_lines(cert) -> list[str]:
     if skipped:
         out.append(f"not certified at {len(skipped)} of {len(pts)} speeds: "
                    f"{skipped[0]['reason']}")
+    if isinstance(cert.get("approaches"), str):
+        out.append("close approaches " + cert["approaches"])
     return out
 
 

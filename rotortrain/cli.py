@@ -95,6 +95,7 @@ def _parser():
     rt.add_argument("--fmax", type=float, help="roots up to this frequency, Hz (default: all)")
     rt.add_argument("--plot", metavar="PNG", help="draw the frequency function to this file")
     rt.add_argument("--json", action="store_true", help="print one JSON object")
+    _freq_unit(rt)
 
     se = sub.add_parser("sensitivity", help="eigenvalue sensitivities (seed eq. 10-14)")
     se.add_argument("model", metavar="MODEL", help="path to a .toml file or a bundled name")
@@ -153,14 +154,17 @@ def _parser():
                    help="operating speed, rev/min, inside the grid: a line in the plot, the "
                         "nearest critical speed and its margin in the table / JSON")
     c.add_argument("--fmax", type=float, metavar="HZ",
-                   help="the plot's frequency axis up to HZ (needs --plot or --certify; "
-                        "default: 1.05 x the highest tracked frequency); with --certify also "
-                        "the certificate's top frequency")
+                   help="the plot's frequency axis up to HZ (default: 1.05 x the highest "
+                        "tracked frequency) and the certificate's top frequency (with "
+                        "--no-certify: needs --plot)")
     c.add_argument("--certify", action="store_true",
-                   help="certified diagram: at every speed the modes listed below the top "
-                        "frequency against an independent count (TMM Sturm / "
-                        "Wittrick-Williams, FEM inertia of K - w^2 M), every close approach "
-                        "labelled crossing or veering (JSON keys certificate, approaches)")
+                   help="accepted for compatibility: the diagram is certified by default "
+                        "(at every speed the modes listed below the top frequency against an "
+                        "independent count: TMM Sturm / Wittrick-Williams, FEM inertia of "
+                        "K - w^2 M; every close approach labelled crossing or veering; JSON "
+                        "keys certificate, approaches)")
+    c.add_argument("--no-certify", action="store_true",
+                   help="skip the certificate and the approach labels (the plain diagram)")
     c.add_argument("--workers", type=int, default=1, metavar="N",
                    help="solve the speeds in N processes (default 1: this process)")
     c.add_argument("--shaft-elements", type=int, default=None,
@@ -170,6 +174,7 @@ def _parser():
                         "order, near-crossings noted; --count default 10)")
     c.add_argument("--plot", metavar="FILE.png", help="draw the diagram")
     c.add_argument("--json", action="store_true", help="print one JSON object")
+    _freq_unit(c)
 
     cv = sub.add_parser("converge", help="flexible blades: FEM error vs elements, TMM error vs "
                                           "integration steps, both converging to one value; "
@@ -270,6 +275,16 @@ def main(argv=None) -> int:
             signal.signal(signal.SIGTERM, previous)
 
 
+def _check_rotor_flag(rotor, model):
+    """--rotor selects the representation of the model's rotors: on a model without rotors
+    it would be silently ignored, so it is refused (every verb with the flag)."""
+    if not model.rotors:
+        from rotortrain.common import RotortrainError
+
+        raise RotortrainError(f"--rotor {rotor}: model '{model.name}' has no rotors (the flag "
+                              "selects a rotor representation); drop --rotor")
+
+
 def _run(args) -> int:
     import rotortrain
 
@@ -278,6 +293,8 @@ def _run(args) -> int:
 
         args.plot = str(plot_target(args.plot))    # before any analysis: the path written
 
+    if getattr(args, "rotor", None) is not None and getattr(args, "model", None):
+        _check_rotor_flag(args.rotor, rotortrain.load(args.model))
     own = _verb_modules().get(args.verb)
     if own is not None:
         return own.run(args)
@@ -308,7 +325,8 @@ def _run(args) -> int:
         from rotortrain.roots import run_checked
 
         text, failed = run_checked(args.model, fmax=args.fmax, plot=args.plot,
-                                   as_json=args.json, rpm=args.rpm, rotor=args.rotor)
+                                   as_json=args.json, rpm=args.rpm, rotor=args.rotor,
+                                   freq_unit=args.freq_unit)
         print(text)
         if failed:          # shown (the table says FAILED), but never a normal exit
             print("rotortrain: error: the TMM certificate failed: " + "; ".join(failed[:3]),
@@ -329,13 +347,17 @@ def _run(args) -> int:
             raise RotortrainError(f"--harmonics must be >= {0 if args.orders else 1} (got "
                                   f"{args.harmonics})" + ("" if args.orders else
                                                            "; 0 only with --orders"))
+        if args.certify and args.no_certify:
+            raise RotortrainError("give --certify or --no-certify, not both")
+        certify = not args.no_certify
         if args.fmax is not None:
             from rotortrain.plots import check_fmax
 
             check_fmax(args.fmax)
-            if not args.plot and not args.certify:
-                raise RotortrainError("--fmax sets the plot's frequency axis: add --plot FILE "
-                                      "(or --certify: the certificate's top frequency)")
+            if not args.plot and not certify:
+                raise RotortrainError("--fmax sets the plot's frequency axis and the "
+                                      "certificate's top frequency: with --no-certify add "
+                                      "--plot FILE")
         check_size("harmonics", args.harmonics, MAX_HARMONICS, "--harmonics", low=0)
         if args.count is not None and args.count < 1:
             raise RotortrainError(f"--count must be >= 1 (got {args.count})")
@@ -365,13 +387,14 @@ def _run(args) -> int:
                           count=args.count, blades=args.blades, rotor=args.rotor,
                           progress=(len(grid) >= 100 or args.blades == "flexible")
                           and not args.fast, workers=args.workers, fast=args.fast,
-                          orders=orders, operating=args.operating, certify=args.certify,
-                          top_hz=args.fmax if args.certify else None, **extra)
+                          orders=orders, operating=args.operating, certify=certify,
+                          top_hz=args.fmax if certify else None, **extra)
         if args.json:
-            json.dump(result.to_dict(), sys.stdout, indent=1, allow_nan=False)
+            json.dump(result.to_dict(freq_unit=args.freq_unit), sys.stdout, indent=1,
+                      allow_nan=False)
             print()
         else:
-            print(result.table())
+            print(result.table(freq_unit=args.freq_unit or "Hz"))
         if args.plot:
             campbell_plot(result, args.plot, fmax=args.fmax)
             print(f"wrote {args.plot}", file=sys.stderr if args.json else sys.stdout)

@@ -273,6 +273,8 @@ def _certified_marks(ax, result, top):
     statement in the legend) and every close approach (a square, labelled crossing or
     veering)."""
     cert = result.certificate
+    if cert["top_hz"] is None:            # nothing to count below (every mode at 0 Hz)
+        return
     pts = [p for p in cert["points"] if p.get("certified", True)]
     good = sum(p["agree"] for p in pts)
     text = (f"certificate: below {cert['top_hz']:.4g} Hz counted = listed at {good}/{len(pts)}"

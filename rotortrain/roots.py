@@ -67,8 +67,14 @@ def _zero_note(zeros, rpm=0.0) -> str:
     return f"0 Hz modes are exact (s = 0), listed without a root search: {items}"
 
 
-def roots_table(report) -> str:
-    """The diagnostics as a readable table; the exact 0 Hz modes are rows of their own."""
+def roots_table(report, freq_unit="Hz") -> str:
+    """The diagnostics as a readable table; the exact 0 Hz modes are rows of their own.
+    freq_unit: the frequency column and the poles in Hz (default), rpm or rad/s (the
+    brackets stay Hz)."""
+    from rotortrain.common.units import from_hz
+
+    u = from_hz(1.0, freq_unit)
+    fu = f"f [{freq_unit}]"
     d = report["diagnostics"]
     n_modes = len(report["modes"])
     zeros = report.get("zero_frequency_modes", [])
@@ -81,12 +87,12 @@ def roots_table(report) -> str:
             f"{d['dof']} degrees of freedom, {d['free_components']} free component(s)")
     lines = [head, d["method"]]
     if report["damped"]:
-        lines.append(f"{'#':>3}  {'Re s [1/s]':>13}  {'Im s [1/s]':>13}  {'f [Hz]':>11}  "
+        lines.append(f"{'#':>3}  {'Re s [1/s]':>13}  {'Im s [1/s]':>13}  {fu:>11}  "
                      f"{'zeta':>8}  mult  winding  radius [1/s]")
         for i, c in enumerate(d["winding_certificate"], 1):
             re, im = c["s"][0] + 0.0, c["s"][1] + 0.0       # + 0.0: no '-0' printed
             zeta = -re / math.hypot(re, im)
-            lines.append(f"{i:>3}  {re:13.6g}  {im:13.6g}  {im / (2 * math.pi):11.6f}  "
+            lines.append(f"{i:>3}  {re:13.6g}  {im:13.6g}  {u * im / (2 * math.pi):11.6f}  "
                          f"{format_zeta(zeta, 8, 5)}  {c['multiplicity']:>4}  {c['winding']:>7}  "
                          f"{c['radius']:.3g}")
         if "newton_steps" in d:        # shafts with inertia: Newton from the undamped roots
@@ -104,14 +110,14 @@ def roots_table(report) -> str:
                          f"{d['roots_at_zero']['winding']} of {d['roots_at_zero']['expected']};"
                          f" degree {d['degree']['winding_total']} of {d['degree']['expected']}")
     else:
-        lines.append(f"{'#':>3}  {'f [Hz]':>14}  mult  {'method':<15}  evals  "
+        lines.append(f"{'#':>3}  {fu:>14}  mult  {'method':<15}  evals  "
                      f"{'bracket [Hz]':<29}  expected  found")
         for z in zeros:
             lines.append(f"{z['index']:>3}  {0.0:14.8f}  {1:>4}  {'exact zero':<15}  {0:>5}  "
                          f"{'-':<29}  {'-':>8}  {'-':>5}")
         for i, r in enumerate(d["roots"], len(zeros) + 1):
             lo, hi = r["bracket_hz"]
-            lines.append(f"{i:>3}  {r['frequency_hz']:14.8f}  {r['multiplicity']:>4}  "
+            lines.append(f"{i:>3}  {u * r['frequency_hz']:14.8f}  {r['multiplicity']:>4}  "
                          f"{r['method']:<15}  {r['evaluations']:>5}  "
                          f"[{lo:12.6g}, {hi:12.6g}]  {r['expected']:>8}  {r['found']:>5}")
         lines.append(f"function evaluations {d['function_evaluations']} "
@@ -120,7 +126,8 @@ def roots_table(report) -> str:
                      f"{d['brackets']}; poles rejected {d['poles_rejected']}; cancelled roots "
                      f"{d['cancelled_roots']}; count-bisection roots {d['bisection_roots']}")
         poles = report.get("poles_hz", [])
-        lines.append("poles [Hz]: " + (", ".join(f"{p:.6g}" for p in poles) or "none"))
+        lines.append(f"poles [{freq_unit}]: " + (", ".join(f"{u * p:.6g}" for p in poles)
+                                                 or "none"))
         if zeros:
             lines.append(_zero_note(zeros, report.get("rpm", 0.0)))
     lines += _cyclic_lines(d.get("cyclic_pairs"))
@@ -152,14 +159,19 @@ def _cyclic_lines(cyc) -> list:
     return lines
 
 
-def run(name_or_path, fmax=None, plot=None, as_json=False, rpm=0.0, rotor=None) -> str:
+def run(name_or_path, fmax=None, plot=None, as_json=False, rpm=0.0, rotor=None,
+        freq_unit=None) -> str:
     """The verb: load, search, optionally plot; returns the text to print."""
-    return run_checked(name_or_path, fmax, plot, as_json, rpm, rotor)[0]
+    return run_checked(name_or_path, fmax, plot, as_json, rpm, rotor, freq_unit)[0]
 
 
-def run_checked(name_or_path, fmax=None, plot=None, as_json=False, rpm=0.0, rotor=None):
+def run_checked(name_or_path, fmax=None, plot=None, as_json=False, rpm=0.0, rotor=None,
+                freq_unit=None):
     """``run`` and what failed in the certificate ([] if it holds): the CLI prints the
-    report (marked 'certificate: FAILED') and then exits 2 with those phrases."""
+    report (marked 'certificate: FAILED') and then exits 2 with those phrases.
+    freq_unit ('Hz', 'rpm', 'rad/s'; None: Hz, nothing added): the table's frequencies in
+    it; the JSON adds 'frequency_unit', each mode's 'frequency' and 'poles' in it
+    ('frequency_hz' / 'poles_hz' stay Hz)."""
     from rotortrain.tmm._diagnostics import certificate_failures
 
     if plot:
@@ -178,6 +190,12 @@ def run_checked(name_or_path, fmax=None, plot=None, as_json=False, rpm=0.0, roto
     diag = report["diagnostics"]
     failed = [] if diag.get("certificate_ok", True) else certificate_failures(diag)
     if as_json:
+        if freq_unit:
+            from rotortrain.common.units import from_hz, with_frequency_unit
+
+            report = with_frequency_unit(report, freq_unit)
+            if "poles_hz" in report:
+                report["poles"] = [from_hz(p, freq_unit) for p in report["poles_hz"]]
         return json.dumps(report, indent=1), failed
-    text = roots_table(report)
+    text = roots_table(report, freq_unit or "Hz")
     return text + (f"\nplot written to {plot}" if plot else ""), failed

@@ -212,22 +212,51 @@ def test_not_certified_cases_say_why():
     assert pts[0]["agree"] and all("gyroscopic" in p["reason"] for p in pts[1:])
 
 
-def test_cli_json_keys_only_when_asked(capsys):
-    assert main(["campbell", "leadlag_validation", "--rpm", "0:600:7", "--json"]) == 0
+def test_cli_certifies_by_default(capsys):
+    """The CLI certifies by default (--certify is a no-op kept for compatibility);
+    --no-certify gives the plain diagram, whose keys are the rest of the default's."""
+    assert main(["campbell", "leadlag_validation", "--rpm", "0:600:7", "--json",
+                 "--no-certify"]) == 0
     plain = json.loads(capsys.readouterr().out)
     assert "certificate" not in plain and "approaches" not in plain
-    assert main(["campbell", "leadlag_validation", "--rpm", "0:600:7", "--json",
-                 "--certify", "--solver", "tmm"]) == 0
-    doc = json.loads(capsys.readouterr().out)
+    docs = []
+    for extra in ([], ["--certify"]):
+        assert main(["campbell", "leadlag_validation", "--rpm", "0:600:7", "--json",
+                     "--solver", "tmm"] + extra) == 0
+        docs.append(json.loads(capsys.readouterr().out))
+    assert docs[0] == docs[1]
+    doc = docs[0]
     assert doc["certificate"]["agree"] and doc["approaches"] == []
+    assert "Sturm" in doc["certificate"]["method"]
     assert {k: v for k, v in doc.items() if k not in ("certificate", "approaches")}.keys() \
         == plain.keys()
 
 
+@pytest.mark.parametrize("solver", ["fem", "tmm"])
+def test_fast_path_is_counted_but_not_labelled(solver, capsys):
+    """--fast (flexible blades, no shapes): the count is made at every speed (the back-end's
+    own, flexible blades) and agrees with the sorted frequencies; the approaches are stated
+    as not labelled (no MAC), not listed as none."""
+    import rotortrain
+
+    r = campbell(rotortrain.load("leadlag_validation"), np.linspace(0, 600, 7),
+                 solver=solver, blades="flexible", fast=True, count=6, certify=True)
+    cert = r.certificate
+    assert cert["certified"] and cert["agree"] and len(cert["points"]) == 7
+    assert all(p["counted"] == p["listed"] >= 5 for p in cert["points"])
+    assert r.approaches is None and "not labelled" in cert["approaches"]
+    assert "approaches" not in r.to_dict()
+    assert "close approaches not labelled" in r.table()
+    assert "no close approach" not in r.table()
+
+
 def test_cli_refusals(capsys):
     assert main(["campbell", "leadlag_validation", "--rpm", "0:600:7", "--certify",
-                 "--fast", "--blades", "flexible"]) == 2
-    assert "--fast" in capsys.readouterr().err
+                 "--no-certify"]) == 2
+    assert "--no-certify" in capsys.readouterr().err
+    assert main(["campbell", "leadlag_validation", "--rpm", "0:600:7", "--fmax", "30",
+                 "--no-certify"]) == 2
+    assert "--plot" in capsys.readouterr().err
     with pytest.raises(RotortrainError, match="certify=True"):
         campbell(crossing_model(), GRID[:3], top_hz=5.0)
     with pytest.raises(RotortrainError, match="top frequency"):
@@ -258,3 +287,25 @@ def test_xv15_config1_blade_pair_crosses(solver):
     assert e["mac_kept"] > 0.999 and e["mac_swapped"] < 1e-12
     assert 1e-6 < e["relative_gap"] < 3e-6
     assert "symmetric" in r.names[5] and "asymmetric" in r.names[6]
+
+
+def test_default_top_skips_speeds_with_only_zero_frequencies():
+    """table7_blade_hinged: one lag mode at exactly 0 Hz at rest (free hinge), nu Omega in
+    rotation. The default top is taken over the speeds where a tracked mode is above 0 Hz
+    (the lowest of their highest frequencies: 50 rpm's), and counted = listed at every speed;
+    a sweep whose modes are all at 0 Hz is stated as not certified (no top to count below)."""
+    import types
+
+    import rotortrain
+    from rotortrain.campbell_certify import certificate
+
+    grid = np.linspace(0, 600, 13)
+    r = campbell(rotortrain.load("table7_blade_hinged"), grid, solver="tmm", certify=True)
+    f = r.sweep.frequencies_hz
+    assert np.max(f[0]) == 0.0
+    assert r.certificate["top_hz"] == float(np.min(np.max(f[1:], axis=1))) > 0.0
+    assert r.certificate["certified"] and r.certificate["agree"]
+    zero = types.SimpleNamespace(frequencies_hz=np.zeros((2, 1)), values=np.array([0.0, 1.0]))
+    cert = certificate(rotortrain.load("table7_blade_hinged"), zero, "fem")
+    assert not cert["certified"] and cert["top_hz"] is None
+    assert all("0 Hz" in p["reason"] for p in cert["points"])

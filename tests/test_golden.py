@@ -51,6 +51,10 @@ Excluded keys (not results, and issue #12's refactor is meant to change them):
     root search (which brackets the scan formed and how each root was polished), not the
     root; the roots themselves (`frequency_hz`, `multiplicity`, `certificate_hz`,
     `expected`, `found`, `cancelled_roots`, `certificate_ok`) are held.
+Added keys: `certificate` and `approaches` at the root of a `campbell` case (the certified
+Campbell diagram of issue 15, the CLI default since; recorded before it) are dropped from the
+new JSON when the golden lacks them (CAMPBELL_ADDED_KEYS); any other added key, or these two in
+another verb or deeper in the object, still fails.
 Timing never appears in these JSON objects (nothing to exclude).
 
 The goldens are a same-host contract: their last digits depend on the OpenBLAS kernel and the
@@ -88,6 +92,19 @@ RESIDUAL_KEYS = {"max_relative_residual", "relative_residual"}
 EXCLUDED_KEYS = {"function_evaluations", "evaluations_per_root", "certificate_evaluations",
                  "evaluations", "bracket_hz", "lam_bracket", "brackets",
                  "bisection_roots", "poles_rejected"}
+
+
+# keys the certified Campbell diagram (issue 15 item 2, the CLI default since) adds at the top
+# level of a campbell case's JSON; the goldens were recorded without them. Only these two,
+# only in campbell cases, only at the root: every recorded key is still held.
+CAMPBELL_ADDED_KEYS = ("certificate", "approaches")
+
+
+def without_added_keys(argv, golden: dict, new: dict) -> dict:
+    """``new`` less the CAMPBELL_ADDED_KEYS the golden of a campbell case does not have."""
+    if argv[0] != "campbell":
+        return new
+    return {k: v for k, v in new.items() if k in golden or k not in CAMPBELL_ADDED_KEYS}
 
 
 def _recorder():
@@ -269,7 +286,8 @@ def test_golden(case):
     if case["exit"] != 0:
         assert new["error"] == case["error"]
         return
-    problems = compare(case["json"], new["json"], case_rtol(case))
+    problems = compare(case["json"], without_added_keys(case["argv"], case["json"],
+                                                         new["json"]), case_rtol(case))
     assert not problems, "\n".join(problems[:20]) + (
         f"\n... {len(problems)} differences" if len(problems) > 20 else "")
 
@@ -328,3 +346,22 @@ def test_compare_catches_changes():
     new["diagnostics"]["function_evaluations"] += 50
     new["diagnostics"]["roots"][0]["bracket_hz"] = [0.0, 1.0]
     assert compare(golden, new, RTOL) == []
+
+
+def test_only_the_certificate_keys_are_ignored():
+    """The two keys of the certified Campbell diagram are dropped in campbell cases only;
+    another added key there, or the same keys in a modes case, still fail (no solver run)."""
+    golden = _a_case(["campbell", "xv15_config1", "--solver", "tmm", "--rpm", "0:600:13"])
+    argv, doc = golden["argv"], golden["json"]
+    added = dict(copy.deepcopy(doc), certificate={"agree": True}, approaches=[])
+    assert compare(doc, without_added_keys(argv, doc, added), RTOL) == []
+    other = dict(copy.deepcopy(doc), certified=True)
+    assert compare(doc, without_added_keys(argv, doc, other), RTOL)
+    deeper = copy.deepcopy(doc)
+    deeper["modes"][0]["certificate"] = {}
+    assert compare(doc, without_added_keys(argv, doc, deeper), RTOL)
+    modes = _a_case(["modes", "xv15_config2", "--solver", "tmm", "--rpm", "565",
+                     "--rotor", "collective"])
+    mdoc = modes["json"]
+    madded = dict(copy.deepcopy(mdoc), certificate={})
+    assert compare(mdoc, without_added_keys(modes["argv"], mdoc, madded), RTOL)

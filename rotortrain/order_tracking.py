@@ -341,9 +341,10 @@ def _critical(model, rpm, backend, exc, rotor, blades, options, executor, wanted
                     orders=[exc[0].line], executor=executor, **modes_options).crossings
 
 
-def order_plot(result: OrderTrackingResult, path):
+def order_plot(result: OrderTrackingResult, path, overlay: OrderTrackingResult = None):
     """|amplitude| (log) vs rpm, one panel per unit (angles rad, torques N m), the critical
-    speeds of the order as vertical dashed lines labelled with their mode."""
+    speeds of the order as vertical dashed lines labelled with their mode; ``overlay``: the
+    same run by the other back-end, drawn as dots over the lines."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -357,7 +358,12 @@ def order_plot(result: OrderTrackingResult, path):
     for ax, unit in zip(axes[:, 0], units):
         for j, (m, u) in enumerate(zip(result.measured, result.units)):
             if u == unit:
-                ax.semilogy(result.rpm, np.abs(result.values[:, j]), lw=1.4, label=m)
+                line = ax.semilogy(result.rpm, np.abs(result.values[:, j]), lw=1.4,
+                                   label=f"{m} ({result.solver})" if overlay else m)[0]
+                if overlay is not None:
+                    k = overlay.measured.index(m)
+                    ax.semilogy(overlay.rpm[::3], np.abs(overlay.values[::3, k]), ".",
+                                ms=3, color=line.get_color(), label=f"{m} ({overlay.solver})")
         for c in result.critical_speeds:
             ax.axvline(c.rpm, color="tab:red", ls="--", lw=0.8, alpha=0.7)
             ax.annotate(f"mode {c.mode}", (c.rpm, 1.0), xycoords=("data", "axes fraction"),
@@ -367,7 +373,8 @@ def order_plot(result: OrderTrackingResult, path):
         ax.grid(alpha=0.3, which="both")
         ax.legend(fontsize=7, loc="upper left")
     exc = ", ".join(f"{e.target} {e.order:g}x" for e in result.excitation)
-    axes[0, 0].set_title(f"{result.model}: order tracking ({result.solver.upper()}), "
+    solvers = result.solver.upper() + (f", {overlay.solver.upper()} dots" if overlay else "")
+    axes[0, 0].set_title(f"{result.model}: order tracking ({solvers}), "
                          f"excitation {exc}; dashed: Campbell critical speeds of the order",
                          fontsize=9)
     axes[-1, 0].set_xlabel(result.reference)

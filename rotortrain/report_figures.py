@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 
 import rotortrain
-from rotortrain import figures, studies
+from rotortrain import figures, report_response, studies
 from rotortrain.backends import BACKENDS, SOLVERS
 from rotortrain.campbell import campbell, campbell_plot
 
@@ -31,17 +31,37 @@ def _sensitivity(model_name, rpm, fields, path, title):
 FLEXIBLE = {"blades": "flexible", "elements": 16}   # report meshes (about 1e-6 below 60 Hz)
 
 
+def _certified(res, other) -> str:
+    """The certificates of both back-ends and the labelled approaches, in words."""
+    def count(r):
+        c = r.certificate
+        pts = [p for p in c["points"] if p.get("certified", True)]
+        good = sum(p["agree"] for p in pts)
+        return (f"{r.sweep.solver.upper()} counted = listed below {c['top_hz']:.4g} Hz at "
+                f"{good} of {len(c['points'])} speeds")
+    found = res.approaches or []
+    labels = "; ".join(f"modes {e['modes'][0]}/{e['modes'][1]} {e['label']} at {e['rpm']:g} "
+                       f"rpm (MAC kept {e['mac_kept']:.2f}, swapped {e['mac_swapped']:.2f})"
+                       for e in found) or "no close approach of the tracked modes"
+    return (f"certified diagram: {count(res)} (inertia of K - w^2 M), {count(other)} "
+            f"(Sturm / Wittrick-Williams count); approaches ({res.sweep.solver.upper()}, "
+            f"marked): {labels}")
+
+
 def _campbell(model_name, blades, path):
-    """FEM Campbell diagram with the TMM's critical speeds overlaid (both solvers)."""
+    """FEM Campbell diagram with the TMM's critical speeds overlaid (both solvers), both
+    certified (``rotortrain.campbell_certify``: the mode count at every speed, the close
+    approaches labelled crossing / veering and marked)."""
     model = rotortrain.load(model_name)
     extra = {"elements": FLEXIBLE["elements"]} if blades == "flexible" else {}
-    res = campbell(model, RPM, solver=MAIN, harmonics=6, count=8, blades=blades, **extra)
+    res = campbell(model, RPM, solver=MAIN, harmonics=6, count=8, blades=blades,
+                   certify=True, **extra)
     if blades == "flexible":
         # the TMM by its frequencies-only flexible path (sorted modes, no shapes): its
-        # critical speeds are matched to the FEM's by harmonic and nearest speed
-        from rotortrain.campbell_fast import campbell_flexible
-
-        other = campbell_flexible(model, RPM, OVERLAY, harmonics=6, count=8)
+        # critical speeds are matched to the FEM's by harmonic and nearest speed; it is
+        # counted but has no shapes to label approaches by
+        other = campbell(model, RPM, solver=OVERLAY, harmonics=6, count=8, blades=blades,
+                         fast=True, certify=True)
         campbell_plot(res, path, overlay=other)
         gaps = []
         for c in res.crossings:
@@ -52,8 +72,9 @@ def _campbell(model_name, blades, path):
                 f"{FLEXIBLE['elements']} elements per blade); the TMM (frequencies-only "
                 f"flexible path) finds {'as many' if same else f'{len(other.crossings)}'}, "
                 f"each FEM one within {max(gaps, default=float('nan')):.1e} relative of a TMM "
-                f"crossing of the same harmonic")
-    other = campbell(model, RPM, solver=OVERLAY, harmonics=6, count=8, blades=blades)
+                f"crossing of the same harmonic; {_certified(res, other)}")
+    other = campbell(model, RPM, solver=OVERLAY, harmonics=6, count=8, blades=blades,
+                     certify=True)
     campbell_plot(res, path, overlay=other)
     first = [c for c in res.crossings if c.harmonic == 1]
     crit = ", ".join(f"{c.rpm:.1f} rpm (mode {c.mode}, 1/rev)" for c in first[:3]) or "none"
@@ -63,7 +84,7 @@ def _campbell(model_name, blades, path):
     same = len(pairs) == len(res.crossings) == len(other.crossings)
     return (f"{len(res.crossings)} critical speeds (1-6/rev) in 0-600 rpm; 1/rev crossings: "
             f"{crit}; TMM finds {'the same' if same else 'a different set of'} crossings, "
-            f"largest difference {agree:.1e} rpm")
+            f"largest difference {agree:.1e} rpm; {_certified(res, other)}")
 
 
 def _fan(root, path, blades="rigid"):
@@ -212,6 +233,10 @@ def all_figures(outdir):
          lambda p: _one_damper("xv15_config2", p)),
         ("Section 6.1: one damper inoperative, configuration 1", "sec6_1_damper_config1.png",
          lambda p: _one_damper("xv15_config1", p)),
+        ("Section 6: forced response, configuration 1, 565 rpm, FEM and TMM (issue 15)",
+         "sec6_response_config1.png", report_response.forced_response),
+        ("Section 6: order tracking through the critical speeds, configuration 1, FEM and "
+         "TMM (issue 15)", "sec6_orders_config1.png", report_response.order_figure),
     ]
     out = []
     for ref, name, job in jobs:

@@ -20,7 +20,9 @@ divergent mode, omega^2 <= 0, are counted, as they are listed with frequency 0):
 A speed where a listed mode lies within ``NEAR`` (relative) of top_hz is counted at a top
 moved below that mode (the count is ambiguous on an eigenvalue); that speed's top is stated.
 Damped models and gyroscopic ones ('mbc' at rpm > 0: Coriolis coupling, complex modes) have
-no such count: those speeds are stated as not certified, with the reason (a damped TMM solve
+no such count, nor a model the back-end's count refuses (e.g. the TMM's for a shaft with
+inertia between two disks at rest, which only tmm.modes handles): those speeds are stated as
+not certified, with the reason (a damped TMM solve
 is certified by its own argument-principle winding inside ``tmm.modes``, which refuses a
 failed root set; that is a check of each solve, not of the diagram's listing).
 
@@ -171,7 +173,12 @@ def certificate(model, sweep, solver, top_hz=None, rotor=None, blades="rigid",
             continue
         top = _top_at(f[i], top_hz)
         omega = 2.0 * math.pi * top
-        counted = backend.mode_count(model, rpm, omega, rotor, blades, **options)
+        try:
+            counted = backend.mode_count(model, rpm, omega, rotor, blades, **options)
+        except RotortrainError as exc:      # a model the count does not cover: stated
+            points.append({"rpm": rpm, "certified": False,
+                           "reason": f"the {backend.label} count is not available: {exc}"})
+            continue
         listed = int(np.sum(f[i] < top))
         points.append({"rpm": rpm, "top_hz": top, "counted": int(counted), "listed": listed,
                        "agree": int(counted) == listed})

@@ -157,3 +157,21 @@ stiffness = 1.0e5
         tmm.modes(model, blades="flexible", count=3)
     with pytest.raises(RotortrainError, match=match):
         tmm.flexible_frequencies(model, [0.0, 300.0], count=3)
+
+
+def test_campbell_certificate_states_the_count_it_cannot_make(tmp_path, capsys):
+    """The default certificate of such a model by the TMM: its count refuses the clamped
+    shaft, so every speed is stated as not certified with that reason (exit 0, the diagram
+    itself as before); the FEM's inertia count covers it and agrees."""
+    import json
+
+    path = tmp_path / "m.toml"
+    path.write_text(clamped_text())
+    assert main(["campbell", str(path), "--solver", "tmm", "--rpm", "0:100:2", "--json"]) == 0
+    cert = json.loads(capsys.readouterr().out)["certificate"]
+    assert not cert["certified"] and len(cert["points"]) == 2
+    assert all("TMM count is not available" in p["reason"] and "field 'inertia'" in p["reason"]
+               for p in cert["points"])
+    assert main(["campbell", str(path), "--solver", "fem", "--rpm", "0:100:2", "--json"]) == 0
+    cert = json.loads(capsys.readouterr().out)["certificate"]
+    assert cert["certified"] and cert["agree"]

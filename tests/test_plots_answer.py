@@ -89,7 +89,7 @@ def test_order_critical_speeds_with_rotors_are_roots_of_f_equals_order_times_spe
     (["--operating", "700"], "inside the swept range 0-600 rpm"),
     (["--operating", "nan"], "inside the swept range"),
     (["--fmax", "-1", "--plot", "x.png"], "finite number of Hz > 0"),
-    (["--fmax", "50"], "add --plot FILE"),
+    (["--fmax", "50", "--no-certify"], "add --plot FILE"),
     (["--orders", "r1"], "expected MEMBER:ORDER"),
     (["--orders", "r1:2,x"], "order 'x' is not a finite number > 0"),
     (["--orders", "r1:0"], "order '0' is not a finite number > 0"),

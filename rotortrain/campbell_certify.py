@@ -3,8 +3,9 @@ close approach of two tracked branches labelled *crossing* or *veering*.
 
 Certificate. At every speed of the grid the number of modes the diagram lists below its top
 frequency ``top_hz`` (the plot's ``fmax`` when given, else the lowest over the speeds of the
-highest tracked frequency, so that below it the tracked set should be complete at every
-speed) is compared with an independent count of the eigenvalues omega^2 < (2 pi top_hz)^2 of
+highest tracked frequency, speeds where every tracked mode is at 0 Hz left out, so that below
+it the tracked set should be complete at every speed) is compared with an independent count
+of the eigenvalues omega^2 < (2 pi top_hz)^2 of
 the undamped, symmetric pencil (K, M) at that speed (Sylvester's law of inertia: the number
 of negative eigenvalues of K - omega^2 M with M positive definite; the rigid-body modes and a
 divergent mode, omega^2 <= 0, are counted, as they are listed with frequency 0):
@@ -19,7 +20,9 @@ divergent mode, omega^2 <= 0, are counted, as they are listed with frequency 0):
 A speed where a listed mode lies within ``NEAR`` (relative) of top_hz is counted at a top
 moved below that mode (the count is ambiguous on an eigenvalue); that speed's top is stated.
 Damped models and gyroscopic ones ('mbc' at rpm > 0: Coriolis coupling, complex modes) have
-no such count: those speeds are stated as not certified, with the reason (a damped TMM solve
+no such count, nor a model the back-end's count refuses (e.g. the TMM's for a shaft with
+inertia between two disks at rest, which only tmm.modes handles): those speeds are stated as
+not certified, with the reason (a damped TMM solve
 is certified by its own argument-principle winding inside ``tmm.modes``, which refuses a
 failed root set; that is a check of each solve, not of the diagram's listing).
 
@@ -54,6 +57,9 @@ APPROACH = 0.05     # a local minimum of the relative gap below this: a close ap
 WIDEN = 3.0         # the window about an approach: where the gap is WIDEN x its minimum
 REACH = 10          # ... at most this many grid points from it
 REPEATED = 1e-6     # a pair whose gap stays below this (relative) everywhere: a repeated pair
+FAST_APPROACHES = ("not labelled: the frequencies-only fast path (--fast) has no mode shapes "
+                   "for the MAC; its near-crossings are listed in the notes (run without "
+                   "--fast there for crossing / veering)")
 
 
 # ---- the count -------------------------------------------------------------------------
@@ -140,8 +146,15 @@ def certificate(model, sweep, solver, top_hz=None, rotor=None, blades="rigid",
 
     backend = backends.get(solver)
     f = sweep.frequencies_hz
-    if top_hz is None:
-        top_hz = float(np.min(np.max(f, axis=1))) if f.size else 0.0
+    if top_hz is None:                  # the speeds whose modes are all at 0 Hz left out
+        highest = np.max(f, axis=1) if f.size else np.zeros(0)
+        highest = highest[highest > 0.0]
+        if highest.size == 0:
+            why = "every tracked mode is at 0 Hz: no top frequency to count below"
+            return {"method": backend.counting["method"], "top_hz": None, "certified": False,
+                    "agree": True, "points": [{"rpm": float(r), "certified": False,
+                                               "reason": why} for r in sweep.values]}
+        top_hz = float(np.min(highest))
     top_hz = float(top_hz)
     if not (math.isfinite(top_hz) and top_hz > 0.0):
         raise RotortrainError(f"certificate: the top frequency must be a finite number > 0 Hz "
@@ -160,7 +173,12 @@ def certificate(model, sweep, solver, top_hz=None, rotor=None, blades="rigid",
             continue
         top = _top_at(f[i], top_hz)
         omega = 2.0 * math.pi * top
-        counted = backend.mode_count(model, rpm, omega, rotor, blades, **options)
+        try:
+            counted = backend.mode_count(model, rpm, omega, rotor, blades, **options)
+        except RotortrainError as exc:      # a model the count does not cover: stated
+            points.append({"rpm": rpm, "certified": False,
+                           "reason": f"the {backend.label} count is not available: {exc}"})
+            continue
         listed = int(np.sum(f[i] < top))
         points.append({"rpm": rpm, "top_hz": top, "counted": int(counted), "listed": listed,
                        "agree": int(counted) == listed})
@@ -188,6 +206,8 @@ def certificate_lines(cert) -> list[str]:
     if skipped:
         out.append(f"not certified at {len(skipped)} of {len(pts)} speeds: "
                    f"{skipped[0]['reason']}")
+    if isinstance(cert.get("approaches"), str):
+        out.append("close approaches " + cert["approaches"])
     return out
 
 

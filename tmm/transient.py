@@ -16,9 +16,20 @@ Each term is then a first-order system dz/dt = p z + u whose first-order-hold st
 z <- e^{ph} z + h phi_1(ph) u(t+) + h phi_2(ph) (u(t + h -) - u(t+)), phi_1(x) =
 (e^x - 1) / x, phi_2(x) = (e^x - 1 - x) / x^2; the rigid part integrates u once and twice.
 
-Shafts with inertia have infinitely many poles: not built (refused; each omitted pole
-would ring after a step, which no static correction removes). Flexible blades: the modes
-``tmm.modes`` lists, the rest bounded by the same check (refused above CHECK_TOL).
+Shafts with inertia have infinitely many poles: the poles up to the cut-off
+f_cut = MODAL_CUTOFF x f_top (Hz; f_top = fmax when given, else the highest frequency the
+grid resolves, 1 / (MIN_POINTS_PER_PERIOD h_max)) are superposed as above, and the others
+by their quasi-static remainder D = A_0 - sum_kept (-R_p / p) [m, l] (A_0: the exact H(0),
+or its Laurent A_0 on a free model; -R_p / p: a pole term's value at s = 0), fed through
+as D u(t). What is left out is each omitted pole's free ringing: the error of a measured
+quantity is at most sum_l TV(u_l) E[m, l] (TV: the total variation of history l over the
+grid, its jumps and ramps; Re p <= 0), with E = sum_omitted |R_p / p|, computed as
+sum |R_p / p| over the poles between f_cut and BOUND_FACTOR x f_cut (their residues, as
+the kept ones) plus |D - sum_band (-R_p / p)| for the far tail beyond (its static
+remainder: a true bound when the far poles' static shares have one sign, as for a
+collocated angle; an estimate otherwise). The bound is in ``diagnostics["error_bound"]``.
+Flexible blades: the modes ``tmm.modes`` lists, the rest bounded by the same check
+(refused above CHECK_TOL).
 """
 from __future__ import annotations
 
@@ -26,6 +37,7 @@ import numpy as np
 
 from rotortrain.common import RotortrainError
 from rotortrain.common import time_response as tr
+from rotortrain.common.response import MODAL_CUTOFF
 
 from .modes import modes
 from .response import transfer
@@ -33,6 +45,7 @@ from .response import transfer
 CONTOUR_POINTS = 32            # trapezoidal points per pole
 CLUSTER_TOL = 1e-9             # poles within this relative distance are one (repeated)
 CHECK_TOL = 1e-7               # residue sum vs tmm.transfer at the test points, relative
+BOUND_FACTOR = 3.0             # shafts with inertia: poles to this x the cut-off for the bound
 
 
 def _phi(x):
@@ -103,23 +116,34 @@ def transient(model, torque, measure, time_s, steady=None, rpm=0.0, rotor=None,
     arguments as ``rotortrain.fem.transient``; steps: Magnus steps per flexible blade (as
     ``tmm.modes``)."""
     spec = tr.prepare(model, torque, measure, time_s, steady, speeds)
-    if any(s.inertia > 0.0 for s in model.shafts):
-        raise RotortrainError("TMM transients of shafts with inertia are not built (they "
-                              "have infinitely many modes to superpose): use the FEM "
-                              "(--solver fem, meshed by --shaft-elements)")
     H = tr.transfer_matrix(lambda excite, ids, s: transfer(
         model, excite, ids, s, rpm=rpm, rotor=rotor, blades=blades, steps=steps), spec)
-
-    listing = modes(model, rpm=rpm, rotor=rotor, blades=blades, steps=steps)
-    top = tr.check_resolution(spec.time_s, np.abs(np.asarray(listing.s).imag) / (2 * np.pi),
+    distributed = any(s.inertia > 0.0 for s in model.shafts)
+    cut = None
+    if distributed:
+        f_top = fmax if fmax is not None else 1.0 / (tr.MIN_POINTS_PER_PERIOD
+                                                     * float(np.max(np.diff(spec.time_s))))
+        cut = MODAL_CUTOFF * f_top
+    listing = modes(model, rpm=rpm, rotor=rotor, blades=blades, steps=steps,
+                    fmax=None if cut is None else BOUND_FACTOR * cut)
+    freqs = np.abs(np.asarray(listing.s).imag) / (2 * np.pi)
+    top = tr.check_resolution(spec.time_s, freqs if cut is None else freqs[freqs <= cut],
                               fmax)
     poles, has_zero = poles_of(listing)
     radii = _radii(poles, has_zero)
     R = residues(H, poles, radii)                              # [K, m, l]
     coefficients = tr.steady_coefficients(H, poles, has_zero, f"model {model.name!r}")
-    check = _check_sum(H, poles, R, coefficients)
     a2, a1 = np.real(coefficients[1]), np.real(coefficients[2])
     L = len(spec.loads)
+    truncation = {}
+    D = np.zeros((len(spec.ids), L))
+    if distributed:
+        poles, R, D, truncation = _truncate(spec, poles, R, coefficients[3], cut)
+        check = _check_sum(H, truncation.pop("_all_poles"), truncation.pop("_all_R"),
+                           coefficients, truncation.pop("_far"), truncation.pop("_far_E"),
+                           2 * np.pi * BOUND_FACTOR * cut)
+    else:
+        check = _check_sum(H, poles, R, coefficients)
 
     def propagator(h):
         e = np.exp(poles * h)
@@ -137,23 +161,63 @@ def transient(model, torque, measure, time_s, steady=None, rpm=0.0, rotor=None,
 
     def observe(x, u):
         z, w1, w2 = x
-        return np.real(np.einsum("kml,kl->m", R, z)) + a1 @ w1 + a2 @ w2
+        return np.real(np.einsum("kml,kl->m", R, z)) + a1 @ w1 + a2 @ w2 + D @ u
 
     x0 = (np.zeros((len(poles), L), dtype=complex), np.zeros(L), np.zeros(L))
     moved, sizes = tr.march(spec.time_s, spec.hist, propagator, observe, x0)
     diagnostics = {"method": "modal superposition, residues of tmm.transfer by contour "
                              "integrals (first-order hold, exact)",
                    "poles": int(len(poles)), "rigid_body": has_zero, "step_sizes": sizes,
-                   "highest_mode_hz": top, "residue_check": check}
+                   "highest_mode_hz": top, "residue_check": check, **truncation}
     return tr.finish(spec, model, "tmm", rpm, moved, coefficients, diagnostics)
 
 
-def _check_sum(H, poles, R, coefficients):
+def total_variation(h, t_end):
+    """The total variation (N m) of the history h over [0, t_end] from rest: the jump to its
+    value at 0, every jump at a knot and every ramp between knots up to t_end."""
+    knots = [0.0] + [float(k) for k in h.t if 0.0 < k <= t_end] + [float(t_end)]
+    tv, prev = abs(h(0.0, +1)), h(0.0, +1)
+    for a, b in zip(knots[:-1], knots[1:]):
+        tv += abs(h(b, -1) - prev) + abs(h(b, +1) - h(b, -1))
+        prev = h(b, +1)
+    return tv
+
+
+def _truncate(spec, poles, R, a0, cut):
+    """Shafts with inertia: (kept poles, their R, the quasi-static remainder D [m, l] real,
+    diagnostics with the error bound per measured id). Internal keys (_all_poles, _all_R,
+    _far, _far_E) for ``_check_sum``."""
+    f = np.abs(poles) / (2.0 * np.pi)
+    kept, band = f <= cut, f > cut
+    static = -R / poles[:, None, None]                         # each pole term at s = 0
+    D = np.real(a0 - np.sum(static[kept], axis=0))
+    far = a0 - np.sum(static, axis=0)                          # beyond BOUND_FACTOR x cut
+    E = np.sum(np.abs(static[band]), axis=0) + np.abs(far)     # [m, l]
+    tv = np.array([total_variation(h, spec.time_s[-1]) for h in spec.hist])
+    bound = E @ tv
+    diag = {"modal_cutoff_hz": float(cut), "poles_superposed": int(np.count_nonzero(kept)),
+            "bound_poles_hz": float(BOUND_FACTOR * cut),
+            "residual": "quasi-static remainder of the poles above the cut-off (the exact "
+                        "static response less the kept poles' static part), fed through",
+            "error_bound": {m: float(b) for m, b in zip(spec.ids, bound)},
+            "error_bound_method": "total variation of each history x sum over the omitted "
+                                  "poles of |R_p / p| (those to bound_poles_hz by their "
+                                  "residues, the far tail by its static remainder)",
+            "_all_poles": poles, "_all_R": R, "_far": far, "_far_E": np.abs(far)}
+    return poles[kept], R[kept], D, diag
+
+
+def _check_sum(H, poles, R, coefficients, far=None, far_E=None, omega_far=None):
     """The largest relative difference between the pole sum and H at test points between
-    and beyond the poles; RotortrainError above CHECK_TOL."""
+    and beyond the poles; RotortrainError above CHECK_TOL. Shafts with inertia (``far``, the
+    static remainder [m, l] beyond omega_far rad/s): test points below omega_far / 10, the
+    far poles' dynamic part (at most far_E |s|^2 / (omega_far^2 - |s|^2)) allowed on top."""
     top = max(float(np.max(np.abs(poles), initial=0.0)), 1.0)
+    if far is not None:
+        top = 0.1 * omega_far / 2.9
     w = np.array([0.37, 1.3, 2.9]) * top
     im = np.sort(np.abs(poles.imag))
+    im = im[im < 2.9 * top]
     mids = (im[1:] + im[:-1]) / 2.0 if im.size > 1 else np.zeros(0)
     s = np.concatenate([0.05 * top + 1j * w, 0.05 * top + 1j * mids[mids > 0]])
     Hs = H(s)
@@ -161,7 +225,12 @@ def _check_sum(H, poles, R, coefficients):
     approx = (np.einsum("kml,sk->sml", R, 1.0 / (s[:, None] - poles[None, :]))
               + a1[None] / s[:, None, None] + a2[None] / (s[:, None, None] ** 2))
     scale = np.maximum(np.max(np.abs(Hs), axis=0, keepdims=True), 1e-300)
-    err = float(np.max(np.abs(approx - Hs) / scale))
+    excess = np.abs(approx - Hs)
+    if far is not None:
+        q = np.abs(s) ** 2 / (omega_far ** 2 - np.abs(s) ** 2)
+        excess = np.maximum(np.abs(approx + far[None] - Hs) - far_E[None] * q[:, None, None],
+                            0.0)
+    err = float(np.max(excess / scale))
     if not err <= CHECK_TOL:
         raise RotortrainError(f"TMM transient: the modal sum differs from tmm.transfer by "
                               f"{err:.1e} relative at the test points (above {CHECK_TOL:g}: a "

@@ -44,8 +44,9 @@ def add_parser(sub):
     t.add_argument("--elements", type=int, default=None,
                    help="FEM elements per flexible blade (FEM, --blades flexible)")
     t.add_argument("--shaft-elements", type=int, default=None,
-                   help="FEM elements per shaft with inertia (FEM only; the TMM refuses "
-                        "shafts with inertia in transients)")
+                   help="FEM elements per shaft with inertia (FEM only; the TMM superposes "
+                        "the poles to 10 x the top frequency, the rest quasi-statically, "
+                        "with an error bound in the diagnostics)")
     t.add_argument("--steps", type=int, default=None,
                    help="TMM Magnus steps per flexible blade (TMM, --blades flexible)")
     t.add_argument("--json", action="store_true", help="print the result as JSON")

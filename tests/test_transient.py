@@ -227,15 +227,13 @@ def test_coarse_step_names_the_mode_and_the_step_that_would_do(capsys):
     assert rc == 0 and json.loads(out)["diagnostics"]["highest_mode_hz"] < 20
 
 
-def test_shafts_with_inertia_tmm_refused_fem_meshed_converges():
-    """The TMM would need infinitely many modes: refused. The FEM meshes them
-    (shaft_elements; the default mesh is above the dense limit, said so) and converges at
-    second order: the 8 / 16 / 32-element torques' differences fall by about 4."""
+def test_shafts_with_inertia_fem_meshed_converges():
+    """The FEM meshes shafts with inertia (shaft_elements; the default mesh is above the
+    dense limit, said so) and converges at second order: the 8 / 16 / 32-element torques'
+    differences fall by about 4 (the TMM's truncation: tests/test_transient_distributed.py)."""
     model = rotortrain.load("xv15_config1_interconnect")
     t = np.linspace(0.0, 0.05, 201)
     args = (model, {"E": History.step(100.0, 0.0)}, ["KCG1"], t)
-    with pytest.raises(RotortrainError, match="shafts with inertia"):
-        tmm.transient(*args, fmax=200.0)
     with pytest.raises(RotortrainError, match="shaft_elements"):
         fem.transient(*args, fmax=200.0)
     runs = [fem.transient(*args, fmax=800.0, shaft_elements=n)["KCG1"] for n in (8, 16, 32)]

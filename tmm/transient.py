@@ -46,6 +46,8 @@ CONTOUR_POINTS = 32            # trapezoidal points per pole
 CLUSTER_TOL = 1e-9             # poles within this relative distance are one (repeated)
 CHECK_TOL = 1e-7               # residue sum vs tmm.transfer at the test points, relative
 BOUND_FACTOR = 3.0             # shafts with inertia: poles to this x the cut-off for the bound
+MAX_POLES = 4000               # poles of one TMM transient (shafts with inertia: to the bound)
+CHUNK = 50_000                 # Laplace values per tmm.transfer call
 
 
 def _phi(x):
@@ -104,7 +106,7 @@ def residues(H, poles, radii, points=CONTOUR_POINTS):
     theta = 2.0 * np.pi * (np.arange(points) + 0.5) / points
     w = np.exp(1j * theta)
     s = (poles[:, None] + radii[:, None] * w[None, :]).reshape(-1)
-    Hs = H(s)
+    Hs = np.concatenate([H(s[i:i + CHUNK]) for i in range(0, len(s), CHUNK)])
     Hs = Hs.reshape((len(poles), points) + Hs.shape[1:])
     dz = (radii[:, None] * w[None, :]).reshape((len(poles), points) + (1,) * (Hs.ndim - 2))
     return np.mean(Hs * dz, axis=1)
@@ -124,12 +126,16 @@ def transient(model, torque, measure, time_s, steady=None, rpm=0.0, rotor=None,
         f_top = fmax if fmax is not None else 1.0 / (tr.MIN_POINTS_PER_PERIOD
                                                      * float(np.max(np.diff(spec.time_s))))
         cut = MODAL_CUTOFF * f_top
+        _check_pole_count(model, rpm, rotor, blades, BOUND_FACTOR * cut)
     listing = modes(model, rpm=rpm, rotor=rotor, blades=blades, steps=steps,
                     fmax=None if cut is None else BOUND_FACTOR * cut)
     freqs = np.abs(np.asarray(listing.s).imag) / (2 * np.pi)
-    top = tr.check_resolution(spec.time_s, freqs if cut is None else freqs[freqs <= cut],
-                              fmax)
+    top = tr.check_resolution(spec.time_s, freqs, fmax) if cut is None else \
+        tr.check_resolution(spec.time_s, freqs, f_top)
     poles, has_zero = poles_of(listing)
+    if len(poles) > MAX_POLES:
+        raise RotortrainError(f"TMM transient: {len(poles)} poles are above the limit of "
+                              f"{MAX_POLES}: use --solver fem")
     radii = _radii(poles, has_zero)
     R = residues(H, poles, radii)                              # [K, m, l]
     coefficients = tr.steady_coefficients(H, poles, has_zero, f"model {model.name!r}")
@@ -170,6 +176,25 @@ def transient(model, torque, measure, time_s, steady=None, rpm=0.0, rotor=None,
                    "poles": int(len(poles)), "rigid_body": has_zero, "step_sizes": sizes,
                    "highest_mode_hz": top, "residue_check": check, **truncation}
     return tr.finish(spec, model, "tmm", rpm, moved, coefficients, diagnostics)
+
+
+def _check_pole_count(model, rpm, rotor, blades, f_hz):
+    """Refuse, before any root is searched, a listing to f_hz (Hz) of more than MAX_POLES
+    poles (each elastic mode two): the tree's Sturm / Wittrick-Williams count at f_hz (rigid
+    blades; with flexible blades the listing's own length is checked after it)."""
+    if blades != "rigid":
+        return
+    from . import _response_kernels
+    from ._compile import compile_model
+
+    cm = compile_model(model, rpm, rotor, distributed=True)
+    out = np.zeros(1, np.int64)
+    _response_kernels.counts(cm.ints, cm.flts, np.array([(2 * np.pi * f_hz) ** 2]), out)
+    if 2 * int(out[0]) > MAX_POLES:
+        raise RotortrainError(
+            f"TMM transient: about {2 * int(out[0])} poles to {f_hz:g} Hz ({BOUND_FACTOR:g} x "
+            f"the cut-off {MODAL_CUTOFF:g} x f_top, f_top = --fmax or 1/(4 h)) are above the "
+            f"limit of {MAX_POLES}: give a smaller --fmax (Hz), or use --solver fem")
 
 
 def total_variation(h, t_end):

@@ -106,3 +106,19 @@ def test_too_many_poles_for_the_bound_are_refused_naming_fmax():
     t = np.linspace(0.0, 0.01, 2001)              # h = 5 us: f_top 50 kHz, 4 200 poles
     with pytest.raises(RotortrainError, match="smaller --fmax"):
         tmm.transient(model, {"d": History.step(T, 0.0)}, ["s"], t)
+
+
+def test_a_lost_pole_below_the_cut_off_is_refused(monkeypatch):
+    """The check against tmm.transfer (below a tenth of the bound's top, the far poles'
+    dynamic part allowed on top of 1e-7) still catches a kept pole gone missing."""
+    import importlib
+
+    from rotortrain.common import RotortrainError
+
+    tt = importlib.import_module("rotortrain.tmm.transient")
+    real = tt.poles_of
+    monkeypatch.setattr(tt, "poles_of", lambda listing: (real(listing)[0][:-1],
+                                                         real(listing)[1]))
+    with pytest.raises(RotortrainError, match="modal sum differs from tmm.transfer"):
+        tmm.transient(loads(CLAMPED_FREE), {"d": History.step(T, 0.0)}, ["s"],
+                      np.linspace(0.0, 0.2, 201), fmax=100.0)

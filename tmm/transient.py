@@ -253,8 +253,10 @@ def _check_sum(H, poles, R, coefficients, far=None, far_E=None, omega_far=None):
     excess = np.abs(approx - Hs)
     if far is not None:
         q = np.abs(s) ** 2 / (omega_far ** 2 - np.abs(s) ** 2)
-        excess = np.maximum(np.abs(approx + far[None] - Hs) - far_E[None] * q[:, None, None],
-                            0.0)
+        excess = np.abs(approx + far[None] - Hs)
+        allowed = far_E[None] * q[:, None, None]
+        if float(np.max(np.maximum(excess - allowed, 0.0) / scale)) <= CHECK_TOL:
+            return float(np.max(excess / scale))        # the raw difference, far part in
     err = float(np.max(excess / scale))
     if not err <= CHECK_TOL:
         raise RotortrainError(f"TMM transient: the modal sum differs from tmm.transfer by "

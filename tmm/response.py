@@ -21,9 +21,9 @@ torque at the first end of ``between``, as in ``modes``.
 Modal damping (``modal_damping = zeta``): the receptance by superposition of the TMM's own
 real modes (``tmm.modes``), zeta on every elastic mode, rigid-body (zero-frequency) modes
 undamped; a model whose modes are not real (element dampers, 'mbc' cyclic pairs at speed) is
-refused, and so are flexible blades with it (not built here yet). Shafts with inertia: the
-modes up to MODAL_CUTOFF x the top frequency with zeta, the rest by the exact static residual
-(``Plan.modal``), as ``fem.response``.
+refused. Shafts with inertia and flexible blades (infinite spectra): the modes up to
+MODAL_CUTOFF x the top frequency with zeta, the rest by the exact static residual
+(``Plan.modal``; flexible blades: ``response_flexible.FlexiblePlan``), as ``fem.response``.
 """
 from __future__ import annotations
 
@@ -39,6 +39,7 @@ from rotortrain.common.results import check_rpm
 from ._compile import BLADE, DGROUND, DSHAFT, compile_model
 
 RESONANCE_RTOL = 1e-9       # a grid point this close (relative) to a natural frequency
+CLUSTER = 1e-6              # modal damping: frequencies this close (relative) are one cluster
 _TWO_PI = 2.0 * math.pi
 
 
@@ -63,7 +64,7 @@ def response(model, excite, measure, frequencies_hz, rpm=0.0, rotor=None, blades
     the measured disk angles (rad) and shaft / mesh torques (N m), as FrequencyResponse.
 
     rpm (rev/min), rotor (representation) and blades as in ``tmm.modes``; modal_damping:
-    the damping ratio zeta >= 0 of every elastic mode (undamped lumped models only, see the
+    the damping ratio zeta >= 0 of every elastic mode (undamped models only, see the
     module docstring). An undamped model at a grid point within 1e-9 relative of one of its
     natural frequencies: that point is ``resonant`` (values NaN)."""
     check_rpm(rpm)
@@ -139,11 +140,7 @@ def _element_damped(model, cm, flexible=False):
 
 
 def _check_modal(model, cm, flexible):
-    if flexible:
-        raise RotortrainError(
-            "modal_damping with flexible blades is not available in the TMM back-end yet "
-            "(use --solver fem, or --blades rigid)")
-    if _element_damped(model, cm):
+    if _element_damped(model, cm, flexible):
         raise RotortrainError(
             "modal_damping: the model has element dampers (disk, shaft, mesh or lag), so its "
             "modes are not real: modal damping applies to undamped models only (drop the "
@@ -304,15 +301,12 @@ class Plan:
         inertia (an infinite spectrum): the modes up to MODAL_CUTOFF x f_top (Hz) with zeta,
         the others by their static residual flexibility (the exact static response less the
         static part of the modes kept), as ``fem.response``."""
-        from .modes import modes
-
-        cm = self.cm
-        cut = MODAL_CUTOFF * f_top if cm.distributed else None
-        res = modes(model, rpm=rpm, rotor=rotor, fmax=cut)
-        omega = np.abs(res.s.imag)
-        phi = np.asarray(res.shapes.real, float)[:, cm.disk_of]    # [m, stations]
-        # clusters of equal frequencies: their shapes need not be mass-orthogonal
-        edges = np.flatnonzero(np.diff(omega) > 1e-8 * np.maximum(omega[1:], 1e-300)) + 1
+        cut = MODAL_CUTOFF * f_top if (self.cm.distributed or self.flexible) else None
+        omega, phi = self._real_modes(model, rpm, rotor, cut)        # [m], [m, stations]
+        self._lam1 = float(np.min(omega[omega > 0]) ** 2) if np.any(omega > 0) else 1.0
+        # clusters of equal (or within CLUSTER nearly equal) frequencies: their computed
+        # shapes need not be mass-orthogonal; each cluster by its block of modal masses
+        edges = np.flatnonzero(np.diff(omega) > CLUSTER * np.maximum(omega[1:], 1e-300)) + 1
         groups = np.split(np.arange(len(omega)), edges)
         values = np.zeros((len(s), len(self.forms)), complex)
         static = np.zeros(len(self.forms), complex)
@@ -321,7 +315,7 @@ class Plan:
             w = float(np.mean(omega[g]))
             gm = self._mass(ph, w * w)
             p = self._mode_probes(ph, w * w)                      # [len(g), probes]
-            share = p.T @ np.linalg.solve(gm, ph @ self.b)         # [probes]
+            share = p.T @ np.linalg.solve(gm, self._force(ph, w * w))     # [probes]
             denom = s * s + (2.0 * zeta * w * s if w > 0 else 0.0) + w * w
             values += (1.0 / denom)[:, None] * share[None, :]
             if w > 0:
@@ -335,6 +329,17 @@ class Plan:
             diag["residual"] = ("static residual flexibility of the modes above the cut-off "
                                 "(exact static response less the modes kept)")
         return values, diag
+
+    def _real_modes(self, model, rpm, rotor, cut):
+        """(omega [m] rad/s, shapes [m, stations]) of ``tmm.modes`` up to ``cut`` Hz."""
+        from .modes import modes
+
+        res = modes(model, rpm=rpm, rotor=rotor, fmax=cut)
+        return np.abs(res.s.imag), np.asarray(res.shapes.real, float)[:, self.cm.disk_of]
+
+    def _force(self, ph, lam):
+        """Modal forces [k] of mode rows ph [k, stations] (N m): phi . b."""
+        return ph @ self.b
 
     def _shafts(self, lam):
         """(station, parent, is DSHAFT, d D11 / dlam, d D12 / dlam) of every shaft with

@@ -51,7 +51,37 @@ def rows(repeats=7, quick=False):
                      "step size(s); reference"),
             row(SECTION, case, "tmm.transient (modes + contour residues)", t_tmm, s_tmm,
                 t_tmm / t_fem, note=f"{b.diagnostics['poles']} poles; ratio = TMM time / FEM "
-                f"time; max |FEM - TMM| / max |history| = {diff:.1e}")]
+                f"time; max |FEM - TMM| / max |history| = {diff:.1e}")] + _inertia_rows(repeats)
+
+
+def _inertia_rows(repeats):
+    """Shafts with inertia: xv15_config1_interconnect (undamped, free), a 100 N m step on E,
+    0.05 s at 0.25 ms, --fmax 800 Hz: the FEM at 64 elements per shaft vs the TMM (poles to
+    8 kHz, the rest quasi-static, its bound)."""
+    import rotortrain
+    from rotortrain.backends import get
+    from rotortrain.common.time_response import History
+
+    model = rotortrain.load("xv15_config1_interconnect")
+    t = np.linspace(0.0, 0.05, 201)
+    args = (model, {"E": History.step(100.0, 0.0)}, ["KCG1", "PG1"], t)
+    a = get("fem").transient(*args, fmax=800.0, shaft_elements=64)
+    b = get("tmm").transient(*args, fmax=800.0)
+    scale = np.max(np.abs(a.values), axis=0)
+    diff = float(np.max(np.abs(a.values - b.values) / scale))
+    bound = max(b.diagnostics["error_bound"][m] / s for m, s in zip(b.measured, scale))
+    case = "xv15_config1_interconnect, 0.05 s at 0.25 ms, fmax 800 Hz"
+    t_fem, s_fem = timed(lambda: get("fem").transient(*args, fmax=800.0, shaft_elements=64),
+                         repeats=repeats, budget=0.1)
+    t_tmm, s_tmm = timed(lambda: get("tmm").transient(*args, fmax=800.0), repeats=repeats,
+                         budget=0.1)
+    return [row(SECTION, case, "fem.transient, 64 elements per shaft", t_fem, s_fem, 1.0,
+                note=f"{a.diagnostics['dof']} coordinates; reference"),
+            row(SECTION, case, "tmm.transient, poles to the cut-off + quasi-static", t_tmm,
+                s_tmm, t_tmm / t_fem,
+                note=f"{b.diagnostics['poles']} poles to {b.diagnostics['modal_cutoff_hz']:g} "
+                     f"Hz; max |FEM64 - TMM| / max |history| = {diff:.1e} (the FEM's mesh "
+                     f"error); stated bound / max |history| = {bound:.1e}")]
 
 
 if __name__ == "__main__":

@@ -122,3 +122,20 @@ def test_a_lost_pole_below_the_cut_off_is_refused(monkeypatch):
     with pytest.raises(RotortrainError, match="modal sum differs from tmm.transfer"):
         tmm.transient(loads(CLAMPED_FREE), {"d": History.step(T, 0.0)}, ["s"],
                       np.linspace(0.0, 0.2, 201), fmax=100.0)
+
+
+def test_cli_states_the_cut_off_and_the_bound(capsys):
+    """`rotortrain transient` on a model with shafts with inertia (TMM, f_top = 1/(4 h)
+    without --fmax): the JSON's diagnostics give the cut-off and the bound per measured id."""
+    import json
+
+    from rotortrain.cli import main
+
+    rc = main(["transient", "xv15_config1_interconnect", "--solver", "tmm", "--torque",
+               "E=100", "--measure", "KCG1,H1", "--time", "0:0.05:201", "--json"])
+    out = json.loads(capsys.readouterr().out)
+    assert rc == 0
+    diag = out["diagnostics"]
+    assert diag["modal_cutoff_hz"] == pytest.approx(10.0 * 1.0 / (4 * 0.05 / 200))
+    assert set(diag["error_bound"]) == {"KCG1", "H1"}
+    assert 0.0 <= diag["error_bound"]["KCG1"] < 1e-6 * max(map(abs, out["response"]["KCG1"]["values"]))

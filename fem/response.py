@@ -351,6 +351,12 @@ def _eigh_shifted(K, M, vectors, n):
     low = scipy.linalg.eigh(K, M, eigvals_only=True, subset_by_index=[0, min(n, 10) - 1])
     scale = n * float(np.max(np.abs(np.diag(K)) / np.diag(M)))
     positive = low[low > 1e-8 * scale]
+    if positive.size == 0 and not low[0] < -1e-8 * scale:
+        # stiff elements (flexible blades: scale ~ 1e15) put the low elastic lambdas below
+        # 1e-8 scale too: the rigid-body ones are rounding noise about |low[0]|; sigma = the
+        # first lambda 1e6 above it (any positive sigma of the low modes' order will do)
+        noise = max(abs(float(low[0])), 1e-3 * np.finfo(float).eps * scale)
+        positive = low[low > 1e6 * noise]
     if positive.size == 0 or low[0] < -1e-8 * scale:
         return scipy.linalg.eigh(K, M, eigvals_only=not vectors) if vectors else \
             (scipy.linalg.eigh(K, M, eigvals_only=True), None)

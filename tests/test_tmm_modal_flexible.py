@@ -53,13 +53,16 @@ def test_zeta0_is_the_fem_direct_solve_to_the_cutoff_accuracy(rpm):
     assert rel(m.values, d.values) < 5e-6
 
 
-@pytest.mark.parametrize("rpm,rotor", [(0.0, "collective"), (565.0, "collective"),
-                                       (0.0, "blades")])
-def test_fem_equals_tmm_with_modal_damping(rpm, rotor):
-    """leadlag_validation, zeta = 0.02, a lag couple on every blade and one blade's couple
-    with the engine torque: FEM = TMM to 1e-6 (measured 8.2e-8 at worst)."""
-    model, r, me = _setup("leadlag_validation")
-    for ex in ({f"{r}.lag": 1.0}, {f"{r}.blade2": 1e3, "engine": 50.0}):
+@pytest.mark.parametrize("name,rpm,rotor", [
+    ("leadlag_validation", 0.0, "collective"), ("leadlag_validation", 565.0, "collective"),
+    ("leadlag_validation", 0.0, "blades"), ("xv15_config2_table7", 565.0, "blades")])
+def test_fem_equals_tmm_with_modal_damping(name, rpm, rotor):
+    """zeta = 0.02, a lag couple on every blade and one blade's couple with a disk torque:
+    FEM = TMM to 1e-6 (measured 8.2e-8 at worst on leadlag_validation, 1.6e-8 on the free
+    xv15_config2_table7, whose FEM modes needed the shifted pencil: fem/response.py)."""
+    model, r, me = _setup(name)
+    disk = model.disks[0].id
+    for ex in ({f"{r}.lag": 1.0}, {f"{r}.blade2": 1e3, disk: 50.0}):
         kw = dict(rpm=rpm, rotor=rotor, blades="flexible", modal_damping=0.02)
         a = tmm.response(model, ex, me, F, **kw)
         b = fem.response(model, ex, me, F, **kw)

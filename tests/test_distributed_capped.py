@@ -128,3 +128,23 @@ def test_rotors_at_speed_with_interconnect_damper(rotor):
         got[n] = b.s[[int(np.argmin(np.abs(b.s - r))) for r in a.s]]
     rich = (4.0 * got[20] - got[10]) / 3.0
     assert np.max(np.abs(rich - a.s) / np.maximum(np.abs(a.s), 1.0)) < 3e-4
+
+
+def test_free_model_with_hub_dampers_and_shafts_with_inertia():
+    """xv15_config1_interconnect with hub dampers to ground (660 N m s/rad on H1 and H2, the
+    one-engine-inoperative study's values): the free model's rigid rotation is a zero root
+    plus a real root near -c / J. The rigid-rotation predictor had been built on a station
+    vector that stopped at the first shaft with inertia (c = 0, a predictor at s = 0 and a
+    traceback); now the listing is certified and the FEM (20 / 40 elements, Richardson) has
+    the same roots to 1e-9 (measured 5.2e-13; 40 elements alone 3.6e-7)."""
+    model = with_parameters(load_bundled("xv15_config1_interconnect"),
+                            {"H1.damping": 660.0, "H2.damping": 660.0})
+    a = tmm.modes(model, fmax=30.0)
+    assert a.diagnostics["certificate_ok"]
+    assert a.s[0] == 0 and a.s[1].imag == 0 and a.s[1].real < 0
+    got = {}
+    for n in (20, 40):
+        b = fem.modes(model, shaft_elements=n, fmax=30.0)
+        got[n] = b.s[[int(np.argmin(np.abs(b.s - r))) for r in a.s]]
+    rich = (4.0 * got[40] - got[20]) / 3.0
+    assert np.max(np.abs(rich - a.s) / np.maximum(np.abs(a.s), 1.0)) < 1e-9

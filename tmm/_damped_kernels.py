@@ -13,7 +13,7 @@ import math
 import numpy as np
 from rotortrain.common.numba_cache import njit
 
-from ._compile import BLADE, GEAR, SHAFT, TOP
+from ._compile import BLADE, DSHAFT, GEAR, SHAFT, TOP
 from ._cyclic_kernels import blade_roots
 from ._search_kernels import aberth_collapsed, aberth_sweep
 from ._tree_kernels import EPS, log_derivative, winding
@@ -28,13 +28,14 @@ CLUSTER = 1e-11     # damped: approximations closer than this (relative) are one
 
 @kernel   # (called from Python by tmm.distributed)
 def _rigid_vector(tree):
-    """Rigid rotation on the stations: tops 1, shafts carry no twist, gears scale by n."""
+    """Rigid rotation on the stations: tops 1, shafts (massless or with inertia) carry no
+    twist, gears scale by n."""
     nf = tree.kind.shape[0]
     x = np.zeros(nf)
     for i in range(nf):
         if tree.kind[i] == TOP:
             x[i] = 1.0
-        elif tree.kind[i] == SHAFT:
+        elif tree.kind[i] == SHAFT or tree.kind[i] == DSHAFT:
             x[i] = x[tree.parent[i]]
         elif tree.kind[i] == GEAR:
             x[i] = tree.n_par[i] * x[tree.parent[i]]

@@ -109,12 +109,13 @@ def _modal(cm, x):
     return m, c
 
 
-def _newton(cm, s, z, dz, found=()):
+def _newton(cm, s, z, dz, found=(), zeros=0):
     """A root of det D(s) from s by Newton on the log-derivative, deflated by the roots
-    ``found`` (and their conjugates): d log(det D / prod (s - r)) / ds (``damped_modes``
-    passes them only to redo a predictor that converged to a root already found: two
-    predictors of nearly repeated modes, the symmetric rotors of a tiltrotor); (root,
-    steps, last step)."""
+    ``found`` (and their conjugates) and by ``zeros`` roots at s = 0: d log(det D / (s^zeros
+    prod (s - r))) / ds (``damped_modes`` passes them only to redo a predictor that
+    converged to a root already found: two predictors of nearly repeated modes, the
+    symmetric rotors of a tiltrotor; or to the rigid-body zero root of a free model, which
+    the listing already has); (root, steps, last step)."""
     from ._tree_kernels import log_derivative
 
     step = np.inf
@@ -123,6 +124,8 @@ def _newton(cm, s, z, dz, found=()):
         ld = log_derivative(cm.tree, cm.damping, s, z, dz)[0]
         for r in poles:
             ld -= 1.0 / (s - r) if s != r else 0.0
+        if zeros and s != 0:
+            ld -= zeros / s
         if ld == 0 or not np.isfinite(ld):
             return s, n, step
         ds = 1.0 / ld
@@ -271,16 +274,18 @@ def _guesses(cm, omega, vec0, n):
 
 def _correct(cm, guesses, z, dz, known=()):
     """(roots [upper half-plane], Newton steps, last relative step of each) from the
-    predictors; a root within DUPLICATE of one found (or ``known``) is redone deflated by
-    those."""
+    predictors; a root within DUPLICATE of one found (or ``known``), or at the model's zero
+    roots (a free model's rigid rotation, listed apart), is redone deflated by those."""
     found, steps, worst = [], 0, []
+    zeros = int(cm.n_zero_roots)
     for g in guesses:
         g = complex(g.real, abs(g.imag))
         r, n, step = _newton(cm, g, z, dz)
         steps += n
         rr = r if r.imag >= 0 else r.conjugate()
-        if any(abs(rr - f) <= DUPLICATE * abs(f) for f in list(known) + found):
-            r, n, step = _newton(cm, g, z, dz, list(known) + found)     # deflated
+        at_zero = zeros > 0 and abs(rr) <= DUPLICATE * max(abs(g), 1.0)
+        if at_zero or any(abs(rr - f) <= DUPLICATE * abs(f) for f in list(known) + found):
+            r, n, step = _newton(cm, g, z, dz, list(known) + found, zeros)     # deflated
             steps += n
         worst.append(step)
         if abs(r.imag) <= 1e-12 * abs(r):

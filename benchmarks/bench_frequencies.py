@@ -141,6 +141,18 @@ def rotor_rows(name, model, repeats, budget, with_memory):
     ]
 
 
+INERTIA_NOTE = ("shafts with inertia: fem.frequencies refuses them and the FEM is a mesh "
+                "approximation (h^2); TMM vs FEM accuracy and cost in the 'shafts with "
+                "inertia' section (bench_distributed.py)")
+
+
+def has_inertia(model) -> bool:
+    """True when a shaft of ``model`` has inertia (the exact wave transfer in the TMM)."""
+    from rotortrain.fem.distributed import has_inertia as fem_has_inertia
+
+    return fem_has_inertia(model)
+
+
 def rows(repeats: int = 7, quick: bool = False) -> list[dict]:
     import rotortrain
 
@@ -151,7 +163,9 @@ def rows(repeats: int = 7, quick: bool = False) -> list[dict]:
     out = []
     for name in names:
         model = rotortrain.load(name)
-        if model.rotors:
+        if has_inertia(model):
+            out.append(row(SECTION, name, "skipped", note=INERTIA_NOTE))
+        elif model.rotors:
             out += rotor_rows(name, model, repeats, budget, not quick)
         else:
             out += lumped_rows(name, model, None, repeats, budget, not quick)

@@ -18,9 +18,12 @@ import time
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 from _benchlib import QUICK_SIZES, build_case, main_for, row, timed  # noqa: E402
-from bench_frequencies import AGREE, CHAIN_MODES, max_rel  # noqa: E402
+from bench_frequencies import (AGREE, CHAIN_MODES, INERTIA_NOTE, has_inertia,  # noqa: E402
+                               max_rel)
 
 SECTION = "modes"
+# issue 12: tmm.modes (shapes, torques, certificate) <= 100 us, stretch 50 us, on the wall median
+TARGETS = {"wang_xia_2022": "<= 0.0001 s (100 us; stretch 50 us)"}
 
 
 def case_rows(name, model, count, repeats, budget):
@@ -40,7 +43,7 @@ def case_rows(name, model, count, repeats, budget):
     sel = "all modes" if count is None else f"first {count}"
     epr = (r_tmm.diagnostics or {}).get("evaluations_per_root")
     ev = "" if epr is None else f"; {epr:.1f} evaluations/root"
-    return [row(SECTION, name, "tmm.modes", t_tmm, s_tmm, t_fem / t_tmm,
+    return [row(SECTION, name, "tmm.modes", t_tmm, s_tmm, t_fem / t_tmm, TARGETS.get(name),
                 note=f"{sel} with shapes{ev}; tmm = fem to {diff:.0e}; ratio = fem/tmm"),
             row(SECTION, name, "fem.modes", t_fem, s_fem, note=f"{sel} with shapes")]
 
@@ -54,7 +57,9 @@ def rows(repeats: int = 7, quick: bool = False) -> list[dict]:
     out = []
     for name in ["wang_xia_2022"] if quick else rotortrain.bundled_models():
         model = rotortrain.load(name)
-        if not model.rotors:                 # rotor models: see bench_frequencies
+        if has_inertia(model):
+            out.append(row(SECTION, name, "skipped", note=INERTIA_NOTE))
+        elif not model.rotors:               # rotor models: see bench_frequencies
             out += case_rows(name, model, None, repeats, budget)
     for size in QUICK_SIZES[:1] if quick else (10, 100, 1000):
         for kind in ("chain", "tree"):

@@ -57,7 +57,7 @@ EPS = 2.220446049250313e-16
 GUARD = 1e-30          # a pivot smaller than GUARD x its scale is replaced by +-GUARD x scale
 
 
-@inner
+@inlined
 def station_pivot(tree, i, lam, acc):
     """One leaf-first elimination step of K - lam M at station i (lam = omega^2, rad^2/s^2).
 
@@ -73,19 +73,9 @@ def station_pivot(tree, i, lam, acc):
     z = tree.k_ground[i] - lam * tree.inertia[i] + acc[i]
     kd = tree.kind[i]
     if kd >= DSHAFT:
-        k = tree.k_par[i]
-        jj = tree.m_par[i]
-        c, _c1, _c2, sg, _s1, _s2 = field_real(k, jj, lam)
-        if kd == DGROUND:
-            if sg == 0.0:
-                sg = 1e-300
-            acc[tree.parent[i]] += k * c / sg
-            return 0.0, False
-        e = k * c + z * sg
-        if abs(e) < GUARD * k:
-            e = GUARD * k if e >= 0.0 else -GUARD * k
-        acc[tree.parent[i]] += k * (c * z - lam * jj * sg) / e
-        return e if sg > 0.0 else -e, True     # the sign of d = e / sig
+        d, pivot, passed = _wave_pivot(kd == DGROUND, tree.k_par[i], tree.m_par[i], lam, z)
+        acc[tree.parent[i]] += passed
+        return d, pivot
     if kd == GEAR:
         n = tree.n_par[i]
         acc[tree.parent[i]] += n * n * z
@@ -110,6 +100,28 @@ def station_pivot(tree, i, lam, acc):
     return z, True
 
 
+@inlined
+def _wave_pivot(ground, k, jj, lam, z):
+    """``station_pivot`` of a shaft with inertia (stiffness k N m/rad, inertia jj kg m^2;
+    ground: DGROUND) at lam (rad^2/s^2), subtree impedance z: (pivot, has_pivot, what it
+    passes to the parent).
+
+    Scalars in and out (no array crosses the call), as ``_shaft_lam`` and ``wave_j0``: a
+    call taking the tree or work arrays in a branch of the hot loops defeated Numba's
+    reference-count pruning for the whole loop (an atomic incref / decref per array
+    access, ~40 % of the time by perf): tmm.frequencies on wang_xia_2022 went from 3.0 to
+    10.2 us CPU when shafts with inertia were added, lumped models included."""
+    c, _c1, _c2, sg, _s1, _s2 = field_real(k, jj, lam)
+    if ground:
+        if sg == 0.0:
+            sg = 1e-300
+        return 0.0, False, k * c / sg
+    e = k * c + z * sg
+    if abs(e) < GUARD * k:
+        e = GUARD * k if e >= 0.0 else -GUARD * k
+    return (e if sg > 0.0 else -e), True, k * (c * z - lam * jj * sg) / e   # sign of e / sig
+
+
 @kernel   # (called from Python by tmm.distributed)
 def count_real(tree, lam, acc, tops):
     """Negative pivots of K - lam M (lam = omega^2, rad^2/s^2), by ``station_pivot``.
@@ -125,7 +137,7 @@ def count_real(tree, lam, acc, tops):
     for i in range(nf - 1, -1, -1):
         d, pivot = station_pivot(tree, i, lam, acc)
         if tree.kind[i] >= DSHAFT:
-            n_all += shaft_j0(tree, i, lam)
+            n_all += wave_j0(tree.k_par[i], tree.m_par[i], lam)
         top = tree.kind[i] == TOP
         if pivot and d < 0.0:
             n_all += 1
@@ -139,8 +151,13 @@ def count_real(tree, lam, acc, tops):
 @kernel
 def shaft_j0(tree, i, lam):
     """The Wittrick-Williams J0 of the shaft with inertia of station i at lam (rad^2/s^2)."""
-    k = tree.k_par[i]
-    jj = tree.m_par[i]
+    return wave_j0(tree.k_par[i], tree.m_par[i], lam)
+
+
+@inlined
+def wave_j0(k, jj, lam):
+    """``shaft_j0`` from the shaft's stiffness k (N m/rad) and inertia jj (kg m^2) alone
+    (scalars: see ``_wave_pivot``)."""
     sg = field_real(k, jj, lam)[3]
     return j0(k, jj, lam, sg)
 
@@ -241,7 +258,11 @@ def lam_eval(tree, lam, work):
             a2[p] += n2 * z2
             continue
         if kd >= DSHAFT:
-            cnt, g, h = _shaft_lam(tree, i, lam, z, z1, z2, a0, a1, a2)
+            cnt, g, h, q0, q1, q2 = _shaft_lam(kd == DGROUND, tree.k_par[i], tree.m_par[i],
+                                               lam, z, z1, z2)
+            a0[p] += q0
+            a1[p] += q1
+            a2[p] += q2
             n_all += cnt
             g_sum += g
             h_sum += h
@@ -285,30 +306,25 @@ def lam_eval(tree, lam, work):
     return n_all, n_all - n_top, g_sum, h_sum
 
 
-@inner
-def _shaft_lam(tree, i, lam, z, z1, z2, a0, a1, a2):
-    """``lam_eval`` through the shaft with inertia of station i (subtree impedance z, z1 =
-    dz/dlam, z2 = d2z/dlam2): passes the parent's share and its derivatives into a0, a1,
-    a2[parent]; returns (negative pivots + J0, g, h) with g = d log|f| / dlam and h =
-    g^2 - f'' / f of its determinant factor f (DSHAFT: e = k c + z sig, the pole-free pivot
-    d sig; DGROUND: sig, the clamped-clamped shaft)."""
-    k = tree.k_par[i]
-    jj = tree.m_par[i]
-    p = tree.parent[i]
+@inlined
+def _shaft_lam(ground, k, jj, lam, z, z1, z2):
+    """``lam_eval`` through a shaft with inertia (stiffness k N m/rad, inertia jj kg m^2;
+    ground: DGROUND; subtree impedance z, z1 = dz/dlam, z2 = d2z/dlam2): returns (negative
+    pivots + J0, g, h, q0, q1, q2) with g = d log|f| / dlam and h = g^2 - f'' / f of its
+    determinant factor f (DSHAFT: e = k c + z sig, the pole-free pivot d sig; DGROUND: sig,
+    the clamped-clamped shaft) and q0, q1, q2 the parent's share and its lam-derivatives.
+    Scalars only (see ``_wave_pivot``)."""
     c, c1, c2, sg, s1, s2 = field_real(k, jj, lam)
     cnt = j0(k, jj, lam, sg)
-    if tree.kind[i] == DGROUND:          # parent gets k c / sig; factor sig
+    if ground:                           # parent gets k c / sig; factor sig
         if sg == 0.0:
             sg = 1e-300
         r = 1.0 / sg
         f0 = c * r
         f1 = (c1 - f0 * s1) * r
         f2 = (c2 - 2.0 * f1 * s1 - f0 * s2) * r
-        a0[p] += k * f0
-        a1[p] += k * f1
-        a2[p] += k * f2
         g = s1 * r
-        return cnt, g, g * g - s2 * r
+        return cnt, g, g * g - s2 * r, k * f0, k * f1, k * f2
     e = k * c + z * sg
     if abs(e) < GUARD * k:
         e = GUARD * k if e >= 0.0 else -GUARD * k
@@ -324,11 +340,8 @@ def _shaft_lam(tree, i, lam, z, z1, z2, a0, a1, a2):
     q0 = n0 * r
     q1 = (n1 - q0 * e1) * r
     q2 = (n2 - 2.0 * q1 * e1 - q0 * e2) * r
-    a0[p] += q0
-    a1[p] += q1
-    a2[p] += q2
     g = e1 * r
-    return cnt, g, g * g - e2 * r
+    return cnt, g, g * g - e2 * r, q0, q1, q2
 
 
 @inner

@@ -32,11 +32,12 @@ import numpy as np
 from rotortrain.common.numba_cache import njit
 
 kernel = njit(cache=True, error_model="numpy")
+inlined = njit(cache=True, error_model="numpy", inline="always")
 SERIES = 1.0        # |u| below this: the Taylor series of c, sig and their u-derivatives
 TERMS = 14          # u^14 / 28! < 1e-30: the series is exact in double precision
 
 
-@kernel
+@inlined
 def _series(u):
     """(c, c', c'', sig, sig', sig'') by their Taylor series in u (|u| < SERIES)."""
     c = c1 = c2 = s = s1 = s2 = 0.0 * u
@@ -61,7 +62,7 @@ def _series(u):
     return c, c1, c2, s, s1, s2
 
 
-@kernel
+@inlined
 def _derivatives(u, c, s):
     """(c', c'', sig', sig'') from c, sig at u (|u| >= SERIES): c' = -sig / 2,
     sig' = (c - sig) / (2u), 4u sig'' + 6 sig' + sig = 0, c'' = -sig' / 2."""
@@ -69,7 +70,7 @@ def _derivatives(u, c, s):
     return -0.5 * s, -0.5 * s1, s1, -(6.0 * s1 + s) / (4.0 * u)
 
 
-@kernel
+@inlined
 def csig(u):
     """(c, c', c'', sig, sig', sig'') at real u = beta^2 (' = d/du; u < 0: cosh, sinh)."""
     if abs(u) < SERIES:
@@ -98,7 +99,7 @@ def csig_complex(u):
     return c, c1, c2, s, s1, s2
 
 
-@kernel
+@inlined
 def j0(k, J, lam, sig):
     """Wittrick-Williams J0 of the clamped-clamped shaft: eigenvalues beta_n = n pi below
     beta = sqrt(lam J / k), with (-1)^J0 = sign(sig) (sig the computed sin beta / beta)."""
@@ -111,7 +112,7 @@ def j0(k, J, lam, sig):
     return max(n, 0)
 
 
-@kernel
+@inlined
 def field_real(k, J, lam):
     """(c, c_lam, c_lamlam, sig, sig_lam, sig_lamlam): ``csig`` at u = lam J / k with its
     lam-derivatives (1/(rad^2/s^2), 1/(rad^2/s^2)^2)."""

@@ -120,6 +120,22 @@ def timed(fn, repeats=7, budget=0.5, first=None):
     return median_spread(times)
 
 
+def cpu_per_call(fn, budget=0.2, repeats=5):
+    """The least process CPU seconds per call of ``fn`` over ``repeats`` batches of about
+    budget / repeats each (warm; on a shared machine less inflated than the wall median)."""
+    t = time.process_time()
+    fn()
+    first = max(time.process_time() - t, 1e-7)
+    batch = max(1, int(budget / repeats / first))
+    best = float("inf")
+    for _ in range(repeats):
+        t = time.process_time()
+        for _ in range(batch):
+            fn()
+        best = min(best, (time.process_time() - t) / batch)
+    return best
+
+
 def median_spread(times):
     """(median, (max - min) / median) of a list of seconds."""
     med = float(np.median(times))

@@ -33,7 +33,8 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
-from _benchlib import QUICK_SIZES, SIZES, build_case, main_for, row, timed  # noqa: E402
+from _benchlib import (QUICK_SIZES, SIZES, build_case, cpu_per_call, main_for,  # noqa: E402
+                       row, timed)
 
 SECTION = "frequencies"
 CHAIN_MODES = 10
@@ -89,6 +90,7 @@ def lumped_rows(name, model, count, repeats, budget, with_memory):
     roots = max(1, len(f_tmm) - int(np.sum(f_tmm == 0.0)))
     t_fem, s_fem = timed(lambda: fem.frequencies(model, count=count), repeats, budget)
     path = fem_fast.path(model)
+    cpu_note = ""
     if n_dof <= DENSE_LIMIT:
         M, _, K = reduced_matrices(model)[:3]
         sub = None if count is None else (0, min(count, n_dof) - 1)
@@ -100,6 +102,12 @@ def lumped_rows(name, model, count, repeats, budget, with_memory):
                                                        subset_by_index=sub), reps, budget)
         eig_note = (f"{sel} of {n_dof} coordinates, subset_by_index; "
                     f"max |f_eigh - f_fem| / f_max {d_eig:.0e}")
+        if (name, "tmm") in TARGETS and n_dof <= 500:     # the CPU ratio beside the wall one
+            c_tmm = cpu_per_call(lambda: tmm.frequencies(model, count=count))
+            c_eig = cpu_per_call(lambda: scipy.linalg.eigh(K, M, eigvals_only=True,
+                                                           subset_by_index=sub))
+            cpu_note = (f"; CPU {c_tmm * 1e6:.2f} us vs eigh {c_eig * 1e6:.2f} us: "
+                        f"{c_eig / c_tmm:.2f}x by process time")
     else:
         t_eig = s_eig = None
         eig_note = f"skipped: {n_dof} coordinates (dense 2 x {8 * n_dof ** 2 / 1e6:.0f} MB)"
@@ -109,7 +117,8 @@ def lumped_rows(name, model, count, repeats, budget, with_memory):
         row(SECTION, name, "tmm.frequencies", t_tmm, s_tmm,
             None if t_eig is None else t_eig / t_tmm, TARGETS.get((name, "tmm")),
             f"{sel}; {ev['evaluations'] / roots:.1f} evaluations/root; fem/tmm "
-            f"{t_fem / t_tmm:.1f}x; tmm = fem to {diff:.0e}; ratio = eigh/tmm", **mem["tmm"]),
+            f"{t_fem / t_tmm:.1f}x; tmm = fem to {diff:.0e}; ratio = eigh/tmm{cpu_note}",
+            **mem["tmm"]),
         row(SECTION, name, f"fem.frequencies [{path}]", t_fem, s_fem,
             None if t_eig is None else t_eig / t_fem, TARGETS.get((name, "fem")),
             "ratio = eigh/fem", **mem["fem"]),

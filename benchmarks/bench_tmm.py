@@ -17,7 +17,7 @@ import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
-from _benchlib import QUICK_SIZES, build_case, main_for, row, timed  # noqa: E402
+from _benchlib import QUICK_SIZES, build_case, cpu_per_call, main_for, row, timed  # noqa: E402
 from bench_frequencies import (AGREE, CHAIN_MODES, INERTIA_NOTE, has_inertia,  # noqa: E402
                                max_rel)
 
@@ -43,6 +43,9 @@ def case_rows(name, model, count, repeats, budget):
     sel = "all modes" if count is None else f"first {count}"
     epr = (r_tmm.diagnostics or {}).get("evaluations_per_root")
     ev = "" if epr is None else f"; {epr:.1f} evaluations/root"
+    if name in TARGETS:
+        cpu = cpu_per_call(lambda: tmm.modes(model, count=count))
+        ev += f"; CPU {cpu * 1e6:.1f} us by process time"
     return [row(SECTION, name, "tmm.modes", t_tmm, s_tmm, t_fem / t_tmm, TARGETS.get(name),
                 note=f"{sel} with shapes{ev}; tmm = fem to {diff:.0e}; ratio = fem/tmm"),
             row(SECTION, name, "fem.modes", t_fem, s_fem, note=f"{sel} with shapes")]

@@ -26,7 +26,7 @@ def conditioning(cm, omegas, static=None):
     static: ``static_conditioning(cm)`` when the caller keeps it (it depends on the model
     only)."""
     out = dict(static_conditioning(cm) if static is None else static)
-    om = sorted(float(w) for w in np.asarray(omegas, dtype=float).reshape(-1))
+    om = sorted(np.asarray(omegas, dtype=float).reshape(-1).tolist())
     gaps = [(b - a) / b for a, b in zip(om, om[1:]) if b - a > 0]
     out["frequency_ratio"] = float(om[-1] / om[0]) if om and om[0] > 0 else 1.0
     out["min_relative_gap"] = min(gaps) if gaps else None

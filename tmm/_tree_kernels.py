@@ -122,7 +122,7 @@ def _wave_pivot(ground, k, jj, lam, z):
     return (e if sg > 0.0 else -e), True, k * (c * z - lam * jj * sg) / e   # sign of e / sig
 
 
-@kernel   # (called from Python by tmm.distributed)
+@inlined   # (called from Python by tmm.distributed: inline keeps the wrapper)
 def count_real(tree, lam, acc, tops):
     """Negative pivots of K - lam M (lam = omega^2, rad^2/s^2), by ``station_pivot``.
 

@@ -36,11 +36,12 @@ from rotortrain.common.results import check_rpm
 
 from . import distributed
 from .beam import DEFAULT_ELEMENTS
-from .response_system import probe_rows, system, load_vector
+from .response_system import load_vector, probe_rows, rigid_split, system
 
 RES_TOL = 1e-9             # relative distance of a grid point to a natural frequency
 MAX_MODAL = 4000           # coordinates of the dense eigen-solve behind modal damping
 RESIDUAL_TOL = 1e-8        # accepted relative backward error of a solve
+SPLIT_RATIO = 0.5          # free models: rigid-body split where elastic < this x rigid
 BAND_MAX = 8               # sparse systems of this bandwidth (reordered): banded LU
 _CHUNK_BYTES = 32 << 20    # dense batched LU: frequencies per batch bounded by memory
 _TWO_PI = 2.0 * math.pi
@@ -110,24 +111,55 @@ def transfer(model, excite, measure, s, rpm=0.0, rotor=None, blades="rigid", met
 
 # -- the direct solve -------------------------------------------------------------------
 def _direct(sys_, lds, prs, model, s, solve_at, diag=None):
-    """(values [len(s), m], max relative residual, singular [len(s)] bool)."""
+    """(values [len(s), m], max relative residual, singular [len(s)] bool). On a free model
+    the points where the rigid-body motion dominates (the elastic part below SPLIT_RATIO of
+    it: below ~ f1 / sqrt(2)) are solved again with it split off exactly
+    (``response_system.rigid_split``); above, the elastic response dominates and the split
+    would cancel instead."""
     f_phys = load_vector(sys_, lds)
-    A, B, G = probe_rows(sys_, prs, model)
+    rows = probe_rows(sys_, prs, model)
     values = np.full((len(s), len(prs)), complex(np.nan, np.nan))
     singular = np.zeros(len(s), bool)
     idx = np.flatnonzero(solve_at)
-    if sys_.phi is not None:                               # RCS, multipliers
-        X, resid, bad = _sparse_solve(sys_, f_phys, s[idx], sys_.phi, diag)
-    elif sys_.sparse:
-        X, resid, bad = _sparse_solve(sys_, sys_.E.T @ f_phys, s[idx], None, diag)
-        X = sys_.E @ X
-    else:
-        X, resid, bad = _dense_solve(sys_, sys_.E.T @ f_phys, s[idx])
-        X = _mul(sys_.E, X)
-    values[idx] = (_mul(A, X) + s[None, idx] * _mul(B, X) + s[None, idx] ** 2 * _mul(G, X)).T
+    rhs = f_phys if sys_.phi is not None else sys_.E.T @ f_phys
+    X, resid, bad = _solve_points(sys_, rhs, s[idx], diag)
+    values[idx] = _probe(rows, X, s[idx])
+    split = rigid_split(sys_, prs, rows, f_phys, s[idx])
+    if split is not None:
+        rhs_e, rigid, alpha, r = split
+        elastic = np.max(np.abs(X - r[:, None] * alpha[None, :]), axis=0)
+        use = np.flatnonzero((elastic < SPLIT_RATIO * np.abs(alpha) * np.max(np.abs(r)))
+                             & ~bad)
+        if use.size:
+            Xe, res2, bad2 = _solve_points(sys_, rhs_e[use], s[idx[use]], None)
+            values[idx[use]] = _probe(rows, Xe, s[idx[use]]) + rigid[use]
+            resid, bad[use] = max(resid, res2), bad2
+        if diag is not None:
+            diag["rigid_body_split_points"] = int(use.size)
+            if use.size:
+                diag["rigid_body_split"] = (
+                    "below the first elastic mode of this free model the rigid-body motion "
+                    "is solved exactly (total inertia through the gear ratios) and the "
+                    "elastic part with the self-equilibrated load")
     singular[idx[bad]] = True
     values[singular] = complex(np.nan, np.nan)
     return values, resid, singular
+
+
+def _solve_points(sys_, rhs, s, diag):
+    """(X [n_phys, len(s)] physical, max relative residual, bad [len(s)]) of D(s) q = rhs."""
+    if sys_.phi is not None:                               # RCS, multipliers
+        return _sparse_solve(sys_, rhs, s, sys_.phi, diag)
+    if sys_.sparse:
+        X, resid, bad = _sparse_solve(sys_, rhs, s, None, diag)
+        return sys_.E @ X, resid, bad
+    X, resid, bad = _dense_solve(sys_, rhs, s)
+    return _mul(sys_.E, X), resid, bad
+
+
+def _probe(rows, X, s):
+    A, B, G = rows
+    return (_mul(A, X) + s[None, :] * _mul(B, X) + s[None, :] ** 2 * _mul(G, X)).T
 
 
 def _mul(a, b):
@@ -139,7 +171,8 @@ def _mul(a, b):
 
 
 def _dense_solve(sys_, fq, s):
-    """Q [n, len(s)]: batched LU of D(s) = s^2 M + s C + K."""
+    """Q [n, len(s)]: batched LU of D(s) = s^2 M + s C + K (fq [n], or [len(s), n] one load
+    per point)."""
     M, C, K = (np.asarray(x, dtype=float) for x in (sys_.M, sys_.C, sys_.K))
     n = K.shape[0]
     out = np.empty((n, len(s)), dtype=complex)
@@ -149,21 +182,22 @@ def _dense_solve(sys_, fq, s):
     for lo in range(0, len(s), chunk):
         sj = s[lo:lo + chunk, None, None]
         D = sj ** 2 * M + sj * C + K
+        rhs = np.broadcast_to(fq, (len(s), n))[lo:lo + chunk]      # fq [n] or [len(s), n]
         try:
-            Q = np.linalg.solve(D, np.broadcast_to(fq, (len(sj), n))[..., None])[..., 0]
+            Q = np.linalg.solve(D, rhs[..., None])[..., 0]
         except np.linalg.LinAlgError:
             Q = np.empty((len(sj), n), dtype=complex)
             for j in range(len(sj)):
                 try:
-                    Q[j] = np.linalg.solve(D[j], fq)
+                    Q[j] = np.linalg.solve(D[j], rhs[j])
                 except np.linalg.LinAlgError:
                     Q[j] = np.nan
         ok = np.all(np.isfinite(Q), axis=1)
         bad[lo:lo + chunk] = ~ok
         if np.any(ok):
-            r = np.einsum("fij,fj->fi", D[ok], Q[ok]) - fq
+            r = np.einsum("fij,fj->fi", D[ok], Q[ok]) - rhs[ok]
             norm = np.abs(D[ok]).sum(axis=2).max(axis=1)
-            scale = norm * np.abs(Q[ok]).max(axis=1) + np.abs(fq).max()
+            scale = norm * np.abs(Q[ok]).max(axis=1) + np.abs(rhs[ok]).max(axis=1)
             resid = max(resid, float(np.max(np.abs(r).max(axis=1) / scale)))
         out[:, lo:lo + chunk] = Q.T
     _check_residual(resid)
@@ -190,18 +224,18 @@ def _norm_inf(x):
 
 
 def _sparse_solve(sys_, fq, s, phi=None, diag=None):
-    """Q [n, len(s)]: one SuperLU factorisation of D(s) per point (``phi``: constraint rows,
+    """Q [n, len(s)]: one SuperLU factorisation of D(s) per point (fq [n] or [len(s), n]; ``phi``: constraint rows,
     the RCS Lagrange form [[D, phi^T], [phi, 0]] [X; l] = [f; 0])."""
     M, C, K = sys_.M, sys_.C, sys_.K
     n = K.shape[0]
-    rhs = fq
+    rhs = np.broadcast_to(fq, (len(s), n))                 # fq [n] or [len(s), n]
     if phi is not None:
         r = phi.shape[0]
         Z = sp.csc_matrix((r, r))
         M, C = (sp.bmat([[x, sp.csc_matrix((n, r))], [sp.csc_matrix((r, n)), Z]])
                 for x in (M, C))
         K = sp.bmat([[K, phi.T], [phi, None]])
-        rhs = np.concatenate([fq, np.zeros(r, complex)])
+        rhs = np.concatenate([rhs, np.zeros((len(s), r), complex)], axis=1)
     indptr, indices, (m, c, k), shape = _pattern(M, C, K)
     norms = [_norm_inf(x) for x in (M, C, K)]
     band = _band(indptr, indices, shape[0])
@@ -215,7 +249,8 @@ def _sparse_solve(sys_, fq, s, phi=None, diag=None):
         data = (sj * sj) * m + sj * c + k
         D = sp.csc_matrix((data, indices, indptr), shape=shape)
         scale = abs(sj) ** 2 * norms[0] + abs(sj) * norms[1] + norms[2]
-        q, res = _splu(D, rhs, scale) if band is None else _banded(band, D, data, rhs, scale)
+        q, res = (_splu(D, np.array(rhs[j]), scale) if band is None else
+                  _banded(band, D, data, rhs[j], scale))
         if q is None:
             bad[j] = True
             out[:, j] = np.nan

@@ -28,9 +28,10 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
-from rotortrain.common import kinematic_groups, springs
+from rotortrain.common import kinematic_groups, rigid_body_shape, springs
 from rotortrain.common.blade import (check_blade_model, choose_representation,
                                      rotor_coordinate_names, rpm_to_rad_s)
+from rotortrain.common.response import is_free
 
 from . import distributed
 from .assemble import _rotor_local, coordinate_names, disk_index
@@ -227,3 +228,46 @@ def probe_rows(sys_, probes_, model):
                                                        np.array(c_, int))),
                                  shape=(len(probes_), n)))
     return tuple(out)
+
+
+def rigid_split(sys_, prs, rows, f_phys, s):
+    """A free model's rigid-body motion split off exactly, or None (grounded, s = 0).
+
+    With r the rigid-body shape (physical angles through the gear ratios, blade coordinates
+    0; r_q its solve coordinates, E r_q = r) and D(s) = s^2 M + s C + K (K r = 0): the
+    rigid amplitude alpha = r_q^T f_q / (s^2 r_q^T M r_q + s r_q^T C r_q) (the total
+    inertia, and any damper to ground, referred through the ratios), the elastic part
+    solved with the self-equilibrated load f_q - (s^2 M + s C) r_q alpha (r_q^T of it is
+    0: its torques carry no rigid-body cancellation), X = elastic + r alpha. The probes of
+    r alpha are formed exactly: a shaft's or mesh's k (X2 - X1) vanishes on r; the inertial
+    term of a shaft with inertia's end torque (G rows) and the disk angles remain.
+    (rhs [len(s), n] in the solve's coordinates, rigid probes [len(s), m], alpha [len(s)],
+    r [n_phys])."""
+    if not is_free(sys_.model) or len(s) == 0 or np.any(s == 0.0):
+        return None
+    rb = rigid_body_shape(sys_.model)
+    r = np.zeros(len(sys_.names))
+    r[:len(sys_.model.disks)] = [rb[d.id] for d in sys_.model.disks]
+    E = sys_.E
+    if sys_.phi is not None:                               # RCS sparse: q = X
+        rq = r
+    elif sp.issparse(E):                                   # MCS: disjoint group columns
+        rq = np.asarray(E.T @ r).reshape(-1) / np.asarray(
+            E.multiply(E).sum(axis=0)).reshape(-1)
+    else:
+        rq = np.linalg.lstsq(np.asarray(E, float), r, rcond=None)[0]
+    if np.max(np.abs(E @ rq - r)) > 1e-12 * np.max(np.abs(r)):
+        return None                                        # (not representable: no split)
+    fq = f_phys if sys_.phi is not None else sys_.E.T @ f_phys
+    Mr = np.asarray(sys_.M @ rq).reshape(-1)
+    Cr = np.asarray(sys_.C @ rq).reshape(-1)
+    den = s * s * float(rq @ Mr) + s * float(rq @ Cr)
+    alpha = complex(rq @ fq) / den                         # [len(s)]
+    rhs = fq[None, :] - (s[:, None] ** 2 * Mr[None, :] + s[:, None] * Cr[None, :]) * \
+        alpha[:, None]
+    A, B, G = (np.asarray(x @ r).reshape(-1) for x in rows)
+    angle = np.array([p.kind == "disk" for p in prs])
+    A, B = np.where(angle, A, 0.0), np.where(angle, B, 0.0)
+    probes_rigid = (A[None, :] + s[:, None] * B[None, :] + s[:, None] ** 2 * G[None, :]) * \
+        alpha[:, None]
+    return rhs, probes_rigid, alpha, r

@@ -36,9 +36,11 @@ inner = njit(cache=True, error_model="numpy", no_cpython_wrapper=True,
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
-def forced(ints, flts, s, b, hubs, zh, bh, sel, x_out, tau_out, tp_out):
-    """D(s_j) X = b at every s_j (1/s, complex) on the tree of the packed rows ``ints`` /
-    ``flts`` (``_compile.Compiled``); b [nf] complex station torques (N m); frequency-dependent
+def forced(ints, flts, s, b, bl, cl, hubs, zh, bh, sel, x_out, tau_out, tp_out):
+    """D(s_j) X = b + sum_p cl[j, p] bl[p] at every s_j (1/s, complex) on the tree of the packed rows ``ints`` /
+    ``flts`` (``_compile.Compiled``); b [nf] complex station torques (N m), plus the
+frequency-dependent load shapes bl [p, nf] (N m per unit) times cl [len(s), p] (p = 0:
+none; the self-equilibrating rigid-body load of ``tmm.response``); frequency-dependent
     hub elements (flexible blades): zh[j, r] (N m/rad) added to the impedance and bh[j, r]
     (N m) to the load of station hubs[r] at s_j (hubs empty: none). Writes, at the
     stations ``sel`` [q]: x_out[j, k] the angle (rad), tau_out[j, k] the torque of the link
@@ -47,11 +49,13 @@ def forced(ints, flts, s, b, hubs, zh, bh, sel, x_out, tau_out, tp_out):
     threads, in ``CHUNKS`` interleaved chunks."""
     chunks = min(s.shape[0], CHUNKS)
     for c in prange(chunks):
-        _chunk(ints, flts, s, b, hubs, zh, bh, sel, x_out, tau_out, tp_out, c, chunks)
+        _chunk(ints, flts, s, b, bl, cl, hubs, zh, bh, sel, x_out, tau_out, tp_out, c,
+               chunks)
 
 
 @inner
-def _chunk(ints, flts, s, b, hubs, zh, bh, sel, x_out, tau_out, tp_out, first, step):
+def _chunk(ints, flts, s, b, bl, cl, hubs, zh, bh, sel, x_out, tau_out, tp_out, first,
+           step):
     """``forced`` at the points first, first + step, ... (one set of work arrays)."""
     tree, damp = unpack(ints, flts)
     nf = ints.shape[1]
@@ -66,6 +70,9 @@ def _chunk(ints, flts, s, b, hubs, zh, bh, sel, x_out, tau_out, tp_out, first, s
         impedances(tree, damp, sj, z, mag)
         for i in range(nf):
             f[i] = b[i]
+        for p in range(bl.shape[0]):
+            for i in range(nf):
+                f[i] += cl[j, p] * bl[p, i]
         for r in range(hubs.shape[0]):
             z[hubs[r]] += zh[j, r]
             mag[hubs[r]] += abs(zh[j, r])

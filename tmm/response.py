@@ -39,6 +39,7 @@ from rotortrain.common.results import check_rpm
 from ._compile import BLADE, DGROUND, DSHAFT, compile_model
 
 RESONANCE_RTOL = 1e-9       # a grid point this close (relative) to a natural frequency
+SPLIT_RATIO = 0.5           # free models: rigid-body split where elastic < this x rigid
 _TWO_PI = 2.0 * math.pi
 
 
@@ -85,6 +86,7 @@ def response(model, excite, measure, frequencies_hz, rpm=0.0, rotor=None, blades
                           f"modal damping {zeta:g} on every elastic mode")
     else:
         values = plan.solve(s)
+        diag.update(plan.low_frequency(s))
     resonant = None
     if (zeta is None or zeta == 0.0) and not _element_damped(model, cm, plan.flexible):
         resonant = _resonances(model, cm, rpm, rotor, f, plan.flexible, steps)
@@ -280,8 +282,95 @@ class Plan:
         tau = np.zeros_like(x)
         tp = np.zeros_like(x)
         hubs, zh, bh = self.hub_terms(s)
-        _response_kernels.forced(cm.ints, cm.flts, s, self.b, hubs, zh, bh, sel, x, tau, tp)
-        return self._assemble(s, x, tau, tp)
+        none = np.zeros((0, len(self.b)), complex)
+        _response_kernels.forced(cm.ints, cm.flts, s, self.b, none,
+                                 np.zeros((len(s), 0), complex), hubs, zh, bh, sel, x, tau, tp)
+        out = self._assemble(s, x, tau, tp)
+        split = self._rigid_split(s)
+        self.split_points = 0
+        if split is None:
+            return out
+        # solved again with the rigid-body motion split off where it dominates (the elastic
+        # part below SPLIT_RATIO of it, ~ below f1 / sqrt(2)); above, the split would cancel
+        bl, cl, alpha, phi0 = split
+        ph = phi0[sel]
+        elastic = np.max(np.abs(x - alpha[:, None] * ph[None, :]), axis=1)
+        use = np.flatnonzero(elastic < SPLIT_RATIO * np.abs(alpha) * np.max(np.abs(ph)))
+        self.split_points = int(use.size)
+        if not use.size:
+            return out
+        su = np.ascontiguousarray(s[use])
+        xu, tu, pu = (np.zeros((len(use), q), complex) for _ in range(3))
+        _response_kernels.forced(cm.ints, cm.flts, su, self.b, bl, np.ascontiguousarray(cl[use]),
+                                 hubs, np.ascontiguousarray(zh[use]),
+                                 np.ascontiguousarray(bh[use]), sel, xu, tu, pu)
+        part = self._assemble(su, xu, tu, pu)
+        for j, form in enumerate(self.forms):       # the rigid part: angles only (no twist)
+            if form[0] == "disk" and form[1] >= 0:
+                part[:, j] += alpha[use] * phi0[self.sel[form[1]]]
+        out[use] = part
+        return out
+
+    def low_frequency(self, s):
+        """Diagnostics of the rigid-body split: split (a free model), or on a free model not
+        split (flexible blades, shafts with inertia) the estimated relative error of its
+        torques at the points where it exceeds 1e-10: 10 eps k_max / (|s|^2 J), J the
+        stations' rigid-body inertia (the cancellation of a twist ~ (f / f1)^2 of the
+        rigid-body angles)."""
+        cm, t = self.cm, self.cm.tree
+        if cm.n_rigid != 1:
+            return {}
+        if self._rigid_split(s[:1]) is not None:
+            n = getattr(self, "split_points", 0)
+            return {"rigid_body_split_points": n, **({"rigid_body_split": (
+                "below the first elastic mode of this free model the rigid-body motion is "
+                "solved exactly (total inertia through the gear ratios) and the elastic part "
+                "with the self-equilibrated load")} if n else {})}
+        from rotortrain.common import rigid_body_shape
+
+        rb = rigid_body_shape(self.model_ref)
+        phi0 = np.array([rb.get(n, 0.0) for n in cm.names])[cm.disk_of]
+        inertia = float(np.sum(_station_weights(cm) * phi0 ** 2))
+        kmax = float(np.max(np.concatenate([t.k_par, t.k_ground, [0.0]])))
+        est = 10.0 * np.finfo(float).eps * kmax / (np.abs(s) ** 2 * inertia)
+        bad = est > 1e-10
+        if not np.any(bad):
+            return {}
+        return {"low_frequency_not_split": (
+            "free model far below its first elastic mode, rigid-body motion not split off "
+            "here (" + ("flexible blades" if self.flexible else "shafts with inertia") +
+            "): shaft torques lose digits; estimated relative error at these points"),
+            "low_frequency_hz": [float(x) for x in (np.abs(s[bad]) / _TWO_PI)],
+            "low_frequency_torque_error_estimate": [float(x) for x in est[bad]]}
+
+    def _rigid_split(self, s):
+        """A free model's rigid-body motion split off exactly: (bl [2, nf], cl [len(s), 2],
+        alpha [len(s)], phi0 [nf]) for ``forced``, or None (grounded, s = 0, flexible blades,
+        shafts with inertia: not split, see ``low_frequency_estimate``).
+
+        phi0 the rigid-body shape on the stations (gear ratios; blade coordinates 0), M phi0
+        the stations' inertias times phi0 and the rigid blades' couplings -J_xipsi phi0_hub,
+        C phi0 the dampers to ground: alpha = phi0^T b / (s^2 phi0^T M phi0 + s phi0^T C
+        phi0) (the total inertia referred through the ratios; the exact rigid-body
+        impedance), the elastic part solved with the self-equilibrated load b - (s^2 M phi0
+        + s C phi0) alpha, so that its torques carry no rigid-body cancellation; the angles
+        are elastic + phi0 alpha, a shaft's or mesh's twist has no rigid part."""
+        from rotortrain.common import rigid_body_shape
+
+        cm, t = self.cm, self.cm.tree
+        if (self.flexible or cm.n_rigid != 1 or np.any(t.kind >= DSHAFT) or len(s) == 0
+                or np.any(s == 0)):
+            return None
+        rb = rigid_body_shape(self.model_ref)
+        phi0 = np.array([rb.get(n, 0.0) for n in cm.names])[cm.disk_of]
+        mr = t.inertia * phi0
+        blade = np.flatnonzero(t.kind == BLADE)
+        mr[blade] -= t.m_par[blade] * phi0[t.parent[blade]]
+        cr = cm.damping.c_disk * phi0
+        alpha = complex(phi0 @ self.b) / (s * s * float(phi0 @ mr) + s * float(phi0 @ cr))
+        bl = np.ascontiguousarray(np.stack([mr, cr]).astype(complex))
+        cl = np.ascontiguousarray(np.stack([-s * s * alpha, -s * alpha], axis=1))
+        return bl, cl, alpha, phi0
 
     def _assemble(self, s, x, tau=None, tp=None):
         out = np.zeros((len(s), len(self.forms)), complex)
@@ -410,7 +499,9 @@ class Plan:
         x = np.zeros((1, nf), complex)
         tau, tp = np.zeros_like(x), np.zeros_like(x)
         hubs, zh, bh = self.hub_terms(s0)
-        _response_kernels.forced(cm.ints, flts, s0, np.ascontiguousarray(b), hubs, zh, bh,
+        _response_kernels.forced(cm.ints, flts, s0, np.ascontiguousarray(b),
+                                 np.zeros((0, nf), complex), np.zeros((1, 0), complex),
+                                 hubs, zh, bh,
                                  allst, x, tau, tp)
         # a shaft with inertia carries its share of the rigid-body inertial load along its
         # length (uniform, q L = -J phi0 c0): its end angles are those of the half-and-half

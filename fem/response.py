@@ -488,10 +488,16 @@ def _modal(sys_, lds, prs, model, f, zeta):
     if np.any(~low):
         high = ~low
         residual = np.asarray(Y[:, high] @ (p[high] / lam[high])).reshape(-1)
+    # a null vector of K (rigid-body or mechanism mode) twists no spring: its shaft and mesh
+    # torques are 0 exactly (formed from the computed shape they would be eps k |phi|, far
+    # below f1 amplified by 1 / w^2 into the elastic torques)
+    twist_free = np.outer([p_.kind != "disk" for p_ in prs], lam[low] == 0.0)
     for rows, power in ((A, 0), (B, 1), (G, 2)):
         if rows.nnz == 0:
             continue
         Yl = np.asarray(rows @ Y)[:, low] * p[None, low]          # [m, r_low]
+        if power < 2:
+            Yl[twist_free] = 0.0
         values += s[:, None] ** power * (h @ Yl.T + (rows @ residual)[None, :])
     extra = {"solve": "modal superposition (real modes of the undamped model)",
              "modal_damping": zeta, "modes_superposed": int(low.sum()),

@@ -117,5 +117,12 @@ def test_geared_free_tree_far_below_the_first_mode_against_mpmath(backend):
     measure = [s.id for s in model.shafts] + ["d1", "d7", "d10"]
     truth = _geared_tree_truth(model, "d1", measure)
     solver = fem if backend == "fem" else tmm
-    err = _rel(solver.response(model, {"d1": 1.0}, measure, FREQ).values, truth)
+    got = solver.response(model, {"d1": 1.0}, measure, FREQ)
+    assert got.diagnostics["rigid_body_split_points"] == len(FREQ)
+    err = _rel(got.values, truth)
+    assert np.max(err) < 1e-10, err
+    # modal superposition with zeta = 0 is the same undamped response: the rigid-body mode
+    # twists no shaft (its torques are not formed from the computed shape: 8e-3 before)
+    err = _rel(solver.response(model, {"d1": 1.0}, measure, FREQ, modal_damping=0.0).values,
+               truth)
     assert np.max(err) < 1e-10, err

@@ -126,3 +126,21 @@ def test_geared_free_tree_far_below_the_first_mode_against_mpmath(backend):
     err = _rel(solver.response(model, {"d1": 1.0}, measure, FREQ, modal_damping=0.0).values,
                truth)
     assert np.max(err) < 1e-10, err
+
+
+@pytest.mark.parametrize("backend", ["fem", "tmm"])
+def test_free_model_with_dampers_to_ground_against_mpmath(backend):
+    """Dampers to ground (hub and engine disks) and on the shafts: the rigid-body amplitude
+    uses the exact impedance s^2 r^T M r + s r^T C r; 1e-10 against mpmath (measured 1e-13)."""
+    import dataclasses
+
+    base = load_bundled("xv15_config2")
+    model = dataclasses.replace(
+        base, disks=tuple(dataclasses.replace(d, damping=5.0 if d.id in ("H1", "E2")
+                                              else d.damping) for d in base.disks),
+        shafts=tuple(dataclasses.replace(s, damping=0.3) for s in base.shafts))
+    measure = ["KE1", "KCG1", "KPG2", "H1"]
+    truth = _xv15_truth(model, {"E1": 1.0}, measure)
+    solver = fem if backend == "fem" else tmm
+    err = _rel(solver.response(model, {"E1": 1.0}, measure, FREQ).values, truth)
+    assert np.max(err) < 1e-10, err

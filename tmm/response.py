@@ -339,7 +339,8 @@ class Plan:
         return {"low_frequency_not_split": (
             "free model far below its first elastic mode, rigid-body motion not split off "
             "here (" + ("flexible blades" if self.flexible else "shafts with inertia") +
-            "): shaft torques lose digits; estimated relative error at these points"),
+            "): shaft torques (and, flexible blades, disk angles) lose digits; estimated "
+            "relative torque error at these points"),
             "low_frequency_hz": [float(x) for x in (np.abs(s[bad]) / _TWO_PI)],
             "low_frequency_torque_error_estimate": [float(x) for x in est[bad]]}
 

@@ -126,10 +126,11 @@ def _direct(sys_, lds, prs, model, s, solve_at, diag=None):
     values[idx] = _probe(rows, X, s[idx])
     split = rigid_split(sys_, prs, rows, f_phys, s[idx])
     if split is not None:
-        rhs_e, rigid, alpha, r = split
+        rhs_e, rigid, alpha, r = split[:4]
         elastic = np.max(np.abs(X - r[:, None] * alpha[None, :]), axis=0)
-        use = np.flatnonzero((elastic < SPLIT_RATIO * np.abs(alpha) * np.max(np.abs(r)))
-                             & ~bad)
+        use = _split_points(elastic < SPLIT_RATIO * np.abs(alpha) * np.max(np.abs(r)),
+                            s[idx], split[4]) & ~bad
+        use = np.flatnonzero(use)
         if use.size:
             Xe, res2, bad2 = _solve_points(sys_, rhs_e[use], s[idx[use]], None)
             values[idx[use]] = _probe(rows, Xe, s[idx[use]]) + rigid[use]
@@ -144,6 +145,17 @@ def _direct(sys_, lds, prs, model, s, solve_at, diag=None):
     singular[idx[bad]] = True
     values[singular] = complex(np.nan, np.nan)
     return values, resid, singular
+
+
+def _split_points(dominated, s, scale):
+    """The points to split: those where the rigid motion dominates, every point below the
+    highest of them (the dominance holds below ~ f1 / sqrt(2)), and those where the unsplit
+    solve itself is too inaccurate to judge (its error along r, ~ eps k / (w^2 J) =
+    ``scale`` / |s|^2, above 1e-3)."""
+    use = dominated.copy()
+    if np.any(dominated):
+        use |= np.abs(s) <= np.max(np.abs(s[dominated]))
+    return use | (scale / np.abs(s) ** 2 > 1e-3)
 
 
 def _solve_points(sys_, rhs, s, diag):

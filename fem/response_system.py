@@ -242,7 +242,7 @@ def rigid_split(sys_, prs, rows, f_phys, s):
     r alpha are formed exactly: a shaft's or mesh's k (X2 - X1) vanishes on r; the inertial
     term of a shaft with inertia's end torque (G rows) and the disk angles remain.
     (rhs [len(s), n] in the solve's coordinates, rigid probes [len(s), m], alpha [len(s)],
-    r [n_phys])."""
+    r [n_phys], eps k_max / J (1/s^2): the unsplit solve's error scale along r times |s|^2)."""
     if not is_free(sys_.model) or len(s) == 0 or np.any(s == 0.0):
         return None
     rb = rigid_body_shape(sys_.model)
@@ -270,4 +270,7 @@ def rigid_split(sys_, prs, rows, f_phys, s):
     A, B = np.where(angle, A, 0.0), np.where(angle, B, 0.0)
     probes_rigid = (A[None, :] + s[:, None] * B[None, :] + s[:, None] ** 2 * G[None, :]) * \
         alpha[:, None]
-    return rhs, probes_rigid, alpha, r
+    Kd = np.abs(sys_.K.diagonal() if sp.issparse(sys_.K) else np.diag(sys_.K))
+    scale = np.finfo(float).eps * float(np.max(Kd, initial=0.0)) * float(
+        np.max(np.abs(rq))) ** 2 / float(rq @ Mr)
+    return rhs, probes_rigid, alpha, r, scale

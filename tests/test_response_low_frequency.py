@@ -161,3 +161,25 @@ def test_flexible_blades_far_below_the_first_mode():
                      blades="flexible").diagnostics
     assert "rigid_body_split" not in d and d["low_frequency_hz"][0] == FREQ[0]
     assert all(e > 1e-10 for e in d["low_frequency_torque_error_estimate"])
+
+
+@pytest.mark.parametrize("name,options", [
+    ("xv15_config1_interconnect", {}),                       # shafts with inertia
+    ("xv15_config2_table7", {"rpm": 458.0, "blades": "flexible"}),
+])
+def test_unsplit_tmm_points_carry_an_error_estimate_that_bounds_them(name, options):
+    """Where the TMM does not split (shafts with inertia, flexible blades) the flagged points'
+    torque error estimate bounds its distance from the FEM (which splits: exact to 1e-10
+    above), angles and torques (measured on the interconnect at 1e-5 Hz: 4e-4, estimate
+    4e-2)."""
+    model = load_bundled(name)
+    measure = [s.id for s in model.shafts][:4] + [model.disks[-1].id]
+    first = {model.disks[0].id: 1.0}
+    got = tmm.response(model, first, measure, FREQ, **options)
+    want = fem.response(model, first, measure, FREQ, **options).values
+    d = got.diagnostics
+    flagged = np.isin(FREQ, d["low_frequency_hz"])
+    assert flagged[0]
+    err = np.max(_rel(got.values, want), axis=1)
+    assert np.all(err[flagged] <= np.array(d["low_frequency_torque_error_estimate"])), err
+    assert np.all(err[~flagged] < 1e-8), err

@@ -295,7 +295,14 @@ class Plan:
         bl, cl, alpha, phi0 = split
         ph = phi0[sel]
         elastic = np.max(np.abs(x - alpha[:, None] * ph[None, :]), axis=1)
-        use = np.flatnonzero(elastic < SPLIT_RATIO * np.abs(alpha) * np.max(np.abs(ph)))
+        dominated = elastic < SPLIT_RATIO * np.abs(alpha) * np.max(np.abs(ph))
+        use = dominated.copy()                  # and every point below (as fem.response)
+        if np.any(dominated):
+            use |= np.abs(s) <= np.max(np.abs(s[dominated]))
+        t = cm.tree
+        scale = np.finfo(float).eps * float(np.max(np.concatenate([t.k_par, t.k_ground]))) \
+            * float(np.max(np.abs(phi0))) ** 2 / float(np.sum(t.inertia * phi0 ** 2))
+        use = np.flatnonzero(use | (scale / np.abs(s) ** 2 > 1e-3))   # unsplit: no judge
         self.split_points = int(use.size)
         if not use.size:
             return out

@@ -17,9 +17,24 @@ def fem(model, **kw):
 
 @pytest.mark.parametrize("name", bundled_names())
 def test_mcs_equals_rcs_on_bundled_models(name):
-    """Two independent constraint treatments (eq. 4-7 vs eq. 8-9) give one spectrum."""
+    """Two independent constraint treatments (eq. 4-7 vs eq. 8-9) give one spectrum.
+
+    A model with shafts with inertia (xv15_config1_interconnect) is compared on a
+    200-element mesh per shaft, not the default 800: both treatments see the same mesh
+    whatever its size, and 200 keeps the mesh above lumped.SPARSE_MIN coordinates (the
+    sparse-factor path of the default mesh, asserted below). The RCS solve of the default
+    mesh cost 29 s CPU of this test's 31 s; at 200 elements both take 0.35 s."""
+    from rotortrain.fem import lumped
+
     model = rotortrain.load(name)
-    a, b = fem(model, method="mcs"), fem(model, method="rcs")
+    kw = {}
+    if any(s.inertia > 0 for s in model.shafts):
+        kw = {"shaft_elements": 200}
+    a, b = fem(model, method="mcs", **kw), fem(model, method="rcs", **kw)
+    if kw:
+        inside = a.diagnostics["shaft_elements"]["internal_coordinates"]
+        assert inside > lumped.SPARSE_MIN
+        assert b.diagnostics["shaft_elements"]["internal_coordinates"] == inside
     np.testing.assert_allclose(b.frequencies_hz, a.frequencies_hz, rtol=1e-10, atol=0)
     for ma, mb in zip(a.modes, b.modes):
         xa = np.array(list(ma.shape.values())).real

@@ -46,8 +46,10 @@ def _entry(kernel, c):
     """The compiled entry of ``kernel`` for the argument types of ``c``: called directly it
     skips the dispatcher's type resolution (~0.2 us of a ~4 us solve); the dispatcher
     itself if Numba does not expose it."""
-    out = np.empty(c.n_dof)
-    kernel(c.ints, c.flts, c.scr, out, -1.0)      # compiles or loads it from the cache
+    # compiles or loads it from the cache; one root wanted (the kernel seeks len(out)):
+    # all of them made the first call of a 10 000-disk chain cost 23 s CPU for nothing
+    out = np.empty(min(1, c.n_dof))
+    kernel(c.ints, c.flts, c.scr, out, -1.0)
     try:
         sig = tuple(kernel.typeof_pyval(a) for a in (c.ints, c.flts, c.scr, out, -1.0))
         return kernel.overloads[sig].entry_point

@@ -147,7 +147,9 @@ class FlexiblePlan(Plan):
                     b[self.groups[g].hub] -= z[c] * x[self.groups[g].hub]
                 y = np.zeros((1, nf), complex)
                 tau, tp = np.zeros_like(y), np.zeros_like(y)
-                _response_kernels.forced(cm.ints, cm.flts, s, b.astype(complex), hubs, zh,
+                _response_kernels.forced(cm.ints, cm.flts, s, b.astype(complex),
+                                         np.zeros((0, nf), complex),
+                                         np.zeros((1, 0), complex), hubs, zh,
                                          np.zeros_like(zh), allst, y, tau, tp)
                 y = y[0].real
                 x = y / y[np.argmax(np.abs(y))] * out[r][np.argmax(np.abs(y))]

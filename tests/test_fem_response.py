@@ -301,7 +301,7 @@ def test_flexible_blades_modal_cutoff_plus_residual_flexibility(monkeypatch):
     assert modal.diagnostics["residual_flexibility_modes"] > 0
     assert modal.diagnostics["modal_cutoff_hz"] == pytest.approx(300.0)
     assert rel(modal.values, direct.values) < 1e-4
-    monkeypatch.setattr(sys.modules["rotortrain.fem.response"], "MODAL_CUTOFF", 1e9)
+    monkeypatch.setattr(sys.modules["rotortrain.fem.response_modal"], "MODAL_CUTOFF", 1e9)
     every = fem.response(model, {"r1.lag": 1.0}, me, f, modal_damping=0.0, **kw)
     assert every.diagnostics["residual_flexibility_modes"] == 0
     assert rel(every.values, direct.values) < 1e-9
